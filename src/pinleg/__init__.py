@@ -1,0 +1,24 @@
+"""pinleg: human lower-limb inverse kinematics on Pinocchio and URDF.
+
+A URDF becomes a :class:`Leg`; a trajectory gives targets; a solver turns targets into joint angles; metrics,
+plots and the viewer read the result. SI units and radians throughout.
+"""
+
+from .anthropometry import build_leg_urdf
+from .comfort import barrier, comfort_index
+from .errors import (CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError,
+                     TrajectoryError)
+from .leg import Leg
+from .solvers import IKResult, TrajectoryResult, make_solver, methods, solve, solve_many, solve_trajectory
+from .trajectory import Trajectory, min_jerk, paper_trajectory
+from .workspace import Workspace, is_reachable, sample_workspace
+
+__version__ = "0.1.0"
+
+#: The IK methods, in the paper's order, then pinleg's hybrid.
+METHODS = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn", "nn+lmdls")
+
+__all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
+           "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",
+           "methods", "IKResult", "TrajectoryResult", "METHODS", "PinlegError", "ModelError", "TargetError",
+           "ConfigurationError", "TrajectoryError", "OptionError", "CacheError"]

@@ -1,0 +1,170 @@
+"""Segment data of the sagittal leg from Winter's anthropometric table, and the URDF built from it.
+
+Source: D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed., Wiley, 2009,
+Table 4.1 (segment mass / total body mass, centre of mass / segment length from the proximal end,
+radius of gyration about the centre of mass / segment length) and Fig. 4.1 (segment lengths as fractions
+of the stature H). ``docs/model.md`` lists every number taken and every choice made.
+
+The model follows the paper's modified Denavit-Hartenberg table (Table 1): frame R0 has x down, y forward,
+z lateral; the hip joint sits at (0, 0, b); every joint turns about z, the knee about -z so that its angle
+is knee flexion theta2; the tip frame ``toe`` is the big toe E.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ModelError
+
+#: Reference subject: stature (m) and body mass (kg). A 1.75 m, 75 kg adult is the subject of models/leg.urdf.
+REFERENCE_HEIGHT_M = 1.75
+REFERENCE_MASS_KG = 75.0
+
+#: Joint limits of Table 2 (degrees): hip flexion theta1, knee flexion theta2, ankle theta3 (90 = neutral).
+JOINT_LIMITS_DEG = {"hip": (-20.0, 120.0), "knee": (0.0, 118.0), "ankle": (50.0, 126.0)}
+#: Comfort zones of Table 2 (degrees). Hip and knee rows as printed; NOTES.md: the hip zone is 17 % of its range.
+COMFORT_ZONES_DEG = {"hip": (15.75, 39.55), "knee": (0.0, 39.55), "ankle": (77.75, 103.3)}
+
+
+@dataclass(frozen=True)
+class SegmentRow:
+    """One row of Winter (2009) Table 4.1 with its length from Fig. 4.1 (all as fractions)."""
+
+    name: str
+    length_per_height: float  # segment length / stature H (Fig. 4.1)
+    mass_fraction: float  # segment mass / body mass
+    com_fraction: float  # centre of mass from the proximal joint / segment length
+    gyration_fraction: float  # radius of gyration about the centre of mass / segment length
+
+
+#: Winter (2009) Table 4.1 and Fig. 4.1. Thigh: greater trochanter to femoral condyles; leg: femoral condyles to
+#: medial malleolus; foot: Fig. 4.1's foot length 0.152 H stands for the ankle-to-toe link E (the three-link model
+#: has no heel behind the ankle), with Table 4.1's foot mass, centre of mass (0.50) and radius of gyration (0.475).
+WINTER_2009 = (
+    SegmentRow("thigh", 0.245, 0.100, 0.433, 0.323),
+    SegmentRow("shank", 0.246, 0.0465, 0.433, 0.302),
+    SegmentRow("foot", 0.152, 0.0145, 0.500, 0.475),
+)
+#: Fig. 4.1's hip width 0.191 H; the hip joint's lateral offset b (Table 1's d1) is half of it.
+HIP_WIDTH_PER_HEIGHT = 0.191
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A segment of one subject, in SI units: length (m), mass (kg), centre of mass from the proximal joint
+    along the segment (m), and principal inertia about the centre of mass (kg m^2): longitudinal, then the
+    two transverse axes."""
+
+    name: str
+    length: float
+    mass: float
+    com: float
+    inertia: tuple[float, float, float]
+
+
+def segments(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERENCE_MASS_KG) -> tuple[Segment, ...]:
+    """Thigh, shank and foot of a subject of stature ``height_m`` (m) and mass ``mass_kg`` (kg).
+
+    Transverse inertia is m (rho L)^2 with Winter's radius of gyration rho. Winter gives no longitudinal
+    radius: we take that of the uniform cylinder with the same length and transverse inertia,
+    I_long = m R^2 / 2 with R^2 = (12 rho^2 - 1) L^2 / 3 (from I_trans = m (3 R^2 + L^2) / 12).
+    """
+    _check_subject(height_m, mass_kg)
+    out = []
+    for row in WINTER_2009:
+        length = row.length_per_height * height_m
+        mass = row.mass_fraction * mass_kg
+        i_trans = mass * (row.gyration_fraction * length) ** 2
+        radius_sq = (12 * row.gyration_fraction**2 - 1) * length**2 / 3
+        i_long = mass * radius_sq / 2
+        out.append(Segment(row.name, length, mass, row.com_fraction * length, (i_long, i_trans, i_trans)))
+    return tuple(out)
+
+
+def hip_offset(height_m: float = REFERENCE_HEIGHT_M) -> float:
+    """Lateral offset b of the hip joint (m): half of Winter's hip width 0.191 H."""
+    return HIP_WIDTH_PER_HEIGHT * height_m / 2
+
+
+def _check_subject(height_m, mass_kg):
+    for name, value, lo, hi in (("height_m", height_m, 0.5, 2.5), ("mass_kg", mass_kg, 10.0, 300.0)):
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or not lo <= value <= hi:
+            raise ModelError(f"{name} must be a number between {lo} and {hi}, got {value!r}")
+
+
+def build_leg_urdf(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERENCE_MASS_KG,
+                   side: str = "right") -> str:
+    """The sagittal leg of a subject as URDF text, built with yourdfpy.
+
+    Joints ``hip``, ``knee``, ``ankle`` (revolute about z, the knee about -z), limits of Table 2, a fixed
+    frame ``toe`` at the big toe. ``side="left"`` mirrors the lateral offset b. Visuals are primitives.
+    """
+    from yourdfpy import URDF
+    from yourdfpy.urdf import (Box, Color, Cylinder, Geometry, Inertial, Joint, Limit, Link, Material, Robot,
+                               Sphere, Visual)
+
+    if side not in ("right", "left"):
+        raise ModelError(f"side must be 'right' or 'left', got {side!r}")
+    thigh, shank, foot = segments(height_m, mass_kg)
+    b = hip_offset(height_m) * (1 if side == "right" else -1)
+
+    def origin(xyz=(0.0, 0.0, 0.0), pitch=0.0):
+        """Homogeneous transform: translation xyz, rotation pitch about y (turns a z cylinder onto x)."""
+        t = np.eye(4)
+        c, s = math.cos(pitch), math.sin(pitch)
+        t[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+        t[:3, 3] = xyz
+        return t
+
+    skin = Material(name="skin", color=Color(rgba=np.array([0.87, 0.72, 0.6, 1.0])))
+    bone = Material(name="joint", color=Color(rgba=np.array([0.3, 0.3, 0.35, 1.0])))
+
+    def segment_link(seg: Segment, width: float) -> Link:
+        inertia = np.diag(seg.inertia)
+        if seg.name == "foot":
+            shape = Geometry(box=Box(size=np.array([seg.length, 0.3 * width, width])))
+            visual = Visual(name=f"{seg.name}_visual", origin=origin((seg.length / 2, 0, 0)), geometry=shape,
+                            material=skin)
+        else:
+            shape = Geometry(cylinder=Cylinder(radius=width / 2, length=seg.length))
+            visual = Visual(name=f"{seg.name}_visual", origin=origin((seg.length / 2, 0, 0), math.pi / 2),
+                            geometry=shape, material=skin)
+        knob = Visual(name=f"{seg.name}_joint", origin=origin(), geometry=Geometry(sphere=Sphere(radius=width * 0.6)),
+                      material=bone)
+        return Link(name=seg.name, inertial=Inertial(origin=origin((seg.com, 0, 0)), mass=seg.mass, inertia=inertia),
+                    visuals=[visual, knob])
+
+    def revolute(name, parent, child, xyz, axis, effort):
+        lo, hi = (math.radians(v) for v in JOINT_LIMITS_DEG[name])
+        return Joint(name=name, type="revolute", parent=parent, child=child, origin=origin(xyz),
+                     axis=np.array(axis, dtype=float), limit=Limit(effort=effort, velocity=10.0, lower=lo, upper=hi))
+
+    width = 0.12 * thigh.length / 0.43  # drawing only: about 12 cm for the reference thigh
+    pelvis = Link(name="pelvis", visuals=[Visual(name="pelvis_visual", origin=origin((-0.05, 0, b / 2)),
+                                                 geometry=Geometry(box=Box(size=np.array([0.1, 0.12, abs(b) + 0.1]))),
+                                                 material=bone)])
+    toe = Link(name="toe", visuals=[Visual(name="toe_visual", origin=origin(),
+                                           geometry=Geometry(sphere=Sphere(radius=0.012)), material=bone)])
+    robot = Robot(
+        name=f"pinleg_{side}_leg",
+        links=[pelvis, segment_link(thigh, width), segment_link(shank, 0.8 * width), segment_link(foot, 0.7 * width),
+               toe],
+        joints=[
+            # effort and velocity limits are required by URDF; pinleg does not use them
+            revolute("hip", "pelvis", "thigh", (0, 0, b), (0, 0, 1), 250.0),
+            revolute("knee", "thigh", "shank", (thigh.length, 0, 0), (0, 0, -1), 250.0),
+            revolute("ankle", "shank", "foot", (shank.length, 0, 0), (0, 0, 1), 150.0),
+            Joint(name="toe_joint", type="fixed", parent="foot", child="toe", origin=origin((foot.length, 0, 0))),
+        ],
+        materials=[skin, bone],
+    )
+    text = URDF(robot=robot, build_scene_graph=False, load_meshes=False).write_xml_string()
+    return text if isinstance(text, str) else text.decode()
+
+
+def comfort_zones_rad() -> dict[str, list[float]]:
+    """Table 2's comfort zones in radians, keyed by joint name."""
+    return {k: [math.radians(lo), math.radians(hi)] for k, (lo, hi) in COMFORT_ZONES_DEG.items()}

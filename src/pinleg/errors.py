@@ -1,0 +1,34 @@
+"""Exceptions raised by pinleg.
+
+Every public entry point checks what it is given and raises one of these, with a message that names the
+problem. An unreachable target is *not* an error: solvers return a result with ``success=False``.
+"""
+
+
+class PinlegError(Exception):
+    """Base class of every error pinleg raises on purpose."""
+
+
+class ModelError(PinlegError, ValueError):
+    """The URDF, its tip frame or its joints cannot make a kinematic chain (missing file, bad XML,
+    unknown frame or joint, no movable joint, corrupt comfort file)."""
+
+
+class TargetError(PinlegError, ValueError):
+    """A target is NaN, infinite or of the wrong shape."""
+
+
+class ConfigurationError(PinlegError, ValueError):
+    """A joint configuration (for example ``q0``) has the wrong shape or non-finite values."""
+
+
+class TrajectoryError(PinlegError, ValueError):
+    """A trajectory has a non-positive duration, fewer than two samples or non-finite boundary values."""
+
+
+class OptionError(PinlegError, ValueError):
+    """An unknown method, an unknown option or an option value out of range."""
+
+
+class CacheError(PinlegError):
+    """A cached file (for example a trained network) is corrupt or belongs to another model."""

@@ -1,0 +1,334 @@
+"""A kinematic chain from a URDF, with Pinocchio underneath: :class:`Leg`.
+
+A URDF becomes a ``Leg``; everything else in pinleg (trajectories, solvers, metrics, plots, the viewer) reads it.
+Positions are in metres in the URDF's world frame, which for the reference leg is the paper's frame R0
+(x down, y forward, z lateral). Angles are in radians.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ConfigurationError, ModelError
+
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+REFERENCE_URDF = MODELS_DIR / "leg.urdf"
+#: Share of each joint range taken as comfort zone where a model has no comfort file (paper, sec. 3.2.2).
+COMFORT_SHARE = 0.35
+_AXIS_NAMES = "xyz"
+
+
+def comfort_path(urdf_path: str | os.PathLike) -> Path:
+    """Where a URDF's comfort zones live: ``NAME.comfort.json`` beside ``NAME.urdf``."""
+    p = Path(urdf_path)
+    return p.with_name(p.stem + ".comfort.json")
+
+
+class Leg:
+    """A serial chain of a URDF from its root to a tip frame, some of whose joints move.
+
+    Attributes: ``model``, ``data`` (Pinocchio), ``visual_model`` (geometry for the viewer, or None),
+    ``nq``, ``joint_names``, ``lower``, ``upper`` (rad), ``comfort_lower``, ``comfort_upper`` and
+    ``comfort_centre`` (rad, eq. 3), ``tip`` (frame name), ``plane`` (indices of the two world axes of the
+    sagittal plane, or None for a chain that is not planar), ``planar`` (bool).
+    """
+
+    def __init__(self, model: pin.Model, visual_model=None, tip: str = "toe", comfort=None, urdf_path=None,
+                 comfort_share: float | None = None):
+        if model.nq == 0:
+            raise ModelError("the chain has no movable joint")
+        if model.nq != model.nv:
+            raise ModelError("only revolute and prismatic joints are supported (nq != nv)")
+        if not model.existFrame(tip):
+            frames = sorted({f.name for f in model.frames if f.name != "universe"})
+            raise ModelError(f"tip frame {tip!r} is not in the model; frames are: {', '.join(frames)}")
+        self.model = model
+        self.data = model.createData()
+        self.visual_model = visual_model
+        self.visual_data = visual_model.createData() if visual_model is not None else None
+        self.urdf_path = None if urdf_path is None else Path(urdf_path)
+        self.tip = tip
+        self.tip_id = model.getFrameId(tip)
+        self.nq = model.nq
+        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        if not (np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))
+                and np.all(self.upper > self.lower)):
+            raise ModelError("every moving joint needs finite limits with lower < upper")
+        self.comfort_lower, self.comfort_upper = self._comfort(comfort, comfort_share)
+        # eq. 3 with the home position q_h taken as the comfort zone's lower edge: the centre of the zone
+        self.comfort_centre = (self.comfort_lower + self.comfort_upper) / 2
+        self.neutral = np.clip(pin.neutral(model), self.lower, self.upper)
+        self.total_mass = float(pin.computeTotalMass(model))
+        self.plane, self._planar = self._find_plane()
+        self.planar = self._planar is not None
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike | None = None, tip: str = "toe", joints=None, comfort=None,
+                  package_dirs=None, comfort_share: float | None = None) -> Leg:
+        """Load a chain from a URDF file.
+
+        ``path`` None loads the reference leg (models/leg.urdf). ``tip`` is the end-effector frame. ``joints``
+        names the joints that move (None: every actuated joint); the others are locked at their neutral
+        (clipped into their limits). ``comfort`` maps joint names to (lower, upper) comfort zones in radians;
+        None reads ``NAME.comfort.json`` beside the URDF, or falls back to the 35 % rule
+        (``comfort_share``) around the middle of each range. ``comfort_share`` forces the 35 % rule.
+        """
+        path = REFERENCE_URDF if path is None else Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}")
+        # package:// meshes resolve against the folders above the URDF (example-robot-data's layout among them)
+        dirs = [str(d) for d in (package_dirs or [])] + [str(p) for p in path.resolve().parents[:6]]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises a bare RuntimeError/ValueError on bad XML
+            raise ModelError(f"cannot read URDF {path}: {str(exc).strip().splitlines()[0] if str(exc) else exc}")
+        try:
+            visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
+        except Exception:  # meshes not found: the chain still works, only the viewer loses its geometry
+            visual = None
+        actuated = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq > 0]
+        if joints is None:
+            keep = actuated
+        else:
+            joints = list(joints)
+            missing = [j for j in joints if j not in actuated]
+            if missing:
+                raise ModelError(f"joint(s) {missing} not movable in {path.name}; movable joints: {actuated}")
+            if not joints:
+                raise ModelError("joints is empty: the chain needs at least one movable joint")
+            keep = joints
+        lock = [model.getJointId(n) for n in actuated if n not in keep]
+        if not model.existFrame(tip):
+            frames = sorted({f.name for f in model.frames if f.name != "universe"})
+            raise ModelError(f"tip frame {tip!r} is not in {path.name}; frames are: {', '.join(frames)}")
+        if lock:
+            q_ref = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
+            if visual is not None:
+                model, visual = pin.buildReducedModel(model, visual, lock, q_ref)
+            else:
+                model = pin.buildReducedModel(model, lock, q_ref)
+        if comfort is None and comfort_share is None and comfort_path(path).is_file():
+            comfort = load_comfort(comfort_path(path))
+        return cls(model, visual, tip=tip, comfort=comfort, urdf_path=path, comfort_share=comfort_share)
+
+    def _comfort(self, comfort, share):
+        if comfort is None:
+            share = COMFORT_SHARE if share is None else float(share)
+            if not 0 < share <= 1:
+                raise ModelError(f"comfort_share must be in (0, 1], got {share}")
+            mid, half = (self.lower + self.upper) / 2, share * (self.upper - self.lower) / 2
+            return mid - half, mid + half
+        unknown = set(comfort) - set(self.joint_names)
+        if unknown:
+            raise ModelError(f"comfort zones name joints not in the chain: {sorted(unknown)}")
+        lo, hi = self.lower.copy(), self.upper.copy()
+        for i, name in enumerate(self.joint_names):
+            if name in comfort:
+                a, b = (float(v) for v in comfort[name])
+                if not (self.lower[i] <= a < b <= self.upper[i]):
+                    raise ModelError(f"comfort zone of {name!r} [{a}, {b}] is not inside its limits")
+                lo[i], hi[i] = a, b
+        return lo, hi
+
+    # ------------------------------------------------------------------ planar fast path
+    def _find_plane(self):
+        """If every moving joint turns about one world axis and the chain's placements keep it, return the
+        indices of the two world axes of the plane, in right-handed order, and the planar parameters."""
+        m = self.model
+        q = self.neutral
+        d = m.createData()
+        pin.forwardKinematics(m, d, q)
+        axes = []
+        for j in range(1, m.njoints):
+            jm = m.joints[j]
+            name = jm.shortname()
+            if name == "JointModelRevoluteUnaligned":
+                local = np.array(jm.extract().axis)
+            elif name in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+                local = np.eye(3)["XYZ".index(name[-1])]
+            else:  # prismatic, unbounded or composite joints: no planar path
+                return None, None
+            axes.append(d.oMi[j].rotation @ local)
+        axes = np.array(axes)
+        k = int(np.argmax(np.abs(axes[0])))
+        n = np.eye(3)[k]
+        if not np.allclose(np.abs(axes @ n), 1.0, atol=1e-12):
+            return None, None
+        plane = ((k + 1) % 3, (k + 2) % 3)
+        signs = np.sign(axes @ n)
+        # joint placements must be rotations about n for the chain to stay in its plane
+        for j in range(1, m.njoints):
+            if not np.allclose(m.jointPlacements[j].rotation @ n, n, atol=1e-12):
+                return plane, None
+        f = m.frames[self.tip_id]
+        if not np.allclose(f.placement.rotation @ n, n, atol=1e-12):
+            return plane, None
+        parents = [m.parents[j] for j in range(1, m.njoints)]
+        e1, e2 = np.eye(3)[plane[0]], np.eye(3)[plane[1]]
+
+        def planar(M):
+            r = M.rotation
+            return np.array([M.translation @ e1, M.translation @ e2]), math.atan2((r @ e1) @ e2, (r @ e1) @ e1)
+
+        offsets, angles = zip(*(planar(m.jointPlacements[j]) for j in range(1, m.njoints)))
+        tip_offset, tip_angle = planar(f.placement)
+        params = dict(parents=np.array(parents), signs=signs, offsets=np.array(offsets), angles=np.array(angles),
+                      tip_joint=f.parentJoint, tip_offset=tip_offset, tip_angle=tip_angle)
+        return plane, params
+
+    def _planar_kinematics(self, q):
+        """Joint positions, absolute angles and tip position in the plane for q of shape (N, nq)."""
+        p = self._planar
+        n = q.shape[0]
+        pos = np.zeros((self.model.njoints, n, 2))
+        ang = np.zeros((self.model.njoints, n))
+        for j in range(1, self.model.njoints):
+            par = p["parents"][j - 1]
+            c, s = np.cos(ang[par]), np.sin(ang[par])
+            ox, oy = p["offsets"][j - 1]
+            pos[j, :, 0] = pos[par, :, 0] + c * ox - s * oy
+            pos[j, :, 1] = pos[par, :, 1] + s * ox + c * oy
+            ang[j] = ang[par] + p["angles"][j - 1] + p["signs"][j - 1] * q[:, j - 1]
+        t = p["tip_joint"]
+        c, s = np.cos(ang[t]), np.sin(ang[t])
+        ox, oy = p["tip_offset"]
+        tip = np.stack([pos[t, :, 0] + c * ox - s * oy, pos[t, :, 1] + s * ox + c * oy], axis=-1)
+        return pos, ang, tip
+
+    # ------------------------------------------------------------------ checks
+    def check_q(self, q, name: str = "q") -> np.ndarray:
+        """``q`` as a float array of shape (nq,) or (N, nq), or a :class:`ConfigurationError`."""
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"{name} must be an array of {self.nq} joint angles, got {q!r}") from None
+        if arr.ndim not in (1, 2) or arr.shape[-1] != self.nq:
+            raise ConfigurationError(f"{name} must have shape ({self.nq},) or (N, {self.nq}), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigurationError(f"{name} has NaN or infinite values")
+        return arr
+
+    def within_limits(self, q, tol: float = 1e-9) -> np.ndarray:
+        """True where every joint of q is inside [lower, upper] (to ``tol`` rad)."""
+        q = self.check_q(q)
+        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
+
+    # ------------------------------------------------------------------ kinematics
+    def _batched(self, q, one):
+        q = self.check_q(q)
+        if q.ndim == 1:
+            return one(q)
+        return np.array([one(qi) for qi in q])
+
+    def placement(self, q) -> pin.SE3:
+        """Full 3-D placement of the tip frame in the world (pin.SE3) for one configuration."""
+        q = self.check_q(q)
+        if q.ndim != 1:
+            raise ConfigurationError("placement takes one configuration of shape (nq,)")
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tip_id].copy()
+
+    def position(self, q) -> np.ndarray:
+        """Tip position in 3-D (m): shape (3,), or (N, 3) for q of shape (N, nq)."""
+        def one(qi):
+            pin.framesForwardKinematics(self.model, self.data, qi)
+            return self.data.oMf[self.tip_id].translation.copy()
+        return self._batched(q, one)
+
+    def jacobian3(self, q) -> np.ndarray:
+        """Translational rows of the tip frame Jacobian (LOCAL_WORLD_ALIGNED): (3, nq) or (N, 3, nq)."""
+        def one(qi):
+            return pin.computeFrameJacobian(self.model, self.data, qi, self.tip_id,
+                                            pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        return self._batched(q, one)
+
+    def _need_plane(self):
+        if self.plane is None:
+            raise ConfigurationError("this chain is not planar: use position() and jacobian3() for 3-D targets")
+
+    def fk(self, q, fast: bool | None = None) -> np.ndarray:
+        """Tip position in the sagittal plane (m), eq. 1: shape (2,), or (N, 2) for q of shape (N, nq).
+
+        ``fast`` None uses the vectorised planar path for batches where it applies, Pinocchio otherwise.
+        """
+        self._need_plane()
+        q = self.check_q(q)
+        if self._use_fast(q, fast):
+            tip = self._planar_kinematics(np.atleast_2d(q))[2]
+            return tip[0] if q.ndim == 1 else tip
+        return self.position(q)[..., list(self.plane)]
+
+    def jacobian(self, q, fast: bool | None = None) -> np.ndarray:
+        """Sagittal rows of ``pin.computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) at the tip: (2, nq) or (N, 2, nq)."""
+        self._need_plane()
+        q = self.check_q(q)
+        if self._use_fast(q, fast):
+            pos, _, tip = self._planar_kinematics(np.atleast_2d(q))
+            r = tip[None] - pos[1:]  # (nq, N, 2): from each joint to the tip
+            signs = self._planar["signs"][:, None]
+            jac = np.stack([-signs * r[..., 1], signs * r[..., 0]], axis=0).transpose(2, 0, 1)
+            return jac[0] if q.ndim == 1 else jac
+        return self.jacobian3(q)[..., list(self.plane), :]
+
+    def _use_fast(self, q, fast):
+        if fast is None:
+            return self.planar and q.ndim == 2
+        if fast and not self.planar:
+            raise ConfigurationError("the vectorised planar path needs a planar chain")
+        return bool(fast)
+
+    def foot_angle(self, q) -> np.ndarray:
+        """Absolute angle of the tip frame in the plane (rad): phi = t1 - t2 + t3 for the reference leg."""
+        self._need_plane()
+        q = self.check_q(q)
+        if self.planar:
+            _, ang, _ = self._planar_kinematics(np.atleast_2d(q))
+            phi = ang[self._planar["tip_joint"]] + self._planar["tip_angle"]
+            return phi[0] if q.ndim == 1 else phi
+        raise ConfigurationError("foot_angle needs a planar chain")
+
+    def com(self, q) -> np.ndarray:
+        """Centre of mass of the whole model (m), from ``pin.centerOfMass``: (3,) or (N, 3)."""
+        return self._batched(q, lambda qi: pin.centerOfMass(self.model, self.data, qi).copy())
+
+    def d_com(self, q) -> np.ndarray:
+        """D_CoM of eq. 06: the norm of the mass-weighted centre of the segments in the world frame R0 (m)."""
+        return np.linalg.norm(self.com(q), axis=-1)
+
+    def joint_positions(self, q) -> np.ndarray:
+        """World positions of the moving joints and the tip, (nq + 1, 3), for drawing."""
+        q = self.check_q(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.array([self.data.oMi[j].translation for j in range(1, self.model.njoints)]
+                        + [self.data.oMf[self.tip_id].translation])
+
+    def random_configurations(self, n: int, seed: int = 0, margin: float = 0.0) -> np.ndarray:
+        """n configurations drawn uniformly inside the limits (eq. 2), shrunk by ``margin`` rad on each side."""
+        rng = np.random.default_rng(seed)
+        lo, hi = self.lower + margin, self.upper - margin
+        return lo + rng.random((int(n), self.nq)) * (hi - lo)
+
+    def __repr__(self):
+        src = self.urdf_path.name if self.urdf_path else "model"
+        return f"Leg({src!r}, tip={self.tip!r}, joints={self.joint_names})"
+
+
+def load_comfort(path) -> dict:
+    """Read a comfort file: ``{"joint": [lower_rad, upper_rad], ...}``."""
+    try:
+        data = json.loads(Path(path).read_text())
+        return {str(k): (float(v[0]), float(v[1])) for k, v in data["comfort_zones_rad"].items()}
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+        raise ModelError(f"cannot read comfort zones from {path}: {exc}") from None

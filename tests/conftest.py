@@ -1,0 +1,31 @@
+"""Shared fixtures: the reference leg and the sagittal chain of example-robot-data's human model."""
+
+from __future__ import annotations
+
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+import pinleg
+
+HUMAN_JOINTS = ["left_hip_Z", "left_knee_Z", "left_ankle_Z"]
+
+
+def human_urdf_path() -> Path:
+    """example-robot-data's human.urdf, found through the installed distribution's file list."""
+    dist = metadata.distribution("example-robot-data")
+    for f in dist.files or []:
+        if str(f).endswith("human_description/robots/human.urdf"):
+            return Path(dist.locate_file(f)).resolve()
+    raise FileNotFoundError("example-robot-data has no human_description/robots/human.urdf")
+
+
+@pytest.fixture(scope="session")
+def leg() -> pinleg.Leg:
+    return pinleg.Leg.from_urdf()
+
+
+@pytest.fixture(scope="session")
+def human_leg() -> pinleg.Leg:
+    return pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS)

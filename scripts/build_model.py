@@ -3,8 +3,13 @@
 import json
 
 from pinleg._io import write_atomic
-from pinleg.anthropometry import (COMFORT_ZONES_DEG, REFERENCE_HEIGHT_M, REFERENCE_MASS_KG, build_leg_urdf,
-                                  comfort_zones_rad)
+from pinleg.anthropometry import (
+                                  COMFORT_ZONES_DEG,
+                                  REFERENCE_HEIGHT_M,
+                                  REFERENCE_MASS_KG,
+                                  build_leg_urdf,
+                                  comfort_zones_rad,
+)
 from pinleg.leg import MODELS_DIR
 
 write_atomic(MODELS_DIR / "leg.urdf", build_leg_urdf(REFERENCE_HEIGHT_M, REFERENCE_MASS_KG))

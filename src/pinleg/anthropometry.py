@@ -103,8 +103,20 @@ def build_leg_urdf(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERE
     frame ``toe`` at the big toe. ``side="left"`` mirrors the lateral offset b. Visuals are primitives.
     """
     from yourdfpy import URDF
-    from yourdfpy.urdf import (Box, Color, Cylinder, Geometry, Inertial, Joint, Limit, Link, Material, Robot,
-                               Sphere, Visual)
+    from yourdfpy.urdf import (
+        Box,
+        Color,
+        Cylinder,
+        Geometry,
+        Inertial,
+        Joint,
+        Limit,
+        Link,
+        Material,
+        Robot,
+        Sphere,
+        Visual,
+    )
 
     if side not in ("right", "left"):
         raise ModelError(f"side must be 'right' or 'left', got {side!r}")

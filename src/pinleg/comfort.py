@@ -50,19 +50,33 @@ def in_comfort(leg: Leg, q) -> np.ndarray:
     return (q >= leg.comfort_lower) & (q <= leg.comfort_upper)
 
 
+#: Local fit behind :func:`joint_jerk`: a least-squares polynomial of this degree over this many samples.
+JERK_FIT_DEGREE = 5
+JERK_FIT_WINDOW = 9
+
+
 def joint_jerk(q: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Third time derivative of each joint angle on the (possibly uneven) grid t (rad/s^3), by repeated
-    second-order finite differences (``numpy.gradient``), shape (N, nq)."""
+    """Third time derivative of each joint angle on the (possibly uneven) grid t, rad/s^3, shape (N, nq).
+
+    At each sample, a least-squares polynomial of degree ``JERK_FIT_DEGREE`` in (t - t_i) is fitted over the
+    ``JERK_FIT_WINDOW`` nearest samples (shifted inwards at the ends) and 6 c_3 is taken: exact for polynomials up
+    to that degree on any grid, and without the edge errors of repeated finite differences.
+    """
     q = np.asarray(q, dtype=float)
     t = np.asarray(t, dtype=float)
     if q.ndim != 2 or t.ndim != 1 or len(t) != len(q):
         raise OptionError(f"q must be (N, nq) and t (N,), got {q.shape} and {t.shape}")
-    if len(t) < 4 or np.any(np.diff(t) <= 0):
-        raise OptionError("the time grid needs at least 4 strictly increasing samples to take jerk")
-    out = q
-    for _ in range(3):
-        out = np.gradient(out, t, axis=0, edge_order=2)
-    return out
+    w = JERK_FIT_WINDOW
+    if len(t) < w or np.any(np.diff(t) <= 0):
+        raise OptionError(f"the time grid needs at least {w} strictly increasing samples to take jerk")
+    n = len(t)
+    first = np.clip(np.arange(n) - w // 2, 0, n - w)
+    idx = first[:, None] + np.arange(w)  # (N, w) window of each sample
+    dt = t[idx] - t[:, None]
+    scale = np.abs(dt).max(axis=1, keepdims=True)  # conditioning: fit in dimensionless time
+    vander = (dt / scale)[..., None] ** np.arange(JERK_FIT_DEGREE + 1)  # (N, w, deg+1)
+    coeffs = np.linalg.pinv(vander) @ q[idx]  # (N, deg+1, nq)
+    return 6.0 * coeffs[:, 3, :] / scale**3
 
 
 @dataclass(frozen=True)

@@ -93,7 +93,8 @@ class Leg:
                 warnings.simplefilter("ignore")
                 model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises a bare RuntimeError/ValueError on bad XML
-            raise ModelError(f"cannot read URDF {path}: {str(exc).strip().splitlines()[0] if str(exc) else exc}")
+            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ModelError(f"cannot read URDF {path}: {first_line}") from None
         try:
             visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
         except Exception:  # meshes not found: the chain still works, only the viewer loses its geometry
@@ -187,6 +188,17 @@ class Leg:
         params = dict(parents=np.array(parents), signs=signs, offsets=np.array(offsets), angles=np.array(angles),
                       tip_joint=f.parentJoint, tip_offset=tip_offset, tip_angle=tip_angle)
         return plane, params
+
+    @property
+    def planar_parameters(self) -> dict | None:
+        """A copy of the planar chain's parameters read from the Pinocchio model, or None if not planar:
+        ``parents`` (nq,), ``signs`` (nq,) of each joint axis along the plane normal, ``offsets`` (nq, 2) m and
+        ``angles`` (nq,) rad of each joint placement in its parent's frame, ``tip_joint``, ``tip_offset`` (2,) m
+        and ``tip_angle`` rad of the tip frame in its joint's frame. The absolute angle of joint j is
+        ang[parent] + angles[j] + signs[j] q_j; positions compose as p_j = p_parent + R(ang[parent]) offsets[j]."""
+        if self._planar is None:
+            return None
+        return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in self._planar.items()}
 
     def _planar_kinematics(self, q):
         """Joint positions, absolute angles and tip position in the plane for q of shape (N, nq)."""

@@ -1,0 +1,230 @@
+"""Pieces the IK methods share: clipping into the limits, the per-joint damping of the LMDLS method, the log barrier
+and comfort costs with their derivatives, planar 2-D rotations, option checks, bounded least squares, and
+:class:`BatchSolver`, the base of the methods that step N targets at once with numpy (one Python iteration per
+solver step, not per target)."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..comfort import barrier
+from ..errors import ConfigurationError, OptionError
+from ..leg import Leg
+from .base import Solver, Task, TrajectoryResult, check_targets
+
+TWO_PI = 2.0 * np.pi
+
+
+# ---------------------------------------------------------------------------------------------- joint space
+def clip(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """q projected into the box [lower, upper] (eq. 2's range of motion), any leading shape."""
+    return np.clip(q, leg.lower, leg.upper)
+
+
+def normalised_offset(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """2 (q - q_c) / (q_max - q_min) per joint, with q_c the comfort centre (eq. 3): 0 at the centre, about
+    +-1 at the limits."""
+    return 2.0 * (q - leg.comfort_centre) / (leg.upper - leg.lower)
+
+
+def damping(leg: Leg, q: np.ndarray, a: float, b: float, floor: float) -> np.ndarray:
+    """Per-joint damping of the LMDLS method, the diagonal of D(lambda):
+    lambda_i = a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor.
+
+    The paper's lambda = a (2 (q - q_c) / (q_max - q_min))^b is negative or complex for q < q_c unless b is an
+    even integer: NOTES.md's correction takes the magnitude and keeps a floor > 0 so that J^T J + D stays
+    invertible for a redundant chain (J^T J is singular for J in R^(2x3))."""
+    return a * np.abs(normalised_offset(leg, q)) ** b + floor
+
+
+def posture_cost(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """The analytical method's comfort objective, (...,) for q (..., nq):
+    C(q) = b(q) + sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2,
+    the log barrier b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) of comfort.py (+inf at or beyond a
+    limit) plus the squared distance to the comfort centre (eq. 3) normalised by each joint's range."""
+    q = np.asarray(q, dtype=float)
+    flat = q.reshape(-1, leg.nq)
+    cost = barrier(leg, flat) + np.sum(normalised_offset(leg, flat) ** 2, axis=-1)
+    return cost.reshape(q.shape[:-1])
+
+
+def interior(leg: Leg, q: np.ndarray, margin: float = 1e-6) -> np.ndarray:
+    """q clipped ``margin`` rad inside the limits, where the log barrier is finite."""
+    return np.clip(q, leg.lower + margin, leg.upper - margin)
+
+
+def log_barrier(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (NOTES.md's form of the paper's barrier)."""
+    return barrier(leg, q)
+
+
+def log_barrier_grad(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """Gradient of b: 1 / (q_max - q) - 1 / (q - q_min) per joint."""
+    q = np.asarray(q, dtype=float)
+    return 1.0 / (leg.upper - q) - 1.0 / (q - leg.lower)
+
+
+def log_barrier_hess(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """Hessian of b (diagonal): diag(1 / (q_max - q)^2 + 1 / (q - q_min)^2)."""
+    q = np.asarray(q, dtype=float)
+    return np.diag(1.0 / (leg.upper - q) ** 2 + 1.0 / (q - leg.lower) ** 2)
+
+
+def comfort_cost(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """Squared range-scaled distance to the comfort centre (eq. 3): sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2,
+    (...,) for q (..., nq). Smooth and bounded on the box."""
+    return np.sum(normalised_offset(leg, np.asarray(q, dtype=float)) ** 2, axis=-1)
+
+
+def comfort_grad(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """Gradient of :func:`comfort_cost`: 8 (q - q_c) / (q_max - q_min)^2."""
+    return 8.0 * (np.asarray(q, dtype=float) - leg.comfort_centre) / (leg.upper - leg.lower) ** 2
+
+
+def comfort_hess(leg: Leg, q: np.ndarray) -> np.ndarray:
+    """Hessian of :func:`comfort_cost` (constant, diagonal): diag(8 / (q_max - q_min)^2)."""
+    return np.diag(8.0 / (leg.upper - leg.lower) ** 2)
+
+
+def task_hessian_dot(task, q: np.ndarray, v: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """sum_k v_k d^2 f_k / dq^2 at q, (nq, nq): central differences of the analytic (Pinocchio) Jacobian,
+    column i = (J(q + h e_i) - J(q - h e_i))^T v / (2 h), symmetrised."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    nq = q.shape[0]
+    steps = np.eye(nq) * h
+    jp = task.jacobian(q[None, :] + steps)  # (nq, d, nq)
+    jm = task.jacobian(q[None, :] - steps)
+    cols = np.einsum("idj,d->ji", jp - jm, v) / (2 * h)
+    return (cols + cols.T) / 2
+
+
+def bounded_least_squares(task, target: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, int]:
+    """The closest posture inside the limits: min ||FK(q) - target||^2 s.t. q_min <= q <= q_max by scipy's
+    ``least_squares`` (trust-region reflective) with the Pinocchio Jacobian, from q0. Returns (q, nfev)."""
+    leg = task.leg
+    fit = least_squares(lambda q: task.fk(q) - target, clip(leg, q0), jac=lambda q: task.jacobian(q),
+                        bounds=(leg.lower, leg.upper), xtol=1e-15, ftol=1e-15, gtol=1e-15, method="trf")
+    return clip(leg, fit.x), int(fit.nfev)
+
+
+def wrap_near(q: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """q + 2 pi k, the representative of each angle closest to ``centre`` (in [centre - pi, centre + pi))."""
+    return centre + np.mod(q - centre + np.pi, TWO_PI) - np.pi
+
+
+# ---------------------------------------------------------------------------------------------- the plane
+def cross2(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """z component of u x v for 2-D vectors (..., 2)."""
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def perp(u: np.ndarray) -> np.ndarray:
+    """u turned by +90 degrees in the plane: (-u_y, u_x); the derivative of R(theta) u."""
+    return np.stack([-u[..., 1], u[..., 0]], axis=-1)
+
+
+def planar_angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Signed angle (rad, in (-pi, pi]) of the planar rotation that turns u onto the direction of v."""
+    return np.arctan2(cross2(u, v), np.sum(u * v, axis=-1))
+
+
+def polar(angle: np.ndarray, length=1.0) -> np.ndarray:
+    """length (cos angle, sin angle): R(angle) applied to (length, 0), shape (..., 2)."""
+    angle = np.asarray(angle, dtype=float)
+    return np.stack([length * np.cos(angle), length * np.sin(angle)], axis=-1)
+
+
+def planar_levers(leg: Leg, jac: np.ndarray) -> np.ndarray:
+    """Vectors from each joint to the tip, (N, nq, 2), read off the planar Jacobian (N, 2, nq): for a joint
+    turning about s_j n, column j is s_j perp(r_j), so r_j = -s_j perp(J_j)."""
+    signs = leg.planar_parameters["signs"]
+    cols = np.swapaxes(jac, 1, 2)  # (N, nq, 2)
+    return -signs[None, :, None] * perp(cols)
+
+
+# ---------------------------------------------------------------------------------------------- options
+def positive(options: dict, name: str, allow_zero: bool = False) -> float:
+    """A finite option > 0 (or >= 0), as float, or an OptionError naming it."""
+    try:
+        value = float(options[name])
+    except (TypeError, ValueError):
+        raise OptionError(f"option {name!r} must be a number, got {options[name]!r}") from None
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        raise OptionError(f"option {name!r} must be finite and {'>=' if allow_zero else '>'} 0, got {value}")
+    return value
+
+
+def count(options: dict, name: str, minimum: int = 0) -> int:
+    """An integer option >= minimum, or an OptionError naming it."""
+    value = options[name]
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise OptionError(f"option {name!r} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+# ---------------------------------------------------------------------------------------------- batches
+class BatchSolver(Solver):
+    """A solver whose core, ``_solve_batch(task, targets (N, d), q0 (N, nq))``, steps N targets at once and
+    returns ``(q (N, nq), iterations (N,), reasons list, extra dict of (N,) arrays)``. One target is a batch
+    of one, so the per-target and batch paths give the same answers."""
+
+    def _solve_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray):
+        raise NotImplementedError
+
+    def _solve(self, task, target, q0):
+        q, iterations, reasons, extra = self._solve_batch(task, target[None, :], q0[None, :])
+        return q[0], int(iterations[0]), reasons[0], {k: v[0] for k, v in extra.items()}
+
+    def batch_start(self, q0, n: int) -> np.ndarray:
+        """Starts (n, nq): q0 None -> the default start for every target; (nq,) -> the same for all; (n, nq)."""
+        if q0 is None:
+            return np.tile(self.default_start(), (n, 1))
+        q0 = self.leg.check_q(q0, "q0")
+        if q0.ndim == 1:
+            q0 = np.tile(q0, (n, 1))
+        elif q0.shape[0] != n:
+            raise ConfigurationError(f"q0 must have shape ({self.leg.nq},) or ({n}, {self.leg.nq}), got {q0.shape}")
+        if self.respects_limits and not np.all(self.leg.within_limits(q0)):
+            warnings.warn("q0 is outside the joint limits: pinleg clips it into them", stacklevel=3)
+            q0 = clip(self.leg, q0)
+        return np.array(q0, dtype=float)
+
+    def batch_task(self, targets) -> tuple[Task, np.ndarray]:
+        targets = check_targets(targets)
+        return Task(self.leg, targets.shape[1]), targets
+
+    def solve_many(self, targets, q0=None) -> TrajectoryResult:
+        """Independent targets (N, d) stepped together, each from q0 ((nq,), (N, nq) or None: the default)."""
+        task, targets = self.batch_task(targets)
+        q0 = self.batch_start(q0, len(targets))
+        t0 = time.perf_counter()
+        q, iterations, reasons, _ = self._solve_batch(task, targets, q0)
+        return self.finish_many(task, targets, q, iterations, reasons, time.perf_counter() - t0)
+
+    def finish_many(self, task, targets, q, iterations, reasons, elapsed=0.0) -> TrajectoryResult:
+        """The verdict of :meth:`Solver.finish` for a batch: error from FK of q, success within tolerance (and
+        inside the limits where the method claims to respect them)."""
+        q = np.array(q, dtype=float)
+        reasons = list(reasons)
+        bad = ~np.all(np.isfinite(q), axis=1)
+        if np.any(bad):
+            q[bad] = clip(self.leg, np.nan_to_num(q[bad], nan=0.0))
+            for i in np.flatnonzero(bad):
+                reasons[i] = "diverged (non-finite step)"
+        error = task.error(q, targets)
+        ok = error <= self.tol
+        if self.respects_limits:
+            out = ok & ~self.leg.within_limits(q)
+            for i in np.flatnonzero(out):
+                reasons[i] = "left the joint limits"
+            ok &= ~out
+        for i in np.flatnonzero(~ok):
+            if reasons[i] == "converged":
+                reasons[i] = "stopped above tolerance"
+        return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(iterations, dtype=int),
+                                reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s)

@@ -1,0 +1,470 @@
+"""The paper's comparison, end to end: every IK method on the Table 3 trajectory, Table 5 beside ours, the
+figures, joint files and animations (``pinleg reproduce --out DIR``, ``scripts/reproduce_paper.py``).
+
+For each method a solver is made once (the network trains or loads here; that is ``training_time_s``), the
+trajectory is solved once with :func:`pinleg.solve_trajectory` (warm start: each sample starts from the previous
+answer) — that run gives the joint angles and errors and warms the caches — then solved ``repeats`` more times and
+``time_s`` is the median wall time of those timed runs (the solve loop only, set-up excluded). With
+``repeats=None`` a method gets 5 timed runs if its warm-up run took under 2 s, otherwise as many as fit in about
+10 s (at least 1): see :func:`auto_repeats`.
+
+Metrics per method: RMSE and maximum of the tip error |FK(q_k) - p_k| (m, the solvers' honest verdict), the
+comfort index of eq. 55 (:func:`pinleg.comfort_index`) and its three terms, the share of samples inside the joint
+limits, and the range of each joint reached (deg). JSON has no Infinity or NaN: an infinite value is written as the
+string ``"inf"`` (the comfort index of a trajectory that touches a limit, as the paper's CCD row), an undefined one
+as ``null``.
+
+Output (``DIR``): ``results.json``, ``table5.md``, ``figures/`` (PNG, with ``figures/README.md`` naming the paper's
+figure for each file), ``joints/NAME.csv`` (rad) and ``joints/NAME.mot`` (OpenSim, deg), ``animations/NAME.html``
+(meshcat). The run is built in a temporary sibling folder and swapped in by renames at the end, so ``DIR`` holds
+either the previous complete run or the new complete run, never a mixture; an interrupted run leaves ``DIR``
+untouched and removes its temporary folder.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import jointfiles, plots
+from ._io import write_atomic
+from .comfort import comfort_index
+from .errors import OptionError
+from .leg import Leg
+from .solvers import make_solver, solve_trajectory, solver_class
+from .trajectory import PAPER_SAMPLES, paper_trajectory
+from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
+
+#: Table 5 of the paper: computational time (s), RMSE (units not stated, NOTES.md) and I_c ("-" = infinite).
+PAPER_TABLE5 = {
+    "ccd": {"time_s": 0.006101, "rmse": 0.0982, "comfort_index": "inf"},
+    "mppi": {"time_s": 2.777852, "rmse": 0.0603, "comfort_index": 1.1530},
+    "lmdls": {"time_s": 2.051712, "rmse": 0.0299, "comfort_index": 1.1551},
+    "optimization": {"time_s": 0.0363921, "rmse": 9.0951e-6, "comfort_index": 1.1514},
+    "moga": {"time_s": 0.5939144, "rmse": 1.3407e-4, "comfort_index": 1.1577},
+    "nn": {"time_s": 0.0082538, "rmse": 9.7244e-7, "comfort_index": 1.0256},
+}
+#: The paper's name for each method (Table 5).
+PAPER_NAMES = {"ccd": "CCD", "mppi": "MPPI", "lmdls": "LMDLS", "optimization": "Optimization", "moga": "MOOGA",
+               "nn": "NN"}
+#: Joint ranges reached (deg; hip, knee, ankle) quoted in the captions of the paper's joint figures. These are
+#: ranges reached by each method, not joint limits (NOTES.md).
+PAPER_RANGES_DEG = {
+    "ccd": ((0, 120), (0, 117), (51, 126)),
+    "mppi": ((42, 63), (79, 102), (61, 109)),
+    "lmdls": ((18, 43), (61, 79), (87, 118)),
+    "optimization": ((18, 61), (52, 101), (103, 120)),
+    "moga": ((16, 68), (20, 105), (84, 120)),
+    "nn": ((15, 59), (48, 95), (89, 104)),
+}
+#: The paper's figure labels: (joint angles, position error) per method; fig. 11 is the workspace/trajectory.
+PAPER_FIGURES = {"ccd": (52, 53), "mppi": (303, 28), "lmdls": (18, 41), "optimization": (20, 19), "moga": (21, 22),
+                 "nn": (26, 25)}
+#: Timed runs per method when ``repeats`` is None (see :func:`auto_repeats`).
+MAX_REPEATS, FAST_S, TIME_BUDGET_S = 5, 2.0, 10.0
+
+
+def auto_repeats(warmup_s: float) -> int:
+    """Timed runs for a method whose warm-up run took ``warmup_s``: 5 under 2 s, else as many as fit in ~10 s
+    (at least 1, at most 5)."""
+    if warmup_s < FAST_S:
+        return MAX_REPEATS
+    return int(max(1, min(MAX_REPEATS, TIME_BUDGET_S // max(warmup_s, 1e-9))))
+
+
+def json_number(v):
+    """A float for JSON: ``"inf"``/``"-inf"`` for infinities, None for NaN or None."""
+    if v is None:
+        return None
+    v = float(v)
+    if math.isnan(v):
+        return None
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return v
+
+
+def _check_methods(names) -> list[str]:
+    from . import METHODS
+
+    if names is None:
+        return list(METHODS)
+    if isinstance(names, str):
+        names = [n.strip() for n in names.split(",") if n.strip()]
+    names = list(dict.fromkeys(names))
+    if not names:
+        raise OptionError("no method given")
+    for n in names:
+        solver_class(n)  # OptionError naming the methods when unknown
+    return names
+
+
+def _check_out(out) -> Path:
+    out = Path(out).expanduser()
+    if out.exists() and not out.is_dir():
+        raise OptionError(f"--out {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / "results.json").is_file():
+        raise OptionError(f"--out {out} is a non-empty folder without results.json (not an earlier pinleg run): "
+                          "refusing to replace it")
+    parent = out.absolute().parent
+    if parent.exists() and not parent.is_dir():
+        raise OptionError(f"--out {out}: {parent} is not a folder")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OptionError(f"--out {out}: cannot create {parent}: {exc.strerror or exc}") from None
+    if not os.access(parent, os.W_OK):
+        raise OptionError(f"--out {out}: {parent} is not writable")
+    return out.absolute()
+
+
+def _options_for(method: str, seed: int, progress: bool) -> dict:
+    defaults = solver_class(method).defaults
+    opts = {}
+    if "seed" in defaults:
+        opts["seed"] = seed
+    for key in ("progress", "verbose"):
+        if key in defaults and isinstance(defaults[key], bool):
+            opts[key] = progress
+    return opts
+
+
+def _tqdm(iterable=None, **kw):
+    from tqdm.auto import tqdm
+
+    return tqdm(iterable, file=sys.stderr, dynamic_ncols=True, **kw)
+
+
+def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None = None, progress: bool = False,
+               options: dict | None = None) -> dict:
+    """Solve ``traj`` with one method and measure it; returns the metrics of results.json plus ``"_q"`` and
+    ``"_error"`` (arrays) for the files."""
+    opts = {**_options_for(method, seed, progress), **(options or {})}
+    t0 = time.perf_counter()
+    solver = make_solver(leg, method, **opts)
+    setup_wall = time.perf_counter() - t0
+    res = solve_trajectory(leg, traj.position, solver=solver)  # the answer, and the warm-up run
+    n = auto_repeats(res.time_s) if repeats is None else int(repeats)
+    times = [solve_trajectory(leg, traj.position, solver=solver).time_s for _ in range(n)]
+    q, err = np.asarray(res.q, dtype=float), np.asarray(res.error, dtype=float)
+    ci = comfort_index(leg, q, traj.t)
+    time_s = float(np.median(times)) if times else float(res.time_s)
+    ranges = np.degrees(np.column_stack([q.min(axis=0), q.max(axis=0)]))
+    paper = None
+    if method in PAPER_TABLE5:
+        paper = {**PAPER_TABLE5[method], "name": PAPER_NAMES[method],
+                 "joint_range_deg": [list(r) for r in PAPER_RANGES_DEG[method]],
+                 "figures": {"joints": PAPER_FIGURES[method][0], "error": PAPER_FIGURES[method][1]}}
+    return {
+        "time_s": time_s,
+        "time_per_sample_s": time_s / len(traj),
+        "time_runs_s": [float(v) for v in times],
+        "warmup_time_s": float(res.time_s),
+        "repeats": n,
+        "training_time_s": float(res.setup_time_s),
+        "setup_wall_s": setup_wall,
+        "rmse_m": json_number(np.sqrt(np.mean(err**2))),
+        "max_error_m": json_number(np.max(err)),
+        "success_fraction": float(np.mean(res.success)),
+        "tol_m": float(solver.tol),
+        "mean_iterations": float(np.mean(res.iterations)),
+        "comfort_index": json_number(ci.value),
+        "comfort_terms": {"energy": json_number(ci.energy), "com": json_number(ci.com),
+                          "barrier": json_number(ci.barrier)},
+        "within_limits_fraction": float(np.mean(leg.within_limits(q))),
+        "in_comfort_fraction": float(np.mean(np.all((q >= leg.comfort_lower) & (q <= leg.comfort_upper), axis=1))),
+        "joint_range_deg": ranges.tolist(),
+        "reasons": _count(res.reasons),
+        "options": {k: (v if isinstance(v, (int, float, str, bool)) or v is None else repr(v))
+                    for k, v in solver.options.items()},
+        "paper": paper,
+        "_q": q,
+        "_error": err,
+    }
+
+
+def _count(reasons) -> dict:
+    out: dict = {}
+    for r in reasons:
+        out[str(r)] = out.get(str(r), 0) + 1
+    return out
+
+
+def _machine() -> dict:
+    import pinocchio
+
+    return {"date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"), "platform": platform.platform(),
+            "processor": _cpu_name(), "cpus": os.cpu_count(), "python": platform.python_version(),
+            "pinocchio": pinocchio.__version__, "numpy": np.__version__}
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats: int | None = None,
+        progress: bool = True, workspace_samples: int = PAPER_WORKSPACE_SAMPLES, animations: bool = True,
+        leg: Leg | None = None, options: dict | None = None) -> dict:
+    """Run the comparison into ``out`` (replacing an earlier run there) and return the results.json content.
+
+    ``methods``: names or a comma-separated string (None: every method of :data:`pinleg.METHODS`);
+    ``repeats``: timed runs per method (None: :func:`auto_repeats`); ``options``: per-method solver options,
+    ``{method: {option: value}}``; ``progress``: tqdm bars on stderr."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 10:
+        raise OptionError(f"samples must be an integer >= 10 (the comfort index needs jerk), got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise OptionError(f"seed must be a non-negative integer, got {seed!r}")
+    if repeats is not None and (isinstance(repeats, bool) or not isinstance(repeats, (int, np.integer))
+                                or repeats < 1):
+        raise OptionError(f"repeats must be an integer >= 1, got {repeats!r}")
+    if isinstance(workspace_samples, bool) or not isinstance(workspace_samples, (int, np.integer)) \
+            or workspace_samples < 1:
+        raise OptionError(f"workspace_samples must be a positive integer, got {workspace_samples!r}")
+    names = _check_methods(methods)
+    options = options or {}
+    unknown = set(options) - set(names)
+    if unknown:
+        raise OptionError(f"options given for methods not run: {sorted(unknown)}")
+    out = _check_out(out)
+    leg = leg or Leg.from_urdf()
+    traj = paper_trajectory(int(samples))
+
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        results, steps = {}, {}
+        bar = _tqdm(names, desc="pinleg reproduce", unit="method", disable=not progress)
+        for name in bar:
+            bar.set_postfix_str(name)
+            t0 = time.perf_counter()
+            results[name] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
+                                       options=options.get(name))
+            steps[name] = time.perf_counter() - t0
+        bar.close()
+        t0 = time.perf_counter()
+        doc = _document(leg, traj, results, seed, repeats, samples)
+        _write_numbers(tmp, doc)
+        _write_joints(tmp, leg, traj, results)
+        steps["_files"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        _write_figures(tmp, leg, traj, results, seed, workspace_samples, progress)
+        steps["_figures"] = time.perf_counter() - t0
+        if animations:
+            t0 = time.perf_counter()
+            _write_animations(tmp, leg, traj, results, progress)
+            steps["_animations"] = time.perf_counter() - t0
+        doc["step_times_s"] = steps
+        write_atomic(tmp / "results.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
+        _swap(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return doc
+
+
+def _document(leg, traj, results, seed, repeats, samples) -> dict:
+    return {
+        "pinleg": "reproduce",
+        "machine": _machine(),
+        "settings": {"samples": int(samples), "seed": int(seed),
+                     "repeats": repeats if repeats is None else int(repeats),
+                     "repeats_rule": "median of timed runs after one warm-up run; repeats=null: 5 runs if the "
+                                     "warm-up took < 2 s, else as many as fit in ~10 s (>= 1)",
+                     "leg": str(leg.urdf_path) if leg.urdf_path else None, "joint_names": leg.joint_names,
+                     "lower_deg": np.degrees(leg.lower).tolist(), "upper_deg": np.degrees(leg.upper).tolist(),
+                     "comfort_lower_deg": np.degrees(leg.comfort_lower).tolist(),
+                     "comfort_upper_deg": np.degrees(leg.comfort_upper).tolist()},
+        "trajectory": {"samples": len(traj), "duration_s": traj.duration, "t": traj.t.tolist(),
+                       "target": traj.position.tolist()},
+        "methods": {n: {k: v for k, v in r.items() if not k.startswith("_")} for n, r in results.items()},
+    }
+
+
+def _write_numbers(tmp: Path, doc: dict):
+    write_atomic(tmp / "results.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    write_atomic(tmp / "table5.md", table_markdown(doc))
+
+
+def _write_joints(tmp: Path, leg, traj, results):
+    for name, r in results.items():
+        stem = jointfiles.safe_name(name)
+        jointfiles.write_csv(tmp / "joints" / f"{stem}.csv", traj.t, r["_q"], leg.joint_names)
+        jointfiles.write_mot(tmp / "joints" / f"{stem}.mot", traj.t, r["_q"], leg.joint_names,
+                             name=f"pinleg_{stem}")
+
+
+def figure_names(method: str) -> tuple[str, str]:
+    """File names of a method's joint-angle and position-error figures."""
+    stem = jointfiles.safe_name(method)
+    return f"{stem}_joints.png", f"{stem}_error.png"
+
+
+def _write_figures(tmp: Path, leg, traj, results, seed, workspace_samples, progress):
+    fig_dir = tmp / "figures"
+    todo = [("workspace", None)] + [(n, r) for n, r in results.items()] + [("comparison", None)]
+    bar = _tqdm(todo, desc="figures", unit="fig", disable=not progress, leave=False)
+    for name, r in bar:
+        if name == "workspace" and r is None:
+            ws = sample_workspace(leg, int(workspace_samples), seed=seed)
+            plots.workspace_figure(ws.points, traj.position, fig_dir / "workspace_trajectory.png")
+        elif name == "comparison" and r is None:
+            ns = list(results)
+            plots.comparison_figure(ns, [results[n]["time_s"] for n in ns],
+                                    [_as_float(results[n]["rmse_m"]) for n in ns],
+                                    [_as_float(results[n]["comfort_index"]) for n in ns],
+                                    fig_dir / "comparison.png", paper=PAPER_TABLE5)
+            plots.joints_overlay_figure(leg, traj.t, {n: results[n]["_q"] for n in ns},
+                                        fig_dir / "joints_all_methods.png")
+        else:
+            jf, ef = figure_names(name)
+            label = PAPER_NAMES.get(name, name)
+            figs = PAPER_FIGURES.get(name)
+            jt = f"{label}: joint angles" + (f" (paper fig. {figs[0]})" if figs else "")
+            et = f"{label}: position error" + (f" (paper fig. {figs[1]})" if figs else "")
+            plots.joints_figure(leg, traj.t, r["_q"], fig_dir / jf, title=jt,
+                                reached_paper_deg=PAPER_RANGES_DEG.get(name))
+            plots.error_figure(traj.t, r["_error"], fig_dir / ef, title=et, tol=r["tol_m"])
+    write_atomic(fig_dir / "README.md", figures_readme(list(results)))
+
+
+def _write_animations(tmp: Path, leg, traj, results, progress):
+    from . import viz
+
+    bar = _tqdm(list(results.items()), desc="animations", unit="html", disable=not progress, leave=False)
+    for name, r in bar:
+        viz.save_animation_html(leg, traj.t, {name: r["_q"]}, tmp / "animations" / f"{jointfiles.safe_name(name)}.html",
+                                targets=traj.position)
+
+
+def _swap(tmp: Path, out: Path):
+    """Put the finished folder ``tmp`` at ``out`` by renames; an earlier run at ``out`` is removed after."""
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        old.rmdir()
+        os.replace(out, old)
+    try:
+        os.replace(tmp, out)
+    except BaseException:
+        if old is not None and not out.exists():
+            os.replace(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _as_float(v):
+    if v is None:
+        return None
+    if isinstance(v, str):
+        return float(v)  # "inf"
+    return float(v)
+
+
+# ------------------------------------------------------------------------------------------------- text
+def _fmt(v, spec=".4g", scale=1.0) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, str):
+        return "∞" if v == "inf" else v
+    v = float(v) * scale
+    return "∞" if math.isinf(v) else format(v, spec)
+
+
+def table_markdown(doc: dict) -> str:
+    """``table5.md``: the paper's Table 5 beside ours, the joint ranges beside the captions', comfort terms."""
+    m = doc["methods"]
+    s = doc["settings"]
+    mach = doc["machine"]
+    lines = [
+        "# Table 5, reproduced",
+        "",
+        f"pinleg on the paper trajectory (Table 3), {doc['trajectory']['samples']} samples over "
+        f"{doc['trajectory']['duration_s']:g} s, warm-started; seed {s['seed']}.  ",
+        f"Machine: {mach['processor']}, {mach['cpus']} CPUs, {mach['platform']}, Python {mach['python']}, "
+        f"Pinocchio {mach['pinocchio']}; {mach['date']}.",
+        "",
+        "Time: median wall time of the whole trajectory over the timed runs (after one warm-up run), set-up and "
+        "training excluded. The paper's RMSE has no stated unit (NOTES.md); ours is in m and mm. "
+        "∞: the comfort index is infinite (a joint touches a limit); —: not in the paper.",
+        "",
+        "| Method | time (ms) | paper time (ms) | runs | training (s) | RMSE (m) | RMSE (mm) | paper RMSE | "
+        "max error (mm) | success | I_c | paper I_c | within limits |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n, r in m.items():
+        p = r.get("paper") or {}
+        label = n + (f" ({p['name']})" if p.get("name") and p["name"].lower() != n else "")
+        lines.append(
+            f"| {label} | {_fmt(r['time_s'], '.3f', 1e3)} | {_fmt(p.get('time_s'), '.3f', 1e3)} | {r['repeats']} | "
+            f"{_fmt(r['training_time_s'], '.2f')} | {_fmt(r['rmse_m'], '.3e')} | {_fmt(r['rmse_m'], '.3g', 1e3)} | "
+            f"{_fmt(p.get('rmse'), '.5g')} | {_fmt(r['max_error_m'], '.3g', 1e3)} | "
+            f"{100 * r['success_fraction']:.0f} % | {_fmt(r['comfort_index'], '.4f')} | "
+            f"{_fmt(p.get('comfort_index'), '.4f')} | {100 * r['within_limits_fraction']:.0f} % |")
+    names = s["joint_names"]
+    lines += ["", "## Comfort index terms (eq. 55)", "",
+              "| Method | I_c | energy (xi sum abs jerk) | mu D_CoM | beta barrier | samples in comfort zones |",
+              "|---|---:|---:|---:|---:|---:|"]
+    for n, r in m.items():
+        c = r["comfort_terms"]
+        lines.append(f"| {n} | {_fmt(r['comfort_index'], '.4f')} | {_fmt(c['energy'], '.4f')} | "
+                     f"{_fmt(c['com'], '.4f')} | {_fmt(c['barrier'], '.4f')} | "
+                     f"{100 * r['in_comfort_fraction']:.0f} % |")
+    lines += ["", "## Joint ranges reached (deg)", "",
+              "Ours beside the ranges quoted in the captions of the paper's joint figures (ranges reached, not "
+              "limits). Limits: " + ", ".join(f"{j} {lo:g} to {hi:g}" for j, lo, hi in
+                                              zip(names, s["lower_deg"], s["upper_deg"])) + ".",
+              "",
+              "| Method | " + " | ".join(f"{j} ours | {j} paper" for j in names) + " | figures (paper) |",
+              "|---|" + "---:|---:|" * len(names) + "---|"]
+    for n, r in m.items():
+        p = r.get("paper") or {}
+        pr = p.get("joint_range_deg")
+        cells = []
+        for i in range(len(names)):
+            lo, hi = r["joint_range_deg"][i]
+            cells.append(f"{lo:.0f} to {hi:.0f}")
+            cells.append(f"{pr[i][0]:g} to {pr[i][1]:g}" if pr else "—")
+        jf, ef = figure_names(n)
+        figs = p.get("figures")
+        ref = f"figs. {figs['joints']}, {figs['error']}" if figs else "—"
+        lines.append(f"| {n} | " + " | ".join(cells) + f" | `{jf}`, `{ef}` ({ref}) |")
+    lines += ["", "Files: `results.json` (all numbers; `\"inf\"` for an infinite value, `null` for an undefined one), "
+              "`figures/` (see its README.md), `joints/NAME.csv` (rad), `joints/NAME.mot` (OpenSim, deg), "
+              "`animations/NAME.html`.", ""]
+    return "\n".join(lines)
+
+
+def figures_readme(names) -> str:
+    lines = ["# Figures", "", "| File | What | Paper figure |", "|---|---|---|",
+             "| `workspace_trajectory.png` | Monte Carlo workspace (eq. 2) with the Table 3 trajectory | fig. 11 |"]
+    for n in names:
+        jf, ef = figure_names(n)
+        figs = PAPER_FIGURES.get(n)
+        label = PAPER_NAMES.get(n, n)
+        lines.append(f"| `{jf}` | {label}: joint angles against time, limits and comfort zones shaded, the paper's "
+                     f"reached range dashed | {'fig. ' + str(figs[0]) if figs else '— (not in the paper)'} |")
+        lines.append(f"| `{ef}` | {label}: tip position error against time (log scale) | "
+                     f"{'fig. ' + str(figs[1]) if figs else '— (not in the paper)'} |")
+    lines += ["| `comparison.png` | time, RMSE and comfort index of every method beside Table 5 | Table 5 |",
+              "| `joints_all_methods.png` | every method's joint angles overlaid | — |", ""]
+    return "\n".join(lines)
+
+
+__all__ = ["run", "run_method", "table_markdown", "PAPER_TABLE5", "PAPER_RANGES_DEG", "PAPER_FIGURES",
+           "auto_repeats"]

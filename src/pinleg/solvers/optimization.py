@@ -1,0 +1,135 @@
+"""The optimisation method (paper, sec. 3.2.3): an interior-point solve of the constrained problem.
+
+The paper writes the objective f(q) = |sqrt(xd^2 + yd^2) - r2| (eq. 26 in the printed order), the barrier form
+B_k(q) = f(q) + b(q)/k (eq. 27) with the log barrier b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i))
+(eq. 28), and the constraints x = xd, y = yd (eq. 29). With the target enforced as equality constraints (NOTES.md),
+f vanishes on the whole feasible set, so on that set B_k reduces to b(q)/k and its minimiser does not depend on k.
+pinleg therefore solves
+
+    min_q  b(q)          subject to  FK(q) = target  (eq. 1; 2-D sagittal or 3-D),  q_min <= q <= q_max,
+
+with scipy's ``minimize(method="trust-constr")``, whose inequality/bound handling is itself an interior-point
+(barrier) method (Byrd, Hribar and Nocedal's trust-region interior point). The redundant leg has a one-dimensional
+self-motion manifold through every reachable target; b(q) picks the posture on it farthest from the limits in the
+barrier's sense. ``objective="comfort"`` uses instead the squared, range-scaled distance to the comfort centre
+(eq. 3), a smooth and bounded alternative.
+
+Derivatives: the constraint Jacobian is the Pinocchio frame Jacobian (``Leg.jacobian`` / ``jacobian3``), the
+objective's gradient and (diagonal) Hessian are exact, and the constraints' Hessian is a central difference of the
+analytic Jacobian (:func:`~pinleg.solvers._common.task_hessian_dot`), which cut the iterations from ~55 (BFGS
+updates) to ~13 per trajectory sample. Bounds are kept feasible throughout (``keep_feasible=True``) so the barrier
+stays finite; starts are moved 1e-6 rad inside the limits.
+
+An unreachable target makes the equality constraints infeasible: when trust-constr ends above tolerance, a bounded
+least-squares fit (:func:`~pinleg.solvers._common.bounded_least_squares`) from its answer gives the closest
+reachable posture, reported with ``success=False`` (``extra["fallback"]`` says so).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.optimize import Bounds, NonlinearConstraint, minimize
+
+from ..errors import OptionError
+from . import register
+from ._common import (
+    bounded_least_squares,
+    comfort_cost,
+    comfort_grad,
+    comfort_hess,
+    interior,
+    log_barrier,
+    log_barrier_grad,
+    log_barrier_hess,
+    task_hessian_dot,
+)
+from .base import Solver
+
+_OBJECTIVES = ("barrier", "comfort")
+
+
+@register
+class OptimizationSolver(Solver):
+    """Interior-point optimisation (sec. 3.2.3): min b(q) (or the comfort distance) s.t. FK(q) = target and the
+    joint limits, by ``scipy.optimize.minimize(method="trust-constr")``.
+
+    Options: ``tol`` (m, success threshold on the tip error, default 1e-9), ``max_iterations`` (trust-constr's
+    ``maxiter``, 200), ``objective`` ("barrier" or "comfort"), ``gtol`` and ``xtol`` (trust-constr's stopping
+    tolerances on the Lagrangian gradient and the trust radius), ``restarts`` (8) and ``seed`` (0): when the first
+    solve ends above tolerance, bounded least squares from the answer and from ``restarts`` seeded random
+    configurations looks for a feasible point to restart from; the closest of these fits is the answer when none
+    reaches the target.
+    """
+
+    name = "optimization"
+    respects_limits = True
+    defaults = {"tol": 1e-9, "max_iterations": 200, "objective": "barrier", "gtol": 1e-10, "xtol": 1e-12,
+                "restarts": 8, "seed": 0}
+
+    def __init__(self, leg, **options):
+        super().__init__(leg, **options)
+        if self.options["objective"] not in _OBJECTIVES:
+            raise OptionError(f"objective must be one of {_OBJECTIVES}, got {self.options['objective']!r}")
+        if int(self.options["restarts"]) < 0:
+            raise OptionError(f"restarts must be >= 0, got {self.options['restarts']!r}")
+        for key in ("gtol", "xtol"):
+            if not float(self.options[key]) > 0:
+                raise OptionError(f"{key} must be > 0, got {self.options[key]!r}")
+        leg = self.leg
+        if self.options["objective"] == "barrier":
+            self._f = (lambda q: float(log_barrier(leg, q)), lambda q: log_barrier_grad(leg, q),
+                       lambda q: log_barrier_hess(leg, q))
+        else:
+            self._f = (lambda q: float(comfort_cost(leg, q)), lambda q: comfort_grad(leg, q),
+                       lambda q: comfort_hess(leg, q))
+
+    def _minimize(self, task, target, start):
+        leg = self.leg
+        fun, grad, hess = self._f
+        con = NonlinearConstraint(task.fk, target, target, jac=task.jacobian,
+                                  hess=lambda q, v: task_hessian_dot(task, q, v))
+        start = interior(leg, start)
+        with warnings.catch_warnings():  # "delta_grad == 0.0" and singular-Jacobian notes on infeasible targets
+            warnings.simplefilter("ignore")
+            res = minimize(fun, start, method="trust-constr", jac=grad, hess=hess, constraints=[con],
+                           bounds=Bounds(leg.lower, leg.upper, keep_feasible=True),
+                           options={"maxiter": self.max_iterations, "gtol": float(self.options["gtol"]),
+                                    "xtol": float(self.options["xtol"])})
+        q = np.clip(res.x, leg.lower, leg.upper) if np.all(np.isfinite(res.x)) else start
+        return q, int(res.nit), str(res.message)
+
+    def _solve(self, task, target, q0):
+        leg = self.leg
+        q, iterations, message = self._minimize(task, target, q0)
+        error = float(task.error(q, target))
+        extra = {"objective": self.options["objective"], "restarts": 0, "fallback": False, "message": message}
+        if error > self.tol:
+            # The start's basin may hold no feasible point (a joint limit in the way): find one by bounded least
+            # squares from the answer and from seeded random starts, and run the interior point again from it.
+            best_q, best_e = q, error
+            starts = [q] + list(leg.random_configurations(int(self.options["restarts"]),
+                                                          seed=int(self.options["seed"])))
+            for k, start in enumerate(starts):
+                q_ls, nfev = bounded_least_squares(task, target, start)
+                iterations += nfev
+                e_ls = float(task.error(q_ls, target))
+                if e_ls <= self.tol:
+                    q_ip, nit, message = self._minimize(task, target, q_ls)
+                    iterations += nit
+                    if task.error(q_ip, target) <= self.tol:
+                        best_q, best_e, extra["message"] = q_ip, float(task.error(q_ip, target)), message
+                        extra["restarts"] = k + 1
+                        break
+                if e_ls < best_e:
+                    best_q, best_e = q_ls, e_ls
+                    extra["fallback"] = True
+                    extra["restarts"] = k + 1
+            q, error = best_q, best_e
+        extra["objective_value"] = float(self._f[0](q))
+        if error <= self.tol:
+            return q, iterations, "converged", extra
+        reason = ("constraints not met: closest point by bounded least squares" if extra["fallback"]
+                  else f"trust-constr stopped above tolerance ({extra['message']})")
+        return q, iterations, reason, extra

@@ -31,14 +31,127 @@ def build_parser() -> argparse.ArgumentParser:
 
 # ---- reproduce (owned by the reproduce engineer) ------------------------------------------------------------
 def _add_reproduce(sub):
-    p = sub.add_parser("reproduce", help="run every method on the paper trajectory: table, figures, joint files")
-    p.set_defaults(func=_not_yet)
+    p = sub.add_parser("reproduce", help="run every method on the paper trajectory: table, figures, joint files",
+                       description="Run every IK method on the paper trajectory (Table 3) and write DIR/results.json, "
+                                   "DIR/table5.md, DIR/figures/, DIR/joints/ (CSV in rad, OpenSim .mot in deg) and "
+                                   "DIR/animations/. An earlier run in DIR is replaced whole at the end.")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created; an earlier run is replaced)")
+    p.add_argument("--samples", type=_int_at_least(10), default=501, metavar="N",
+                   help="trajectory samples over 0.5 s (default 501: 1 ms steps)")
+    p.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of every random step (default 0)")
+    p.add_argument("--methods", default=None, metavar="A,B,...",
+                   help="comma-separated methods (default: all of pinleg.METHODS)")
+    p.add_argument("--repeats", type=_int_at_least(1), default=None, metavar="N",
+                   help="timed runs per method after one warm-up (default: 5 if the warm-up takes < 2 s, else as "
+                        "many as fit in ~10 s)")
+    p.add_argument("--workspace-samples", type=_int_at_least(1), default=127_282, metavar="N",
+                   help="Monte Carlo samples of the workspace figure (default 127282, the paper's)")
+    p.add_argument("--no-animations", action="store_true", help="skip the meshcat HTML animations")
+    p.add_argument("--quiet", action="store_true", help="no progress bars on stderr")
+    p.set_defaults(func=_reproduce)
+
+
+def _int_at_least(minimum):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def _finite_float(text):
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+_finite_float.__name__ = "number"
+
+
+def _reproduce(args):
+    from .reproduce import run
+
+    doc = run(args.out, samples=args.samples, seed=args.seed, methods=args.methods, repeats=args.repeats,
+              progress=not args.quiet, workspace_samples=args.workspace_samples, animations=not args.no_animations)
+    width = max(len(n) for n in doc["methods"])
+    print(f"{'method':<{width}}  {'time (ms)':>10}  {'RMSE (m)':>10}  {'max err (m)':>11}  {'I_c':>8}")
+    for name, r in doc["methods"].items():
+        ci = r["comfort_index"]
+        ci = "-" if ci is None else ci if isinstance(ci, str) else f"{ci:.4f}"
+        print(f"{name:<{width}}  {1e3 * r['time_s']:>10.3f}  {r['rmse_m']:>10.3e}  {r['max_error_m']:>11.3e}  "
+              f"{ci:>8}")
+    print(f"wrote {args.out} (results.json, table5.md, figures/, joints/"
+          f"{'' if args.no_animations else ', animations/'})")
+    return 0
 
 
 # ---- solve (owned by the reproduce engineer) ----------------------------------------------------------------
 def _add_solve(sub):
-    p = sub.add_parser("solve", help="solve one target; answer as JSON")
-    p.set_defaults(func=_not_yet)
+    p = sub.add_parser("solve", help="solve one target; answer as JSON",
+                       description="Solve the IK of one sagittal target (x down, y forward, metres, frame R0) and "
+                                   "print the answer as JSON on stdout: q in radians and degrees, the joint names, "
+                                   "the tip error (m), success, iterations and the reason the method stopped.")
+    p.add_argument("x", type=_finite_float, help="target x (m, down from the hip)")
+    p.add_argument("y", type=_finite_float, help="target y (m, forward of the hip)")
+    p.add_argument("--method", default="lmdls", help="IK method (default lmdls); see pinleg.METHODS")
+    p.add_argument("--theta0", type=_finite_float, default=None, metavar="RAD",
+                   help="foot orientation theta0 (rad, eq. 15) for the methods that take it (analytical)")
+    p.add_argument("--q0", type=_finite_float, nargs="+", default=None, metavar="RAD",
+                   help="start configuration, one angle per joint (rad); default: the method's own start")
+    p.add_argument("--tol", type=_finite_float, default=None, metavar="M", help="success tolerance (m)")
+    p.add_argument("--max-iterations", type=_int_at_least(1), default=None, metavar="N", help="iteration cap")
+    p.add_argument("--seed", type=_int_at_least(0), default=None, help="seed, for the methods that draw at random")
+    p.add_argument("--urdf", default=None, metavar="PATH", help="URDF of the leg (default: the reference leg)")
+    p.add_argument("--tip", default="toe", help="tip frame of --urdf (default toe)")
+    p.set_defaults(func=_solve)
+
+
+def _solve(args):
+    import json
+    import warnings
+
+    import numpy as np
+
+    from .errors import OptionError
+    from .leg import Leg
+    from .solvers import make_solver, solver_class
+
+    cls = solver_class(args.method)
+    options = {}
+    for key, value in (("theta0", args.theta0), ("tol", args.tol), ("max_iterations", args.max_iterations),
+                       ("seed", args.seed)):
+        if value is None:
+            continue
+        if key not in cls.defaults:
+            flag = "--" + key.replace("_", "-")
+            raise OptionError(f"{flag} does not apply to method {args.method!r} "
+                              f"(its options: {', '.join(sorted(cls.defaults))})")
+        options[key] = value
+    leg = Leg.from_urdf(args.urdf, tip=args.tip)
+    if args.q0 is not None and len(args.q0) != leg.nq:
+        raise OptionError(f"--q0 needs {leg.nq} angles ({', '.join(leg.joint_names)}), got {len(args.q0)}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = make_solver(leg, args.method, **options).solve([args.x, args.y], args.q0)
+    for w in caught:
+        print(f"pinleg solve: warning: {w.message}", file=sys.stderr)
+    answer = {"method": args.method, "target_m": [args.x, args.y], "joint_names": leg.joint_names,
+              "q_rad": [float(v) for v in result.q], "q_deg": [float(v) for v in np.degrees(result.q)],
+              "error_m": float(result.error), "success": bool(result.success), "iterations": int(result.iterations),
+              "reason": str(result.reason), "within_limits": bool(leg.within_limits(result.q))}
+    print(json.dumps(answer, indent=1, allow_nan=False))
+    return 0
 
 
 # ---- animate (owned by the viewer engineer) -----------------------------------------------------------------

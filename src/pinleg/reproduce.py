@@ -72,6 +72,8 @@ PAPER_FIGURES = {"ccd": (52, 53), "mppi": (303, 28), "lmdls": (18, 41), "optimiz
                  "nn": (26, 25)}
 #: Timed runs per method when ``repeats`` is None (see :func:`auto_repeats`).
 MAX_REPEATS, FAST_S, TIME_BUDGET_S = 5, 2.0, 10.0
+#: Stem of the animation holding every method (``animations/all_methods.html``).
+ALL_METHODS_ANIMATION = "all_methods"
 
 
 def auto_repeats(warmup_s: float) -> int:
@@ -345,14 +347,34 @@ def _write_figures(tmp: Path, leg, traj, results, seed, workspace_samples, progr
 def _write_animations(tmp: Path, leg, traj, results, progress):
     from . import viz
 
-    bar = _tqdm(list(results.items()), desc="animations", unit="html", disable=not progress, leave=False)
+    todo = list(results.items()) + ([(ALL_METHODS_ANIMATION, None)] if len(results) > 1 else [])
+    bar = _tqdm(todo, desc="animations", unit="html", disable=not progress, leave=False)
     for name, r in bar:
-        viz.save_animation_html(leg, traj.t, {name: r["_q"]}, tmp / "animations" / f"{jointfiles.safe_name(name)}.html",
-                                targets=traj.position)
+        if r is None:  # every method at once, as coloured ghosts of one leg
+            q_by_name = {n: v["_q"] for n, v in results.items()}
+            title = "All IK methods on the paper trajectory"
+        else:
+            q_by_name = {name: r["_q"]}
+            title = f"{PAPER_NAMES.get(name, name)} on the paper trajectory (Table 3)"
+        viz.save_animation_html(leg, traj.t, q_by_name, tmp / "animations" / f"{jointfiles.safe_name(name)}.html",
+                                targets=traj.position, title=title)
+
+
+def _publish_modes(tmp: Path):
+    """mkdtemp/mkstemp create private (0700/0600) entries: give the run the usual modes under the umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o777 & ~mask)
+    for root, dirs, files in os.walk(tmp):
+        for d in dirs:
+            os.chmod(os.path.join(root, d), 0o777 & ~mask)
+        for f in files:
+            os.chmod(os.path.join(root, f), 0o666 & ~mask)
 
 
 def _swap(tmp: Path, out: Path):
     """Put the finished folder ``tmp`` at ``out`` by renames; an earlier run at ``out`` is removed after."""
+    _publish_modes(tmp)
     old = None
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
@@ -446,7 +468,7 @@ def table_markdown(doc: dict) -> str:
         lines.append(f"| {n} | " + " | ".join(cells) + f" | `{jf}`, `{ef}` ({ref}) |")
     lines += ["", "Files: `results.json` (all numbers; `\"inf\"` for an infinite value, `null` for an undefined one), "
               "`figures/` (see its README.md), `joints/NAME.csv` (rad), `joints/NAME.mot` (OpenSim, deg), "
-              "`animations/NAME.html`.", ""]
+              "`animations/NAME.html` (and `animations/all_methods.html`: every method as coloured ghosts).", ""]
     return "\n".join(lines)
 
 

@@ -1,0 +1,108 @@
+"""The command line: --help everywhere, `pinleg solve` answers JSON, `pinleg reproduce` writes its folder, and a
+bad argument is one line on stderr with a non-zero exit status, never a traceback."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pinleg
+from pinleg.cli import main
+
+
+def _one_line_error(capsys, argv, code=None):
+    rc = main(argv) if code is None else _exit_code(argv)
+    err = capsys.readouterr().err
+    assert rc != 0
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "error" in lines[0] and "Traceback" not in err, err
+    return lines[0]
+
+
+def _exit_code(argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    return exc.value.code
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["reproduce", "--help"], ["solve", "--help"], ["animate", "--help"]])
+def test_help(capsys, argv):
+    assert _exit_code(argv) == 0
+    assert "usage: pinleg" in capsys.readouterr().out
+
+
+def test_solve_prints_json(capsys, leg):
+    target = pinleg.paper_trajectory(11).position[5]
+    assert main(["solve", str(target[0]), str(target[1]), "--method", "analytical"]) == 0
+    ans = json.loads(capsys.readouterr().out)
+    assert ans["joint_names"] == ["hip", "knee", "ankle"]
+    assert ans["success"] is True and ans["error_m"] < 1e-9
+    np.testing.assert_allclose(np.radians(ans["q_deg"]), ans["q_rad"])
+    np.testing.assert_allclose(leg.fk(np.array(ans["q_rad"])), target, atol=1e-9)
+    assert set(ans) >= {"iterations", "reason", "method", "target_m", "within_limits"}
+
+
+def test_solve_unreachable_is_an_answer_not_an_error(capsys):
+    assert main(["solve", "3", "3", "--method", "lmdls"]) == 0
+    ans = json.loads(capsys.readouterr().out)
+    assert ans["success"] is False and ans["error_m"] > 1.0
+
+
+def test_solve_with_start_and_negative_numbers(capsys):
+    assert main(["solve", "0.8", "-0.05", "--method", "lmdls", "--q0", "0.5", "1.0", "1.6"]) == 0
+    assert json.loads(capsys.readouterr().out)["success"] is True
+
+
+@pytest.mark.parametrize("argv", [
+    ["solve", "0.8", "abc"],
+    ["solve", "0.8", "nan"],
+    ["solve", "0.8"],
+    ["solve", "0.8", "0.1", "--max-iterations", "0"],
+    ["reproduce"],
+    ["reproduce", "--out", "x", "--samples", "3"],
+    ["reproduce", "--out", "x", "--samples", "many"],
+    ["bogus"],
+])
+def test_argparse_errors_are_one_line(capsys, argv):
+    _one_line_error(capsys, argv, code=True)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["solve", "0.8", "0.1", "--method", "nope"], "unknown method"),
+    (["solve", "0.8", "0.1", "--method", "lmdls", "--q0", "1", "2"], "--q0 needs 3"),
+    (["solve", "0.8", "0.1", "--method", "ccd", "--theta0", "0.2"], "--theta0 does not apply"),
+    (["solve", "0.8", "0.1", "--urdf", "/nonexistent.urdf"], "URDF file not found"),
+    (["reproduce", "--out", "/proc/pinleg-no/such", "--methods", "analytical"], "cannot create"),
+    (["reproduce", "--methods", "analytical,nope", "--out", "x"], "unknown method"),
+])
+def test_pinleg_errors_are_one_line(capsys, argv, match):
+    assert match in _one_line_error(capsys, argv)
+
+
+def test_reproduce_refuses_a_file_as_out(capsys, tmp_path):
+    (tmp_path / "f").write_text("")
+    assert "not a folder" in _one_line_error(capsys, ["reproduce", "--out", str(tmp_path / "f")])
+
+
+def test_reproduce_command_writes_the_folder(capsys, tmp_path):
+    out = tmp_path / "r"
+    rc = main(["reproduce", "--out", str(out), "--samples", "12", "--methods", "analytical,mppi", "--repeats", "1",
+               "--workspace-samples", "100", "--no-animations", "--quiet"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "analytical" in text and "mppi" in text
+    assert list(json.loads((out / "results.json").read_text())["methods"]) == ["analytical", "mppi"]
+
+
+def test_script_and_console_entry_point_give_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "scripts/reproduce_paper.py", "--out", str(tmp_path / "x"),
+                           "--methods", "nope"], capture_output=True, text=True, cwd=_root())
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1 and "unknown method" in proc.stderr
+
+
+def _root():
+    from pathlib import Path
+
+    return Path(__file__).resolve().parents[1]

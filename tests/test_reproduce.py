@@ -1,0 +1,143 @@
+"""The reproduce job: every file exists and parses, the RMSE recomputed from the joint files with Pinocchio FK is
+the one reported, JSON is strict, a re-run replaces the folder whole, an interrupted run leaves it untouched."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pinleg
+from pinleg import OptionError, reproduce
+from pinleg.jointfiles import read_csv, read_mot
+
+#: the fast methods (the network's training and the GA are exercised by their own tests)
+METHODS = ["analytical", "ccd", "mppi", "lmdls", "optimization"]
+SAMPLES = 51
+
+
+def _strict_json(text):
+    def refuse(token):
+        raise ValueError(f"non-standard JSON constant {token}")
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "run"
+    doc = reproduce.run(out, samples=SAMPLES, seed=0, methods=METHODS, repeats=1, progress=False,
+                        workspace_samples=3000)
+    return out, doc
+
+
+def test_every_file_exists_and_parses(run_dir):
+    out, doc = run_dir
+    data = _strict_json((out / "results.json").read_text())
+    assert data == _strict_json(json.dumps(doc, allow_nan=False))
+    assert list(data["methods"]) == METHODS
+    tr = data["trajectory"]
+    assert tr["samples"] == SAMPLES == len(tr["t"]) == len(tr["target"]) and tr["duration_s"] == pytest.approx(0.5)
+    np.testing.assert_allclose(tr["target"], pinleg.paper_trajectory(SAMPLES).position)
+    table = (out / "table5.md").read_text()
+    for name in METHODS:
+        assert f"| {name}" in table
+        for png in reproduce.figure_names(name):
+            assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
+        assert (out / "animations" / f"{name}.html").stat().st_size > 1000
+        t, q, names = read_csv(out / "joints" / f"{name}.csv")
+        tm, qm, names_m = read_mot(out / "joints" / f"{name}.mot")
+        assert names == names_m == ["hip", "knee", "ankle"]
+        np.testing.assert_allclose(tm, t, atol=1e-15)
+        np.testing.assert_allclose(qm, q, atol=1e-12)
+    for png in ("workspace_trajectory.png", "comparison.png", "joints_all_methods.png"):
+        assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
+    assert "fig. 52" in (out / "figures" / "README.md").read_text()
+
+
+def test_rmse_recomputed_from_the_joint_files(run_dir, leg):
+    out, doc = run_dir
+    targets = np.array(doc["trajectory"]["target"])
+    for name, r in doc["methods"].items():
+        _, q, _ = read_csv(out / "joints" / f"{name}.csv")
+        err = np.linalg.norm(leg.fk(q, fast=False) - targets, axis=1)  # Pinocchio's FK, not the planar path
+        assert r["rmse_m"] == pytest.approx(float(np.sqrt(np.mean(err**2))), rel=1e-6, abs=1e-13), name
+        assert r["max_error_m"] == pytest.approx(float(err.max()), rel=1e-6, abs=1e-13), name
+        lo, hi = np.degrees(q.min(axis=0)), np.degrees(q.max(axis=0))
+        np.testing.assert_allclose(np.array(r["joint_range_deg"]), np.column_stack([lo, hi]), atol=1e-9)
+
+
+def test_metrics_are_consistent(run_dir, leg):
+    out, doc = run_dir
+    t = np.array(doc["trajectory"]["t"])
+    for name, r in doc["methods"].items():
+        _, q, _ = read_csv(out / "joints" / f"{name}.csv")
+        ci = pinleg.comfort_index(leg, q, t)
+        expected = "inf" if math.isinf(ci.value) else pytest.approx(ci.value, rel=1e-9)
+        assert r["comfort_index"] == expected
+        assert r["within_limits_fraction"] == pytest.approx(float(np.mean(leg.within_limits(q))))
+        assert r["time_s"] > 0 and r["time_per_sample_s"] == pytest.approx(r["time_s"] / SAMPLES)
+        assert r["repeats"] == len(r["time_runs_s"]) == 1
+        assert set(r["comfort_terms"]) == {"energy", "com", "barrier"}
+    assert doc["methods"]["analytical"]["paper"] is None
+    assert doc["methods"]["ccd"]["paper"]["comfort_index"] == "inf"
+    assert doc["methods"]["lmdls"]["paper"]["rmse"] == 0.0299
+
+
+def test_rerun_replaces_the_folder_cleanly(tmp_path):
+    out = tmp_path / "run"
+    reproduce.run(out, samples=12, methods=["analytical", "ccd"], repeats=1, progress=False, workspace_samples=200,
+                  animations=False)
+    assert (out / "joints" / "ccd.csv").is_file()
+    doc = reproduce.run(out, samples=12, methods=["analytical"], repeats=1, progress=False, workspace_samples=200,
+                        animations=False)
+    assert list(doc["methods"]) == ["analytical"]
+    assert sorted(p.name for p in (out / "joints").iterdir()) == ["analytical.csv", "analytical.mot"]
+    assert not (out / "animations").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary or old sibling folders left
+
+
+def test_interrupted_run_leaves_the_earlier_run_untouched(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    reproduce.run(out, samples=12, methods=["analytical"], repeats=1, progress=False, workspace_samples=200,
+                  animations=False)
+    before = (out / "results.json").read_bytes()
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reproduce, "_write_figures", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce.run(out, samples=12, methods=["analytical", "ccd"], repeats=1, progress=False, animations=False)
+    assert (out / "results.json").read_bytes() == before
+    assert not (out / "joints" / "ccd.csv").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_bad_arguments(tmp_path):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep me")
+    with pytest.raises(OptionError, match="refusing"):
+        reproduce.run(tmp_path / "mine", samples=12, methods=["analytical"], progress=False)
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
+    with pytest.raises(OptionError, match="unknown method"):
+        reproduce.run(tmp_path / "x", methods="analytical,nope", progress=False)
+    with pytest.raises(OptionError, match="samples"):
+        reproduce.run(tmp_path / "x", samples=3, progress=False)
+    with pytest.raises(OptionError, match="repeats"):
+        reproduce.run(tmp_path / "x", repeats=0, progress=False)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(OptionError, match="not a folder"):
+        reproduce.run(tmp_path / "file", methods=["analytical"], progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "mine"]
+
+
+def test_auto_repeats_rule():
+    assert reproduce.auto_repeats(0.01) == 5
+    assert reproduce.auto_repeats(3.0) == 3
+    assert reproduce.auto_repeats(60.0) == 1
+
+
+def test_json_number():
+    assert reproduce.json_number(float("inf")) == "inf"
+    assert reproduce.json_number(float("nan")) is None
+    assert reproduce.json_number(np.float64(1.5)) == 1.5

@@ -133,18 +133,48 @@ def planar_angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.arctan2(cross2(u, v), np.sum(u * v, axis=-1))
 
 
+def rotate(u: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """R(angle) u for 2-D vectors u (..., 2) and angles (...) broadcast."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * u[..., 0] - s * u[..., 1], s * u[..., 0] + c * u[..., 1]], axis=-1)
+
+
 def polar(angle: np.ndarray, length=1.0) -> np.ndarray:
     """length (cos angle, sin angle): R(angle) applied to (length, 0), shape (..., 2)."""
     angle = np.asarray(angle, dtype=float)
     return np.stack([length * np.cos(angle), length * np.sin(angle)], axis=-1)
 
 
-def planar_levers(leg: Leg, jac: np.ndarray) -> np.ndarray:
+def planar_levers(signs: np.ndarray, jac: np.ndarray) -> np.ndarray:
     """Vectors from each joint to the tip, (N, nq, 2), read off the planar Jacobian (N, 2, nq): for a joint
-    turning about s_j n, column j is s_j perp(r_j), so r_j = -s_j perp(J_j)."""
-    signs = leg.planar_parameters["signs"]
+    turning about s_j n (``signs`` s_j = +-1, :attr:`Leg.planar_parameters`), column j is s_j perp(r_j), so
+    r_j = -s_j perp(J_j)."""
     cols = np.swapaxes(jac, 1, 2)  # (N, nq, 2)
     return -signs[None, :, None] * perp(cols)
+
+
+# ---------------------------------------------------------------------------------------------- restarts
+class Restarts:
+    """Deterministic seeded restarts for iterative methods stepping a batch: the k-th restart of every target
+    starts from the k-th of ``count`` configurations drawn uniformly inside the limits (eq. 2) with ``seed``, so a
+    target gets the same restarts alone or in a batch. Keeps the best (lowest-error) posture seen per target."""
+
+    def __init__(self, leg: Leg, q: np.ndarray, error: np.ndarray, count: int, seed: int):
+        self.starts = leg.random_configurations(count, seed=seed) if count else np.empty((0, leg.nq))
+        self.used = np.zeros(len(q), dtype=int)
+        self.best_q, self.best_error = q.copy(), error.copy()
+
+    def record(self, idx: np.ndarray, q: np.ndarray, error: np.ndarray) -> None:
+        """Remember q (len(idx), nq) of targets idx where it beats their best error."""
+        better = error < self.best_error[idx]
+        self.best_q[idx[better]], self.best_error[idx[better]] = q[better], error[better]
+
+    def take(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Of the targets idx, those with a restart left, and their new starts (consumes one restart each)."""
+        left = idx[self.used[idx] < len(self.starts)]
+        starts = self.starts[self.used[left]]
+        self.used[left] += 1
+        return left, starts
 
 
 # ---------------------------------------------------------------------------------------------- options
@@ -228,3 +258,4 @@ class BatchSolver(Solver):
                 reasons[i] = "stopped above tolerance"
         return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(iterations, dtype=int),
                                 reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s)
+

@@ -1,0 +1,134 @@
+"""Cyclic coordinate descent (paper, sec. 3.2.1).
+
+One iteration is a sweep from the joint nearest the tip (the ankle) back to the root (the hip). Joint j is turned by
+the angle that aligns the vector from the joint to the tip, r_j = e - p_j, with the vector from the joint to the
+target, w_j = t - p_j = r_j + (t - e), and the result is clipped into [q_min,j, q_max,j]:
+
+- in the sagittal plane (2-D task): dq_j = s_j atan2(r_j x w_j, r_j . w_j), s_j the sign of the joint axis along
+  the plane normal. r_j is read off the planar Pinocchio Jacobian (column j = s_j perp(r_j));
+- in 3-D (any chain): with a_j the joint's world axis (angular rows of ``pin.computeFrameJacobian``,
+  LOCAL_WORLD_ALIGNED), r and w are projected on the plane normal to a_j, r_perp = -a_j x J_j (J_j the linear
+  column, a_j x r_j) and w_perp = r_perp + (t - e) - a_j (a_j . (t - e)); dq_j = atan2(a_j . (r_perp x w_perp),
+  r_perp . w_perp). A prismatic joint moves by u_j . (t - e) along its axis u_j.
+
+Each turn minimises the tip distance over that one joint (the rotation of r_perp onto the direction of w_perp), so
+the error never increases; the iteration stops when the tip error <= ``tol`` or after ``max_iterations`` sweeps,
+or when a sweep improves it by less than ``stall`` m (a limit or a singular point blocks it: with the knee straight
+and pointing at a nearer target every turn is zero). A stalled target restarts from seeded random configurations
+inside the limits (``restarts``); the answer is the best posture found. All targets of a batch are swept together;
+in 2-D one planar Jacobian per sweep gives every lever, updated after each turn by the planar rotation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from . import register
+from ._common import BatchSolver, Restarts, count, planar_levers, positive
+
+
+@register
+class CCDSolver(BatchSolver):
+    """Cyclic coordinate descent, ankle to hip, clipped to the joint limits.
+
+    Options: ``tol`` (m, default 1e-9), ``max_iterations`` (sweeps over all joints per start, default 2000),
+    ``stall`` (m: a sweep that improves the error by less than this ends the start, default 1e-15),
+    ``restarts`` (deterministic restarts from ``seed``-drawn in-limit configurations after a stall, default 5;
+    0 is the plain method). The answer is the best posture over all starts; ``iterations`` counts all sweeps.
+    """
+
+    name = "ccd"
+    respects_limits = True
+    defaults = {"tol": 1e-9, "max_iterations": 2000, "stall": 1e-15, "restarts": 5, "seed": 0}
+
+    def __init__(self, leg, **options):
+        super().__init__(leg, **options)
+        self.stall = positive(self.options, "stall", allow_zero=True)
+        self.restarts = count(self.options, "restarts")
+        self.seed = count(self.options, "seed")
+        p = leg.planar_parameters
+        if p is not None:
+            self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
+            self._signs = p["signs"]
+
+    def _sweep(self, task, q, targets):
+        """One CCD sweep, ankle back to hip, of configurations q (n, nq) (changed in place) towards targets;
+        returns the tip errors after it."""
+        leg = self.leg
+        if task.dim == 2:
+            # the levers r_j (tip - joint) from one planar Jacobian, the tip as the first joint's fixed position
+            # plus r_1; turning joint j by alpha moves the tip by R(alpha) r_j - r_j, which shifts the levers of
+            # the joints before it (the ones still to turn)
+            r = planar_levers(self._signs, task.jacobian(q))
+            d = targets - (self._root + r[:, 0])
+            rx, ry, dx, dy = r[..., 0], r[..., 1], d[:, 0], d[:, 1]   # components: fewer numpy calls per turn
+            for j in reversed(range(leg.nq)):
+                x, y = rx[:, j], ry[:, j]
+                wx, wy = x + dx, y + dy
+                turn = self._signs[j] * np.arctan2(x * wy - y * wx, x * wx + y * wy)
+                new = np.minimum(np.maximum(q[:, j] + turn, leg.lower[j]), leg.upper[j])
+                alpha = self._signs[j] * (new - q[:, j])
+                q[:, j] = new
+                c, sn = np.cos(alpha), np.sin(alpha)
+                sx, sy = (c - 1) * x - sn * y, sn * x + (c - 1) * y      # R(alpha) r_j - r_j
+                rx[:, :j] += sx[:, None]
+                ry[:, :j] += sy[:, None]
+                dx -= sx
+                dy -= sy
+            return np.hypot(dx, dy)
+        for j in reversed(range(leg.nq)):
+            q[:, j] = np.clip(q[:, j] + self._turn3(task, q, targets, j), leg.lower[j], leg.upper[j])
+        return task.error(q, targets)
+
+    def _turn3(self, task, q, targets, j):
+        """The CCD move of joint j in 3-D for configurations q (n, nq) towards targets (n, 3)."""
+        leg = self.leg
+        d = targets - task.fk(q)
+        jac = np.array([pin.computeFrameJacobian(leg.model, leg.data, qi, leg.tip_id, pin.LOCAL_WORLD_ALIGNED)[:, j]
+                        for qi in q])                                    # (n, 6)
+        lin, axis = jac[:, :3], jac[:, 3:]
+        prismatic = np.linalg.norm(axis, axis=1) < 1e-12
+        r = -np.cross(axis, lin)
+        w = r + d - axis * np.sum(axis * d, axis=1, keepdims=True)
+        angle = np.arctan2(np.sum(axis * np.cross(r, w), axis=1), np.sum(r * w, axis=1))
+        return np.where(prismatic, np.sum(lin * d, axis=1), angle)
+
+    def _solve_batch(self, task, targets, q0):
+        leg = self.leg
+        q = np.clip(q0, leg.lower, leg.upper)
+        n = len(q)
+        iterations = np.zeros(n, dtype=int)   # sweeps over all starts
+        local = np.zeros(n, dtype=int)        # sweeps since the last (re)start
+        reasons = ["max_iterations reached"] * n
+        error = task.error(q, targets)
+        restarts = Restarts(leg, q, error, self.restarts, self.seed)
+        active = np.arange(n)
+        while active.size:
+            done = error[active] <= self.tol
+            for i in active[done]:
+                reasons[i] = "converged"
+            active = active[~done]
+            if not active.size:
+                break
+            qa = q[active]
+            new = self._sweep(task, qa, targets[active])
+            stalled = (error[active] - new < self.stall) & (new > self.tol)
+            q[active], error[active] = qa, new
+            iterations[active] += 1
+            local[active] += 1
+            restarts.record(active, qa, new)
+            stuck = active[stalled | ((local[active] >= self.max_iterations) & (new > self.tol))]
+            if stuck.size:
+                again, starts = restarts.take(stuck)
+                if again.size:
+                    q[again], error[again], local[again] = starts, task.error(starts, targets[again]), 0
+                ended = np.setdiff1d(stuck, again)
+                for i in ended:
+                    reasons[i] = ("max_iterations reached" if local[i] >= self.max_iterations else
+                                  "stalled (a joint limit or a singular point blocks the descent)")
+                active = np.setdiff1d(active, ended)
+        best = restarts.best_error < error
+        q[best] = restarts.best_q[best]
+        extra = {"restarts": restarts.used}
+        return q, iterations, reasons, extra

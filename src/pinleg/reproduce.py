@@ -155,9 +155,10 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
     t0 = time.perf_counter()
     solver = make_solver(leg, method, **opts)
     setup_wall = time.perf_counter() - t0
-    res = solve_trajectory(leg, traj.position, solver=solver)  # the answer, and the warm-up run
+    res = _warmup(leg, solver, traj, method, progress)  # the answer, and the warm-up run
     n = auto_repeats(res.time_s) if repeats is None else int(repeats)
-    times = [solve_trajectory(leg, traj.position, solver=solver).time_s for _ in range(n)]
+    times = [solve_trajectory(leg, traj.position, solver=solver).time_s
+             for _ in _tqdm(range(n), desc=f"{method}: timed runs", unit="run", leave=False, disable=not progress)]
     q, err = np.asarray(res.q, dtype=float), np.asarray(res.error, dtype=float)
     ci = comfort_index(leg, q, traj.t)
     time_s = float(np.median(times)) if times else float(res.time_s)
@@ -193,6 +194,27 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
         "_q": q,
         "_error": err,
     }
+
+
+def _warmup(leg, solver, traj, method, progress):
+    """The first solve of the trajectory; with ``progress``, a per-sample bar for the methods that solve sample
+    by sample through ``solver.solve`` (the slow ones: the GA, CCD), wrapped on this instance only."""
+    if not progress:
+        return solve_trajectory(leg, traj.position, solver=solver)
+    bar = _tqdm(total=len(traj), desc=f"{method}: solving", unit="sample", leave=False)
+    inner = solver.solve
+
+    def solve_and_count(target, q0=None):
+        result = inner(target, q0)
+        bar.update()
+        return result
+
+    solver.solve = solve_and_count
+    try:
+        return solve_trajectory(leg, traj.position, solver=solver)
+    finally:
+        del solver.solve
+        bar.close()
 
 
 def _count(reasons) -> dict:

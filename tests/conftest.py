@@ -10,6 +10,8 @@ import pytest
 import pinleg
 
 HUMAN_JOINTS = ["left_hip_Z", "left_knee_Z", "left_ankle_Z"]
+#: A non-planar chain of the same model: the hip's three axes, the knee and the ankle (3-D targets).
+HUMAN_JOINTS_3D = ["left_hip_Z", "left_hip_X", "left_hip_Y", "left_knee_Z", "left_ankle_Z"]
 
 
 def human_urdf_path() -> Path:
@@ -29,3 +31,8 @@ def leg() -> pinleg.Leg:
 @pytest.fixture(scope="session")
 def human_leg() -> pinleg.Leg:
     return pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS)
+
+
+@pytest.fixture(scope="session")
+def human_leg_3d() -> pinleg.Leg:
+    return pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS_3D)

@@ -156,8 +156,111 @@ def _solve(args):
 
 # ---- animate (owned by the viewer engineer) -----------------------------------------------------------------
 def _add_animate(sub):
-    p = sub.add_parser("animate", help="replay a solved trajectory in meshcat (HTML file or live server)")
-    p.set_defaults(func=_not_yet)
+    p = sub.add_parser("animate", help="replay a solved trajectory in meshcat (HTML file or live server)",
+                       description="Solve the paper trajectory (Table 3) with one or several IK methods and replay "
+                                   "it in meshcat: save ONE self-contained HTML file (--out, plays offline in any "
+                                   "browser) and/or stream it to a meshcat server (--serve: one is started "
+                                   "headless, or --zmq-url reaches a running one).")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--method", default=None, metavar="NAME", help="IK method (default lmdls)")
+    which.add_argument("--methods", default=None, metavar="A,B,...",
+                       help="several methods at once, as coloured ghost legs (or side by side: --layout side)")
+    p.add_argument("--out", default=None, metavar="FILE.html", help="save the replay as one self-contained HTML file")
+    p.add_argument("--serve", action="store_true", help="stream to a live meshcat server; prints the viewer URL")
+    p.add_argument("--zmq-url", default=None, metavar="URL",
+                   help="stream to the running meshcat server at URL (e.g. tcp://127.0.0.1:6000); implies --serve")
+    p.add_argument("--samples", type=_animate_int(2), default=501, metavar="N",
+                   help="trajectory samples over 0.5 s (default 501: 1 ms steps)")
+    p.add_argument("--layout", choices=("ghost", "side"), default="ghost",
+                   help="several methods: transparent copies in one place (ghost, default) or side by side")
+    p.add_argument("--speed", type=_animate_positive, default=1.0, metavar="X",
+                   help="replay speed (default 1: real time; 0.25: four times slower)")
+    p.add_argument("--no-loop", action="store_true", help="HTML replay plays once instead of looping")
+    p.add_argument("--delay", type=_animate_seconds, default=0.0, metavar="S",
+                   help="--serve: seconds between printing the URL and streaming (time to open a browser)")
+    p.add_argument("--hold", type=_animate_seconds, default=0.0, metavar="S",
+                   help="--serve: seconds to keep a server started here alive after the stream ends")
+    p.set_defaults(func=_animate)
+
+
+def _animate_int(minimum):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def _animate_number(text, allow_zero):
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        raise argparse.ArgumentTypeError(f"expected a {'non-negative' if allow_zero else 'positive'} finite "
+                                         f"number, got {text!r}")
+    return value
+
+
+def _animate_positive(text):
+    return _animate_number(text, allow_zero=False)
+
+
+def _animate_seconds(text):
+    return _animate_number(text, allow_zero=True)
+
+
+def _animate(args):
+    import time
+
+    import numpy as np
+
+    from . import Leg, paper_trajectory, solve_trajectory
+    from .errors import OptionError
+
+    serve = args.serve or args.zmq_url is not None
+    if args.out is None and not serve:
+        raise OptionError("give --out FILE.html to save a replay, or --serve to stream it live")
+    if args.methods is not None:
+        names = [m.strip() for m in args.methods.split(",") if m.strip()]
+        if not names:
+            raise OptionError("--methods is empty")
+        if len(set(names)) != len(names):
+            raise OptionError(f"--methods names a method twice: {args.methods}")
+    else:
+        names = [args.method or "lmdls"]
+    from .viz import Viewer, save_animation_html
+
+    leg = Leg.from_urdf()
+    traj = paper_trajectory(args.samples)
+    q_by_name = {}
+    for name in names:
+        result = solve_trajectory(leg, traj.position, method=name)
+        q_by_name[name] = result.q
+        print(f"{name}: RMSE {result.rmse:.3e} m, max error {float(np.max(result.error)):.3e} m, "
+              f"{int(np.sum(result.success))}/{len(result.success)} targets reached", flush=True)
+    if args.out is not None:
+        path = save_animation_html(leg, traj.t, q_by_name, args.out, targets=traj.position, layout=args.layout,
+                                   speed=args.speed, loop=not args.no_loop)
+        print(f"wrote {path}", flush=True)
+    if serve:
+        with Viewer(zmq_url=args.zmq_url) as viewer:
+            viewer.show(leg, traj.t, q_by_name, targets=traj.position, layout=args.layout)
+            print(f"viewer: {viewer.web_url}", flush=True)
+            time.sleep(args.delay)
+            stats = viewer.stream(speed=args.speed)
+            print(f"streamed {stats.frames_sent} frames in {stats.wall_s:.2f} s "
+                  f"({stats.frames_skipped} skipped to keep time)", flush=True)
+            if viewer.server is not None:
+                time.sleep(args.hold)
+    return 0
 
 
 def _not_yet(args):

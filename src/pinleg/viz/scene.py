@@ -287,8 +287,12 @@ class LegScene:
         self.root_transform[:3, :3] = R
         self.root_transform[:3, 3] = -centre
         self.floor_z = float(lo[2] - centre[2])
-        # camera direction (towards the camera) and the screen axes, in meshcat's world
-        az, el = math.radians(self.camera.azimuth_deg), math.radians(self.camera.elevation_deg)
+        # camera direction (towards the camera) and the screen axes, in meshcat's world; the camera looks at the
+        # chain from its own side of the body (the reference right leg from the right, forward to the right of
+        # the screen; a left leg from the left, so that the other leg does not hide it)
+        own_side = float((self.leg.joint_positions(self.leg.neutral)[0] @ R.T)[1])
+        az = math.radians(self.camera.azimuth_deg + (180.0 if own_side > 1e-9 else 0.0))
+        el = math.radians(self.camera.elevation_deg)
         back = np.array([math.sin(az) * math.cos(el), -math.cos(az) * math.cos(el), math.sin(el)])
         right = np.array([math.cos(az), math.sin(az), 0.0])
         up = np.cross(back, right)

@@ -57,6 +57,16 @@ def _last(cmds, kind, suffix):
     return found[-1]
 
 
+def _rgb(png):
+    return np.asarray(Image.open(png).convert("RGB"), dtype=float) / 255
+
+
+def _skin(img):
+    """The reference URDF's skin-coloured pixels (0.87, 0.72, 0.6, shaded): warm, red well above blue, bright;
+    the background is white to grey-blue, the grid grey, the target line black."""
+    return (img[..., 0] - img[..., 2] > 0.15) & (img[..., 0] > 0.45)
+
+
 def _free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -88,7 +98,7 @@ def test_scene_is_centred_and_framed(leg, paper_q):
 
 
 # ---------------------------------------------------------------------------------------------- live server
-def test_stream_to_a_live_server_and_read_the_scene_back(leg, paper_q):
+def test_stream_to_a_live_server_and_read_the_scene_back(leg, paper_q, tmp_path):
     t, q, targets = paper_q
     with Viewer() as viewer:
         assert viewer.server is not None and viewer.server.running
@@ -118,9 +128,11 @@ def test_stream_to_a_live_server_and_read_the_scene_back(leg, paper_q):
                   and c["property"] == "position"]
         assert camera and np.allclose(camera[-1]["value"][:2], 0)
 
-        # the server's HTTP endpoint serves the viewer page
+        # the server's HTTP endpoint serves the viewer page, and a browser that opens it now sees the leg
         with urllib.request.urlopen(viewer.web_url, timeout=5) as page:
             assert page.status == 200 and b"MeshCat.Viewer" in page.read()
+        img = _rgb(screenshot(viewer.web_url, tmp_path / "live.png", size=(640, 360), budget_ms=2000))
+        assert _skin(img).sum() > 2000
         server = viewer.server
     assert not server.running
 
@@ -173,13 +185,12 @@ def test_saved_html_is_self_contained_and_holds_the_animation(leg, paper_q, tmp_
 def test_replay_plays_in_headless_chromium(leg, paper_q, tmp_path):
     t, q, targets = paper_q
     one = save_animation_html(leg, t, {"lsq": q}, tmp_path / "one.html", targets=targets)
-    shots = [np.asarray(Image.open(screenshot(one, tmp_path / f"t{k}.png", t=tk, size=(640, 360))).convert("RGB"),
-                        dtype=float) / 255 for k, tk in enumerate((0.0, t[-1] - t[0]))]
+    shots = [_rgb(screenshot(one, tmp_path / f"t{k}.png", t=tk, size=(640, 360)))
+             for k, tk in enumerate((0.0, t[-1] - t[0]))]
     masks = []
     for img in shots:
         assert img.shape == (360, 640, 3)
-        # skin-coloured pixels: warm (red well above blue) and bright; the background is white to grey-blue
-        warm = (img[..., 0] - img[..., 2] > 0.15) & (img[..., 0] > 0.45)
+        warm = _skin(img)
         assert warm.sum() > 2000, "the leg is not drawn"
         masks.append(warm)
         rows, cols = np.nonzero(warm)
@@ -195,8 +206,7 @@ def test_replay_plays_in_headless_chromium(leg, paper_q, tmp_path):
     # several methods: coloured ghost legs (tab10 blue and orange over the background)
     two = save_animation_html(leg, t, {"lsq": q, "shifted": q + [0.2, 0.0, 0.0]}, tmp_path / "two.html",
                               targets=targets)
-    img = np.asarray(Image.open(screenshot(two, tmp_path / "two.png", t=0.2, size=(640, 360))).convert("RGB"),
-                     dtype=float) / 255
+    img = _rgb(screenshot(two, tmp_path / "two.png", t=0.2, size=(640, 360)))
     blue = (img[..., 2] - img[..., 0] > 0.25) & (img[..., 1] > 0.3)
     orange = (img[..., 0] - img[..., 2] > 0.3) & (img[..., 1] > 0.35) & (img[..., 1] < 0.8)
     assert blue.sum() > 500 and orange.sum() > 500

@@ -218,6 +218,7 @@ def _animate_seconds(text):
 
 
 def _animate(args):
+    import contextlib
     import time
 
     import numpy as np
@@ -238,22 +239,25 @@ def _animate(args):
         names = [args.method or "lmdls"]
     from .viz import Viewer, save_animation_html
 
-    leg = Leg.from_urdf()
-    traj = paper_trajectory(args.samples)
-    q_by_name = {}
-    for name in names:
-        result = solve_trajectory(leg, traj.position, method=name)
-        q_by_name[name] = result.q
-        print(f"{name}: RMSE {result.rmse:.3e} m, max error {float(np.max(result.error)):.3e} m, "
-              f"{int(np.sum(result.success))}/{len(result.success)} targets reached", flush=True)
-    if args.out is not None:
-        path = save_animation_html(leg, traj.t, q_by_name, args.out, targets=traj.position, layout=args.layout,
-                                   speed=args.speed, loop=not args.no_loop)
-        print(f"wrote {path}", flush=True)
-    if serve:
-        with Viewer(zmq_url=args.zmq_url) as viewer:
-            viewer.show(leg, traj.t, q_by_name, targets=traj.position, layout=args.layout)
+    with contextlib.ExitStack() as stack:
+        viewer = None
+        if serve:  # reach (or start) the server first: a wrong --zmq-url fails before any solving
+            viewer = stack.enter_context(Viewer(zmq_url=args.zmq_url))
             print(f"viewer: {viewer.web_url}", flush=True)
+        leg = Leg.from_urdf()
+        traj = paper_trajectory(args.samples)
+        q_by_name = {}
+        for name in names:
+            result = solve_trajectory(leg, traj.position, method=name)
+            q_by_name[name] = result.q
+            print(f"{name}: RMSE {result.rmse:.3e} m, max error {float(np.max(result.error)):.3e} m, "
+                  f"{int(np.sum(result.success))}/{len(result.success)} targets reached", flush=True)
+        if args.out is not None:
+            path = save_animation_html(leg, traj.t, q_by_name, args.out, targets=traj.position,
+                                       layout=args.layout, speed=args.speed, loop=not args.no_loop)
+            print(f"wrote {path}", flush=True)
+        if viewer is not None:
+            viewer.show(leg, traj.t, q_by_name, targets=traj.position, layout=args.layout)
             time.sleep(args.delay)
             stats = viewer.stream(speed=args.speed)
             print(f"streamed {stats.frames_sent} frames in {stats.wall_s:.2f} s "

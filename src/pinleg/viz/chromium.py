@@ -15,6 +15,7 @@ it without a GPU. ``#t=0.25`` makes the page pause its animation at 0.25 s of re
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -40,15 +41,20 @@ def find_chromium() -> str:
     raise ViewerError("no Chromium found (apt-get install chromium, or set PINLEG_CHROMIUM)")
 
 
-def screenshot(html_path, png_path, t: float | None = None, size=(1280, 720), budget_ms: int = 1000,
+def screenshot(source, png_path, t: float | None = None, size=(1280, 720), budget_ms: int = 1000,
                timeout_s: float = 60.0) -> Path:
-    """Render a saved replay in headless Chromium to ``png_path``; ``t``: pause the animation at t s first."""
-    html_path = Path(html_path).resolve()
-    if not html_path.is_file():
-        raise ViewerError(f"no such file: {html_path}")
+    """Render a saved replay (``source`` a file path) or a live viewer (``source`` its http:// URL) in headless
+    Chromium to ``png_path``; ``t``: pause a replay's animation at t s first."""
+    if isinstance(source, str) and re.match(r"^(https?|file)://", source):
+        url = source
+    else:
+        html_path = Path(source).resolve()
+        if not html_path.is_file():
+            raise ViewerError(f"no such file: {html_path}")
+        url = html_path.as_uri()
+    url += "" if t is None else f"#t={float(t):.6g}"
     png_path = Path(png_path).resolve()
     png_path.unlink(missing_ok=True)
-    url = html_path.as_uri() + ("" if t is None else f"#t={float(t):.6g}")
     with tempfile.TemporaryDirectory(prefix="pinleg-chromium-") as profile:
         args = [find_chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
                 f"--virtual-time-budget={int(budget_ms)}", f"--screenshot={png_path}", url]

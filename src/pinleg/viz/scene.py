@@ -278,9 +278,9 @@ class LegScene:
             pts.append(self.targets)
         pts = np.concatenate(pts) @ R.T
         # room for the bodies around the joint centres (the reference leg's pelvis block reaches 0.1 m above
-        # the hip): a tenth of the chain's reach, at least 5 cm
+        # the hip, and nearer bodies look bigger): 15 % of the chain's reach, at least 5 cm
         reach = float(np.linalg.norm(np.diff(self.leg.joint_positions(self.leg.neutral), axis=0), axis=1).sum())
-        pad = max(0.05, 0.1 * reach)
+        pad = max(0.05, 0.15 * reach)
         lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
         centre = (lo + hi) / 2
         self.root_transform = np.eye(4)

@@ -74,14 +74,15 @@ def _free_port():
 
 
 # ---------------------------------------------------------------------------------------------- display frame
-def test_display_rotation_turns_r0_x_down_and_y_forward(leg, human_leg):
+def test_display_rotation_turns_r0_x_down_and_y_forward(leg, human_leg, human_leg_3d):
     R = display_rotation(leg)
     assert np.allclose(R @ [1, 0, 0], [0, 0, -1])  # R0's x (down) is meshcat's -z
     assert np.allclose(R @ [0, 1, 0], [1, 0, 0])  # R0's y (forward) is meshcat's +x
     assert np.isclose(np.linalg.det(R), 1.0)
-    H = display_rotation(human_leg)  # the human model's world is y-up: its -y must become down
-    assert np.allclose(H @ [0, -1, 0], [0, 0, -1])
-    assert np.isclose(np.linalg.det(H), 1.0)
+    for human in (human_leg, human_leg_3d):  # the human model's world is y-up, x forward; 3-D: no plane
+        H = display_rotation(human)
+        assert np.allclose(H @ [0, -1, 0], [0, 0, -1]) and np.allclose(H @ [1, 0, 0], [1, 0, 0])
+        assert np.isclose(np.linalg.det(H), 1.0)
 
 
 def test_scene_is_centred_and_framed(leg, paper_q):

@@ -10,9 +10,10 @@ Display frame. The leg's world frame (for the reference leg the paper's R0: x do
 is turned so that "down" is meshcat's -z and "forward" meshcat's +x: with down d, forward f and lateral
 l = d x f, the rows of the rotation are (f, -l, -d). "Down" is the direction from the first joint to the
 last at the neutral configuration, projected on the sagittal plane; forward is n x d with n the plane's
-normal (e_a x e_b for ``Leg.plane = (a, b)``). The scene is also shifted so that the centre of the box around
-every drawn point is meshcat's origin: meshcat 0.3.2's orbit controls always look at the world origin (its
-``setCameraTarget`` is missing), so centring the scene is how the camera is aimed.
+normal (e_a x e_b for ``Leg.plane = (a, b)``; for a 3-D chain, the first joint's axis). The scene is also
+shifted so that the centre of the box around every drawn point is meshcat's origin: meshcat 0.3.2's orbit
+controls always look at the world origin (its ``setCameraTarget`` is missing), so centring the scene is how the
+camera is aimed.
 
 Several trajectories are shown as coloured ghost legs (transparent copies in one place, ``layout="ghost"``)
 or side by side (``layout="side"``, copies offset along the lateral axis, seen from an oblique camera). The
@@ -92,9 +93,14 @@ def display_rotation(leg: Leg) -> np.ndarray:
     if np.linalg.norm(down) < 1e-9:
         down = np.array([1.0, 0.0, 0.0])
     down = down / np.linalg.norm(down)
-    if leg.plane is None:
-        normal = np.eye(3)[int(np.argmin(np.abs(down)))]
+    if leg.plane is None:  # a 3-D chain: the first joint's axis (hip flexion first) stands for the normal
+        data = leg.model.createData()
+        pin.computeJointJacobians(leg.model, data, leg.neutral)
+        normal = pin.getJointJacobian(leg.model, data, 1, pin.ReferenceFrame.WORLD)[3:, 0]
         normal = normal - (normal @ down) * down
+        if np.linalg.norm(normal) < 1e-6:
+            normal = np.eye(3)[int(np.argmin(np.abs(down)))]
+            normal = normal - (normal @ down) * down
         normal /= np.linalg.norm(normal)
     forward = np.cross(normal, down)
     lateral = np.cross(down, forward)

@@ -201,7 +201,9 @@ class AnalyticalSolver(BatchSolver):
         if full:
             lo, hi = -np.pi, np.pi
         best = self._grid(targets, lo, hi, self.grid, full)
-        missing = ~np.isfinite(best["cost"])
+        c = self._chain
+        within_reach = np.linalg.norm(targets - c["hip"], axis=1) <= c["l1"] + c["l2"] + c["l3"] + 1e-12
+        missing = ~np.isfinite(best["cost"]) & within_reach   # beyond the straight chain's reach: no second grid
         if np.any(missing) and self.fine > 1:
             again = self._grid(targets[missing], lo, hi, self.grid * self.fine, full)
             for key in best:
@@ -223,7 +225,13 @@ class AnalyticalSolver(BatchSolver):
         tips = self.leg.fk(clip(self.leg, q).reshape(-1, 3)).reshape(n, k, 2)
         return np.linalg.norm(tips - targets[:, None, :], axis=-1)
 
-    def _grid(self, targets, lo, hi, points, full):
+    def _grid(self, targets, lo, hi, points, full, budget: int = 400_000):
+        """The best grid point per target, in chunks of at most ``budget`` candidate postures per branch."""
+        rows = max(1, budget // points)
+        parts = [self._grid_chunk(targets[i:i + rows], lo, hi, points, full) for i in range(0, len(targets), rows)]
+        return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+
+    def _grid_chunk(self, targets, lo, hi, points, full):
         n = len(targets)
         phis = np.linspace(lo, hi, points, endpoint=not full)
         step = np.full(n, phis[1] - phis[0])

@@ -113,9 +113,14 @@ def test_stream_to_a_live_server_and_read_the_scene_back(leg, paper_q, tmp_path)
         other = ZmqWindow(viewer.zmq_url)
         try:
             assert other.web_url == viewer.web_url
-            cmds = decode_commands(other.get_scene())
+            page = other.get_scene()
+            cmds = decode_commands(page)
         finally:
             other.close()
+        # meshcat's own static page (Visualizer.static_html) inlines its script and loads nothing from elsewhere
+        assert page == viewer.static_html() and "MeshCat.Viewer" in page
+        assert not re.search(r"<(script|link|img|iframe)[^>]*(src|href)\s*=", page)
+        assert set(re.findall(r"https?://[^\s\"'<>)]+", page)) <= {"http://www.w3.org/1999/xhtml"}
         root = _matrix(_last(cmds, "set_transform", "/meshcat/pinleg"))
         assert np.allclose(root[:3, :3] @ [1, 0, 0], [0, 0, -1]) and np.allclose(root[:3, :3] @ [0, 1, 0], [1, 0, 0])
         toe = _matrix(_last(cmds, "set_transform", "/legs/lsq/model/visuals/toe_0"))

@@ -21,7 +21,8 @@ def test_levers_from_the_jacobian_are_joint_to_tip_vectors(leg, human_leg):
 def test_paper_trajectory_inside_the_limits(leg):
     res = pinleg.solve_trajectory(leg, pinleg.paper_trajectory().position, "ccd", solver=CCDSolver(leg))
     assert res.rmse <= 1e-3
-    assert res.rmse <= 1e-8            # far below the 1e-3 bound: tol is 1e-9 m
+    assert res.rmse <= 1e-6            # far below the 1e-3 bound (tol is 1e-9 m)
+    assert np.degrees(np.abs(np.diff(res.q, axis=0)).max()) < 5   # continuous: no restart jumps mid-path
     assert np.all(leg.within_limits(res.q))
 
 

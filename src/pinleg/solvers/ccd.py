@@ -34,17 +34,19 @@ class CCDSolver(BatchSolver):
 
     Options: ``tol`` (m, default 1e-9), ``max_iterations`` (sweeps over all joints per start, default 2000),
     ``stall`` (m: a sweep that improves the error by less than this ends the start, default 1e-15),
-    ``restarts`` (deterministic restarts from ``seed``-drawn in-limit configurations after a stall, default 5;
-    0 is the plain method). The answer is the best posture over all starts; ``iterations`` counts all sweeps.
+    ``restarts`` (deterministic restarts from ``seed``-drawn in-limit configurations after a stall, or when the
+    sweeps run out with the error still above ``restart_above`` m (default 1e-4), default 5; 0 is the plain
+    method). The answer is the best posture over all starts; ``iterations`` counts all sweeps.
     """
 
     name = "ccd"
     respects_limits = True
-    defaults = {"tol": 1e-9, "max_iterations": 2000, "stall": 1e-15, "restarts": 5, "seed": 0}
+    defaults = {"tol": 1e-9, "max_iterations": 2000, "stall": 1e-15, "restarts": 5, "seed": 0, "restart_above": 1e-4}
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         self.stall = positive(self.options, "stall", allow_zero=True)
+        self.restart_above = positive(self.options, "restart_above", allow_zero=True)
         self.restarts = count(self.options, "restarts")
         self.seed = count(self.options, "seed")
         p = leg.planar_parameters
@@ -118,12 +120,16 @@ class CCDSolver(BatchSolver):
             iterations[active] += 1
             local[active] += 1
             restarts.record(active, qa, new)
-            stuck = active[stalled | ((local[active] >= self.max_iterations) & (new > self.tol))]
-            if stuck.size:
+            out = (local[active] >= self.max_iterations) & (new > self.tol) & ~stalled
+            # a start still descending when its sweeps run out restarts only if it is far off (> restart_above):
+            # close to its target it keeps its posture (a restart would jump away on a warm-started trajectory)
+            capped = active[out & (new <= self.restart_above)]
+            stuck = active[stalled | (out & (new > self.restart_above))]
+            if capped.size or stuck.size:
                 again, starts = restarts.take(stuck)
                 if again.size:
                     q[again], error[again], local[again] = starts, task.error(starts, targets[again]), 0
-                ended = np.setdiff1d(stuck, again)
+                ended = np.union1d(np.setdiff1d(stuck, again), capped)
                 for i in ended:
                     reasons[i] = ("max_iterations reached" if local[i] >= self.max_iterations else
                                   "stalled (a joint limit or a singular point blocks the descent)")

@@ -34,6 +34,9 @@ from . import register
 from ._common import BatchSolver, Restarts, clip, count, damping, positive
 from .base import Task, check_targets
 
+#: Cap of the adaptive factor: keeps D finite whatever ``patience`` is.
+_MU_MAX = 1e12
+
 
 @register
 class LMDLSSolver(BatchSolver):
@@ -125,7 +128,8 @@ class LMDLSSolver(BatchSolver):
             take = errn < old
             idx = active[take]
             q[idx], e[idx], err[idx] = qn[take], en[take], errn[take]
-            mu[active] = np.where(take, np.maximum(mu[active] * self.down, self.mu_min), mu[active] * self.up)
+            mu[active] = np.where(take, np.maximum(mu[active] * self.down, self.mu_min),
+                                  np.minimum(mu[active] * self.up, _MU_MAX))
             slow = (old - np.where(take, errn, old)) < 1e-3 * old
             stall[active] = np.where(slow, stall[active] + 1, 0)
             iterations[active] += 1

@@ -122,7 +122,7 @@ def comparison_figure(names, time_s, rmse_m, comfort, path, paper=None) -> Path:
     x = np.arange(len(names))
     w = 0.4
     series = (("time_s", time_s, "time for the trajectory (s)", True),
-              ("rmse", rmse_m, "RMSE (m)", True), ("comfort_index", comfort, "comfort index $I_c$", False))
+              ("rmse", rmse_m, "RMSE (m)", True), ("comfort_index", comfort, "comfort index $I_c$ (log)", True))
     for ax, (key, ours, label, log) in zip(axes, series):
         ours = np.array([np.nan if v is None else float(v) for v in ours])
         finite = np.where(np.isfinite(ours), ours, np.nan)

@@ -143,6 +143,7 @@ def machine() -> dict:
             "pinocchio": version("pin"), "roboticstoolbox-python": version("roboticstoolbox-python"),
             "ikpy": version("ikpy"), "scipy": version("scipy"), "pinleg": pinleg.__version__,
             "git": commit, "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "not set"),
+            "loadavg": os.getloadavg() if hasattr(os, "getloadavg") else None,
             "threads": {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
                         if k in os.environ}}
 
@@ -382,9 +383,21 @@ s = pinleg.make_solver(leg, {m!r})
 pinleg.solve_many(leg, leg.fk(leg.random_configurations(100, seed=1)), solver=s)
 targets = leg.fk(leg.random_configurations({n}, seed={SEED}))
 gc.collect()
+
+def hwm():  # peak RSS of this process (bytes); ru_maxrss would carry the parent's peak over fork and exec
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+try:  # reset the peak to the current RSS (Linux >= 4.0), so that the peak is the solve's
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+except OSError:
+    pass
 rss0 = int(open("/proc/self/statm").read().split()[1]) * resource.getpagesize()
 t0 = time.perf_counter(); res = pinleg.solve_many(leg, targets, solver=s); t = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = hwm()
 ok = float(np.mean(res.success)); err = float(res.error.max())
 del res; gc.collect()
 tracemalloc.start(); pinleg.solve_many(leg, targets, solver=s); traced = tracemalloc.get_traced_memory()[1]
@@ -466,13 +479,13 @@ print(json.dumps(dict(method={m!r}, n={n}, seconds=t, rss_before=rss0, peak_rss=
         mem = self.results.get("memory") or {}
         rates = []
         if "analytical" in mem:
-            rates.append((mem["analytical"]["n"] / mem["analytical"]["seconds"], mem["analytical"]["n"]))
+            rates.append((mem["analytical"]["n"] / mem["analytical"]["seconds"], mem["analytical"]["n"], "memory run"))
         big_a = max((int(n) for n in sc if "analytical" in sc[n]), default=None)
         if big_a is not None:
-            rates.append((sc[str(big_a)]["analytical"]["targets_per_s"], big_a))
+            rates.append((sc[str(big_a)]["analytical"]["targets_per_s"], big_a, "scaling run"))
         if rates:
             g.append(("analytical batch >= 1e6 targets/s",
-                      "; ".join(f"{r:.3g}/s at N={n:,}" for r, n in rates), rates[0][0] >= 1e6))
+                      "; ".join(f"{r:.3g}/s at N={n:,} ({how})" for r, n, how in rates), rates[0][0] >= 1e6))
         else:
             g.append(("analytical batch >= 1e6 targets/s", "not measured", False))
         w = self.results.get("workspace_s")
@@ -502,6 +515,10 @@ print(json.dumps(dict(method={m!r}, n={n}, seconds=t, rss_before=rss0, peak_rss=
                              f"{r['traced_peak'] * scale / GIB:.2f} GiB)")
         g.append(("memory for 1e6 targets < 1 GiB", "; ".join(parts) or "not measured", bool(met)))
         self.results["goals"] = [{"goal": a, "measured": b, "met": bool(c)} for a, b, c in g]
+
+
+def _load(avg) -> str:
+    return "-" if not avg else ", ".join(f"{x:.2f}" for x in avg)
 
 
 def _where(file, line, func):
@@ -555,7 +572,9 @@ def render(res: dict, argv: list[str]) -> str:
              "(an answer outside the limits restarts from a random configuration), Chan's damping, its defaults",
              "`ilimit=30`, `slimit=100`. ikpy runs scipy `least_squares` with its default tolerances. Model",
              "loading and target poses are outside the peers' clocks; pinleg's times are its own `time_s`",
-             "(the solve loop, set-up such as network training excluded and listed separately).", "",
+             "(the solve loop, set-up such as network training excluded and listed separately).",
+             "The machine is shared: the load average below tells how busy it was; the round-robin order",
+             "makes the ratios fairer than the absolute times.", "",
              f"## Machine and run ({'--quick' if res['quick'] else 'full run'})", "",
              table(["", ""], [["date", m["date"]], ["command", "`python " + " ".join(argv) + "`"],
                               ["CPU", m["cpu"]], ["nproc", m["nproc"]], ["Python", m["python"]],
@@ -563,6 +582,8 @@ def render(res: dict, argv: list[str]) -> str:
                               ["roboticstoolbox-python", m["roboticstoolbox-python"]], ["ikpy", m["ikpy"]],
                               ["pinleg", f"{m['pinleg']} (git {m['git']})"],
                               ["OPENBLAS_CORETYPE", m["OPENBLAS_CORETYPE"]],
+                              ["load average at start / end (1, 5, 15 min)",
+                               f"{_load(m.get('loadavg'))} / {_load(res.get('loadavg_end'))}"],
                               ["thread variables", ", ".join(f"{k}={v}" for k, v in m["threads"].items())
                                or "none set"]]), ""]
     if res["missing"]:
@@ -592,7 +613,7 @@ def render(res: dict, argv: list[str]) -> str:
                         [[f"`{k}`", v["samples"], v["repeats"], fmt_time(v["median_s"])
                           + ("" if v["samples"] == n else " (extrapolated)"), fmt_time(v["per_target_s"]),
                           fmt_ratio(v["vs_rtb"]), fmt_m(v["rmse"]), fmt_m(v["max"]), f"{v['tol']:g}",
-                          f"{v['within']:.1%}", f"{v['success']:.1%}", fmt_it(v.get("iterations"))]
+                          f"{v['within']:.1%}", f"{v['success']:.2%}", fmt_it(v.get("iterations"))]
                          for k, v in tr.items()]),
                   "", "`vs rtb ik_LM` > 1 means faster than rtb's ik_LM (ratio of medians per target). A method "
                   "whose whole path would exceed the time budget ran on the path's first samples only "
@@ -625,7 +646,7 @@ def render(res: dict, argv: list[str]) -> str:
                       table(["method", "N", "RMSE (m)", "max error (m)", "within limits", "success",
                              "mean iterations"],
                             [[f"`{k}`", f"{v['n']:,}", fmt_m(v["rmse"]), fmt_m(v["max"]), f"{v['within']:.1%}",
-                              f"{v['success']:.1%}", fmt_it(v.get("iterations"))] for k, v in qual.items()]), ""]
+                              f"{v['success']:.2%}", fmt_it(v.get("iterations"))] for k, v in qual.items()]), ""]
         sk = res.get("scaling_skipped", {})
         if sk:
             lines += ["Skipped: " + "; ".join(f"`{k}` at N = {', '.join(f'{n:,}' for n, _ in v)} ({v[0][1]})"
@@ -642,7 +663,8 @@ def render(res: dict, argv: list[str]) -> str:
         rows += [[f"`{m}` `solve_many` on {r['n']:,} targets (child process)", f"{fmt_time(r['seconds'])} "
                   f"({r['n'] / r['seconds']:.3g} targets/s), success {r['success']:.1%}, "
                   f"max error {fmt_m(r['max_error'])} m"],
-                 ["  peak RSS of that process (Python, Pinocchio, the targets and the solve)",
+                 ["  peak RSS of that process during the solve (VmHWM reset before it; includes Python, "
+                  "Pinocchio and the targets)",
                   f"{r['peak_rss'] / GIB:.3f} GiB ({r['rss_before'] / GIB:.3f} GiB before the solve)"],
                  ["  tracemalloc peak during the solve (numpy and Python allocations)",
                   f"{r['traced_peak'] / GIB:.3f} GiB"]]
@@ -686,6 +708,7 @@ def main(argv=None) -> int:
         print(f"{label} ...", flush=True)
         step()
     b.results["total_s"] = time.perf_counter() - t_start
+    b.results["loadavg_end"] = os.getloadavg() if hasattr(os, "getloadavg") else None
     argv_shown = ["scripts/bench_solvers.py"] + (list(argv) if argv is not None else sys.argv[1:])
     text = render(b.results, argv_shown)
     text += f"\nWhole run: {fmt_time(b.results['total_s'])}.\n"

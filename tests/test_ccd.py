@@ -33,16 +33,20 @@ def test_random_targets_from_the_comfort_centre(leg):
     assert np.all(leg.within_limits(res.q))
 
 
-def test_error_never_increases_over_a_sweep(leg):
+def test_error_never_increases_and_carried_levers_stay_exact(leg):
     from pinleg.solvers.base import Task
 
     s, task = CCDSolver(leg), Task(leg, 2)
     q = np.tile(leg.comfort_centre, (50, 1))
     targets = leg.fk(leg.random_configurations(50, seed=3))
+    levers, gap = s._levers(task, q, targets)
     err = task.error(q, targets)
-    for _ in range(20):
-        new = s._sweep(task, q, targets)
+    for _ in range(30):
+        new = s._sweep2(q, levers, gap)
         np.testing.assert_allclose(new, task.error(q, targets), atol=1e-12)   # tracked error == FK error
+        fresh_levers, fresh_gap = s._levers(task, q, targets)                 # carried levers == a new Jacobian
+        np.testing.assert_allclose(levers, fresh_levers, atol=1e-12)
+        np.testing.assert_allclose(gap, fresh_gap, atol=1e-12)
         assert np.all(new <= err + 1e-12)
         assert np.all(leg.within_limits(q))
         err = new

@@ -16,7 +16,8 @@ the error never increases; the iteration stops when the tip error <= ``tol`` or 
 or when a sweep improves it by less than ``stall`` m (a limit or a singular point blocks it: with the knee straight
 and pointing at a nearer target every turn is zero). A stalled target restarts from seeded random configurations
 inside the limits (``restarts``); the answer is the best posture found. All targets of a batch are swept together;
-in 2-D one planar Jacobian per sweep gives every lever, updated after each turn by the planar rotation.
+in 2-D the levers come from a planar Jacobian and are carried from turn to turn (and sweep to sweep, refreshed
+every 25 sweeps) by the planar rotations, so a sweep costs no kinematics call.
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ import pinocchio as pin
 
 from . import register
 from ._common import BatchSolver, Restarts, count, planar_levers, positive
+
+#: Sweeps between two fresh planar Jacobians (the levers are carried by exact rotations in between).
+_REFRESH = 25
 
 
 @register
@@ -54,31 +58,40 @@ class CCDSolver(BatchSolver):
             self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
             self._signs = p["signs"]
 
-    def _sweep(self, task, q, targets):
-        """One CCD sweep, ankle back to hip, of configurations q (n, nq) (changed in place) towards targets;
-        returns the tip errors after it."""
+    def _levers(self, task, q, targets):
+        """Planar levers r_j = tip - p_j (n, nq, 2) from one Jacobian, and d = target - tip (n, 2), the tip being
+        the first joint's fixed position plus r_1."""
+        r = planar_levers(self._signs, task.jacobian(q))
+        return r, targets - (self._root + r[:, 0])
+
+    def _sweep2(self, q, r, d):
+        """One planar sweep, ankle back to hip, of q (n, nq); q, the levers r and d = target - tip are updated in
+        place (turning joint j by alpha moves the tip by R(alpha) r_j - r_j, which shifts the levers of joints
+        nearer the root, and turns the levers of the joints beyond j by alpha). Returns the tip errors."""
         leg = self.leg
-        if task.dim == 2:
-            # the levers r_j (tip - joint) from one planar Jacobian, the tip as the first joint's fixed position
-            # plus r_1; turning joint j by alpha moves the tip by R(alpha) r_j - r_j, which shifts the levers of
-            # the joints before it (the ones still to turn)
-            r = planar_levers(self._signs, task.jacobian(q))
-            d = targets - (self._root + r[:, 0])
-            rx, ry, dx, dy = r[..., 0], r[..., 1], d[:, 0], d[:, 1]   # components: fewer numpy calls per turn
-            for j in reversed(range(leg.nq)):
-                x, y = rx[:, j], ry[:, j]
-                wx, wy = x + dx, y + dy
-                turn = self._signs[j] * np.arctan2(x * wy - y * wx, x * wx + y * wy)
-                new = np.minimum(np.maximum(q[:, j] + turn, leg.lower[j]), leg.upper[j])
-                alpha = self._signs[j] * (new - q[:, j])
-                q[:, j] = new
-                c, sn = np.cos(alpha), np.sin(alpha)
-                sx, sy = (c - 1) * x - sn * y, sn * x + (c - 1) * y      # R(alpha) r_j - r_j
-                rx[:, :j] += sx[:, None]
-                ry[:, :j] += sy[:, None]
-                dx -= sx
-                dy -= sy
-            return np.hypot(dx, dy)
+        rx, ry, dx, dy = r[..., 0], r[..., 1], d[:, 0], d[:, 1]   # components: fewer numpy calls per turn
+        for j in reversed(range(leg.nq)):
+            x, y = rx[:, j].copy(), ry[:, j].copy()
+            wx, wy = x + dx, y + dy
+            turn = self._signs[j] * np.arctan2(x * wy - y * wx, x * wx + y * wy)
+            new = np.minimum(np.maximum(q[:, j] + turn, leg.lower[j]), leg.upper[j])
+            alpha = self._signs[j] * (new - q[:, j])
+            q[:, j] = new
+            c, sn = np.cos(alpha), np.sin(alpha)
+            sx, sy = (c - 1) * x - sn * y, sn * x + (c - 1) * y      # R(alpha) r_j - r_j
+            rx[:, :j + 1] += sx[:, None]
+            ry[:, :j + 1] += sy[:, None]
+            if j + 1 < leg.nq:
+                bx, by = rx[:, j + 1:].copy(), ry[:, j + 1:]
+                rx[:, j + 1:] = c[:, None] * bx - sn[:, None] * by
+                ry[:, j + 1:] = sn[:, None] * bx + c[:, None] * by
+            dx -= sx
+            dy -= sy
+        return np.hypot(dx, dy)
+
+    def _sweep3(self, task, q, targets):
+        """One 3-D sweep, ankle back to hip, of q (n, nq) (in place); returns the tip errors."""
+        leg = self.leg
         for j in reversed(range(leg.nq)):
             q[:, j] = np.clip(q[:, j] + self._turn3(task, q, targets, j), leg.lower[j], leg.upper[j])
         return task.error(q, targets)
@@ -105,7 +118,11 @@ class CCDSolver(BatchSolver):
         reasons = ["max_iterations reached"] * n
         error = task.error(q, targets)
         restarts = Restarts(leg, q, error, self.restarts, self.seed)
+        planar = task.dim == 2
+        if planar:
+            levers, gap = self._levers(task, q, targets)
         active = np.arange(n)
+        sweep = 0
         while active.size:
             done = error[active] <= self.tol
             for i in active[done]:
@@ -114,7 +131,15 @@ class CCDSolver(BatchSolver):
             if not active.size:
                 break
             qa = q[active]
-            new = self._sweep(task, qa, targets[active])
+            if planar:
+                if sweep and sweep % _REFRESH == 0:   # levers carried from sweep to sweep: refresh against drift
+                    levers[active], gap[active] = self._levers(task, qa, targets[active])
+                ra, da = levers[active], gap[active]
+                new = self._sweep2(qa, ra, da)
+                levers[active], gap[active] = ra, da
+            else:
+                new = self._sweep3(task, qa, targets[active])
+            sweep += 1
             stalled = (error[active] - new < self.stall) & (new > self.tol)
             q[active], error[active] = qa, new
             iterations[active] += 1
@@ -129,6 +154,8 @@ class CCDSolver(BatchSolver):
                 again, starts = restarts.take(stuck)
                 if again.size:
                     q[again], error[again], local[again] = starts, task.error(starts, targets[again]), 0
+                    if planar:
+                        levers[again], gap[again] = self._levers(task, starts, targets[again])
                 ended = np.union1d(np.setdiff1d(stuck, again), capped)
                 for i in ended:
                     reasons[i] = ("max_iterations reached" if local[i] >= self.max_iterations else

@@ -80,3 +80,20 @@ def test_bad_options(leg):
                 {"patience": 0}):
         with pytest.raises(OptionError):
             LMDLSSolver(leg, **bad)
+
+
+def test_null_space_comfort_motion(leg):
+    """null_gain > 0: the extra motion lies in the null space of J and keeps the paper path off the limits."""
+    s = LMDLSSolver(leg, null_gain=0.003)
+    q = leg.random_configurations(20, seed=6)
+    e = np.full((20, 2), 0.01)
+    jac = leg.jacobian(q)
+    dn = s._null_motion(jac, q, e)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", jac, dn), 0.0, atol=1e-12)
+    assert np.all(np.linalg.norm(dn, axis=1) <= 0.003 + 1e-15)
+    tr = pinleg.paper_trajectory()
+    plain = pinleg.solve_trajectory(leg, tr.position, solver=LMDLSSolver(leg))
+    comfy = pinleg.solve_trajectory(leg, tr.position, solver=s)
+    assert comfy.rmse <= 1e-9 and comfy.success.all()
+    assert np.isinf(pinleg.barrier(leg, plain.q)).any()          # the plain path straightens the knee onto 0
+    assert np.all(np.isfinite(pinleg.barrier(leg, comfy.q)))     # the comfort motion keeps it off every limit

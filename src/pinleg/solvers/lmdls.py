@@ -21,6 +21,11 @@ that step pinleg adds what the paper leaves out to keep every iterate inside the
   ``max_iterations`` run out, restarts from the next of ``restarts`` configurations drawn inside the limits with
   ``seed`` (deterministic, the same for every target); the answer is the best posture over all starts.
 
+Optional (``null_gain`` k > 0, off by default): a comfort motion in the null space of J, k (I - J^+ J) (-grad C(q))
+with C the analytical method's posture cost (log barrier + range-normalised distance to the comfort centre),
+normalised to at most k rad and faded by min(1, ||e|| / 1 mm); it does not move the tip to first order and keeps a
+warm-started path away from the limits.
+
 All targets of a batch are stepped together with per-target masks. :meth:`LMDLSSolver.refine_many` exposes the
 batch core to the hybrid nn+lmdls method.
 """
@@ -31,7 +36,7 @@ import numpy as np
 
 from ..errors import ConfigurationError, OptionError
 from . import register
-from ._common import BatchSolver, Restarts, clip, count, damping, positive
+from ._common import BatchSolver, Restarts, clip, comfort_grad, count, damping, log_barrier_grad, positive
 from .base import Task, check_targets
 
 #: Cap of the adaptive factor: keeps D finite whatever ``patience`` is.
@@ -44,14 +49,16 @@ class LMDLSSolver(BatchSolver):
 
     Options (defaults): ``tol`` (1e-10 m), ``max_iterations`` (100 per start), ``a`` (1e-2), ``b`` (2.0) and
     ``floor`` (1e-4) of the damping lambda_i, ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of the adaptive
-    factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease).
+    factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
+    ``null_gain`` (0: off, the paper's method; k > 0 adds a comfort motion in the null space of J of at most k
+    rad per iteration, see :meth:`_null_motion`).
     ``iterations`` counts every step over all starts; ``extra["restarts"]`` the restarts used.
     """
 
     name = "lmdls"
     respects_limits = True
     defaults = {"tol": 1e-10, "max_iterations": 100, "a": 1e-2, "b": 2.0, "floor": 1e-4, "mu_min": 1e-8,
-                "up": 10.0, "down": 0.3, "restarts": 10, "seed": 0, "patience": 10}
+                "up": 10.0, "down": 0.3, "restarts": 10, "seed": 0, "patience": 10, "null_gain": 0.0}
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
@@ -66,6 +73,7 @@ class LMDLSSolver(BatchSolver):
         self.restarts = count(o, "restarts")
         self.seed = count(o, "seed")
         self.patience = count(o, "patience", 1)
+        self.null_gain = positive(o, "null_gain", allow_zero=True)
 
     def refine_many(self, task: Task | None, targets, q0):
         """The batch core for other methods (the hybrid nn+lmdls): targets (N, d) from starts q0 (N, nq) (or
@@ -99,7 +107,22 @@ class LMDLSSolver(BatchSolver):
             mask = free[:, :, None] * free[:, None, :]
             a = (jtj[rows] + lam[rows, :, None] * eye) * mask + (1 - free)[:, :, None] * eye
             dq[rows] = np.linalg.solve(a, (g[rows] * free)[..., None])[..., 0]
+        if self.null_gain > 0:
+            dq += self._null_motion(jac, q, e)
         return clip(leg, q + dq)
+
+    def _null_motion(self, jac, q, e):
+        """Optional comfort motion in the null space of J (gradient projection, Liegeois 1977):
+        k f (I - J^+ J) z / max(1, ||(I - J^+ J) z||) with z = -grad C(q), C = b(q) + sum_i (2 (q_i - q_c,i) /
+        (q_max,i - q_min,i))^2 (posture_cost), k = null_gain and f = min(1, ||e|| / 1 mm), which fades it as the
+        tip converges; it is a gradient step, at most k rad long, that vanishes at the null-space optimum."""
+        leg = self.leg
+        inner = np.clip(q, leg.lower + 1e-9, leg.upper - 1e-9)   # the barrier's gradient is finite inside
+        z = -(log_barrier_grad(leg, inner) + comfort_grad(leg, q))
+        null = np.eye(leg.nq) - np.linalg.pinv(jac) @ jac
+        dn = np.einsum("nij,nj->ni", null, z)
+        fade = np.minimum(1.0, np.linalg.norm(e, axis=1) / 1e-3)
+        return dn * (self.null_gain * fade / np.maximum(1.0, np.linalg.norm(dn, axis=1)))[:, None]
 
     def _solve_batch(self, task, targets, q0):
         leg = self.leg

@@ -118,25 +118,9 @@ def wrap_near(q: np.ndarray, centre: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------- the plane
-def cross2(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """z component of u x v for 2-D vectors (..., 2)."""
-    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-
 def perp(u: np.ndarray) -> np.ndarray:
     """u turned by +90 degrees in the plane: (-u_y, u_x); the derivative of R(theta) u."""
     return np.stack([-u[..., 1], u[..., 0]], axis=-1)
-
-
-def planar_angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Signed angle (rad, in (-pi, pi]) of the planar rotation that turns u onto the direction of v."""
-    return np.arctan2(cross2(u, v), np.sum(u * v, axis=-1))
-
-
-def rotate(u: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """R(angle) u for 2-D vectors u (..., 2) and angles (...) broadcast."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * u[..., 0] - s * u[..., 1], s * u[..., 0] + c * u[..., 1]], axis=-1)
 
 
 def polar(angle: np.ndarray, length=1.0) -> np.ndarray:

@@ -15,10 +15,12 @@ import numpy as np
 from .errors import OptionError
 from .leg import Leg
 
-#: Default weights of eq. 55: xi in (rad/s^3)^-1, mu in m^-1, beta dimensionless.
-XI = 1.0e-3
-MU = 1.0
-BETA = 0.1
+#: Default weights of eq. 55: xi in (rad/s^3)^-1, mu in m^-1, beta dimensionless. On the paper trajectory solved
+#: by the analytical method (mean sum|jerk| 6.7e3 rad/s^3, mean D_CoM 0.370 m, mean barrier 0.79) they give terms
+#: of 1.01, 0.92 and 0.79.
+XI = 1.5e-4
+MU = 2.5
+BETA = 1.0
 
 
 def barrier(leg: Leg, q) -> np.ndarray:

@@ -46,7 +46,7 @@ def test_comfort_index_terms(leg):
     ci = pinleg.comfort_index(leg, tr.position, t)
     assert ci.value == pytest.approx(ci.energy + ci.com + ci.barrier)
     assert ci.energy == pytest.approx(comfort.XI * np.mean(np.abs(tr.jerk).sum(1)), rel=1e-6)
-    assert ci.com == pytest.approx(np.mean(leg.d_com(tr.position)))
+    assert ci.com == pytest.approx(comfort.MU * np.mean(leg.d_com(tr.position)))
     still = pinleg.comfort_index(leg, np.repeat(leg.comfort_centre[None], 51, 0), t)
     assert still.energy == pytest.approx(0, abs=1e-9) and still.value < ci.value
 

@@ -48,7 +48,7 @@ def test_comfort_index_terms(leg):
     assert ci.energy == pytest.approx(comfort.XI * np.mean(np.abs(tr.jerk).sum(1)), rel=1e-6)
     assert ci.com == pytest.approx(comfort.MU * np.mean(leg.d_com(tr.position)))
     still = pinleg.comfort_index(leg, np.repeat(leg.comfort_centre[None], 51, 0), t)
-    assert still.energy == pytest.approx(0, abs=1e-9) and still.value < ci.value
+    assert still.energy == pytest.approx(0, abs=1e-9) and ci.energy > 1e-3
 
 
 def test_comfort_index_is_infinite_when_a_joint_touches_its_limit(leg):

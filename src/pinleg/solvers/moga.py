@@ -1,0 +1,126 @@
+"""The multi-objective genetic algorithm (paper, sec. 3.2.4): NSGA-II from pymoo on two objectives.
+
+For a target p_d the GA minimises, over q in the joint box [q_min, q_max] (Table 2),
+
+    F1(q) = ||FK(q) - p_d||          tip position error (m), FK of eq. 1 (2-D sagittal) or the 3-D position,
+    F2(q) = b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i))    the log barrier of sec. 3.2.3 (eq. 28),
+
+the "same objective function and constraints" as the optimisation method (sec. 4), with the target turned into an
+objective. b is evaluated 1e-6 rad inside the box so that it stays finite on it. Choices the paper leaves open:
+
+- NSGA-II (Deb et al. 2002): ``pymoo.algorithms.moo.nsga2.NSGA2`` with SBX crossover (prob 0.9, eta 5: wider
+  children than the usual 15, which stalled near 1 mm on some targets of the human model), polynomial mutation
+  (eta 20), binary tournament on rank and crowding, population ``pop_size`` = 40.
+- Initial population: uniform in the box (eq. 2) when q0 is None; around q0 (q0 itself and Gaussian draws of
+  standard deviation ``sigma`` times each joint's range, clipped) when a start is given, e.g. the previous sample
+  of a trajectory.
+- F1 enters the GA as log(F1 + 1e-15): dominance is unchanged (a monotone map), but crowding distances, measured
+  per objective, then spread the front over decades of error, so more of it lies near the target.
+- An inequality constraint F1 <= ``error_cap`` (1 cm) keeps the front near the target; pymoo's constraint domination
+  ranks infeasible members by violation, so far-off starts still move in.
+- Stop when a front member is within ``tol`` (after at least 5 generations) or after ``max_iterations``
+  generations (400).
+- Answer: among the final non-dominated set, the member with the least barrier among those within ``tol``, else
+  the one with the least error. ``polish=True`` (off by default) then runs a bounded least-squares fit from it; that
+  step is not part of the GA and is reported in ``extra["polished"]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.problem import Problem
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+
+from ..comfort import barrier
+from . import register
+from ._common import bounded_least_squares, count, interior, positive
+from .base import Solver
+
+#: Generations run at least before the stop on reaching the tolerance is checked.
+MIN_GENERATIONS = 5
+
+
+class _IKProblem(Problem):
+    """Vectorised objectives of one target: the population (pop, nq) goes through one batched FK call."""
+
+    def __init__(self, task, target, cap):
+        leg = task.leg
+        super().__init__(n_var=leg.nq, n_obj=2, n_ieq_constr=1, xl=leg.lower, xu=leg.upper)
+        self.task, self.target, self.cap = task, target, cap
+
+    def objectives(self, X):
+        """(error (pop,) m, barrier (pop,)) of the configurations X (pop, nq)."""
+        leg = self.task.leg
+        return self.task.error(X, self.target), barrier(leg, interior(leg, X))
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        error, bar = self.objectives(X)
+        out["F"] = np.column_stack([np.log(error + 1e-15), bar])
+        out["G"] = (error - self.cap)[:, None]
+
+
+@register
+class MOGASolver(Solver):
+    """NSGA-II over (tip error, log barrier) in the joint box; see the module docstring.
+
+    Options: ``tol`` (m, 5e-4: success threshold and the selection radius on the front), ``max_iterations``
+    (generations, 400), ``pop_size`` (40), ``sigma`` (0.02: spread of a warm-started population, as a share of
+    each joint's range), ``error_cap`` (m, 0.01), ``seed`` (0: the same seed gives the same numbers),
+    ``return_front`` (False: True puts the final non-dominated set in ``extra["front"]``), ``polish`` (False).
+    """
+
+    name = "moga"
+    respects_limits = True
+    defaults = {"tol": 5e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.02, "error_cap": 0.01, "seed": 0,
+                "return_front": False, "polish": False}
+
+    def __init__(self, leg, **options):
+        super().__init__(leg, **options)
+        self.pop_size = count(self.options, "pop_size", 4)
+        self.sigma = positive(self.options, "sigma")
+        self.error_cap = positive(self.options, "error_cap")
+        self.seed = count(self.options, "seed", 0)
+
+    def check_start(self, q0):
+        # q0 None keeps its meaning here: the GA's first population is then uniform in the box (eq. 2)
+        return None if q0 is None else super().check_start(q0)
+
+    def _population(self, q0):
+        leg = self.leg
+        if q0 is None:
+            return leg.random_configurations(self.pop_size, seed=self.seed)
+        rng = np.random.default_rng(self.seed)
+        pop = q0 + self.sigma * (leg.upper - leg.lower) * rng.standard_normal((self.pop_size, leg.nq))
+        pop[0] = q0
+        return np.clip(pop, leg.lower, leg.upper)
+
+    def _solve(self, task, target, q0):
+        leg = self.leg
+        problem = _IKProblem(task, target, self.error_cap)
+        algorithm = NSGA2(pop_size=self.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
+                          mutation=PM(eta=20), eliminate_duplicates=False)
+        algorithm.setup(problem, termination=("n_gen", self.max_iterations), seed=self.seed, verbose=False)
+        reason = f"generation cap ({self.max_iterations}) reached"
+        while algorithm.has_next():
+            algorithm.next()
+            error = np.exp(algorithm.opt.get("F")[:, 0]) - 1e-15
+            if algorithm.n_gen >= MIN_GENERATIONS and error.min() <= self.tol:
+                reason = "converged"
+                break
+        X = np.clip(np.asarray(algorithm.opt.get("X"), dtype=float), leg.lower, leg.upper)
+        error, bar = problem.objectives(X)
+        within = np.flatnonzero(error <= self.tol)
+        best = within[np.argmin(bar[within])] if within.size else int(np.argmin(error))
+        q = X[best]
+        extra = {"generations": int(algorithm.n_gen), "evaluations": int(algorithm.evaluator.n_eval),
+                 "barrier": float(bar[best]), "polished": False}
+        if self.options["return_front"]:
+            extra["front"] = {"q": X, "error": error, "barrier": bar}
+        if self.options["polish"]:
+            q_ls, _ = bounded_least_squares(task, target, q)
+            if task.error(q_ls, target) < error[best]:
+                q, extra["polished"] = q_ls, True
+                reason = "converged" if task.error(q, target) <= self.tol else reason
+        return q, int(algorithm.n_gen), reason, extra

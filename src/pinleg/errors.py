@@ -32,3 +32,7 @@ class OptionError(PinlegError, ValueError):
 
 class CacheError(PinlegError):
     """A cached file (for example a trained network) is corrupt or belongs to another model."""
+
+
+class ViewerError(PinlegError, RuntimeError):
+    """The meshcat server cannot be started or reached, or it answered with an error."""

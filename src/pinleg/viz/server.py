@@ -24,11 +24,7 @@ from pathlib import Path
 import umsgpack
 import zmq
 
-from ..errors import PinlegError
-
-
-class ViewerError(PinlegError, RuntimeError):
-    """The meshcat server cannot be started or reached, or it answered with an error."""
+from ..errors import ViewerError
 
 
 class MeshcatServer:

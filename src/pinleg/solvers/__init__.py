@@ -25,25 +25,30 @@ def register(cls: type[Solver]) -> type[Solver]:
 _MODULES = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn")
 
 
+_LOADED = False
+
+
 def _load_methods():
-    # imported lazily so that each module can import ``register`` from this package
+    # imported lazily so that each module can import ``register`` from this package; a flag, not an empty
+    # registry, says whether it ran: importing one method's module directly registers that method alone
+    global _LOADED
     import importlib
 
-    for name in _MODULES:
-        importlib.import_module(f"{__name__}.{name}")
+    if not _LOADED:
+        for name in _MODULES:
+            importlib.import_module(f"{__name__}.{name}")
+        _LOADED = True
 
 
 def solver_class(method: str) -> type[Solver]:
-    if not _REGISTRY:
-        _load_methods()
+    _load_methods()
     if method not in _REGISTRY:
         raise OptionError(f"unknown method {method!r}; methods are: {', '.join(methods())}")
     return _REGISTRY[method]
 
 
 def methods() -> list[str]:
-    if not _REGISTRY:
-        _load_methods()
+    _load_methods()
     return list(_REGISTRY)
 
 

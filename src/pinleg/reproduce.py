@@ -153,8 +153,12 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
     ``"_error"`` (arrays) for the files."""
     opts = {**_options_for(method, seed, progress), **(options or {})}
     t0 = time.perf_counter()
-    solver = make_solver(leg, method, **opts)
+    with _ticker(f"{method}: set-up (the network trains on its first run, then loads from its cache)"
+                 if method.startswith("nn") else f"{method}: set-up", progress):
+        solver = make_solver(leg, method, **opts)
     setup_wall = time.perf_counter() - t0
+    # the network reports its fitting time apart from loading; other methods have no training
+    training = float(getattr(solver, "training_time_s", 0.0) or 0.0)
     res = _warmup(leg, solver, traj, method, progress)  # the answer, and the warm-up run
     n = auto_repeats(res.time_s) if repeats is None else int(repeats)
     times = [solve_trajectory(leg, traj.position, solver=solver).time_s
@@ -174,7 +178,9 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
         "time_runs_s": [float(v) for v in times],
         "warmup_time_s": float(res.time_s),
         "repeats": n,
-        "training_time_s": float(res.setup_time_s),
+        "training_time_s": training,
+        "trained": bool(getattr(solver, "trained", False)),
+        "setup_time_s": float(res.setup_time_s),
         "setup_wall_s": setup_wall,
         "rmse_m": json_number(np.sqrt(np.mean(err**2))),
         "max_error_m": json_number(np.max(err)),
@@ -190,10 +196,42 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
         "reasons": _count(res.reasons),
         "options": {k: (v if isinstance(v, (int, float, str, bool)) or v is None else repr(v))
                     for k, v in solver.options.items()},
+        "network_report": _jsonable(getattr(solver, "report", None)),
         "paper": paper,
         "_q": q,
         "_error": err,
     }
+
+
+class _ticker:
+    """A tqdm line with the elapsed time, refreshed from a thread while a long call without its own progress
+    (the network's training) runs in this one."""
+
+    def __init__(self, desc: str, enabled: bool):
+        self.desc, self.enabled = desc, enabled
+
+    def __enter__(self):
+        if not self.enabled:
+            return self
+        import threading
+
+        self.bar = _tqdm(total=None, desc=self.desc, bar_format="{desc}: {elapsed}", leave=False)
+        self.stop = threading.Event()
+
+        def tick():
+            while not self.stop.wait(0.5):
+                self.bar.refresh()
+
+        self.thread = threading.Thread(target=tick, daemon=True)
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.stop.set()
+            self.thread.join()
+            self.bar.close()
+        return False
 
 
 def _warmup(leg, solver, traj, method, progress):
@@ -215,6 +253,16 @@ def _warmup(leg, solver, traj, method, progress):
     finally:
         del solver.solve
         bar.close()
+
+
+def _jsonable(obj):
+    """``obj`` if it is strict JSON (no NaN/Infinity), else None."""
+    if obj is None:
+        return None
+    try:
+        return json.loads(json.dumps(obj, allow_nan=False))
+    except (TypeError, ValueError):
+        return None
 
 
 def _count(reasons) -> dict:

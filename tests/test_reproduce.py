@@ -11,8 +11,10 @@ import pinleg
 from pinleg import OptionError, reproduce
 from pinleg.jointfiles import read_csv, read_mot
 
-#: the fast methods (the network's training and the GA are exercised by their own tests)
-METHODS = ["analytical", "ccd", "mppi", "lmdls", "optimization"]
+#: every method; the networks train on a small in-memory set here (their full training has its own tests)
+METHODS = list(pinleg.METHODS)
+SMALL_NET = {"samples": 3000, "max_iter": 100, "cache": False}
+OPTIONS = {"nn": SMALL_NET, "nn+lmdls": SMALL_NET, "moga": {"max_iterations": 60}}
 SAMPLES = 51
 
 
@@ -26,7 +28,7 @@ def _strict_json(text):
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro") / "run"
     doc = reproduce.run(out, samples=SAMPLES, seed=0, methods=METHODS, repeats=1, progress=False,
-                        workspace_samples=3000)
+                        workspace_samples=3000, options=OPTIONS)
     return out, doc
 
 
@@ -43,12 +45,13 @@ def test_every_file_exists_and_parses(run_dir):
         assert f"| {name}" in table
         for png in reproduce.figure_names(name):
             assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
-        assert (out / "animations" / f"{name}.html").stat().st_size > 1000
+        assert (out / "animations" / f"{name}.html").stat().st_size > 1000  # nn+lmdls keeps its '+'
         t, q, names = read_csv(out / "joints" / f"{name}.csv")
         tm, qm, names_m = read_mot(out / "joints" / f"{name}.mot")
         assert names == names_m == ["hip", "knee", "ankle"]
         np.testing.assert_allclose(tm, t, atol=1e-15)
         np.testing.assert_allclose(qm, q, atol=1e-12)
+    assert (out / "animations" / "all_methods.html").is_file()
     for png in ("workspace_trajectory.png", "comparison.png", "joints_all_methods.png"):
         assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
     assert "fig. 52" in (out / "figures" / "README.md").read_text()
@@ -81,6 +84,8 @@ def test_metrics_are_consistent(run_dir, leg):
     assert doc["methods"]["analytical"]["paper"] is None
     assert doc["methods"]["ccd"]["paper"]["comfort_index"] == "inf"
     assert doc["methods"]["lmdls"]["paper"]["rmse"] == 0.0299
+    assert doc["methods"]["nn+lmdls"]["paper"] is None and doc["methods"]["nn"]["trained"] is True
+    assert doc["methods"]["moga"]["options"]["max_iterations"] == 60
 
 
 def test_rerun_replaces_the_folder_cleanly(tmp_path):

@@ -362,6 +362,10 @@ class Bench:
             while n > 10_000 and 2.5 * rate * n > self.mem_budget:  # two solves and target set-up
                 n //= 10
             res = self._memory_child(m, n)
+            if res is not None and n < 1_000_000:  # a second, smaller size: the growth per target
+                small = self._memory_child(m, n // 10)
+                if small is not None:
+                    res["smaller"] = small
             if res is not None:
                 out[m] = res
                 self.log(f"  {m} on {n:,} targets: {fmt_time(res['seconds'])}, peak RSS "
@@ -505,15 +509,26 @@ print(json.dumps(dict(method={m!r}, n={n}, seconds=t, rss_before=rss0, peak_rss=
                 parts.append(f"{m}: peak RSS {r['peak_rss'] / GIB:.2f} GiB (process total; +{inc / GIB:.2f} GiB over "
                              f"the {r['rss_before'] / GIB:.2f} GiB before the solve), traced peak "
                              f"{r['traced_peak'] / GIB:.2f} GiB")
-                if m == "analytical" or met is None:
+                if m == "analytical":
                     met = r["peak_rss"] < GIB
             else:
-                scale = 1_000_000 / r["n"]
-                parts.append(f"{m}: only N={r['n']:,} ran in the time budget: peak RSS {r['peak_rss'] / GIB:.2f} GiB, "
-                             f"+{inc / GIB:.3f} GiB over the start, traced {r['traced_peak'] / GIB:.3f} GiB "
-                             f"(linear extrapolation to 1e6: +{inc * scale / GIB:.2f} GiB, traced "
-                             f"{r['traced_peak'] * scale / GIB:.2f} GiB)")
-        g.append(("memory for 1e6 targets < 1 GiB", "; ".join(parts) or "not measured", bool(met)))
+                sm = r.get("smaller")
+                if sm:
+                    grow = (r["peak_rss"] - r["rss_before"]) - (sm["peak_rss"] - sm["rss_before"])
+                    slope = grow / (r["n"] - sm["n"])
+                    guess = r["peak_rss"] + slope * (1_000_000 - r["n"])
+                    est = (f"; growth {slope:.3g} B per target between N={sm['n']:,} and N={r['n']:,} "
+                           f"extrapolates to a peak of about {guess / GIB:.2f} GiB at 1e6")
+                else:
+                    est = ""
+                parts.append(f"{m}: 1e6 would exceed the time budget; at N={r['n']:,} peak RSS "
+                             f"{r['peak_rss'] / GIB:.2f} GiB (+{inc / GIB:.3f} GiB over the start), traced "
+                             f"{r['traced_peak'] / GIB:.3f} GiB{est}")
+        # the goal is the analytical batch's; another method's 1e6 run is reported beside it
+        if "analytical" in mem and mem["analytical"]["n"] < 1_000_000:
+            met = False
+        g.append(("memory for 1e6 targets < 1 GiB (analytical batch)", "; ".join(parts) or "not measured",
+                  bool(met)))
         self.results["goals"] = [{"goal": a, "measured": b, "met": bool(c)} for a, b, c in g]
 
 

@@ -13,6 +13,7 @@ is knee flexion theta2; the tip frame ``toe`` is the big toe E.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,7 +92,8 @@ def hip_offset(height_m: float = REFERENCE_HEIGHT_M) -> float:
 
 def _check_subject(height_m, mass_kg):
     for name, value, lo, hi in (("height_m", height_m, 0.5, 2.5), ("mass_kg", mass_kg, 10.0, 300.0)):
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or not lo <= value <= hi:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
+                or not lo <= value <= hi:
             raise ModelError(f"{name} must be a number between {lo} and {hi}, got {value!r}")
 
 

@@ -230,13 +230,28 @@ def _animate(args):
     if args.out is None and not serve:
         raise OptionError("give --out FILE.html to save a replay, or --serve to stream it live")
     if args.methods is not None:
-        names = [m.strip() for m in args.methods.split(",") if m.strip()]
-        if not names:
+        names = [m.strip() for m in args.methods.split(",")]
+        if not any(names):
             raise OptionError("--methods is empty")
+        if "" in names:
+            raise OptionError(f"--methods {args.methods!r} has an empty item (two commas, or one at an end)")
         if len(set(names)) != len(names):
             raise OptionError(f"--methods names a method twice: {args.methods}")
     else:
         names = [args.method or "lmdls"]
+    from .solvers import solver_class
+
+    for name in names:  # an unknown method fails before any solving
+        solver_class(name)
+    if args.out is not None:
+        from pathlib import Path
+
+        out = Path(args.out).expanduser()
+        if out.is_dir():
+            raise OptionError(f"--out {args.out} is a folder; give a file name such as {out / 'replay.html'}")
+        parent = out.absolute().parent
+        if parent.exists() and not parent.is_dir():
+            raise OptionError(f"--out {args.out}: {parent} is not a folder")
     from .viz import Viewer, save_animation_html
 
     with contextlib.ExitStack() as stack:

@@ -8,12 +8,13 @@ order one on the paper trajectory solved by the analytical method (see docs/mode
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import OptionError
-from .leg import Leg
+from .leg import Leg, check_leg
 
 #: Default weights of eq. 55: xi in (rad/s^3)^-1, mu in m^-1, beta dimensionless. On the paper trajectory solved
 #: by the analytical method (mean sum|jerk| 6.7e3 rad/s^3, mean D_CoM 0.370 m, mean barrier 0.79) they give terms
@@ -25,7 +26,7 @@ BETA = 1.0
 
 def barrier(leg: Leg, q) -> np.ndarray:
     """Log barrier b(q) summed over joints: (,) or (N,). +inf at or beyond a limit."""
-    q = leg.check_q(q)
+    q = check_leg(leg).check_q(q)
     with np.errstate(divide="ignore", invalid="ignore"):
         up, lo = leg.upper - q, q - leg.lower
         terms = -(np.log(np.where(up > 0, up, 0.0)) + np.log(np.where(lo > 0, lo, 0.0)))
@@ -48,7 +49,7 @@ def comfort_centre(leg: Leg, rule_35: bool = False) -> np.ndarray:
 
 def in_comfort(leg: Leg, q) -> np.ndarray:
     """True per joint where q is inside its comfort zone: (nq,) or (N, nq)."""
-    q = leg.check_q(q)
+    q = check_leg(leg).check_q(q)
     return (q >= leg.comfort_lower) & (q <= leg.comfort_upper)
 
 
@@ -96,11 +97,11 @@ def comfort_index(leg: Leg, q, t, xi: float = XI, mu: float = MU, beta: float = 
 
     +inf when any sample touches or passes a joint limit (the barrier is infinite there), as Table 5's CCD row.
     """
-    q = leg.check_q(q)
+    q = check_leg(leg).check_q(q)
     if q.ndim != 2:
         raise OptionError("comfort_index needs a trajectory q of shape (N, nq)")
     for name, w in (("xi", xi), ("mu", mu), ("beta", beta)):
-        if not np.isfinite(w) or w < 0:
+        if isinstance(w, bool) or not isinstance(w, numbers.Real) or not np.isfinite(w) or w < 0:
             raise OptionError(f"{name} must be a finite non-negative weight, got {w}")
     energy = xi * float(np.mean(np.abs(joint_jerk(q, t)).sum(axis=1)))
     com = mu * float(np.mean(leg.d_com(q)))

@@ -10,7 +10,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
+import tempfile
 import warnings
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -83,18 +86,32 @@ class Leg:
         None reads ``NAME.comfort.json`` beside the URDF, or falls back to the 35 % rule
         (``comfort_share``) around the middle of each range. ``comfort_share`` forces the 35 % rule.
         """
+        if path is not None and not isinstance(path, (str, os.PathLike)):
+            raise ModelError(f"path must be a URDF file path, got {path!r}")
+        if not isinstance(tip, str):
+            raise ModelError(f"tip must be the name of a frame, got {tip!r}")
+        if joints is not None:
+            if isinstance(joints, str) or not isinstance(joints, Iterable):
+                raise ModelError(f"joints must be a list of joint names, got {joints!r}")
+            joints = list(joints)
+            if not all(isinstance(j, str) for j in joints):
+                raise ModelError(f"joints must be a list of joint names, got {joints!r}")
         path = REFERENCE_URDF if path is None else Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
         # package:// meshes resolve against the folders above the URDF (example-robot-data's layout among them)
         dirs = [str(d) for d in (package_dirs or [])] + [str(p) for p in path.resolve().parents[:6]]
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), _captured_stderr() as parser_log:
                 warnings.simplefilter("ignore")
                 model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises a bare RuntimeError/ValueError on bad XML
             first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ModelError(f"cannot read URDF {path}: {first_line}") from None
+            # urdfdom says what is wrong on the C++ stderr (captured above); Pinocchio's message only says "invalid"
+            said = [ln.split("Error:", 1)[1].strip() for ln in parser_log.text.splitlines() if "Error:" in ln]
+            detail = said[0] if said else first_line
+            detail = f"invalid XML ({detail})" if detail.startswith("Error=XML") else detail
+            raise ModelError(f"cannot read URDF {path}: {detail}") from None
         try:
             visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
         except Exception:  # meshes not found: the chain still works, only the viewer loses its geometry
@@ -126,18 +143,27 @@ class Leg:
 
     def _comfort(self, comfort, share):
         if comfort is None:
-            share = COMFORT_SHARE if share is None else float(share)
+            try:
+                share = COMFORT_SHARE if share is None else float(share)
+            except (TypeError, ValueError):
+                raise ModelError(f"comfort_share must be a number in (0, 1], got {share!r}") from None
             if not 0 < share <= 1:
                 raise ModelError(f"comfort_share must be in (0, 1], got {share}")
             mid, half = (self.lower + self.upper) / 2, share * (self.upper - self.lower) / 2
             return mid - half, mid + half
+        if not isinstance(comfort, Mapping):
+            raise ModelError(f"comfort must map joint names to (lower, upper) in rad, got {comfort!r}")
         unknown = set(comfort) - set(self.joint_names)
         if unknown:
             raise ModelError(f"comfort zones name joints not in the chain: {sorted(unknown)}")
         lo, hi = self.lower.copy(), self.upper.copy()
         for i, name in enumerate(self.joint_names):
             if name in comfort:
-                a, b = (float(v) for v in comfort[name])
+                try:
+                    a, b = (float(v) for v in comfort[name])
+                except (TypeError, ValueError):
+                    raise ModelError(f"comfort zone of {name!r} must be (lower, upper) in rad, "
+                                     f"got {comfort[name]!r}") from None
                 if not (self.lower[i] <= a < b <= self.upper[i]):
                     raise ModelError(f"comfort zone of {name!r} [{a}, {b}] is not inside its limits")
                 lo[i], hi[i] = a, b
@@ -242,6 +268,8 @@ class Leg:
         q = self.check_q(q)
         if q.ndim == 1:
             return one(q)
+        if q.shape[0] == 0:  # an empty batch keeps the shape of one answer: (0, ...)
+            return np.empty((0,) + np.shape(one(self.neutral)))
         return np.array([one(qi) for qi in q])
 
     def placement(self, q) -> pin.SE3:
@@ -328,6 +356,9 @@ class Leg:
 
     def random_configurations(self, n: int, seed: int = 0, margin: float = 0.0) -> np.ndarray:
         """n configurations drawn uniformly inside the limits (eq. 2), shrunk by ``margin`` rad on each side."""
+        for name, value in (("n", n), ("seed", seed)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ConfigurationError(f"{name} must be a non-negative integer, got {value!r}")
         rng = np.random.default_rng(seed)
         lo, hi = self.lower + margin, self.upper - margin
         return lo + rng.random((int(n), self.nq)) * (hi - lo)
@@ -335,6 +366,40 @@ class Leg:
     def __repr__(self):
         src = self.urdf_path.name if self.urdf_path else "model"
         return f"Leg({src!r}, tip={self.tip!r}, joints={self.joint_names})"
+
+
+class _captured_stderr:
+    """Collect what C++ code writes on file descriptor 2 (urdfdom's parse errors) instead of printing it; the text
+    is in ``.text`` after the block. A no-op (nothing captured) where fd 2 cannot be duplicated."""
+
+    def __enter__(self):
+        self.text, self._saved = "", None
+        try:
+            sys.stderr.flush()
+            self._file = tempfile.TemporaryFile()
+            self._saved = os.dup(2)
+            os.dup2(self._file.fileno(), 2)
+        except (OSError, ValueError, AttributeError):
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._saved is not None:
+            os.dup2(self._saved, 2)
+            os.close(self._saved)
+            self._file.seek(0)
+            self.text = self._file.read().decode("utf-8", "replace")
+            self._file.close()
+        return False
+
+
+def check_leg(leg, where: str = "leg") -> Leg:
+    """``leg`` itself if it is a :class:`Leg`, else an :class:`~pinleg.errors.OptionError` naming what it is."""
+    if not isinstance(leg, Leg):
+        from .errors import OptionError
+
+        raise OptionError(f"{where} must be a pinleg.Leg (Leg.from_urdf), got {type(leg).__name__}")
+    return leg
 
 
 def load_comfort(path) -> dict:

@@ -102,7 +102,9 @@ def _check_methods(names) -> list[str]:
     if names is None:
         return list(METHODS)
     if isinstance(names, str):
-        names = [n.strip() for n in names.split(",") if n.strip()]
+        names = [n.strip() for n in names.split(",")] if names.strip() else []
+        if "" in names:
+            raise OptionError(f"--methods {','.join(names)!r} has an empty item (two commas, or one at an end)")
     names = list(dict.fromkeys(names))
     if not names:
         raise OptionError("no method given")

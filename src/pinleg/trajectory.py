@@ -16,6 +16,8 @@ PAPER_VELOCITY = (1.33, 1.33)
 PAPER_DURATION_S = 0.5
 #: 1 ms steps over 0.5 s (the paper gives no sample count; NOTES.md)
 PAPER_SAMPLES = 501
+#: Durations accepted by :func:`min_jerk` (s): T^5 in eq. 6 stays well inside double precision.
+MIN_DURATION_S, MAX_DURATION_S = 1e-6, 1e6
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,12 @@ class Trajectory:
 
 
 def _vector(name, value, dim):
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise TrajectoryError(f"{name} must be a number or a vector of numbers, got {value!r}") from None
+    if arr.ndim != 1 or arr.size == 0:
+        raise TrajectoryError(f"{name} must be a non-empty vector, got shape {arr.shape}")
     if dim is not None and arr.shape != (dim,):
         raise TrajectoryError(f"{name} must have {dim} components, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -76,8 +83,17 @@ def min_jerk(start, end, duration: float, samples: int = PAPER_SAMPLES, start_ve
         raise TrajectoryError(f"duration must be a number of seconds, got {duration!r}") from None
     if not math.isfinite(duration) or duration <= 0:
         raise TrajectoryError(f"duration must be positive and finite, got {duration}")
+    if not MIN_DURATION_S <= duration <= MAX_DURATION_S:
+        raise TrajectoryError(f"duration must be between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s (eq. 6 is "
+                              f"singular in double precision outside), got {duration:g}")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
         raise TrajectoryError(f"samples must be an integer >= 2, got {samples!r}")
+    try:
+        t0 = float(t0)
+    except (TypeError, ValueError):
+        raise TrajectoryError(f"t0 must be a number of seconds, got {t0!r}") from None
+    if not math.isfinite(t0):
+        raise TrajectoryError(f"t0 must be finite, got {t0}")
     coeffs = np.array([quintic_coefficients(start[i], end[i], v0[i], vf[i], a0[i], af[i], duration)
                        for i in range(d)])
     tau = np.linspace(0.0, duration, int(samples))

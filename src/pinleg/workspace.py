@@ -8,10 +8,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .errors import TargetError
-from .leg import Leg
+from .leg import Leg, check_leg
 
 #: The paper's Monte Carlo sample count.
 PAPER_WORKSPACE_SAMPLES = 127_282
+#: Largest target coordinate accepted (m): far beyond any chain, small enough that squared errors stay finite.
+MAX_TARGET_M = 1e9
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,7 @@ class Workspace:
 
 def sample_workspace(leg: Leg, n: int = PAPER_WORKSPACE_SAMPLES, seed: int = 0) -> Workspace:
     """q = q_min + rho (q_max - q_min), rho ~ U[0, 1] per joint (eq. 2), and the tip of each sample."""
+    check_leg(leg)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise TargetError(f"n must be a positive integer, got {n!r}")
     q = leg.random_configurations(int(n), seed=seed)
@@ -52,6 +55,9 @@ def check_target(target, dim: int | None = None) -> np.ndarray:
         raise TargetError(f"target must have shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise TargetError(f"target has NaN or infinite values: {arr}")
+    if np.max(np.abs(arr)) > MAX_TARGET_M:
+        raise TargetError(f"target {arr} m has a coordinate beyond +-{MAX_TARGET_M:g} m: not a position a leg "
+                          "can approach (its error would overflow)")
     return arr
 
 
@@ -60,6 +66,7 @@ def is_reachable(leg: Leg, target, tol: float = 1e-6) -> bool:
     starts (scipy's ``least_squares``, trust-region reflective) that reaches it within ``tol`` m."""
     from scipy.optimize import least_squares
 
+    check_leg(leg)
     target = check_target(target, 2)
     starts = [leg.comfort_centre] + list(leg.random_configurations(16, seed=1))
     for q0 in starts:

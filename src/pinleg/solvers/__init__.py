@@ -42,7 +42,7 @@ def _load_methods():
 
 def solver_class(method: str) -> type[Solver]:
     _load_methods()
-    if method not in _REGISTRY:
+    if not isinstance(method, str) or method not in _REGISTRY:
         raise OptionError(f"unknown method {method!r}; methods are: {', '.join(methods())}")
     return _REGISTRY[method]
 
@@ -69,13 +69,30 @@ def solve_trajectory(leg: Leg, targets, method: str = "lmdls", q0=None, solver: 
     """Targets (N, d) in order, each sample warm-started from the previous answer."""
     targets = check_targets(targets)
     t_setup = time.perf_counter()
-    solver = solver or make_solver(leg, method, **options)
+    solver = _given_solver(leg, solver, options) or make_solver(leg, method, **options)
     setup = time.perf_counter() - t_setup + solver.setup_time_s
+    if q0 is not None:  # checked (and clipped with a warning) once, here, whichever path the method takes
+        q0 = solver.check_start(q0)
     t0 = time.perf_counter()
     results = solver.solve_sequence(targets, q0) if hasattr(solver, "solve_sequence") else _sequence(solver,
                                                                                                      targets, q0)
     elapsed = time.perf_counter() - t0
     return _collect(results, elapsed, solver.name, setup)
+
+
+def _given_solver(leg, solver, options) -> Solver | None:
+    """``solver`` if it is a Solver made for ``leg`` (None stays None), else an :class:`OptionError`."""
+    if solver is None:
+        return None
+    if not isinstance(solver, Solver):
+        raise OptionError(f"solver must be a pinleg Solver (make_solver), got {type(solver).__name__}")
+    if not isinstance(leg, Leg):
+        raise OptionError(f"leg must be a pinleg.Leg, got {type(leg).__name__}")
+    if solver.leg is not leg:
+        raise OptionError(f"this {solver.name} solver was made for {solver.leg!r}, not for {leg!r}")
+    if options:
+        raise OptionError(f"options {sorted(options)} cannot be given with a ready solver")
+    return solver
 
 
 def _sequence(solver, targets, q0):
@@ -91,7 +108,7 @@ def solve_many(leg: Leg, targets, method: str = "lmdls", q0=None, solver: Solver
                **options) -> TrajectoryResult:
     """Independent targets (N, d), each from the same start q0 (None: the method's default)."""
     targets = check_targets(targets)
-    solver = solver or make_solver(leg, method, **options)
+    solver = _given_solver(leg, solver, options) or make_solver(leg, method, **options)
     t0 = time.perf_counter()
     results = solver.solve_many(targets, q0)
     return _collect(results, time.perf_counter() - t0, solver.name, solver.setup_time_s)

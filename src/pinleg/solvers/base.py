@@ -3,6 +3,8 @@ and the honest final verdict (``error`` is the distance from FK of the returned 
 
 from __future__ import annotations
 
+import math
+import numbers
 import warnings
 from dataclasses import dataclass, field
 
@@ -10,7 +12,7 @@ import numpy as np
 
 from ..errors import ConfigurationError, OptionError, TargetError
 from ..leg import Leg
-from ..workspace import check_target
+from ..workspace import MAX_TARGET_M, check_target
 
 
 @dataclass
@@ -82,10 +84,15 @@ class Solver:
                               f"options are: {sorted(self.defaults)}")
         self.leg = leg
         self.options = {**self.defaults, **options}
+        for key, value in options.items():
+            check_option_type(self.name, key, value, self.defaults[key])
         self.tol = float(self.options["tol"])
         self.max_iterations = int(self.options["max_iterations"])
         if not self.tol > 0 or self.max_iterations < 1:
             raise OptionError(f"tol must be > 0 and max_iterations >= 1, got {self.tol}, {self.max_iterations}")
+        if isinstance(self.options.get("seed"), numbers.Integral) and self.options["seed"] < 0:
+            raise OptionError(f"option 'seed' of method {self.name!r} must be an integer >= 0, "
+                              f"got {self.options['seed']!r}")
         self.setup_time_s = 0.0
 
     # subclasses: return (q, iterations, reason, extra)
@@ -136,7 +143,25 @@ class Solver:
         """Independent targets (N, d), each from q0 (None: the default start). Methods that step all targets at
         once override this."""
         targets = check_targets(targets)
+        if q0 is not None:  # checked (and clipped with one warning) once for all targets
+            q0 = self.check_start(q0)
         return [self.solve(t, q0) for t in targets]
+
+
+def check_option_type(method: str, key: str, value, default) -> None:
+    """An option given to a method has the type of its default, or an :class:`OptionError` naming it: True/False
+    where the default is a bool, an integer (not a bool) where it is an int, a finite real number where it is a
+    float. Options whose default is None or a string are checked by their method."""
+    where = f"option {key!r} of method {method!r}"
+    if isinstance(default, (bool, np.bool_)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise OptionError(f"{where} must be True or False, got {value!r}")
+    elif isinstance(default, numbers.Integral):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+            raise OptionError(f"{where} must be an integer, got {value!r}")
+    elif isinstance(default, numbers.Real):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+            raise OptionError(f"{where} must be a finite number, got {value!r}")
 
 
 def check_targets(targets) -> np.ndarray:
@@ -150,4 +175,7 @@ def check_targets(targets) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
         raise TargetError(f"targets have NaN or infinite values at rows {bad[:10].tolist()}")
+    if np.max(np.abs(arr)) > MAX_TARGET_M:
+        bad = np.flatnonzero(np.max(np.abs(arr), axis=1) > MAX_TARGET_M)
+        raise TargetError(f"targets at rows {bad[:10].tolist()} have a coordinate beyond +-{MAX_TARGET_M:g} m")
     return arr

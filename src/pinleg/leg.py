@@ -138,7 +138,8 @@ class Leg:
             else:
                 model = pin.buildReducedModel(model, lock, q_ref)
         if comfort is None and comfort_share is None and comfort_path(path).is_file():
-            comfort = load_comfort(comfort_path(path))
+            # the file covers every joint of the URDF: keep the zones of the joints that move here
+            comfort = {k: v for k, v in load_comfort(comfort_path(path)).items() if k in keep}
         return cls(model, visual, tip=tip, comfort=comfort, urdf_path=path, comfort_share=comfort_share)
 
     def _comfort(self, comfort, share):

@@ -88,8 +88,11 @@ class Solver:
             check_option_type(self.name, key, value, self.defaults[key])
         self.tol = float(self.options["tol"])
         self.max_iterations = int(self.options["max_iterations"])
-        if not self.tol > 0 or self.max_iterations < 1:
-            raise OptionError(f"tol must be > 0 and max_iterations >= 1, got {self.tol}, {self.max_iterations}")
+        if not self.tol > 0:
+            raise OptionError(f"option 'tol' of method {self.name!r} must be > 0 (m), got {self.options['tol']!r}")
+        if self.max_iterations < 1:
+            raise OptionError(f"option 'max_iterations' of method {self.name!r} must be >= 1, "
+                              f"got {self.options['max_iterations']!r}")
         if isinstance(self.options.get("seed"), numbers.Integral) and self.options["seed"] < 0:
             raise OptionError(f"option 'seed' of method {self.name!r} must be an integer >= 0, "
                               f"got {self.options['seed']!r}")

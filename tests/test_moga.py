@@ -79,3 +79,10 @@ def test_bad_options(leg):
     for bad in ({"pop_size": 2}, {"sigma": 0}, {"error_cap": -1.0}, {"seed": -1}, {"generations": 3}):
         with pytest.raises(OptionError):
             MOGASolver(leg, **bad)
+
+
+def test_3d_targets_of_a_chain_that_is_not_planar(human_leg_3d):
+    q = human_leg_3d.random_configurations(2, seed=6, margin=0.1)
+    res = pinleg.solve_many(human_leg_3d, human_leg_3d.position(q), "moga")
+    assert res.success.all()
+    assert human_leg_3d.within_limits(res.q).all()

@@ -142,3 +142,14 @@ def test_bad_input(net, leg):
         NNSolver(leg, training="gait", cache=False)
     with pytest.raises(OptionError):
         NNSolver(leg, samples=5, cache=False)
+
+
+def test_a_chain_that_is_not_planar_learns_3d_targets(human_leg_3d):
+    s = NNSolver(human_leg_3d, samples=300, max_iter=20, cache=False)
+    assert s.network.w1.shape == (3, 10) and s.network.w2.shape == (10, human_leg_3d.nq)
+    target = human_leg_3d.position(human_leg_3d.random_configurations(1, seed=1)[0])
+    r = s.solve(target)
+    assert np.all(np.isfinite(r.q)) and human_leg_3d.within_limits(r.q)
+    assert r.success == (r.error <= s.tol)
+    with pytest.raises(TargetError):
+        s.solve([0.1, 0.2])

@@ -70,7 +70,9 @@ def solve_trajectory(leg: Leg, targets, method: str = "lmdls", q0=None, solver: 
     targets = check_targets(targets)
     t_setup = time.perf_counter()
     solver = _given_solver(leg, solver, options) or make_solver(leg, method, **options)
-    setup = time.perf_counter() - t_setup + solver.setup_time_s
+    # a solver built here: its construction time, which holds its set-up (the network's training); a given
+    # solver: its own set-up time (adding both counted a network's training twice)
+    setup = max(time.perf_counter() - t_setup, solver.setup_time_s)
     if q0 is not None:  # checked (and clipped with a warning) once, here, whichever path the method takes
         q0 = solver.check_start(q0)
     t0 = time.perf_counter()

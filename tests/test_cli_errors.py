@@ -1,0 +1,245 @@
+"""The command line under bad arguments and interruption: one line on stderr, a non-zero exit status, no traceback,
+and no half-written output (``pinleg reproduce`` replaces an earlier run whole or leaves it untouched)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pinleg.cli import main
+from pinleg.reproduce import run
+
+SUBCOMMANDS = ("reproduce", "solve", "animate")
+#: A quick reproduce: one fast method, few samples, a small workspace figure, no animations.
+QUICK_RUN = ["--methods", "analytical", "--samples", "10", "--workspace-samples", "100", "--no-animations",
+             "--quiet", "--repeats", "1"]
+
+
+def one_line_failure(capsys, argv) -> str:
+    """Run ``pinleg ARGV``; assert a non-zero status, nothing on stdout and one line on stderr; return that line."""
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # argparse's own errors exit through the parser
+        status = exc.code
+    out, err = capsys.readouterr()
+    assert status not in (0, None), f"{argv} succeeded"
+    assert "Traceback" not in out + err
+    assert out == "", f"{argv} printed {out!r}"
+    assert err.count("\n") == 1 and err.endswith("\n"), f"{argv}: {err!r}"
+    assert err.startswith("pinleg")
+    return err
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_help_of_every_subcommand(capsys, command):
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: pinleg {command}") and "--" in out
+
+
+def test_no_or_unknown_subcommand(capsys):
+    assert "required" in one_line_failure(capsys, [])
+    assert "invalid choice" in one_line_failure(capsys, ["bogus"])
+
+
+@pytest.fixture
+def a_file(tmp_path):
+    path = tmp_path / "a_file"
+    path.write_text("not a folder")
+    return path
+
+
+SOLVE_BAD = [
+    (["solve"], "required"),
+    (["solve", "0.8"], "required: y"),
+    (["solve", "abc", "0.1"], "expected a number"),
+    (["solve", "0.8", "0.1", "--method", "nope"], "unknown method 'nope'"),
+    (["solve", "0.8", "0.1", "--method", ""], "unknown method ''"),
+    (["solve", "0.8", "0.1", "--theta0", "nan"], "finite number"),
+    (["solve", "0.8", "0.1", "--theta0", "0.1", "--method", "lmdls"], "does not apply"),
+    (["solve", "0.8", "0.1", "--q0", "1", "2"], "needs 3 angles"),
+    (["solve", "0.8", "0.1", "--q0", "1", "2", "inf"], "finite number"),
+    (["solve", "0.8", "0.1", "--tol", "-1"], "'tol'.*> 0"),
+    (["solve", "0.8", "0.1", "--tol", "0"], "'tol'"),
+    (["solve", "0.8", "0.1", "--max-iterations", "0"], ">= 1"),
+    (["solve", "0.8", "0.1", "--max-iterations", "2.5"], "expected an integer"),
+    (["solve", "0.8", "0.1", "--seed", "-1"], ">= 0"),
+    (["solve", "0.8", "0.1", "--seed", "1", "--method", "mppi"], "--seed does not apply"),
+    (["solve", "0.8", "0.1", "--urdf", "/nonexistent.urdf"], "not found"),
+    (["solve", "0.8", "0.1", "--tip", "nose"], "tip frame 'nose'"),
+    (["solve", "0.8", "0.1", "--bogus"], "unrecognized arguments"),
+    (["solve", "1e300", "0.1"], "beyond"),
+]
+
+
+@pytest.mark.parametrize("argv, match", SOLVE_BAD, ids=[" ".join(a[1:]) or "none" for a, _ in SOLVE_BAD])
+def test_solve_bad_arguments(capsys, argv, match):
+    import re
+
+    assert re.search(match, one_line_failure(capsys, argv))
+
+
+def test_solve_with_a_malformed_urdf(capfd, tmp_path):
+    """capfd reads file descriptor 2 itself: urdfdom's own C++ lines would show there."""
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='r'><link name='a'>")
+    assert "invalid XML" in one_line_failure(capfd, ["solve", "0.8", "0.1", "--urdf", str(bad)])
+    nolimits = tmp_path / "nolimits.urdf"
+    nolimits.write_text("<robot name='r'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
+                        "<parent link='a'/><child link='b'/></joint></robot>")
+    assert "does not specify limits" in one_line_failure(capfd, ["solve", "0.8", "0.1", "--urdf", str(nolimits)])
+
+
+def test_reproduce_bad_arguments(capsys, tmp_path, a_file):
+    out = str(tmp_path / "run")
+    cases = [
+        (["reproduce"], "required: --out"),
+        (["reproduce", "--out"], "expected one argument"),
+        (["reproduce", "--out", out, "--samples", "1"], ">= 10"),
+        (["reproduce", "--out", out, "--samples", "-5"], ">= 10"),
+        (["reproduce", "--out", out, "--samples", "x"], "expected an integer"),
+        (["reproduce", "--out", out, "--seed", "-1"], ">= 0"),
+        (["reproduce", "--out", out, "--repeats", "0"], ">= 1"),
+        (["reproduce", "--out", out, "--workspace-samples", "0"], ">= 1"),
+        (["reproduce", "--out", out, "--methods", "nope"], "unknown method 'nope'"),
+        (["reproduce", "--out", out, "--methods", "ccd,,lmdls"], "empty item"),
+        (["reproduce", "--out", out, "--methods", "ccd,"], "empty item"),
+        (["reproduce", "--out", out, "--methods", ","], "empty item|no method"),
+        (["reproduce", "--out", out, "--methods", ""], "no method"),
+        (["reproduce", "--out", str(a_file)], "not a folder"),
+        (["reproduce", "--out", str(a_file / "sub")], "not a folder"),
+        (["reproduce", "--out", out, "--bogus"], "unrecognized arguments"),
+    ]
+    for argv, match in cases:
+        import re
+
+        assert re.search(match, one_line_failure(capsys, argv)), argv
+    assert not (tmp_path / "run").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["a_file"]  # nothing created, no temp folders
+
+
+def test_reproduce_refuses_a_folder_that_is_not_a_run(capsys, tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    assert "refusing to replace it" in one_line_failure(capsys, ["reproduce", "--out", str(mine)] + QUICK_RUN)
+    assert (mine / "thesis.tex").read_text() == "precious"
+
+
+def test_animate_bad_arguments(capsys, tmp_path, a_file):
+    html = str(tmp_path / "x.html")
+    cases = [
+        (["animate"], "give --out"),
+        (["animate", "--out", html, "--methods", ""], "empty"),
+        (["animate", "--out", html, "--methods", "ccd,,lmdls"], "empty item"),
+        (["animate", "--out", html, "--methods", "ccd,ccd"], "twice"),
+        (["animate", "--out", html, "--methods", "ccd,nope"], "unknown method 'nope'"),
+        (["animate", "--out", html, "--method", "nope"], "unknown method 'nope'"),
+        (["animate", "--out", html, "--method", "ccd", "--methods", "lmdls"], "not allowed with"),
+        (["animate", "--out", html, "--samples", "1"], ">= 2"),
+        (["animate", "--out", html, "--samples", "-5"], ">= 2"),
+        (["animate", "--out", html, "--speed", "0"], "positive"),
+        (["animate", "--out", html, "--speed", "nan"], "positive finite"),
+        (["animate", "--out", html, "--delay", "-1"], "non-negative"),
+        (["animate", "--out", html, "--layout", "upside"], "invalid choice"),
+        (["animate", "--out", str(a_file / "x.html"), "--method", "ccd"], "not a folder"),
+        (["animate", "--out", str(tmp_path), "--method", "ccd"], "is a folder"),
+        (["animate", "--zmq-url", "garbage", "--method", "ccd", "--samples", "5"], "bad meshcat zmq url"),
+    ]
+    for argv, match in cases:
+        import re
+
+        assert re.search(match, one_line_failure(capsys, argv)), argv
+    assert not Path(html).exists()
+
+
+def test_console_entry_point_gives_one_line(tmp_path):
+    """The module entry point as a user runs it: one line on stderr, status 1 or 2, no traceback."""
+    for argv, status in ((["solve", "0.8", "0.1", "--method", "nope"], 1), (["solve", "x", "0.1"], 2),
+                         (["reproduce", "--out", str(tmp_path / "r"), "--methods", "a,,b"], 1)):
+        proc = subprocess.run([sys.executable, "-m", "pinleg.cli", *argv], capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == status, proc.stderr
+        assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr and proc.stdout == ""
+
+
+# ------------------------------------------------------------------------------------------- whole or nothing
+def leftovers(folder: Path) -> list[str]:
+    """Temporary entries pinleg may create beside ``--out`` (the run being built, the run being replaced)."""
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def snapshot(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_rerun_replaces_an_earlier_run_cleanly(capsys, tmp_path):
+    out = tmp_path / "run"
+    assert main(["reproduce", "--out", str(out)] + QUICK_RUN) == 0
+    (out / "stale.txt").write_text("from an earlier run")
+    (out / "figures" / "old_figure.png").write_bytes(b"old")
+    assert main(["reproduce", "--out", str(out), "--methods", "mppi"] + QUICK_RUN[2:]) == 0
+    capsys.readouterr()
+    assert not (out / "stale.txt").exists() and not (out / "figures" / "old_figure.png").exists()
+    assert not (out / "joints" / "analytical.csv").exists()  # the earlier run's method is gone with it
+    assert list(json.loads((out / "results.json").read_text())["methods"]) == ["mppi"]
+    assert leftovers(tmp_path) == []
+
+
+def _interrupt(argv, cwd: Path, wait_for) -> subprocess.CompletedProcess:
+    """Start ``pinleg ARGV``, send SIGINT once ``wait_for()`` is true (the run is under way), and collect it."""
+    proc = subprocess.Popen([sys.executable, "-m", "pinleg.cli", *argv], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not wait_for() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def _building(parent: Path, name: str, file: str | None = None):
+    """True once the temporary folder of a run into ``parent/name`` exists (and holds ``file``, if given)."""
+    def check():
+        for p in parent.glob(f".{name}.tmp-*"):
+            if file is None or (p / file).exists():
+                return True
+        return False
+    return check
+
+
+@pytest.mark.parametrize("phase", ["solving", "writing"])
+def test_ctrl_c_leaves_the_earlier_run_intact(tmp_path, phase):
+    out = tmp_path / "run"
+    run(out, samples=10, methods=["analytical"], repeats=1, progress=False, workspace_samples=100,
+        animations=False)
+    before = snapshot(out)
+    if phase == "solving":  # a slow method: interrupted while it solves
+        argv, wait = ["--methods", "optimization", "--samples", "501"], _building(tmp_path, "run")
+    else:  # a fast method and the paper's 127,282-sample workspace figure: interrupted while writing files
+        argv, wait = ["--methods", "analytical", "--samples", "501", "--repeats", "1"], \
+            _building(tmp_path, "run", "table5.md")
+    proc = _interrupt(["reproduce", "--out", str(out), "--quiet", "--no-animations", *argv], tmp_path, wait)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr == "pinleg reproduce: interrupted\n"
+    assert snapshot(out) == before  # the earlier run, byte for byte
+    assert leftovers(tmp_path) == []
+
+
+def test_ctrl_c_without_an_earlier_run_leaves_nothing(tmp_path):
+    out = tmp_path / "fresh"
+    proc = _interrupt(["reproduce", "--out", str(out), "--quiet", "--no-animations", "--methods", "analytical",
+                       "--samples", "501", "--repeats", "1"], tmp_path, _building(tmp_path, "fresh", "table5.md"))
+    assert proc.returncode == 130 and proc.stderr == "pinleg reproduce: interrupted\n"
+    assert sorted(os.listdir(tmp_path)) == []

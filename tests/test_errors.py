@@ -345,6 +345,26 @@ def test_empty_batches_keep_their_shape(leg):
     assert leg.fk(empty).shape == (0, 2)
 
 
+# ------------------------------------------------------------------------------------------- files
+def test_write_atomic_is_whole_or_nothing(tmp_path, monkeypatch):
+    from pinleg import _io
+
+    path = tmp_path / "results.json"
+    _io.write_atomic(path, "old, complete\n")
+
+    def interrupted(src, dst):
+        raise KeyboardInterrupt  # Ctrl-C between writing the temporary file and the rename
+
+    monkeypatch.setattr(_io.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        _io.write_atomic(path, "new" * 100_000)
+    assert path.read_text() == "old, complete\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["results.json"]  # no temporary file left
+    monkeypatch.undo()
+    _io.write_atomic(path, b"new")
+    assert path.read_bytes() == b"new" and [p.name for p in tmp_path.iterdir()] == ["results.json"]
+
+
 # ------------------------------------------------------------------------------------------- network cache
 def test_corrupt_network_cache(leg, tmp_path):
     first = pinleg.make_solver(leg, "nn", cache_dir=tmp_path, samples=300, max_iter=20)

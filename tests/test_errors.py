@@ -374,6 +374,17 @@ def test_corrupt_network_cache(leg, tmp_path):
         pinleg.make_solver(leg, "nn", cache_dir=tmp_path, samples=300, max_iter=20)
 
 
+def test_bad_network_cache_folder(leg, tmp_path):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    with pytest.raises(OptionError, match="is not a folder"):
+        pinleg.make_solver(leg, "nn", cache_dir=a_file, samples=300, max_iter=20)
+    with pytest.raises(OptionError, match="cache_dir must be a folder path"):
+        pinleg.make_solver(leg, "nn", cache_dir=5, samples=300, max_iter=20)
+    with pytest.raises(CacheError, match="cannot write the network cache"):
+        pinleg.make_solver(leg, "nn", cache_dir=a_file / "sub", samples=300, max_iter=20)
+
+
 def test_network_cache_from_another_model(leg, tmp_path):
     left = tmp_path / "left.urdf"
     left.write_text(pinleg.build_leg_urdf(1.60, 60.0, side="left"))

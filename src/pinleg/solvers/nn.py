@@ -145,7 +145,11 @@ class NNSolver(BatchSolver):
         self.dim = 2 if leg.plane is not None else 3
         if self.training == "analytical" and not leg.planar:
             raise OptionError("training='analytical' needs a planar 3R chain (the analytical method's)")
+        if o["cache_dir"] is not None and not isinstance(o["cache_dir"], (str, os.PathLike)):
+            raise OptionError(f"cache_dir must be a folder path or None, got {o['cache_dir']!r}")
         self.cache_dir = Path(o["cache_dir"]).expanduser() if o["cache_dir"] is not None else default_cache_dir()
+        if o["cache"] and self.cache_dir.exists() and not self.cache_dir.is_dir():
+            raise OptionError(f"cache_dir {self.cache_dir} is not a folder")
         self.key = self._key()
         self.cache_path = self.cache_dir / f"nn-{self.training}-{self.key[:16]}.npz" if o["cache"] else None
         self.trained, self.training_time_s = False, 0.0
@@ -159,7 +163,11 @@ class NNSolver(BatchSolver):
             self.trained = True
             if self.cache_path is not None:
                 meta = {"key": self.key, "report": self.report, "training_time_s": self.training_time_s}
-                write_atomic(self.cache_path, self.network.to_bytes(meta))
+                try:
+                    write_atomic(self.cache_path, self.network.to_bytes(meta))
+                except OSError as exc:
+                    raise CacheError(f"cannot write the network cache {self.cache_path}: {exc.strerror or exc}; "
+                                     "give another cache_dir (or cache=False)") from None
         self.setup_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ training and cache

@@ -141,9 +141,14 @@ def _solve(args):
     leg = Leg.from_urdf(args.urdf, tip=args.tip)
     if args.q0 is not None and len(args.q0) != leg.nq:
         raise OptionError(f"--q0 needs {leg.nq} angles ({', '.join(leg.joint_names)}), got {len(args.q0)}")
+    from .reproduce import _ticker
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = make_solver(leg, args.method, **options).solve([args.x, args.y], args.q0)
+        # the network trains on its first use (minutes), then loads from its cache: show the elapsed time
+        with _ticker(f"{args.method}: set-up", args.method.startswith("nn") and sys.stderr.isatty()):
+            solver = make_solver(leg, args.method, **options)
+        result = solver.solve([args.x, args.y], args.q0)
     for w in caught:
         print(f"pinleg solve: warning: {w.message}", file=sys.stderr)
     answer = {"method": args.method, "target_m": [args.x, args.y], "joint_names": leg.joint_names,

@@ -78,7 +78,7 @@ def test_cache_loads_without_training_and_rejects_bad_files(net, leg, cache, hum
     assert again.cache_path == net.cache_path and net.cache_path.is_file()
     x = pinleg.paper_trajectory().position
     np.testing.assert_array_equal(again.predict(x), net.predict(x))
-    assert again.report == pytest.approx(net.report)
+    assert again.report == net.report  # JSON round-trips floats exactly
     # other options or another model: another file, trained afresh
     other = NNSolver(human_leg, training="uniform", cache_dir=cache, samples=500, max_iter=20)
     assert other.trained and other.cache_path != net.cache_path

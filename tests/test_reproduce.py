@@ -86,6 +86,16 @@ def test_metrics_are_consistent(run_dir, leg):
     assert doc["methods"]["lmdls"]["paper"]["rmse"] == 0.0299
     assert doc["methods"]["nn+lmdls"]["paper"] is None and doc["methods"]["nn"]["trained"] is True
     assert doc["methods"]["moga"]["options"]["max_iterations"] == 60
+    # the network on both training sets, each with what it reaches on the paper path
+    variants = doc["network_variants"]
+    assert set(variants) == {"uniform", "analytical"}
+    target = np.array(doc["trajectory"]["target"])
+    for training, v in variants.items():
+        net = pinleg.make_solver(leg, "nn", **{**OPTIONS["nn"], "training": training})
+        err = np.linalg.norm(leg.fk(net.predict(target)) - target, axis=1)
+        assert v["paper_rmse_m"] == pytest.approx(float(np.sqrt(np.mean(err**2))), rel=1e-9)
+        assert v["report"]["test_tip_rmse_m"] > 0
+    assert "## The network on two training sets" in (out / "table5.md").read_text()
 
 
 def test_rerun_replaces_the_folder_cleanly(tmp_path):

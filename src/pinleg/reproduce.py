@@ -332,6 +332,8 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         bar.close()
         t0 = time.perf_counter()
         doc = _document(leg, traj, results, seed, repeats, samples)
+        if "nn" in names:
+            doc["network_variants"] = network_variants(leg, traj, seed, options.get("nn"))
         _write_numbers(tmp, doc)
         _write_joints(tmp, leg, traj, results)
         steps["_files"] = time.perf_counter() - t0
@@ -349,6 +351,23 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return doc
+
+
+def network_variants(leg: Leg, traj, seed: int = 0, options: dict | None = None) -> dict:
+    """The paper's network trained on each training set (``uniform``: the paper's; ``analytical``: one answer per
+    target), with what each reaches: the held-out test errors of its training report and the tip error on the
+    paper trajectory. The networks load from the cache when ``nn`` and ``nn+lmdls`` have trained them."""
+    from .solvers.nn import TRAININGS
+
+    out = {}
+    for training in TRAININGS:
+        solver = make_solver(leg, "nn", **{"seed": seed, **(options or {}), "training": training})
+        res = solver.solve_many(traj.position)
+        err = np.asarray(res.error, dtype=float)
+        out[training] = {"paper_rmse_m": json_number(np.sqrt(np.mean(err**2))), "paper_max_error_m":
+                         json_number(np.max(err)), "paper_success_fraction": float(np.mean(res.success)),
+                         "training_time_s": float(solver.training_time_s), "report": _jsonable(solver.report)}
+    return out
 
 
 def _document(leg, traj, results, seed, repeats, samples) -> dict:
@@ -538,6 +557,20 @@ def table_markdown(doc: dict) -> str:
         figs = p.get("figures")
         ref = f"figs. {figs['joints']}, {figs['error']}" if figs else "—"
         lines.append(f"| {n} | " + " | ".join(cells) + f" | `{jf}`, `{ef}` ({ref}) |")
+    variants = doc.get("network_variants")
+    if variants:
+        lines += ["", "## The network on two training sets", "",
+                  "`uniform`: the paper's (uniformly drawn angles; the redundant leg reaches each target with many "
+                  "postures, which the network averages). `analytical`: each target's comfort-resolved analytical "
+                  "answer (one answer per target). Test: the held-out 15 % of the workspace samples.", "",
+                  "| training set | test tip RMSE (mm) | test angle RMSE (deg) | paper path RMSE (mm) | "
+                  "paper path max error (mm) |", "|---|---:|---:|---:|---:|"]
+        for training, v in variants.items():
+            rep = v.get("report") or {}
+            angle = rep.get("test_angle_rmse_rad")
+            lines.append(f"| {training} | {_fmt(rep.get('test_tip_rmse_m'), '.3g', 1e3)} | "
+                         f"{_fmt(None if angle is None else np.degrees(angle), '.3g')} | "
+                         f"{_fmt(v['paper_rmse_m'], '.3g', 1e3)} | {_fmt(v['paper_max_error_m'], '.3g', 1e3)} |")
     lines += ["", "Files: `results.json` (all numbers; `\"inf\"` for an infinite value, `null` for an undefined one), "
               "`figures/` (see its README.md), `joints/NAME.csv` (rad), `joints/NAME.mot` (OpenSim, deg), "
               "`animations/NAME.html` (and `animations/all_methods.html`: every method as coloured ghosts).", ""]

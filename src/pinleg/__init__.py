@@ -6,8 +6,7 @@ plots and the viewer read the result. SI units and radians throughout.
 
 from .anthropometry import build_leg_urdf
 from .comfort import barrier, comfort_index
-from .errors import (CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError,
-                     TrajectoryError)
+from .errors import CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError, TrajectoryError
 from .leg import Leg
 from .solvers import IKResult, TrajectoryResult, make_solver, methods, solve, solve_many, solve_trajectory
 from .trajectory import Trajectory, min_jerk, paper_trajectory

@@ -6,6 +6,7 @@ Errors are one line on stderr and a non-zero exit status, never a traceback. Deg
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from .errors import PinlegError
@@ -65,8 +66,6 @@ def _int_at_least(minimum):
 
 
 def _finite_float(text):
-    import math
-
     try:
         value = float(text)
     except ValueError:
@@ -174,7 +173,7 @@ def _add_animate(sub):
     p.add_argument("--serve", action="store_true", help="stream to a live meshcat server; prints the viewer URL")
     p.add_argument("--zmq-url", default=None, metavar="URL",
                    help="stream to the running meshcat server at URL (e.g. tcp://127.0.0.1:6000); implies --serve")
-    p.add_argument("--samples", type=_animate_int(2), default=501, metavar="N",
+    p.add_argument("--samples", type=_int_at_least(2), default=501, metavar="N",
                    help="trajectory samples over 0.5 s (default 501: 1 ms steps)")
     p.add_argument("--layout", choices=("ghost", "side"), default="ghost",
                    help="several methods: transparent copies in one place (ghost, default) or side by side")
@@ -188,38 +187,23 @@ def _add_animate(sub):
     p.set_defaults(func=_animate)
 
 
-def _animate_int(minimum):
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
-        return value
-    parse.__name__ = "integer"
-    return parse
-
-
-def _animate_number(text, allow_zero):
-    import math
-
+def _bounded_float(text, allow_zero):
+    kind = "non-negative" if allow_zero else "positive"
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise argparse.ArgumentTypeError(f"expected a {'non-negative' if allow_zero else 'positive'} finite "
-                                         f"number, got {text!r}")
+        value = _finite_float(text)
+    except argparse.ArgumentTypeError:
+        value = math.nan
+    if not (value > 0 or (allow_zero and value == 0)):
+        raise argparse.ArgumentTypeError(f"expected a {kind} finite number, got {text!r}")
     return value
 
 
 def _animate_positive(text):
-    return _animate_number(text, allow_zero=False)
+    return _bounded_float(text, allow_zero=False)
 
 
 def _animate_seconds(text):
-    return _animate_number(text, allow_zero=True)
+    return _bounded_float(text, allow_zero=True)
 
 
 def _animate(args):

@@ -32,15 +32,36 @@ batch core to the hybrid nn+lmdls method.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pinocchio as pin
 
 from ..errors import ConfigurationError, OptionError
 from . import register
-from ._common import BatchSolver, Restarts, clip, comfort_grad, count, damping, log_barrier_grad, positive
-from .base import Task, check_targets
+from ._common import (
+    BatchSolver,
+    PlanarChain,
+    clip,
+    comfort_grad,
+    compile_source,
+    count,
+    dls_step,
+    dls_step_1,
+    log_barrier_grad,
+    positive,
+)
+from .base import Task, TrajectoryResult, check_targets
 
 #: Cap of the adaptive factor: keeps D finite whatever ``patience`` is.
 _MU_MAX = 1e12
+#: The batch compacts its working set when the unfinished targets fall to this share of it.
+_COMPACT = 0.5
+#: Targets per chunk of the batch path.
+_CHUNK = 32768
+#: Why a target stopped, by code (0 is not used: every target ends with one of the others).
+_REASONS = ("max_iterations reached", "converged", "max_iterations reached",
+            "stalled at a joint limit or a local minimum of the error")
 
 
 @register
@@ -74,6 +95,11 @@ class LMDLSSolver(BatchSolver):
         self.seed = count(o, "seed")
         self.patience = count(o, "patience", 1)
         self.null_gain = positive(o, "null_gain", allow_zero=True)
+        # the restart configurations, drawn once (eq. 2): the k-th restart of every target starts from starts[k]
+        self.starts = leg.random_configurations(self.restarts, seed=self.seed)
+        self._range = leg.upper - leg.lower
+        self._chain = PlanarChain.of(leg)
+        self._kernel = self._planar_kernel() if self._chain is not None and self.null_gain == 0 else None
 
     def refine_many(self, task: Task | None, targets, q0):
         """The batch core for other methods (the hybrid nn+lmdls): targets (N, d) from starts q0 (N, nq) (or
@@ -89,27 +115,35 @@ class LMDLSSolver(BatchSolver):
         q, iterations, reasons, _ = self._solve_batch(task, targets, q0)
         return q, iterations, reasons
 
+    # ------------------------------------------------------------------ the step
+    def _weights(self, q: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """W = D(lambda)^-1 per joint, joint-major (nq, N) for q (nq, N) and mu (N,):
+        1 / (mu (a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor))."""
+        leg = self.leg
+        t = 2.0 * (q - leg.comfort_centre[:, None]) / self._range[:, None]
+        return 1.0 / (mu * (self.a * (t * t if self.b == 2.0 else np.abs(t) ** self.b) + self.floor))
+
+    def _dq(self, q, e, jac, mu):
+        """The projected step (nq, N), joint-major: dq = W J^T (J W J^T + I)^-1 e (:func:`dls_step`, the same step as
+        (J^T J + D)^-1 J^T e); joints at a limit that it pushes out of the box get W_jj = 0 and the step is solved
+        again on the free joints."""
+        leg = self.leg
+        w = self._weights(q, mu)
+        dq = dls_step(jac, w, e)
+        blocked = ((q <= leg.lower[:, None]) & (dq < 0)) | ((q >= leg.upper[:, None]) & (dq > 0))
+        rows = np.flatnonzero(blocked.any(axis=0))
+        if rows.size:
+            dq[:, rows] = dls_step(jac[:, :, rows], np.where(blocked[:, rows], 0.0, w[:, rows]), e[:, rows])
+        return dq
+
     def _step(self, task, q, e, mu):
         """The projected damped least-squares step for configurations q (n, nq), tip errors e (n, d) and adaptive
-        factors mu (n,): the new (clipped) configurations."""
-        leg = self.leg
-        jac = task.jacobian(q)
-        jt = np.swapaxes(jac, 1, 2)
-        lam = mu[:, None] * damping(leg, q, self.a, self.b, self.floor)
-        jtj = jt @ jac
-        g = np.einsum("nij,nj->ni", jt, e)
-        eye = np.eye(leg.nq)
-        dq = np.linalg.solve(jtj + lam[:, :, None] * eye, g[..., None])[..., 0]
-        blocked = ((q <= leg.lower) & (dq < 0)) | ((q >= leg.upper) & (dq > 0))
-        rows = np.flatnonzero(blocked.any(axis=1))
-        if rows.size:  # freeze the blocked joints: unit rows/columns, no right-hand side
-            free = (~blocked[rows]).astype(float)
-            mask = free[:, :, None] * free[:, None, :]
-            a = (jtj[rows] + lam[rows, :, None] * eye) * mask + (1 - free)[:, :, None] * eye
-            dq[rows] = np.linalg.solve(a, (g[rows] * free)[..., None])[..., 0]
+        factors mu (n,): the new (clipped) configurations (n, nq)."""
+        jac = np.ascontiguousarray(np.moveaxis(task.jacobian(q), 0, -1))       # (d, nq, n)
+        dq = self._dq(q.T, e.T, jac, mu)
         if self.null_gain > 0:
-            dq += self._null_motion(jac, q, e)
-        return clip(leg, q + dq)
+            dq += self._null_motion(np.moveaxis(jac, -1, 0), q, e).T
+        return clip(self.leg, q + dq.T)
 
     def _null_motion(self, jac, q, e):
         """Optional comfort motion in the null space of J (gradient projection, Liegeois 1977):
@@ -124,55 +158,264 @@ class LMDLSSolver(BatchSolver):
         fade = np.minimum(1.0, np.linalg.norm(e, axis=1) / 1e-3)
         return dn * (self.null_gain * fade / np.maximum(1.0, np.linalg.norm(dn, axis=1)))[:, None]
 
-    def _solve_batch(self, task, targets, q0):
+    # ------------------------------------------------------------------ one target
+    def _planar_kernel(self):
+        """The whole one-target solve for a serial planar chain, unrolled Python on floats (no numpy, no Pinocchio
+        in the loop: :meth:`PlanarChain.kin_lines`), the operations of the batch path in its order:
+        ``kernel(tx, ty, q) -> (q, iterations, code, restarts)``, q a tuple of nq floats; codes as in
+        :data:`_REASONS`."""
+        ch, leg, n = self._chain, self.leg, self.leg.nq
+        lit = repr
+        qs = [f"q{j}" for j in range(n)]
+        ns = [f"n{j}" for j in range(n)]
+        lo, hi = [float(v) for v in leg.lower], [float(v) for v in leg.upper]
+        qc, rng = [float(v) for v in leg.comfort_centre], [float(v) for v in self._range]
+        tup = ", ".join
+
+        def error(prefix):
+            return [f"    {prefix}ex = tx - {prefix}x{n}", f"    {prefix}ey = ty - {prefix}y{n}",
+                    f"    {prefix}err = sqrt({prefix}ex * {prefix}ex + {prefix}ey * {prefix}ey)"]
+
+        def indent(lines, k=1):
+            return ["    " * k + ln for ln in lines]
+
+        start = ch.kin_lines(qs, "") + error("") + ch.jac_lines("")
+        src = ["def kernel(tx, ty, q):", f"    {tup(qs)}, = q"] + start
+        src += ["    mu = 1.0", "    it = 0", "    local = 0", "    stall = 0", "    used = 0", "    best = q",
+                "    best_err = inf", "    code = 1", f"    while err > {lit(self.tol)}:"]
+        body = []
+        for j in range(n):
+            body.append(f"t{j} = 2.0 * (q{j} - {lit(qc[j])}) / {lit(rng[j])}")
+            power = f"t{j} * t{j}" if self.b == 2.0 else f"abs(t{j}) ** {lit(self.b)}"
+            body += [f"w{j} = 1.0 / (mu * ({lit(self.a)} * ({power}) + {lit(self.floor)}))",
+                     f"wx{j} = w{j} * jx{j}", f"wy{j} = w{j} * jy{j}"]
+        body += ["a11 = 1.0 + (" + " + ".join(f"wx{j} * jx{j}" for j in range(n)) + ")",
+                 "a12 = " + " + ".join(f"wx{j} * jy{j}" for j in range(n)),
+                 "a22 = 1.0 + (" + " + ".join(f"wy{j} * jy{j}" for j in range(n)) + ")",
+                 "det = a11 * a22 - a12 * a12", "v1 = (a22 * ex - a12 * ey) / det", "v2 = (a11 * ey - a12 * ex) / det"]
+        body += [f"d{j} = wx{j} * v1 + wy{j} * v2" for j in range(n)]
+        blocked = " or ".join(f"(q{j} <= {lit(lo[j])} and d{j} < 0.0) or (q{j} >= {lit(hi[j])} and d{j} > 0.0)"
+                              for j in range(n))
+        body += [f"if {blocked}:",
+                 f"    {tup(ns)}, = freeze(({tup(qs)},), ({tup(f'jx{j}' for j in range(n))},), "
+                 f"({tup(f'jy{j}' for j in range(n))},), ex, ey, mu)", "else:"]
+        for j in range(n):
+            body += [f"    n{j} = q{j} + d{j}",
+                     f"    n{j} = {lit(lo[j])} if n{j} < {lit(lo[j])} else ({lit(hi[j])} if n{j} > {lit(hi[j])} "
+                     f"else n{j})"]
+        body += [ln[4:] for ln in ch.kin_lines(ns, "n")] + [ln[4:] for ln in error("n")]
+        body += ["it += 1", "local += 1", "if nerr < err:",
+                 "    stall = stall + 1 if err - nerr < 1e-3 * err else 0",
+                 f"    {tup(qs)} = {tup(ns)}", "    ex, ey, err = nex, ney, nerr"]
+        for j in range(n):
+            sx, sy = ("-", "") if ch.signs[j] > 0 else ("", "-")
+            body += [f"    jx{j} = {sx}(ny{n} - ny{j})", f"    jy{j} = {sy}(nx{n} - nx{j})"]
+        body += [f"    mu = mu * {lit(self.down)}", f"    if mu < {lit(self.mu_min)}:",
+                 f"        mu = {lit(self.mu_min)}",
+                 "else:", "    stall += 1", f"    mu = mu * {lit(self.up)}", f"    if mu > {lit(_MU_MAX)}:",
+                 f"        mu = {lit(_MU_MAX)}",
+                 f"if (stall >= {self.patience} or local >= {self.max_iterations}) and err > {lit(self.tol)}:",
+                 "    if err < best_err:", f"        best = ({tup(qs)},)", "        best_err = err",
+                 f"    if used < {len(self.starts)}:", f"        {tup(qs)}, = starts[used]", "        used += 1"]
+        body += indent(start, 1) + ["        mu = 1.0", "        local = 0", "        stall = 0", "    else:",
+                                   f"        code = 2 if local >= {self.max_iterations} else 3", "        break"]
+        src += indent(body, 2)
+        src += ["    if best_err < err:", "        return best, it, code, used",
+                f"    return ({tup(qs)},), it, code, used"]
+        starts = tuple(tuple(float(v) for v in row) for row in self.starts)
+        return compile_source("\n".join(src), "kernel", inf=math.inf, starts=starts, freeze=self._freeze_1)
+
+    def _freeze_1(self, q, jx, jy, ex, ey, mu):
+        """The one-target step when a joint at a limit is pushed out: W_jj = 0 for those joints, solved again."""
         leg = self.leg
-        n = len(q0)
+        qc, rng = self.leg.comfort_centre.tolist(), self._range.tolist()
+        lo, hi = leg.lower.tolist(), leg.upper.tolist()
+        w = []
+        for qj, cj, rj in zip(q, qc, rng):
+            t = 2.0 * (qj - cj) / rj
+            w.append(1.0 / (mu * (self.a * (t * t if self.b == 2.0 else abs(t) ** self.b) + self.floor)))
+        dq = dls_step_1(jx, jy, w, ex, ey)
+        w = [0.0 if (qj <= lj and d < 0.0) or (qj >= hj and d > 0.0) else wj
+             for qj, lj, hj, d, wj in zip(q, lo, hi, dq, w)]
+        dq = dls_step_1(jx, jy, w, ex, ey)
+        return tuple(lj if v < lj else (hj if v > hj else v) for v, lj, hj in ((a + b, lj, hj)
+                                                                              for a, b, lj, hj in zip(q, dq, lo, hi)))
+
+    def _solve(self, task, target, q0):
+        """One target: the unrolled planar kernel where it applies (2-D targets, a serial planar chain, no null-space
+        motion), else the same loop on Pinocchio's frame Jacobian (:meth:`_solve_generic`)."""
+        if self._kernel is not None and task.dim == 2:
+            q, it, code, used = self._kernel(float(target[0]), float(target[1]), tuple(clip(self.leg, q0).tolist()))
+            return np.array(q), it, _REASONS[code], {"restarts": used}
+        if self.null_gain > 0:
+            return super()._solve(task, target, q0)
+        return self._solve_generic(task, target, q0)
+
+    def _solve_generic(self, task, target, q0):
+        """One target on any chain, 2-D or 3-D: ``pin.computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) gives the tip and
+        the Jacobian in one call; the loop of the batch path for a batch of one, without its bookkeeping."""
+        leg = self.leg
+        model, data, fid = leg.model, leg.data, leg.tip_id
+        rows = list(leg.plane) if task.dim == 2 else [0, 1, 2]
+        lo, hi = leg.lower[:, None], leg.upper[:, None]
+        target = np.asarray(target, dtype=float)
+
+        def kin(q):
+            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[rows][:, :, None]
+            e = (target - data.oMf[fid].translation[rows])[:, None]
+            return e, math.sqrt(float(e[:, 0] @ e[:, 0])), jac
+
         q = clip(leg, q0)
-        e = targets - task.fk(q)
-        err = np.linalg.norm(e, axis=1)
+        e, err, jac = kin(q)
+        mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, 1
+        best, best_err = q, math.inf
+        while err > self.tol:
+            qn = np.clip(q + self._dq(q[:, None], e, jac, np.array([mu]))[:, 0], leg.lower, leg.upper)
+            en, errn, jacn = kin(qn)
+            it, local = it + 1, local + 1
+            if errn < err:
+                stall = stall + 1 if err - errn < 1e-3 * err else 0
+                q, e, err, jac = qn, en, errn, jacn
+                mu = max(mu * self.down, self.mu_min)
+            else:
+                stall += 1
+                mu = min(mu * self.up, _MU_MAX)
+            if (stall >= self.patience or local >= self.max_iterations) and err > self.tol:
+                if err < best_err:
+                    best, best_err = q, err
+                if used < len(self.starts):
+                    q = self.starts[used].copy()
+                    used += 1
+                    e, err, jac = kin(q)
+                    mu, local, stall = 1.0, 0, 0
+                else:
+                    code = 2 if local >= self.max_iterations else 3
+                    break
+        del lo, hi
+        return (best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used}
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
+        start), one-target solves without per-call checks (targets and q0 are checked once by the caller,
+        :func:`pinleg.solve_trajectory`), the verdict for all samples at the end (:meth:`finish_many`)."""
+        targets = check_targets(targets)
+        task = Task(self.leg, targets.shape[1])
+        q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
+        out_q, out_it, out_reason = [], [], []
+        if self._kernel is not None and task.dim == 2:
+            kernel, qt = self._kernel, tuple(q.tolist())
+            for tx, ty in targets.tolist():
+                qt, it, code, _ = kernel(tx, ty, qt)
+                out_q.append(qt)
+                out_it.append(it)
+                out_reason.append(_REASONS[code])
+        else:
+            for target in targets:
+                q, it, reason, _ = self._solve(task, target, q)
+                out_q.append(q)
+                out_it.append(it)
+                out_reason.append(reason)
+        return self.finish_many(task, targets, np.array(out_q, dtype=float), out_it, out_reason)
+
+    # ------------------------------------------------------------------ the batch
+    def _kinematics(self, task):
+        """``kin(q (nq, N)) -> (tips (d, N), Jacobians (d, nq, N))``: the planar kernel for 2-D targets on a serial
+        planar chain, else Pinocchio row by row (``Leg.fk``/``jacobian`` or ``position``/``jacobian3``)."""
+        if self._chain is not None and task.dim == 2:
+            return self._chain.kin_batch
+
+        def kin(q):
+            rows = np.ascontiguousarray(q.T)
+            return (np.ascontiguousarray(task.fk(rows).T),
+                    np.ascontiguousarray(np.moveaxis(task.jacobian(rows).reshape(len(rows), task.dim, -1), 0, -1)))
+        return kin
+
+    def _solve_batch(self, task, targets, q0):
+        """The batch in chunks of at most ``_CHUNK`` targets (independent targets: the same answers, arrays that
+        stay in cache, and bounded memory for a million targets)."""
+        if len(targets) <= _CHUNK:
+            return self._solve_chunk(task, targets, q0)
+        parts = [self._solve_chunk(task, targets[i:i + _CHUNK], q0[i:i + _CHUNK])
+                 for i in range(0, len(targets), _CHUNK)]
+        reasons = [r for part in parts for r in part[2]]
+        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), reasons,
+                {"restarts": np.concatenate([p[3]["restarts"] for p in parts])})
+
+    def _solve_chunk(self, task, targets, q0):
+        """All targets stepped together, joint-major arrays (nq, N); finished targets are masked and the working
+        set is compacted when it has shrunk to half its size."""
+        leg = self.leg
+        n, nq = len(q0), leg.nq
+        kin = self._kinematics(task)
+        lo, hi = leg.lower[:, None], leg.upper[:, None]
+        q = np.ascontiguousarray(clip(leg, q0).T)                         # (nq, N)
+        tgt = np.ascontiguousarray(targets.T)                             # (d, N)
+        tip, jac = kin(q)
+        e = tgt - tip
+        err = np.sqrt((e * e).sum(axis=0))
         mu = np.ones(n)
-        iterations = np.zeros(n, dtype=int)
-        local = np.zeros(n, dtype=int)
-        stall = np.zeros(n, dtype=int)
-        reasons = ["max_iterations reached"] * n
-        restarts = Restarts(leg, q, err, self.restarts, self.seed)
-        active = np.arange(n)
+        it, local, stall, used = (np.zeros(n, dtype=int) for _ in range(4))
+        idx = np.arange(n)
+        alive = np.ones(n, dtype=bool)
+        out_q, out_err, out_it, out_used = np.empty((nq, n)), np.empty(n), np.empty(n, dtype=int), np.empty(n, int)
+        code = np.zeros(n, dtype=np.int8)
+        best_q, best_err = None, None                                     # only targets that restart need them
+        nstarts = len(self.starts)
         while True:
-            done = err[active] <= self.tol
-            for i in active[done]:
-                reasons[i] = "converged"
-            active = active[~done]
-            if not active.size:
+            alive &= err > self.tol
+            left = np.count_nonzero(alive)
+            if left == 0:
                 break
-            qn = self._step(task, q[active], e[active], mu[active])
-            en = targets[active] - task.fk(qn)
-            errn = np.linalg.norm(en, axis=1)
-            old = err[active]
-            take = errn < old
-            idx = active[take]
-            q[idx], e[idx], err[idx] = qn[take], en[take], errn[take]
-            mu[active] = np.where(take, np.maximum(mu[active] * self.down, self.mu_min),
-                                  np.minimum(mu[active] * self.up, _MU_MAX))
-            slow = (old - np.where(take, errn, old)) < 1e-3 * old
-            stall[active] = np.where(slow, stall[active] + 1, 0)
-            iterations[active] += 1
-            local[active] += 1
-            restarts.record(idx, qn[take], errn[take])
-            stuck = active[((stall[active] >= self.patience) | (local[active] >= self.max_iterations))
-                           & (err[active] > self.tol)]
-            if stuck.size:
-                again, starts = restarts.take(stuck)
+            if left <= _COMPACT * len(idx):                               # compact the working set
+                dead = ~alive
+                out_q[:, idx[dead]], out_err[idx[dead]] = q[:, dead], err[dead]
+                out_it[idx[dead]], out_used[idx[dead]] = it[dead], used[dead]
+                idx, q, e, jac = idx[alive], q[:, alive], e[:, alive], jac[:, :, alive]
+                err, tgt = err[alive], tgt[:, alive]
+                mu, it, local, stall, used = mu[alive], it[alive], local[alive], stall[alive], used[alive]
+                alive = np.ones(left, dtype=bool)
+            dq = self._dq(q, e, jac, mu)
+            if self.null_gain > 0:
+                dq += self._null_motion(np.moveaxis(jac, -1, 0), q.T, e.T).T
+            qn = np.clip(q + dq, lo, hi)
+            tipn, jacn = kin(qn)
+            en = tgt - tipn
+            errn = np.sqrt((en * en).sum(axis=0))
+            take = alive & (errn < err)
+            slow = (err - np.where(take, errn, err)) < 1e-3 * err
+            np.copyto(q, qn, where=take)
+            np.copyto(e, en, where=take)
+            np.copyto(jac, jacn, where=take)
+            err = np.where(take, errn, err)
+            mu = np.where(take, np.maximum(mu * self.down, self.mu_min), np.minimum(mu * self.up, _MU_MAX))
+            stall = np.where(slow, stall + 1, 0)
+            it += alive
+            local += alive
+            stuck = alive & ((stall >= self.patience) | (local >= self.max_iterations)) & (err > self.tol)
+            if stuck.any():
+                s = np.flatnonzero(stuck)
+                if best_q is None:
+                    best_q, best_err = np.empty((nq, n)), np.full(n, np.inf)
+                g = idx[s]
+                better = err[s] < best_err[g]
+                best_q[:, g[better]], best_err[g[better]] = q[:, s[better]], err[s[better]]
+                more = used[s] < nstarts
+                again, ended = s[more], s[~more]
                 if again.size:
-                    q[again] = starts
-                    e[again] = targets[again] - task.fk(starts)
-                    err[again] = np.linalg.norm(e[again], axis=1)
+                    start = np.ascontiguousarray(self.starts[used[again]].T)
+                    tip0, jac0 = kin(start)
+                    q[:, again], jac[:, :, again] = start, jac0
+                    e[:, again] = tgt[:, again] - tip0
+                    err[again] = np.sqrt((e[:, again] ** 2).sum(axis=0))
                     mu[again], local[again], stall[again] = 1.0, 0, 0
-                    restarts.record(again, starts, err[again])
-                ended = np.setdiff1d(stuck, again)
-                for i in ended:
-                    reasons[i] = ("max_iterations reached" if local[i] >= self.max_iterations else
-                                  "stalled at a joint limit or a local minimum of the error")
-                active = np.setdiff1d(active, ended)
-        best = restarts.best_error < err
-        q[best] = restarts.best_q[best]
-        return q, iterations, reasons, {"restarts": restarts.used}
+                    used[again] += 1
+                if ended.size:
+                    code[idx[ended]] = np.where(local[ended] >= self.max_iterations, 2, 3)
+                    alive[ended] = False
+        out_q[:, idx], out_err[idx], out_it[idx], out_used[idx] = q, err, it, used
+        code[out_err <= self.tol] = 1
+        if best_q is not None:
+            better = best_err < out_err
+            out_q[:, better] = best_q[:, better]
+        reasons = np.array(_REASONS, dtype=object)[code].tolist()
+        return np.ascontiguousarray(out_q.T), out_it, reasons, {"restarts": out_used}

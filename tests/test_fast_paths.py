@@ -1,0 +1,148 @@
+"""The fast paths equal the paths they replace: the planar kernels equal Pinocchio, the task-space step equals
+(J^T J + D)^-1 J^T e, the one-target LMDLS kernel equals the batch and the Pinocchio loop, the trajectory path keeps
+its warm start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pinleg
+from pinleg.solvers import _sequence
+from pinleg.solvers._common import PlanarChain, damping, dls_step, dls_step_1
+from pinleg.solvers.base import Task
+from pinleg.solvers.lmdls import LMDLSSolver
+
+
+@pytest.fixture(scope="module", params=["reference", "human"])
+def chain_leg(request, leg, human_leg):
+    return leg if request.param == "reference" else human_leg
+
+
+def test_planar_kernels_equal_pinocchio(chain_leg):
+    leg = chain_leg
+    ch = PlanarChain.of(leg)
+    assert ch is not None
+    q = leg.random_configurations(200, seed=4)
+    fk, jac = leg.fk(q, fast=False), leg.jacobian(q, fast=False)        # Pinocchio, row by row
+    tip, jb = ch.kin_batch(np.ascontiguousarray(q.T))
+    np.testing.assert_allclose(tip.T, fk, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.moveaxis(jb, -1, 0), jac, rtol=0, atol=1e-12)
+    kin = ch.compile_kin()
+    for qi, fi, ji in zip(q[:50], fk, jac):
+        x, y, jx, jy = kin(tuple(qi.tolist()))
+        np.testing.assert_allclose([x, y], fi, rtol=0, atol=1e-12)
+        np.testing.assert_allclose([jx, jy], ji, rtol=0, atol=1e-12)
+
+
+def test_a_non_serial_or_non_planar_chain_has_no_kernel(human_leg_3d):
+    assert PlanarChain.of(human_leg_3d) is None
+    assert LMDLSSolver(human_leg_3d)._kernel is None
+
+
+def test_task_space_step_is_the_damped_least_squares_step(leg):
+    """W J^T (J W J^T + I)^-1 e = (J^T J + D)^-1 J^T e with W = D^-1; a frozen joint (W_jj = 0) is the old
+    system with a unit row and column and no right-hand side."""
+    rng = np.random.default_rng(0)
+    q = leg.random_configurations(64, seed=5)
+    jac = leg.jacobian(q)                                               # (N, 2, 3)
+    e = rng.normal(0, 0.05, (64, 2))
+    lam = rng.uniform(1e-6, 1.0, 1) * damping(leg, q, 1e-2, 2.0, 1e-4)
+    jtj = np.swapaxes(jac, 1, 2) @ jac
+    g = np.einsum("nji,nj->ni", jac, e)
+    want = np.linalg.solve(jtj + lam[:, :, None] * np.eye(3), g[..., None])[..., 0]
+    got = dls_step(np.ascontiguousarray(np.moveaxis(jac, 0, -1)), (1 / lam).T.copy(), e.T.copy()).T
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    free = np.ones((64, 3))
+    free[:, 1] = 0.0                                                    # the knee frozen
+    a = (jtj + lam[:, :, None] * np.eye(3)) * free[:, :, None] * free[:, None, :] + (1 - free)[:, :, None] * np.eye(3)
+    want_frozen = np.linalg.solve(a, (g * free)[..., None])[..., 0]
+    got_frozen = dls_step(np.ascontiguousarray(np.moveaxis(jac, 0, -1)), (free / lam).T.copy(), e.T.copy()).T
+    np.testing.assert_allclose(got_frozen, want_frozen, rtol=1e-9, atol=1e-12)
+    assert np.all(got_frozen[:, 1] == 0.0)
+    one = dls_step_1(jac[0, 0].tolist(), jac[0, 1].tolist(), (1 / lam[0]).tolist(), e[0, 0], e[0, 1])
+    np.testing.assert_allclose(one, got[0], rtol=0, atol=1e-15)
+    # the same step in the 3x3 form for 3-D targets (np.linalg.solve of the task-space system)
+    j3 = leg.jacobian3(q)
+    e3 = rng.normal(0, 0.05, (64, 3))
+    want3 = np.linalg.solve(np.swapaxes(j3, 1, 2) @ j3 + lam[:, :, None] * np.eye(3),
+                            np.einsum("nji,nj->ni", j3, e3)[..., None])[..., 0]
+    got3 = dls_step(np.ascontiguousarray(np.moveaxis(j3, 0, -1)), (1 / lam).T.copy(), e3.T.copy()).T
+    np.testing.assert_allclose(got3, want3, rtol=1e-6, atol=1e-10)  # J^T J is singular: the 3x3 form loses digits
+
+
+def _targets(leg, n=120, seed=9):
+    """Reachable targets, targets at and beyond the reach, and targets reached only outside the limits."""
+    reach = leg.fk(leg.random_configurations(n, seed=seed))
+    far = np.random.default_rng(seed).uniform([-0.2, -0.9], [1.0, 0.9], size=(n // 3, 2))
+    return np.vstack([reach, far])
+
+
+@pytest.mark.parametrize("start", ["default", "limits"])
+def test_one_target_kernel_equals_the_batch(chain_leg, start):
+    leg = chain_leg
+    s = LMDLSSolver(leg)
+    assert s._kernel is not None
+    targets = _targets(leg)
+    q0 = leg.comfort_centre if start == "default" else leg.upper     # at the limits: the freeze branch
+    batch = s.solve_many(targets, q0)
+    one = [s.solve(t, q0) for t in targets]
+    np.testing.assert_allclose(np.array([r.q for r in one]), batch.q, rtol=0, atol=1e-12)
+    assert [r.iterations for r in one] == batch.iterations.tolist()
+    assert [r.reason for r in one] == batch.reasons
+    assert [r.extra["restarts"] for r in one] == [int(k) for k in s._solve_batch(
+        Task(leg, 2), targets, np.tile(q0, (len(targets), 1)))[3]["restarts"]]
+    assert np.array_equal([r.success for r in one], batch.success)
+
+
+def test_kernel_equals_the_pinocchio_loop(leg):
+    """The unrolled kernel and the loop on pin.computeFrameJacobian take the same steps (rounding apart)."""
+    s = LMDLSSolver(leg)
+    task = Task(leg, 2)
+    targets = _targets(leg, 60, seed=3)
+    for t in targets:
+        q_k, it_k, why_k, ex_k = s._solve(task, t, leg.comfort_centre)
+        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, leg.comfort_centre)
+        e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
+        if e_k <= s.tol:       # reached: both reach it the same way
+            assert e_g <= s.tol and it_k == it_g and why_k == why_g
+            np.testing.assert_allclose(q_k, q_g, atol=1e-9)
+        else:                  # not reached: the same closest distance
+            assert e_g == pytest.approx(e_k, rel=1e-6, abs=1e-9)
+
+
+def test_generic_path_on_3d_targets(human_leg_3d):
+    """The non-planar chain: one target through the Pinocchio loop equals the batch of one."""
+    leg = human_leg_3d
+    s = LMDLSSolver(leg)
+    targets = leg.position(leg.random_configurations(15, seed=2))
+    batch = s.solve_many(targets)
+    assert batch.success.all()
+    for t, q in zip(targets, batch.q):
+        r = s.solve(t)
+        assert r.success
+        np.testing.assert_allclose(r.q, q, atol=1e-8)
+
+
+def test_trajectory_keeps_the_warm_start(leg):
+    """solve_sequence (the kernel loop) equals solving sample by sample from the previous answer."""
+    s = LMDLSSolver(leg)
+    path = pinleg.paper_trajectory().position[::5]
+    fast = pinleg.solve_trajectory(leg, path, solver=s)
+    slow = _sequence(s, path, None)
+    np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
+    assert fast.iterations.tolist() == [r.iterations for r in slow]
+    assert fast.success.all() and fast.rmse <= 1e-9
+    # a path whose first sample starts at a limit: q0 is honoured
+    other = pinleg.solve_trajectory(leg, path[:5], solver=s, q0=leg.lower)
+    first = s.solve(path[0], leg.lower)
+    np.testing.assert_allclose(other.q[0], first.q, atol=1e-12)
+
+
+def test_null_motion_takes_the_batch_path(leg):
+    s = LMDLSSolver(leg, null_gain=0.05)
+    assert s._kernel is None
+    targets = _targets(leg, 30, seed=1)[:30]
+    batch = s.solve_many(targets)
+    one = np.array([s.solve(t).q for t in targets])
+    np.testing.assert_allclose(one, batch.q, atol=1e-12)

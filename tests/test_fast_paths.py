@@ -146,3 +146,83 @@ def test_null_motion_takes_the_batch_path(leg):
     batch = s.solve_many(targets)
     one = np.array([s.solve(t).q for t in targets])
     np.testing.assert_allclose(one, batch.q, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------- analytical
+def test_analytical_kernel_equals_closed_form_and_posture_cost(chain_leg):
+    from pinleg.solvers._common import posture_cost
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    s = AnalyticalSolver(leg)
+    targets = leg.fk(leg.random_configurations(60, seed=12))
+    phis = np.linspace(-np.pi, np.pi, 50)
+    for b in (1.0, -1.0):
+        costs, qs = s._kernel(targets[:, :1], targets[:, 1:], phis, (b,), want_q=True)
+        q_ref, reach = s.closed_form(targets[:, None, :], phis[None, :], np.full((60, 50), b))
+        inside = leg.within_limits(q_ref.reshape(-1, 3), tol=0.0).reshape(60, 50) & reach
+        want = np.where(inside, posture_cost(leg, q_ref), np.inf)
+        got = costs[0]
+        assert np.array_equal(np.isfinite(got), np.isfinite(want))
+        fin = np.isfinite(want)
+        np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(np.stack(qs[0], axis=-1)[fin], q_ref[fin], rtol=0, atol=1e-12)
+
+
+def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
+    """Between two consecutive breakpoints, every sampled foot angle is in the limits or none is."""
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    s = AnalyticalSolver(leg)
+    lo, hi = s.foot_angle_range()
+    full = hi - lo >= 2 * np.pi
+    lo, hi = (-np.pi, np.pi) if full else (lo, hi)
+    targets = np.vstack([leg.fk(leg.random_configurations(40, seed=13)),
+                         np.random.default_rng(2).uniform(-1.0, 1.0, (20, 2))])
+    bp = s._breakpoints(targets, lo, hi, full)
+    for t, row in zip(targets, bp):
+        row = row[np.isfinite(row)]
+        for a, b in zip(row[:-1], row[1:]):
+            if b - a < 1e-9:
+                continue
+            inner = np.linspace(a, b, 41)[1:-1]
+            for branch in s._live:
+                ok = np.isfinite(s._kernel(t[0], t[1], inner, (branch,))[0])
+                assert ok.all() or not ok.any()
+
+
+def test_analytical_search_is_no_worse_than_a_dense_grid(chain_leg):
+    """The comfort search (exact intervals, 12 samples each, Brent) against 20,000 foot angles."""
+    from pinleg.solvers._common import posture_cost
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    s = AnalyticalSolver(leg)
+    targets = leg.fk(leg.random_configurations(300, seed=21))
+    res = s.solve_many(targets)
+    assert res.success.all()
+    lo, hi = s.foot_angle_range()
+    phis = np.linspace(-np.pi, np.pi, 20000) if hi - lo >= 2 * np.pi else np.linspace(lo, hi, 20000)
+    best = np.full(len(targets), np.inf)
+    for b in s.branches:
+        for i in range(0, len(targets), 50):
+            c = s._kernel(targets[i:i + 50, :1], targets[i:i + 50, 1:], phis, (b,))[0]
+            best[i:i + 50] = np.minimum(best[i:i + 50], c.min(axis=1))
+    got = posture_cost(leg, res.q)
+    assert np.all(got <= best + 1e-9 * np.abs(best))
+
+
+def test_analytical_theta0_path_equals_the_candidates(leg):
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    targets = np.vstack([leg.fk(leg.random_configurations(200, seed=5)), [[2.0, 0.0], [0.3, 0.1]]])
+    s = AnalyticalSolver(leg, theta0=0.2)
+    res = s.solve_many(targets)
+    q, cost = s._candidates(targets, np.full((len(targets), 1), np.pi / 2 - 0.2), s.branches)
+    q, cost = q[:, 0], cost[:, 0]
+    k = np.argmin(cost, axis=1)
+    feasible = np.isfinite(cost[np.arange(len(k)), k])
+    np.testing.assert_allclose(res.q[feasible], q[np.arange(len(k)), k][feasible], atol=1e-12)
+    assert np.array_equal(res.success, feasible & (res.error <= s.tol))
+    assert np.all(leg.within_limits(res.q))

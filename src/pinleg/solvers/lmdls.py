@@ -26,7 +26,22 @@ with C the analytical method's posture cost (log barrier + range-normalised dist
 normalised to at most k rad and faded by min(1, ||e|| / 1 mm); it does not move the tip to first order and keeps a
 warm-started path away from the limits.
 
-All targets of a batch are stepped together with per-target masks. :meth:`LMDLSSolver.refine_many` exposes the
+The step is computed in its task-space form, the same step by the push-through identity
+(J^T J + D) W J^T = J^T (J W J^T + I) with W = D^-1:
+
+    dq = W J^T (J W J^T + I)^-1 e                       (a d x d system: 2x2 in closed form for 2-D targets)
+
+and a frozen joint is W_jj = 0 (its column drops out). Three paths compute the same iterations:
+
+- one 2-D target on a serial planar chain (``solve``, and ``solve_trajectory`` sample by sample, each from the
+  previous answer): an unrolled kernel on Python floats generated from the Pinocchio model's joint placements
+  (:class:`~pinleg.solvers._common.PlanarChain`), with no numpy or Pinocchio call in the loop;
+- one target on any other chain or in 3-D: the same loop on ``pin.computeFrameJacobian`` (tip and Jacobian in one
+  call), inputs validated once at entry;
+- a batch (``solve_many``, ``refine_many``): joint-major numpy arrays (nq, N), finished targets masked and the
+  working set compacted when it halves, in chunks of 32,768 targets.
+
+The restart configurations are drawn once, when the solver is made. :meth:`LMDLSSolver.refine_many` exposes the
 batch core to the hybrid nn+lmdls method.
 """
 
@@ -257,7 +272,6 @@ class LMDLSSolver(BatchSolver):
         leg = self.leg
         model, data, fid = leg.model, leg.data, leg.tip_id
         rows = list(leg.plane) if task.dim == 2 else [0, 1, 2]
-        lo, hi = leg.lower[:, None], leg.upper[:, None]
         target = np.asarray(target, dtype=float)
 
         def kin(q):
@@ -291,7 +305,6 @@ class LMDLSSolver(BatchSolver):
                 else:
                     code = 2 if local >= self.max_iterations else 3
                     break
-        del lo, hi
         return (best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used}
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

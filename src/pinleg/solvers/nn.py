@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 import sklearn
 from scipy.special import expit
+from threadpoolctl import threadpool_limits
 
 from .._io import write_atomic
 from ..errors import CacheError, OptionError, TargetError
@@ -57,7 +58,8 @@ from ._common import BatchSolver, clip, count
 from .base import Task, TrajectoryResult
 
 #: Bump when the file layout or the training recipe changes: old files are then ignored (another key).
-CACHE_FORMAT = 1
+#: 2: the analytical training set comes from the exact-interval comfort search (some targets get a better optimum).
+CACHE_FORMAT = 2
 TRAININGS = ("uniform", "analytical")
 #: Train/validation/test shares of the samples (sec. 4).
 SPLIT = (0.70, 0.15, 0.15)
@@ -208,7 +210,9 @@ class NNSolver(BatchSolver):
         mlp = MLPRegressor(hidden_layer_sizes=(self.hidden,), activation="logistic", solver="lbfgs",
                            max_iter=self.max_iter, random_state=self.seed)
         t0 = time.perf_counter()
-        with warnings.catch_warnings():  # L-BFGS stopping at max_iter is the documented budget, not a failure
+        # L-BFGS stopping at max_iter is the documented budget, not a failure. One BLAS thread: the products of
+        # this small network are too thin to share out (two threads fit ~2x slower on 2 cores; same weights)
+        with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
             warnings.simplefilter("ignore")
             mlp.fit(xs.transform(x[train]), ys.transform(q[train]))
         fit_s = time.perf_counter() - t0

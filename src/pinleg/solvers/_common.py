@@ -15,7 +15,7 @@ from scipy.optimize import least_squares
 
 from ..comfort import barrier
 from ..errors import ConfigurationError, ModelError, OptionError
-from ..leg import Leg
+from ..leg import Leg, cos_sin
 from .base import Solver, Task, TrajectoryResult, check_targets
 
 TWO_PI = 2.0 * np.pi
@@ -233,24 +233,27 @@ class PlanarChain:
         return compile_source("\n".join(src), "kin")
 
     def kin_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tips (2, N) and Jacobians (2, nq, N) for q of shape (nq, N)."""
-        n = q.shape[1]
-        px, py = np.empty((self.nq, n)), np.empty((self.nq, n))
-        x, y = np.full(n, self.offsets[0].real), np.full(n, self.offsets[0].imag)
-        px[0], py[0] = x, y
+        """Tips (2, N) and Jacobians (2, nq, N) for q of shape (nq, N) (the operations of :meth:`kin_lines`)."""
+        n, nq = q.shape[1], self.nq
+        pos = np.empty((2, nq, n))                 # joint positions, then overwritten by the Jacobian
+        tip = np.empty((2, n))
+        pos[0, 0], pos[1, 0] = self.offsets[0].real, self.offsets[0].imag
         a = self.angles[0] + self.signs[0] * q[0]
-        for j in range(1, self.nq):
-            c, s = np.cos(a), np.sin(a)
-            o = self.offsets[j]
-            x = x + (c * o.real - s * o.imag)
-            y = y + (s * o.real + c * o.imag)
-            px[j], py[j] = x, y
-            a = a + self.angles[j] + self.signs[j] * q[j]
-        c, s = np.cos(a), np.sin(a)
-        o = self.tip_offset
-        tip = np.stack([x + (c * o.real - s * o.imag), y + (s * o.real + c * o.imag)])
-        jac = np.stack([-self._s * (tip[1] - py), self._s * (tip[0] - px)])
-        return tip, jac
+        for j in range(1, nq + 1):
+            c, s = cos_sin(a)
+            o = self.offsets[j] if j < nq else self.tip_offset
+            x, y = (pos[0, j], pos[1, j]) if j < nq else (tip[0], tip[1])
+            np.add(pos[0, j - 1], c * o.real - s * o.imag, out=x)
+            np.add(pos[1, j - 1], s * o.real + c * o.imag, out=y)
+            if j < nq:
+                a = a + self.angles[j] + self.signs[j] * q[j]
+        # column j: s_j perp(tip - p_j) = s_j (-(ty - y_j), tx - x_j)
+        np.subtract(tip[1], pos[1], out=pos[1])
+        np.subtract(tip[0], pos[0], out=pos[0])
+        jac = pos[::-1]
+        jac[0] *= -self._s
+        jac[1] *= self._s
+        return tip, np.ascontiguousarray(jac)
 
 
 def _literal(x) -> str:

@@ -48,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import OptionError
+from ..leg import cos_sin
 from . import register
 from ._common import TWO_PI, BatchSolver, bounded_least_squares, clip, count, polar, positive, posture_cost, wrap_near
 from .base import check_targets
@@ -189,8 +190,9 @@ class AnalyticalSolver(BatchSolver):
         + sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2, computed inline: one log per posture, no checks."""
         k = self._k
         a3 = phi - k["tip"]
-        dx = (tx - k["hx"]) - k["l3"] * np.cos(a3 + k["beta3"])             # eq. 8
-        dy = (ty - k["hy"]) - k["l3"] * np.sin(a3 + k["beta3"])
+        c3, s3_ = cos_sin(a3 + k["beta3"])
+        dx = (tx - k["hx"]) - k["l3"] * c3                                   # eq. 8
+        dy = (ty - k["hy"]) - k["l3"] * s3_
         c2 = (dx * dx + dy * dy - k["ll"]) * k["inv2"]                       # eq. 10
         reach = np.abs(c2) <= 1 + 1e-12
         c2 = np.clip(c2, -1.0, 1.0)
@@ -274,8 +276,8 @@ class AnalyticalSolver(BatchSolver):
             q_closed = best_q.copy()
             if not np.all(feasible):  # neither branch in limits: the one whose clipped posture is closest
                 sub = np.flatnonzero(~feasible)
-                q, _ = self._candidates(targets[sub], best_phi[sub, None], self.branches)
-                q = q[:, 0]                                                    # (n, B, 3)
+                _, qs = self._kernel(targets[sub, 0], targets[sub, 1], best_phi[sub], self.branches, want_q=True)
+                q = np.stack([np.stack(qb, axis=-1) for qb in qs], axis=1)     # (n, B, 3)
                 kk = np.argmin(self._clipped_errors(targets[sub], q), axis=1)
                 q_closed[sub] = q[np.arange(len(sub)), kk]
                 best_q[sub] = clip(self.leg, q_closed[sub])

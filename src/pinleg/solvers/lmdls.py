@@ -113,6 +113,8 @@ class LMDLSSolver(BatchSolver):
         # the restart configurations, drawn once (eq. 2): the k-th restart of every target starts from starts[k]
         self.starts = leg.random_configurations(self.restarts, seed=self.seed)
         self._range = leg.upper - leg.lower
+        self._a4 = 4.0 * self.a / self._range**2
+        self._centre_l, self._range_l, self._a4_l = (v.tolist() for v in (leg.comfort_centre, self._range, self._a4))
         self._chain = PlanarChain.of(leg)
         self._kernel = self._planar_kernel() if self._chain is not None and self.null_gain == 0 else None
 
@@ -133,10 +135,25 @@ class LMDLSSolver(BatchSolver):
     # ------------------------------------------------------------------ the step
     def _weights(self, q: np.ndarray, mu: np.ndarray) -> np.ndarray:
         """W = D(lambda)^-1 per joint, joint-major (nq, N) for q (nq, N) and mu (N,):
-        1 / (mu (a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor))."""
-        leg = self.leg
-        t = 2.0 * (q - leg.comfort_centre[:, None]) / self._range[:, None]
-        return 1.0 / (mu * (self.a * (t * t if self.b == 2.0 else np.abs(t) ** self.b) + self.floor))
+        (1 / mu) / (a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor), for b = 2 as
+        (1 / mu) / (A_i (q_i - q_c,i)^2 + floor) with A_i = 4 a / (q_max,i - q_min,i)^2 (the one-target kernel's
+        operations, in its order)."""
+        u = q - self.leg.comfort_centre[:, None]
+        if self.b == 2.0:
+            d = self._a4[:, None] * (u * u) + self.floor
+        else:
+            d = self.a * np.abs(2.0 * u / self._range[:, None]) ** self.b + self.floor
+        return (1.0 / mu) / d
+
+    def _weights_1(self, q, mu) -> list:
+        """:meth:`_weights` for one configuration on Python floats."""
+        inv = 1.0 / mu
+        out = []
+        for qj, cj, rj, aj in zip(q, self._centre_l, self._range_l, self._a4_l):
+            u = qj - cj
+            out.append(inv / (aj * (u * u) + self.floor if self.b == 2.0
+                              else self.a * abs(2.0 * u / rj) ** self.b + self.floor))
+        return out
 
     def _dq(self, q, e, jac, mu):
         """The projected step (nq, N), joint-major: dq = W J^T (J W J^T + I)^-1 e (:func:`dls_step`, the same step as
@@ -150,6 +167,29 @@ class LMDLSSolver(BatchSolver):
         if rows.size:
             dq[:, rows] = dls_step(jac[:, :, rows], np.where(blocked[:, rows], 0.0, w[:, rows]), e[:, rows])
         return dq
+
+    def _candidates(self, q, e, jac, mu):
+        """The clipped configurations q + dq of :meth:`_dq` (and the null-space motion if on), (nq, N): the
+        projection is worked out only for the targets whose step reaches or crosses a limit (a blocked joint sits
+        at a limit with its step pointing out, so its target is among them); the others need no clipping."""
+        leg = self.leg
+        lo, hi = leg.lower[:, None], leg.upper[:, None]
+        if self.null_gain > 0:
+            dq = self._dq(q, e, jac, mu) + self._null_motion(np.moveaxis(jac, -1, 0), q.T, e.T).T
+            return np.clip(q + dq, lo, hi)
+        w = self._weights(q, mu)
+        dq = dls_step(jac, w, e)
+        qn = q + dq
+        rows = np.flatnonzero(((qn <= lo) | (qn >= hi)).any(axis=0))
+        if rows.size:
+            qr, dr = q[:, rows], dq[:, rows]
+            blocked = ((qr <= lo) & (dr < 0)) | ((qr >= hi) & (dr > 0))
+            sub = np.flatnonzero(blocked.any(axis=0))
+            if sub.size:
+                r = rows[sub]
+                dr[:, sub] = dls_step(jac[:, :, r], np.where(blocked[:, sub], 0.0, w[:, r]), e[:, r])
+            qn[:, rows] = np.clip(qr + dr, lo, hi)
+        return qn
 
     def _step(self, task, q, e, mu):
         """The projected damped least-squares step for configurations q (n, nq), tip errors e (n, d) and adaptive
@@ -177,51 +217,53 @@ class LMDLSSolver(BatchSolver):
     def _planar_kernel(self):
         """The whole one-target solve for a serial planar chain, unrolled Python on floats (no numpy, no Pinocchio
         in the loop: :meth:`PlanarChain.kin_lines`), the operations of the batch path in its order:
-        ``kernel(tx, ty, q) -> (q, iterations, code, restarts)``, q a tuple of nq floats; codes as in
-        :data:`_REASONS`."""
+        ``kernel(tx, ty, q, state) -> (q, iterations, code, restarts, state)``, q a tuple of nq floats, codes as in
+        :data:`_REASONS`; ``state`` (tip and Jacobian at the returned q, or None) lets the next sample of a
+        trajectory, which starts there, skip recomputing them."""
         ch, leg, n = self._chain, self.leg, self.leg.nq
         lit = repr
         qs = [f"q{j}" for j in range(n)]
         ns = [f"n{j}" for j in range(n)]
         lo, hi = [float(v) for v in leg.lower], [float(v) for v in leg.upper]
-        qc, rng = [float(v) for v in leg.comfort_centre], [float(v) for v in self._range]
         tup = ", ".join
-
-        def error(prefix):
-            return [f"    {prefix}ex = tx - {prefix}x{n}", f"    {prefix}ey = ty - {prefix}y{n}",
-                    f"    {prefix}err = sqrt({prefix}ex * {prefix}ex + {prefix}ey * {prefix}ey)"]
+        jxs, jys = [f"jx{j}" for j in range(n)], [f"jy{j}" for j in range(n)]
+        state = f"(tipx, tipy, {tup(jxs)}, {tup(jys)})"
 
         def indent(lines, k=1):
             return ["    " * k + ln for ln in lines]
 
-        start = ch.kin_lines(qs, "") + error("") + ch.jac_lines("")
-        src = ["def kernel(tx, ty, q):", f"    {tup(qs)}, = q"] + start
-        src += ["    mu = 1.0", "    it = 0", "    local = 0", "    stall = 0", "    used = 0", "    best = q",
-                "    best_err = inf", "    code = 1", f"    while err > {lit(self.tol)}:"]
+        def start(prefix):  # tip and Jacobian rows at q from the model's placements
+            return ch.kin_lines(qs, "") + [f"    {prefix}tipx = x{n}", f"    {prefix}tipy = y{n}"] + ch.jac_lines("")
+
+        src = ["def kernel(tx, ty, q, state):", f"    {tup(qs)}, = q", "    if state is None:"]
+        src += indent(start(""), 1) + ["    else:", f"        {state} = state"]
+        src += ["    ex = tx - tipx", "    ey = ty - tipy", "    err = sqrt(ex * ex + ey * ey)", "    mu = 1.0",
+                "    it = 0", "    local = 0", "    stall = 0", "    used = 0", "    best = q", "    best_err = inf",
+                "    code = 1", f"    while err > {lit(self.tol)}:", "        inv = 1.0 / mu"]
         body = []
         for j in range(n):
-            body.append(f"t{j} = 2.0 * (q{j} - {lit(qc[j])}) / {lit(rng[j])}")
-            power = f"t{j} * t{j}" if self.b == 2.0 else f"abs(t{j}) ** {lit(self.b)}"
-            body += [f"w{j} = 1.0 / (mu * ({lit(self.a)} * ({power}) + {lit(self.floor)}))",
-                     f"wx{j} = w{j} * jx{j}", f"wy{j} = w{j} * jy{j}"]
+            body.append(f"u = q{j} - {lit(self._centre_l[j])}")
+            if self.b == 2.0:
+                body.append(f"w{j} = inv / ({lit(self._a4_l[j])} * (u * u) + {lit(self.floor)})")
+            else:
+                body.append(f"w{j} = inv / ({lit(self.a)} * abs(2.0 * u / {lit(self._range_l[j])}) ** {lit(self.b)}"
+                            f" + {lit(self.floor)})")
+            body += [f"wx{j} = w{j} * jx{j}", f"wy{j} = w{j} * jy{j}"]
         body += ["a11 = 1.0 + (" + " + ".join(f"wx{j} * jx{j}" for j in range(n)) + ")",
                  "a12 = " + " + ".join(f"wx{j} * jy{j}" for j in range(n)),
                  "a22 = 1.0 + (" + " + ".join(f"wy{j} * jy{j}" for j in range(n)) + ")",
                  "det = a11 * a22 - a12 * a12", "v1 = (a22 * ex - a12 * ey) / det", "v2 = (a11 * ey - a12 * ex) / det"]
-        body += [f"d{j} = wx{j} * v1 + wy{j} * v2" for j in range(n)]
-        blocked = " or ".join(f"(q{j} <= {lit(lo[j])} and d{j} < 0.0) or (q{j} >= {lit(hi[j])} and d{j} > 0.0)"
-                              for j in range(n))
-        body += [f"if {blocked}:",
-                 f"    {tup(ns)}, = freeze(({tup(qs)},), ({tup(f'jx{j}' for j in range(n))},), "
-                 f"({tup(f'jy{j}' for j in range(n))},), ex, ey, mu)", "else:"]
-        for j in range(n):
-            body += [f"    n{j} = q{j} + d{j}",
-                     f"    n{j} = {lit(lo[j])} if n{j} < {lit(lo[j])} else ({lit(hi[j])} if n{j} > {lit(hi[j])} "
-                     f"else n{j})"]
-        body += [ln[4:] for ln in ch.kin_lines(ns, "n")] + [ln[4:] for ln in error("n")]
-        body += ["it += 1", "local += 1", "if nerr < err:",
+        body += [f"d{j} = wx{j} * v1 + wy{j} * v2" for j in range(n)] + [f"n{j} = q{j} + d{j}" for j in range(n)]
+        # on or beyond a limit (rare): the exact projection of the batch path (freeze a blocked joint, else clip)
+        edge = " or ".join(f"n{j} <= {lit(lo[j])} or n{j} >= {lit(hi[j])}" for j in range(n))
+        body += [f"if {edge}:",
+                 f"    {tup(ns)}, = project(({tup(qs)},), ({tup(f'd{j}' for j in range(n))},), ({tup(jxs)},), "
+                 f"({tup(jys)},), ex, ey, mu)"]
+        body += [ln[4:] for ln in ch.kin_lines(ns, "n")]
+        body += [f"nex = tx - nx{n}", f"ney = ty - ny{n}", "nerr = sqrt(nex * nex + ney * ney)",
+                 "it += 1", "local += 1", "if nerr < err:",
                  "    stall = stall + 1 if err - nerr < 1e-3 * err else 0",
-                 f"    {tup(qs)} = {tup(ns)}", "    ex, ey, err = nex, ney, nerr"]
+                 f"    {tup(qs)} = {tup(ns)}", "    ex, ey, err = nex, ney, nerr", f"    tipx, tipy = nx{n}, ny{n}"]
         for j in range(n):
             sx, sy = ("-", "") if ch.signs[j] > 0 else ("", "-")
             body += [f"    jx{j} = {sx}(ny{n} - ny{j})", f"    jy{j} = {sy}(nx{n} - nx{j})"]
@@ -232,35 +274,34 @@ class LMDLSSolver(BatchSolver):
                  f"if (stall >= {self.patience} or local >= {self.max_iterations}) and err > {lit(self.tol)}:",
                  "    if err < best_err:", f"        best = ({tup(qs)},)", "        best_err = err",
                  f"    if used < {len(self.starts)}:", f"        {tup(qs)}, = starts[used]", "        used += 1"]
-        body += indent(start, 1) + ["        mu = 1.0", "        local = 0", "        stall = 0", "    else:",
-                                   f"        code = 2 if local >= {self.max_iterations} else 3", "        break"]
+        body += indent(start(""), 1) + ["        ex = tx - tipx", "        ey = ty - tipy",
+                                        "        err = sqrt(ex * ex + ey * ey)", "        mu = 1.0",
+                                        "        local = 0", "        stall = 0", "    else:",
+                                        f"        code = 2 if local >= {self.max_iterations} else 3", "        break"]
         src += indent(body, 2)
-        src += ["    if best_err < err:", "        return best, it, code, used",
-                f"    return ({tup(qs)},), it, code, used"]
+        src += ["    if best_err < err:", "        return best, it, code, used, None",
+                f"    return ({tup(qs)},), it, code, used, {state}"]
         starts = tuple(tuple(float(v) for v in row) for row in self.starts)
-        return compile_source("\n".join(src), "kernel", inf=math.inf, starts=starts, freeze=self._freeze_1)
+        return compile_source("\n".join(src), "kernel", inf=math.inf, starts=starts, project=self._project_1)
 
-    def _freeze_1(self, q, jx, jy, ex, ey, mu):
-        """The one-target step when a joint at a limit is pushed out: W_jj = 0 for those joints, solved again."""
+    def _project_1(self, q, dq, jx, jy, ex, ey, mu):
+        """The one-target step q + dq that reaches or crosses a limit: joints at a limit that it pushes out of
+        the box get W_jj = 0 and the step is solved again on the free joints (:meth:`_dq`); then clipped."""
         leg = self.leg
-        qc, rng = self.leg.comfort_centre.tolist(), self._range.tolist()
         lo, hi = leg.lower.tolist(), leg.upper.tolist()
-        w = []
-        for qj, cj, rj in zip(q, qc, rng):
-            t = 2.0 * (qj - cj) / rj
-            w.append(1.0 / (mu * (self.a * (t * t if self.b == 2.0 else abs(t) ** self.b) + self.floor)))
-        dq = dls_step_1(jx, jy, w, ex, ey)
-        w = [0.0 if (qj <= lj and d < 0.0) or (qj >= hj and d > 0.0) else wj
-             for qj, lj, hj, d, wj in zip(q, lo, hi, dq, w)]
-        dq = dls_step_1(jx, jy, w, ex, ey)
-        return tuple(lj if v < lj else (hj if v > hj else v) for v, lj, hj in ((a + b, lj, hj)
-                                                                              for a, b, lj, hj in zip(q, dq, lo, hi)))
+        n = [a + d for a, d in zip(q, dq)]
+        blocked = [(qj <= lj and d < 0.0) or (qj >= hj and d > 0.0) for qj, lj, hj, d in zip(q, lo, hi, dq)]
+        if any(blocked):
+            w = [0.0 if bl else wj for bl, wj in zip(blocked, self._weights_1(q, mu))]
+            n = [a + d for a, d in zip(q, dls_step_1(jx, jy, w, ex, ey))]
+        return tuple(lj if v < lj else (hj if v > hj else v) for v, lj, hj in zip(n, lo, hi))
 
     def _solve(self, task, target, q0):
         """One target: the unrolled planar kernel where it applies (2-D targets, a serial planar chain, no null-space
         motion), else the same loop on Pinocchio's frame Jacobian (:meth:`_solve_generic`)."""
         if self._kernel is not None and task.dim == 2:
-            q, it, code, used = self._kernel(float(target[0]), float(target[1]), tuple(clip(self.leg, q0).tolist()))
+            q, it, code, used, _ = self._kernel(float(target[0]), float(target[1]), tuple(clip(self.leg, q0).tolist()),
+                                                None)
             return np.array(q), it, _REASONS[code], {"restarts": used}
         if self.null_gain > 0:
             return super()._solve(task, target, q0)
@@ -316,9 +357,9 @@ class LMDLSSolver(BatchSolver):
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         out_q, out_it, out_reason = [], [], []
         if self._kernel is not None and task.dim == 2:
-            kernel, qt = self._kernel, tuple(q.tolist())
+            kernel, qt, state = self._kernel, tuple(q.tolist()), None
             for tx, ty in targets.tolist():
-                qt, it, code, _ = kernel(tx, ty, qt)
+                qt, it, code, _, state = kernel(tx, ty, qt, state)
                 out_q.append(qt)
                 out_it.append(it)
                 out_reason.append(_REASONS[code])
@@ -360,7 +401,6 @@ class LMDLSSolver(BatchSolver):
         leg = self.leg
         n, nq = len(q0), leg.nq
         kin = self._kinematics(task)
-        lo, hi = leg.lower[:, None], leg.upper[:, None]
         q = np.ascontiguousarray(clip(leg, q0).T)                         # (nq, N)
         tgt = np.ascontiguousarray(targets.T)                             # (d, N)
         tip, jac = kin(q)
@@ -387,10 +427,7 @@ class LMDLSSolver(BatchSolver):
                 err, tgt = err[alive], tgt[:, alive]
                 mu, it, local, stall, used = mu[alive], it[alive], local[alive], stall[alive], used[alive]
                 alive = np.ones(left, dtype=bool)
-            dq = self._dq(q, e, jac, mu)
-            if self.null_gain > 0:
-                dq += self._null_motion(np.moveaxis(jac, -1, 0), q.T, e.T).T
-            qn = np.clip(q + dq, lo, hi)
+            qn = self._candidates(q, e, jac, mu)
             tipn, jacn = kin(qn)
             en = tgt - tipn
             errn = np.sqrt((en * en).sum(axis=0))

@@ -235,11 +235,11 @@ class LMDLSSolver(BatchSolver):
         def start(prefix):  # tip and Jacobian rows at q from the model's placements
             return ch.kin_lines(qs, "") + [f"    {prefix}tipx = x{n}", f"    {prefix}tipy = y{n}"] + ch.jac_lines("")
 
-        src = ["def kernel(tx, ty, q, state):", f"    {tup(qs)}, = q", "    if state is None:"]
-        src += indent(start(""), 1) + ["    else:", f"        {state} = state"]
-        src += ["    ex = tx - tipx", "    ey = ty - tipy", "    err = sqrt(ex * ex + ey * ey)", "    mu = 1.0",
-                "    it = 0", "    local = 0", "    stall = 0", "    used = 0", "    best = q", "    best_err = inf",
-                "    code = 1", f"    while err > {lit(self.tol)}:", "        inv = 1.0 / mu"]
+        # the solve of one target (core, at indent 1): from q*, tipx, tipy, jx*, jy* and the target (tx, ty) to the
+        # answer in q* (best over the starts), it, code, used and ``fresh`` (tip and Jacobian belong to q*)
+        core = ["    ex = tx - tipx", "    ey = ty - tipy", "    err = sqrt(ex * ex + ey * ey)", "    mu = 1.0",
+                "    it = 0", "    local = 0", "    stall = 0", "    used = 0", f"    best = ({tup(qs)},)",
+                "    best_err = inf", "    code = 1", f"    while err > {lit(self.tol)}:", "        inv = 1.0 / mu"]
         body = []
         for j in range(n):
             body.append(f"u = q{j} - {lit(self._centre_l[j])}")
@@ -278,11 +278,22 @@ class LMDLSSolver(BatchSolver):
                                         "        err = sqrt(ex * ex + ey * ey)", "        mu = 1.0",
                                         "        local = 0", "        stall = 0", "    else:",
                                         f"        code = 2 if local >= {self.max_iterations} else 3", "        break"]
-        src += indent(body, 2)
-        src += ["    if best_err < err:", "        return best, it, code, used, None",
-                f"    return ({tup(qs)},), it, code, used, {state}"]
+        core += indent(body, 2)
+        core += ["    fresh = True", "    if best_err < err:", f"        {tup(qs)}, = best", "        fresh = False"]
+        src = ["def kernel(tx, ty, q, state):", f"    {tup(qs)}, = q", "    if state is None:"]
+        src += indent(start(""), 1) + ["    else:", f"        {state} = state"] + core
+        src += [f"    return ({tup(qs)},), it, code, used, {state} if fresh else None", ""]
+        # a trajectory: the same core per sample, each from the previous answer (its tip and Jacobian reused)
+        src += ["def trajectory(targets, q):", f"    {tup(qs)}, = q", "    out_q = []", "    out_it = []",
+                "    out_code = []"] + start("")
+        src += ["    for tx, ty in targets:"] + indent(core, 1)
+        src += [f"        out_q.append(({tup(qs)},))", "        out_it.append(it)", "        out_code.append(code)",
+                "        if not fresh:"] + indent(start(""), 2)
+        src += ["    return out_q, out_it, out_code"]
         starts = tuple(tuple(float(v) for v in row) for row in self.starts)
-        return compile_source("\n".join(src), "kernel", inf=math.inf, starts=starts, project=self._project_1)
+        scope = dict(inf=math.inf, starts=starts, project=self._project_1)
+        self._trajectory_kernel = compile_source("\n".join(src), "trajectory", **scope)
+        return compile_source("\n".join(src), "kernel", **scope)
 
     def _project_1(self, q, dq, jx, jy, ex, ey, mu):
         """The one-target step q + dq that reaches or crosses a limit: joints at a limit that it pushes out of
@@ -357,12 +368,8 @@ class LMDLSSolver(BatchSolver):
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         out_q, out_it, out_reason = [], [], []
         if self._kernel is not None and task.dim == 2:
-            kernel, qt, state = self._kernel, tuple(q.tolist()), None
-            for tx, ty in targets.tolist():
-                qt, it, code, _, state = kernel(tx, ty, qt, state)
-                out_q.append(qt)
-                out_it.append(it)
-                out_reason.append(_REASONS[code])
+            out_q, out_it, codes = self._trajectory_kernel(targets.tolist(), tuple(q.tolist()))
+            out_reason = [_REASONS[c] for c in codes]
         else:
             for target in targets:
                 q, it, reason, _ = self._solve(task, target, q)

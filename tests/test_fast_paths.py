@@ -137,6 +137,12 @@ def test_trajectory_keeps_the_warm_start(leg):
     np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
     assert fast.iterations.tolist() == [r.iterations for r in slow]
     assert fast.success.all() and fast.rmse <= 1e-9
+    # unreachable samples in the middle: restarts, and the best start's answer carried to the next sample
+    rough = np.vstack([path[:4], [[2.0, 0.0], [0.05, 0.02]], path[4:8]])
+    fast = pinleg.solve_trajectory(leg, rough, solver=s)
+    slow = _sequence(s, rough, None)
+    np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
+    assert fast.reasons == [r.reason for r in slow] and not fast.success[4]
     # a path whose first sample starts at a limit: q0 is honoured
     other = pinleg.solve_trajectory(leg, path[:5], solver=s, q0=leg.lower)
     first = s.solve(path[0], leg.lower)

@@ -280,9 +280,9 @@ def dls_step(jac: np.ndarray, w: np.ndarray, e: np.ndarray) -> np.ndarray:
     if jac.shape[0] == 2:
         jx, jy = jac[0], jac[1]
         wx, wy = w * jx, w * jy
-        a11 = 1.0 + (wx * jx).sum(axis=0)
-        a12 = (wx * jy).sum(axis=0)
-        a22 = 1.0 + (wy * jy).sum(axis=0)
+        a11 = 1.0 + np.einsum("ij,ij->j", wx, jx)       # sums over the joints in order, without temporaries
+        a12 = np.einsum("ij,ij->j", wx, jy)
+        a22 = 1.0 + np.einsum("ij,ij->j", wy, jy)
         det = a11 * a22 - a12 * a12
         v1 = (a22 * e[0] - a12 * e[1]) / det
         v2 = (a11 * e[1] - a12 * e[0]) / det

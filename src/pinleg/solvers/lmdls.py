@@ -39,7 +39,7 @@ and a frozen joint is W_jj = 0 (its column drops out). Three paths compute the s
 - one target on any other chain or in 3-D: the same loop on ``pin.computeFrameJacobian`` (tip and Jacobian in one
   call), inputs validated once at entry;
 - a batch (``solve_many``, ``refine_many``): joint-major numpy arrays (nq, N), finished targets masked and the
-  working set compacted when it halves, in chunks of 32,768 targets.
+  working set compacted when it has shrunk to 70 %, in chunks of 32,768 targets.
 
 The restart configurations are drawn once, when the solver is made. :meth:`LMDLSSolver.refine_many` exposes the
 batch core to the hybrid nn+lmdls method.
@@ -62,7 +62,6 @@ from ._common import (
     compile_source,
     count,
     dls_step,
-    dls_step_1,
     log_barrier_grad,
     positive,
 )
@@ -71,7 +70,7 @@ from .base import Task, TrajectoryResult, check_targets
 #: Cap of the adaptive factor: keeps D finite whatever ``patience`` is.
 _MU_MAX = 1e12
 #: The batch compacts its working set when the unfinished targets fall to this share of it.
-_COMPACT = 0.5
+_COMPACT = 0.7
 #: Targets per chunk of the batch path.
 _CHUNK = 32768
 #: Why a target stopped, by code (0 is not used: every target ends with one of the others).
@@ -144,16 +143,6 @@ class LMDLSSolver(BatchSolver):
         else:
             d = self.a * np.abs(2.0 * u / self._range[:, None]) ** self.b + self.floor
         return (1.0 / mu) / d
-
-    def _weights_1(self, q, mu) -> list:
-        """:meth:`_weights` for one configuration on Python floats."""
-        inv = 1.0 / mu
-        out = []
-        for qj, cj, rj, aj in zip(q, self._centre_l, self._range_l, self._a4_l):
-            u = qj - cj
-            out.append(inv / (aj * (u * u) + self.floor if self.b == 2.0
-                              else self.a * abs(2.0 * u / rj) ** self.b + self.floor))
-        return out
 
     def _dq(self, q, e, jac, mu):
         """The projected step (nq, N), joint-major: dq = W J^T (J W J^T + I)^-1 e (:func:`dls_step`, the same step as
@@ -249,16 +238,25 @@ class LMDLSSolver(BatchSolver):
                 body.append(f"w{j} = inv / ({lit(self.a)} * abs(2.0 * u / {lit(self._range_l[j])}) ** {lit(self.b)}"
                             f" + {lit(self.floor)})")
             body += [f"wx{j} = w{j} * jx{j}", f"wy{j} = w{j} * jy{j}"]
-        body += ["a11 = 1.0 + (" + " + ".join(f"wx{j} * jx{j}" for j in range(n)) + ")",
+        solve = ["a11 = 1.0 + (" + " + ".join(f"wx{j} * jx{j}" for j in range(n)) + ")",
                  "a12 = " + " + ".join(f"wx{j} * jy{j}" for j in range(n)),
                  "a22 = 1.0 + (" + " + ".join(f"wy{j} * jy{j}" for j in range(n)) + ")",
                  "det = a11 * a22 - a12 * a12", "v1 = (a22 * ex - a12 * ey) / det", "v2 = (a11 * ey - a12 * ex) / det"]
+        body += solve
         body += [f"d{j} = wx{j} * v1 + wy{j} * v2" for j in range(n)] + [f"n{j} = q{j} + d{j}" for j in range(n)]
         # on or beyond a limit (rare): the exact projection of the batch path (freeze a blocked joint, else clip)
         edge = " or ".join(f"n{j} <= {lit(lo[j])} or n{j} >= {lit(hi[j])}" for j in range(n))
-        body += [f"if {edge}:",
-                 f"    {tup(ns)}, = project(({tup(qs)},), ({tup(f'd{j}' for j in range(n))},), ({tup(jxs)},), "
-                 f"({tup(jys)},), ex, ey, mu)"]
+        body += [f"if {edge}:"]
+        for j in range(n):  # blocked: at a limit with the step pointing out: W_jj = 0, solved again, then clipped
+            body.append(f"    b{j} = (q{j} <= {lit(lo[j])} and d{j} < 0.0) or (q{j} >= {lit(hi[j])} and d{j} > 0.0)")
+        body.append(f"    if {' or '.join(f'b{j}' for j in range(n))}:")
+        for j in range(n):
+            body += [f"        if b{j}:", f"            wx{j} = 0.0", f"            wy{j} = 0.0"]
+        body += ["        " + ln for ln in solve]
+        body += [f"        n{j} = q{j} + (wx{j} * v1 + wy{j} * v2)" for j in range(n)]
+        for j in range(n):
+            body.append(f"    n{j} = {lit(lo[j])} if n{j} < {lit(lo[j])} else ({lit(hi[j])} if n{j} > {lit(hi[j])} "
+                        f"else n{j})")
         body += [ln[4:] for ln in ch.kin_lines(ns, "n")]
         body += [f"nex = tx - nx{n}", f"ney = ty - ny{n}", "nerr = sqrt(nex * nex + ney * ney)",
                  "it += 1", "local += 1", "if nerr < err:",
@@ -291,21 +289,9 @@ class LMDLSSolver(BatchSolver):
                 "        if not fresh:"] + indent(start(""), 2)
         src += ["    return out_q, out_it, out_code"]
         starts = tuple(tuple(float(v) for v in row) for row in self.starts)
-        scope = dict(inf=math.inf, starts=starts, project=self._project_1)
+        scope = dict(inf=math.inf, starts=starts)
         self._trajectory_kernel = compile_source("\n".join(src), "trajectory", **scope)
         return compile_source("\n".join(src), "kernel", **scope)
-
-    def _project_1(self, q, dq, jx, jy, ex, ey, mu):
-        """The one-target step q + dq that reaches or crosses a limit: joints at a limit that it pushes out of
-        the box get W_jj = 0 and the step is solved again on the free joints (:meth:`_dq`); then clipped."""
-        leg = self.leg
-        lo, hi = leg.lower.tolist(), leg.upper.tolist()
-        n = [a + d for a, d in zip(q, dq)]
-        blocked = [(qj <= lj and d < 0.0) or (qj >= hj and d > 0.0) for qj, lj, hj, d in zip(q, lo, hi, dq)]
-        if any(blocked):
-            w = [0.0 if bl else wj for bl, wj in zip(blocked, self._weights_1(q, mu))]
-            n = [a + d for a, d in zip(q, dls_step_1(jx, jy, w, ex, ey))]
-        return tuple(lj if v < lj else (hj if v > hj else v) for v, lj, hj in zip(n, lo, hi))
 
     def _solve(self, task, target, q0):
         """One target: the unrolled planar kernel where it applies (2-D targets, a serial planar chain, no null-space
@@ -404,7 +390,7 @@ class LMDLSSolver(BatchSolver):
 
     def _solve_chunk(self, task, targets, q0):
         """All targets stepped together, joint-major arrays (nq, N); finished targets are masked and the working
-        set is compacted when it has shrunk to half its size."""
+        set is compacted when it has shrunk to ``_COMPACT`` (70 %) of its size."""
         leg = self.leg
         n, nq = len(q0), leg.nq
         kin = self._kinematics(task)
@@ -437,7 +423,7 @@ class LMDLSSolver(BatchSolver):
             qn = self._candidates(q, e, jac, mu)
             tipn, jacn = kin(qn)
             en = tgt - tipn
-            errn = np.sqrt((en * en).sum(axis=0))
+            errn = np.sqrt(np.einsum("ij,ij->j", en, en))
             take = alive & (errn < err)
             slow = (err - np.where(take, errn, err)) < 1e-3 * err
             np.copyto(q, qn, where=take)

@@ -137,3 +137,9 @@ def test_3d_targets_on_a_non_planar_chain(cls, human_leg_3d):
     np.testing.assert_allclose(one.q, res.q[0], atol=1e-9)
     with pytest.raises(TargetError):
         s.solve([0.5, 0.1])  # a non-planar chain has no 2-D task
+
+
+def test_registry_lists_every_method_in_the_papers_order():
+    from pinleg.solvers import lmdls  # noqa: F401  (a direct import first must not change the order)
+
+    assert tuple(pinleg.solvers.methods()) == pinleg.METHODS

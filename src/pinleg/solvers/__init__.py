@@ -37,6 +37,11 @@ def _load_methods():
     if not _LOADED:
         for name in _MODULES:
             importlib.import_module(f"{__name__}.{name}")
+        # the paper's order whatever was imported first (a stable sort keeps nn before nn+lmdls)
+        rank = {f"{__name__}.{m}": i for i, m in enumerate(_MODULES)}
+        ordered = sorted(_REGISTRY.items(), key=lambda item: rank.get(item[1].__module__, len(rank)))
+        _REGISTRY.clear()
+        _REGISTRY.update(ordered)
         _LOADED = True
 
 

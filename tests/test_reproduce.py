@@ -3,6 +3,7 @@ the one reported, JSON is strict, a re-run replaces the folder whole, an interru
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -55,6 +56,17 @@ def test_every_file_exists_and_parses(run_dir):
     for png in ("workspace_trajectory.png", "comparison.png", "joints_all_methods.png"):
         assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
     assert "fig. 52" in (out / "figures" / "README.md").read_text()
+
+
+def test_the_run_has_the_usual_modes(run_dir):
+    """mkdtemp's private 0700 is not left on the run: folders 0777 and files 0666 under the umask."""
+    out, _ = run_dir
+    mask = os.umask(0)
+    os.umask(mask)
+    entries = [out, *out.rglob("*")]
+    assert len(entries) > 10
+    for p in entries:
+        assert p.stat().st_mode & 0o777 == (0o777 if p.is_dir() else 0o666) & ~mask, p
 
 
 def test_rmse_recomputed_from_the_joint_files(run_dir, leg):

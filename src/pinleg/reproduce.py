@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from . import jointfiles, plots
-from ._io import write_atomic
+from ._io import _umask, write_atomic
 from .comfort import comfort_index
 from .errors import OptionError
 from .leg import Leg
@@ -452,15 +452,9 @@ def _write_animations(tmp: Path, leg, traj, results, progress):
 
 
 def _publish_modes(tmp: Path):
-    """mkdtemp/mkstemp create private (0700/0600) entries: give the run the usual modes under the umask."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o777 & ~mask)
-    for root, dirs, files in os.walk(tmp):
-        for d in dirs:
-            os.chmod(os.path.join(root, d), 0o777 & ~mask)
-        for f in files:
-            os.chmod(os.path.join(root, f), 0o666 & ~mask)
+    """mkdtemp creates a private (0700) folder: give the run the usual mode under the umask. Its files already
+    have theirs (:func:`pinleg._io.write_atomic`), as do the subfolders (``Path.mkdir``)."""
+    os.chmod(tmp, 0o777 & ~_umask())
 
 
 def _swap(tmp: Path, out: Path):
@@ -482,11 +476,7 @@ def _swap(tmp: Path, out: Path):
 
 
 def _as_float(v):
-    if v is None:
-        return None
-    if isinstance(v, str):
-        return float(v)  # "inf"
-    return float(v)
+    return None if v is None else float(v)  # float("inf") for the JSON-safe "inf"
 
 
 # ------------------------------------------------------------------------------------------------- text

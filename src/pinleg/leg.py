@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ._checks import is_count
 from .errors import ConfigurationError, ModelError
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -369,7 +370,7 @@ class Leg:
     def random_configurations(self, n: int, seed: int = 0, margin: float = 0.0) -> np.ndarray:
         """n configurations drawn uniformly inside the limits (eq. 2), shrunk by ``margin`` rad on each side."""
         for name, value in (("n", n), ("seed", seed)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            if not is_count(value, 0):
                 raise ConfigurationError(f"{name} must be a non-negative integer, got {value!r}")
         rng = np.random.default_rng(seed)
         lo, hi = self.lower + margin, self.upper - margin

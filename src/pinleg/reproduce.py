@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from . import jointfiles, plots
+from ._checks import is_count
 from ._io import _umask, write_atomic
 from .comfort import comfort_index
 from .errors import OptionError
@@ -300,15 +301,13 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
     ``methods``: names or a comma-separated string (None: every method of :data:`pinleg.METHODS`);
     ``repeats``: timed runs per method (None: :func:`auto_repeats`); ``options``: per-method solver options,
     ``{method: {option: value}}``; ``progress``: tqdm bars on stderr."""
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 10:
+    if not is_count(samples, 10):
         raise OptionError(f"samples must be an integer >= 10 (the comfort index needs jerk), got {samples!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if not is_count(seed, 0):
         raise OptionError(f"seed must be a non-negative integer, got {seed!r}")
-    if repeats is not None and (isinstance(repeats, bool) or not isinstance(repeats, (int, np.integer))
-                                or repeats < 1):
+    if repeats is not None and not is_count(repeats, 1):
         raise OptionError(f"repeats must be an integer >= 1, got {repeats!r}")
-    if isinstance(workspace_samples, bool) or not isinstance(workspace_samples, (int, np.integer)) \
-            or workspace_samples < 1:
+    if not is_count(workspace_samples, 1):
         raise OptionError(f"workspace_samples must be a positive integer, got {workspace_samples!r}")
     names = _check_methods(methods)
     options = options or {}

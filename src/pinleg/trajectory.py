@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import is_count
 from .errors import TrajectoryError
 
 #: Table 3: initial and final toe position (m), velocity (m/s) and acceleration (m/s^2), x then y; 0.5 s.
@@ -86,7 +87,7 @@ def min_jerk(start, end, duration: float, samples: int = PAPER_SAMPLES, start_ve
     if not MIN_DURATION_S <= duration <= MAX_DURATION_S:
         raise TrajectoryError(f"duration must be between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s (eq. 6 is "
                               f"singular in double precision outside), got {duration:g}")
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+    if not is_count(samples, 2):
         raise TrajectoryError(f"samples must be an integer >= 2, got {samples!r}")
     try:
         t0 = float(t0)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ._checks import is_count
 from .errors import TargetError
 from .leg import Leg, check_leg
 
@@ -38,7 +39,7 @@ class Workspace:
 def sample_workspace(leg: Leg, n: int = PAPER_WORKSPACE_SAMPLES, seed: int = 0) -> Workspace:
     """q = q_min + rho (q_max - q_min), rho ~ U[0, 1] per joint (eq. 2), and the tip of each sample."""
     check_leg(leg)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+    if not is_count(n, 1):
         raise TargetError(f"n must be a positive integer, got {n!r}")
     q = leg.random_configurations(int(n), seed=seed)
     return Workspace(q=q, points=leg.fk(q), seed=seed)

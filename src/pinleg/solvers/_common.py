@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 from scipy.optimize import least_squares
 
+from .._checks import is_count
 from ..comfort import barrier
 from ..errors import ConfigurationError, ModelError, OptionError
 from ..leg import Leg, cos_sin
@@ -345,7 +346,7 @@ def positive(options: dict, name: str, allow_zero: bool = False) -> float:
 def count(options: dict, name: str, minimum: int = 0) -> int:
     """An integer option >= minimum, or an OptionError naming it."""
     value = options[name]
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+    if not is_count(value, minimum):
         raise OptionError(f"option {name!r} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 

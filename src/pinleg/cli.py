@@ -271,10 +271,6 @@ def _animate(args):
     return 0
 
 
-def _not_yet(args):
-    raise PinlegError(f"'{args.command}' is not available yet")
-
-
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -26,7 +26,6 @@ MODELS_DIR = Path(__file__).resolve().parent / "models"
 REFERENCE_URDF = MODELS_DIR / "leg.urdf"
 #: Share of each joint range taken as comfort zone where a model has no comfort file (paper, sec. 3.2.2).
 COMFORT_SHARE = 0.35
-_AXIS_NAMES = "xyz"
 
 
 def comfort_path(urdf_path: str | os.PathLike) -> Path:

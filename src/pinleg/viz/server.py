@@ -156,12 +156,4 @@ class ZmqWindow:
         return f"ZmqWindow({self.zmq_url!r})"
 
 
-def port_of(url: str) -> int:
-    """The port number at the end of a tcp:// or http:// URL (``.../static/`` allowed)."""
-    m = re.search(r":(\d+)(/|$)", url)
-    if not m:
-        raise ViewerError(f"no port in URL {url!r}")
-    return int(m.group(1))
-
-
-__all__ = ["MeshcatServer", "ZmqWindow", "ViewerError", "port_of"]
+__all__ = ["MeshcatServer", "ZmqWindow", "ViewerError"]

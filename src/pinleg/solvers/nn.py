@@ -222,7 +222,7 @@ class NNSolver(BatchSolver):
                   "test": int(len(test)), "iterations": int(mlp.n_iter_), "data_time_s": data_s,
                   "fit_time_s": fit_s}
         for name, idx in (("validation", val), ("test", test)):
-            qp = self._clip(net.predict(x[idx]))
+            qp = clip(self.leg, net.predict(x[idx]))
             tip = (self.leg.fk(qp) if self.dim == 2 else self.leg.position(qp)) - x[idx]
             report[f"{name}_angle_rmse_rad"] = float(np.sqrt(np.mean((qp - q[idx]) ** 2)))
             report[f"{name}_angle_rmse_per_joint_rad"] = np.sqrt(np.mean((qp - q[idx]) ** 2, axis=0)).tolist()
@@ -247,12 +247,9 @@ class NNSolver(BatchSolver):
         return net, dict(meta.get("report", {}))
 
     # ------------------------------------------------------------------ inference
-    def _clip(self, q):
-        return clip(self.leg, q)
-
     def predict(self, targets) -> np.ndarray:
         """The network's joint angles (N, nq), clipped into the limits, for targets (N, d)."""
-        return self._clip(self.network.predict(np.atleast_2d(np.asarray(targets, dtype=float))))
+        return clip(self.leg, self.network.predict(np.atleast_2d(np.asarray(targets, dtype=float))))
 
     def _check_dim(self, task: Task):
         if task.dim != self.dim:

@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from ..errors import OptionError
-from ..leg import Leg
+from ..leg import Leg, check_leg
 from .base import IKResult, Solver, TrajectoryResult, check_targets
 
 _REGISTRY: dict[str, type[Solver]] = {}
@@ -59,8 +59,7 @@ def methods() -> list[str]:
 
 def make_solver(leg: Leg, method: str = "lmdls", **options) -> Solver:
     """A configured solver; reuse it to pay set-up (the network's training) once."""
-    if not isinstance(leg, Leg):
-        raise OptionError(f"leg must be a pinleg.Leg, got {type(leg).__name__}")
+    check_leg(leg)
     return solver_class(method)(leg, **options)
 
 
@@ -93,8 +92,7 @@ def _given_solver(leg, solver, options) -> Solver | None:
         return None
     if not isinstance(solver, Solver):
         raise OptionError(f"solver must be a pinleg Solver (make_solver), got {type(solver).__name__}")
-    if not isinstance(leg, Leg):
-        raise OptionError(f"leg must be a pinleg.Leg, got {type(leg).__name__}")
+    check_leg(leg)
     if solver.leg is not leg:
         raise OptionError(f"this {solver.name} solver was made for {solver.leg!r}, not for {leg!r}")
     if options:

@@ -32,7 +32,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 
 from ..errors import ConfigurationError, OptionError, TargetError, TrajectoryError
-from ..leg import Leg
+from ..leg import Leg, check_leg
 
 LAYOUTS = ("ghost", "side")
 #: matplotlib's tab10, one colour per method
@@ -109,8 +109,7 @@ def display_rotation(leg: Leg) -> np.ndarray:
 
 def check_inputs(leg: Leg, t, q_by_name, targets=None):
     """Validated copies: t (N,) s, {name: q (N, nq) rad}, targets (N, 3) m in the leg's world or None."""
-    if not isinstance(leg, Leg):
-        raise OptionError(f"leg must be a pinleg.Leg, got {type(leg).__name__}")
+    check_leg(leg)
     try:
         t = np.asarray(t, dtype=float)
     except (TypeError, ValueError):

@@ -279,6 +279,15 @@ def test_not_a_leg(leg):
             pinleg.comfort_index(not_leg, np.ones((20, 3)), np.linspace(0, 1, 20))
 
 
+def test_a_solver_class_refuses_what_is_not_a_leg():
+    """The check sits in Solver itself, so a class made directly names the problem too (not an AttributeError)."""
+    from pinleg.solvers import solver_class
+
+    for method in pinleg.METHODS:
+        with pytest.raises(OptionError, match="must be a pinleg.Leg"):
+            solver_class(method)("leg")
+
+
 def test_solver_argument(leg, human_leg, solvers):
     with pytest.raises(OptionError, match="solver must be a pinleg Solver"):
         pinleg.solve_trajectory(leg, [REACHABLE], solver="lmdls")

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigurationError, OptionError, TargetError
-from ..leg import Leg
+from ..leg import Leg, check_leg
 from ..workspace import MAX_TARGET_M, check_target
 
 
@@ -78,6 +78,7 @@ class Solver:
     defaults: dict = {"tol": 1e-10, "max_iterations": 100}
 
     def __init__(self, leg: Leg, **options):
+        check_leg(leg)
         unknown = set(options) - set(self.defaults)
         if unknown:
             raise OptionError(f"unknown option(s) {sorted(unknown)} for method {self.name!r}; "

@@ -32,6 +32,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -133,15 +134,9 @@ def _check_out(out) -> Path:
     return out.absolute()
 
 
-def _options_for(method: str, seed: int, progress: bool) -> dict:
-    defaults = solver_class(method).defaults
-    opts = {}
-    if "seed" in defaults:
-        opts["seed"] = seed
-    for key in ("progress", "verbose"):
-        if key in defaults and isinstance(defaults[key], bool):
-            opts[key] = progress
-    return opts
+def _options_for(method: str, seed: int) -> dict:
+    """The run's seed for the methods that draw at random."""
+    return {"seed": seed} if "seed" in solver_class(method).defaults else {}
 
 
 def _tqdm(iterable=None, **kw):
@@ -154,7 +149,7 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
                options: dict | None = None) -> dict:
     """Solve ``traj`` with one method and measure it; returns the metrics of results.json plus ``"_q"`` and
     ``"_error"`` (arrays) for the files."""
-    opts = {**_options_for(method, seed, progress), **(options or {})}
+    opts = {**_options_for(method, seed), **(options or {})}
     t0 = time.perf_counter()
     with _ticker(f"{method}: set-up (the network trains on its first run, then loads from its cache)"
                  if method.startswith("nn") else f"{method}: set-up", progress):
@@ -269,10 +264,7 @@ def _jsonable(obj):
 
 
 def _count(reasons) -> dict:
-    out: dict = {}
-    for r in reasons:
-        out[str(r)] = out.get(str(r), 0) + 1
-    return out
+    return dict(Counter(map(str, reasons)))
 
 
 def _machine() -> dict:

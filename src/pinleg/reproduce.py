@@ -39,7 +39,7 @@ import numpy as np
 
 from . import jointfiles, plots
 from ._checks import is_count
-from ._io import _umask, write_atomic
+from ._io import umask, write_atomic
 from .comfort import comfort_index
 from .errors import OptionError
 from .leg import Leg
@@ -445,7 +445,7 @@ def _write_animations(tmp: Path, leg, traj, results, progress):
 def _publish_modes(tmp: Path):
     """mkdtemp creates a private (0700) folder: give the run the usual mode under the umask. Its files already
     have theirs (:func:`pinleg._io.write_atomic`), as do the subfolders (``Path.mkdir``)."""
-    os.chmod(tmp, 0o777 & ~_umask())
+    os.chmod(tmp, 0o777 & ~umask())
 
 
 def _swap(tmp: Path, out: Path):

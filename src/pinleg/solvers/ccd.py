@@ -15,9 +15,13 @@ Each turn minimises the tip distance over that one joint (the rotation of r_perp
 the error never increases; the iteration stops when the tip error <= ``tol`` or after ``max_iterations`` sweeps,
 or when a sweep improves it by less than ``stall`` m (a limit or a singular point blocks it: with the knee straight
 and pointing at a nearer target every turn is zero). A stalled target restarts from seeded random configurations
-inside the limits (``restarts``); the answer is the best posture found. All targets of a batch are swept together;
-in 2-D the levers come from a planar Jacobian and are carried from turn to turn (and sweep to sweep, refreshed
-every 25 sweeps) by the planar rotations, so a sweep costs no kinematics call.
+inside the limits (``restarts``); the answer is the best posture found.
+
+2-D targets on a serial planar chain run in the compiled kernel :mod:`pinleg.kernels.ccd` (one target, a
+warm-started trajectory or independent targets, each a loop in compiled code): the levers come from the planar
+kinematics of the model's joint placements and are carried from turn to turn (and sweep to sweep, recomputed every
+25 sweeps) by the planar rotations, so a sweep costs no kinematics call. Other chains and 3-D targets sweep all
+targets of a batch together with numpy (2-D: the same lever updates on a planar Jacobian; 3-D: Pinocchio).
 """
 
 from __future__ import annotations
@@ -25,18 +29,24 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..kernels import ccd as kernel
 from . import register
 from ._common import BatchSolver, Restarts, count, planar_levers, positive
+from .base import Task, TrajectoryResult, check_targets
 
 #: Sweeps between two fresh planar Jacobians (the levers are carried by exact rotations in between).
-_REFRESH = 25
+_REFRESH = kernel.REFRESH
+
+#: The kernel's status codes as reasons.
+_REASONS = {kernel.CONVERGED: "converged", kernel.MAX_ITERATIONS: "max_iterations reached",
+            kernel.STALLED: "stalled (a joint limit or a singular point blocks the descent)"}
 
 
 @register
 class CCDSolver(BatchSolver):
     """Cyclic coordinate descent, ankle to hip, clipped to the joint limits.
 
-    Options: ``tol`` (m, default 1e-9), ``max_iterations`` (sweeps over all joints per start, default 2000),
+    Options: ``tol`` (m, default 1e-9), ``max_iterations`` (sweeps over all joints per start, default 5000),
     ``stall`` (m: a sweep that improves the error by less than this ends the start, default 1e-15),
     ``restarts`` (deterministic restarts from ``seed``-drawn in-limit configurations after a stall, or when the
     sweeps run out with the error still above ``restart_above`` m (default 1e-4), default 5; 0 is the plain
@@ -45,7 +55,7 @@ class CCDSolver(BatchSolver):
 
     name = "ccd"
     respects_limits = True
-    defaults = {"tol": 1e-9, "max_iterations": 2000, "stall": 1e-15, "restarts": 5, "seed": 0, "restart_above": 1e-4}
+    defaults = {"tol": 1e-9, "max_iterations": 5000, "stall": 1e-15, "restarts": 5, "seed": 0, "restart_above": 1e-4}
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
@@ -57,6 +67,46 @@ class CCDSolver(BatchSolver):
         if p is not None:
             self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
             self._signs = p["signs"]
+        self._chain = kernel.serial_chain(p)   # the compiled kernel's chain, None where it does not apply
+        self._starts = leg.random_configurations(self.restarts, seed=self.seed)   # the k-th restart of every target
+        self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
+        self._scalars = (self.tol, self.max_iterations, self.stall, self.restart_above)
+
+    # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
+    def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
+        """The kernel on targets (N, 2): a trajectory (``warm``, q0 (1, nq)) or independent targets (q0 (N, nq)).
+        Returns (q (N, nq), iterations (N,), reasons, restarts used (N,))."""
+        n, nq = len(targets), self.leg.nq
+        q = np.empty((n, nq))
+        iterations, status, used = (np.empty(n, dtype=np.int64) for _ in range(3))
+        kernel.solve_path(*self._chain, *self._limits, np.ascontiguousarray(targets, dtype=float),
+                          np.ascontiguousarray(q0, dtype=float), self._starts, *self._scalars, warm, q, iterations,
+                          status, used)
+        return q, iterations, [_REASONS[c] for c in status.tolist()], used
+
+    def _solve(self, task, target, q0):
+        if self._chain is None or task.dim != 2:
+            return super()._solve(task, target, q0)
+        q = np.array(q0, dtype=float)
+        iterations, status, used = kernel.solve_one(*self._chain, *self._limits, target, q, self._starts,
+                                                    *self._scalars)
+        return q, iterations, _REASONS[status], {"restarts": used}
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
+        start); with the kernel, the whole sequence is one compiled call."""
+        targets = check_targets(targets)
+        task = Task(self.leg, targets.shape[1])
+        start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
+        if self._chain is None or task.dim != 2:
+            out, q = [], start
+            for target in targets:
+                q, it, reason, _ = self._solve(task, target, q)
+                out.append((q, it, reason))
+            q, iterations, reasons = (np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out])
+        else:
+            q, iterations, reasons, _ = self._kernel_path(targets, start[None, :], warm=True)
+        return self.finish_many(task, targets, q, iterations, reasons)
 
     def _levers(self, task, q, targets):
         """Planar levers r_j = tip - p_j (n, nq, 2) from one Jacobian, and d = target - tip (n, 2), the tip being
@@ -74,6 +124,7 @@ class CCDSolver(BatchSolver):
             x, y = rx[:, j].copy(), ry[:, j].copy()
             wx, wy = x + dx, y + dy
             turn = self._signs[j] * np.arctan2(x * wy - y * wx, x * wx + y * wy)
+            turn[(x == 0) & (y == 0)] = 0.0       # the tip on the joint's axis: no turn moves it
             new = np.minimum(np.maximum(q[:, j] + turn, leg.lower[j]), leg.upper[j])
             alpha = self._signs[j] * (new - q[:, j])
             q[:, j] = new
@@ -110,6 +161,9 @@ class CCDSolver(BatchSolver):
         return np.where(prismatic, np.sum(lin * d, axis=1), angle)
 
     def _solve_batch(self, task, targets, q0):
+        if self._chain is not None and task.dim == 2:
+            q, iterations, reasons, used = self._kernel_path(targets, q0, warm=False)
+            return q, iterations, reasons, {"restarts": used}
         leg = self.leg
         q = np.clip(q0, leg.lower, leg.upper)
         n = len(q)

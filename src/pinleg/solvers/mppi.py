@@ -6,15 +6,27 @@ with J the Pinocchio frame Jacobian's task rows (``Leg.jacobian`` in 2-D, ``Leg.
 ``numpy.linalg.pinv`` (an SVD that drops singular values below ``rcond`` times the largest, so a rank-deficient J
 at the straight-knee singularity gives a finite step). As in the paper the joint limits are not enforced
 (``respects_limits = False``); the step norm is capped at ``max_step`` rad so that a near-singular J cannot throw
-the leg far away. All targets of a batch are stepped together, each stopping when its tip error <= ``tol``.
+the leg far away.
+
+2-D targets on a serial planar chain run in the compiled kernel :mod:`pinleg.kernels.mppi` (one target, a
+warm-started trajectory or independent targets, each one compiled call; the pseudo-inverse from a pivoted
+Gram-Schmidt factorisation of J with pinv's cut-off, tested equal to ``numpy.linalg.pinv``). Elsewhere all targets
+of a batch are stepped together with numpy, each stopping when its tip error <= ``tol``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..kernels import ccd as chain_kernel
+from ..kernels import mppi as kernel
 from . import register
 from ._common import BatchSolver, positive
+from .base import Task, TrajectoryResult, check_targets
+
+#: The kernel's status codes as reasons.
+_REASONS = {kernel.CONVERGED: "converged", kernel.MAX_ITERATIONS: "max_iterations reached",
+            kernel.STALLED: "stalled: the error is outside the range of J (singular configuration)"}
 
 
 @register
@@ -33,8 +45,47 @@ class MPPISolver(BatchSolver):
         super().__init__(leg, **options)
         self.max_step = positive(self.options, "max_step")
         self.rcond = positive(self.options, "rcond")
+        self._chain = chain_kernel.serial_chain(leg.planar_parameters)   # None where the kernel does not apply
+        self._scalars = (self.tol, self.max_iterations, self.max_step, self.rcond)
+
+    # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
+    def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
+        """The kernel on targets (N, 2): a trajectory (``warm``, q0 (1, nq)) or independent targets (q0 (N, nq)).
+        Returns (q (N, nq), iterations (N,), reasons)."""
+        n = len(targets)
+        q = np.empty((n, self.leg.nq))
+        iterations, status = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        kernel.solve_path(*self._chain, np.ascontiguousarray(targets, dtype=float),
+                          np.ascontiguousarray(q0, dtype=float), *self._scalars, warm, q, iterations, status)
+        return q, iterations, [_REASONS[c] for c in status.tolist()]
+
+    def _solve(self, task, target, q0):
+        if self._chain is None or task.dim != 2:
+            return super()._solve(task, target, q0)
+        q = np.array(q0, dtype=float)
+        iterations, status = kernel.solve_one(*self._chain, target, q, *self._scalars)
+        return q, iterations, _REASONS[status], {}
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
+        start); with the kernel, the whole sequence is one compiled call."""
+        targets = check_targets(targets)
+        task = Task(self.leg, targets.shape[1])
+        start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
+        if self._chain is None or task.dim != 2:
+            out, q = [], start
+            for target in targets:
+                q, it, reason, _ = self._solve(task, target, q)
+                out.append((q, it, reason))
+            q, iterations, reasons = (np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out])
+        else:
+            q, iterations, reasons = self._kernel_path(targets, start[None, :], warm=True)
+        return self.finish_many(task, targets, q, iterations, reasons)
 
     def _solve_batch(self, task, targets, q0):
+        if self._chain is not None and task.dim == 2:
+            q, iterations, reasons = self._kernel_path(targets, q0, warm=False)
+            return q, iterations, reasons, {}
         q = q0.copy()
         n = len(q)
         iterations = np.zeros(n, dtype=int)

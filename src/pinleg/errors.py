@@ -30,6 +30,11 @@ class OptionError(PinlegError, ValueError):
     """An unknown method, an unknown option or an option value out of range."""
 
 
+class DataError(PinlegError, ValueError):
+    """A marker or path file is empty, truncated or not numbers, states an unknown unit, lacks a marker, has
+    a gap too long to fill, or holds values that cannot be what its unit says (millimetres read as metres)."""
+
+
 class CacheError(PinlegError):
     """A cached file (for example a trained network) is corrupt or belongs to another model."""
 

@@ -610,7 +610,7 @@ def render(res: dict, argv: list[str]) -> str:
               + ", ".join(f"`{k}` {fmt_time(v)}" for k, v in res.get("setup_s", {}).items()), ""]
 
     # goals
-    lines += ["## Goals (issue 7)", "", table(["goal", "measured", "met"],
+    lines += ["## Goals", "", table(["goal", "measured", "met"],
                                               [[g["goal"], g["measured"], "yes" if g["met"] else "**no**"]
                                                for g in res.get("goals", [])]), ""]
 

@@ -23,7 +23,7 @@ def test_damping_is_positive_for_any_exponent(leg):
 
 
 def test_first_step_is_the_damped_least_squares_step(leg):
-    """dq = (J^T J + D(lambda))^-1 J^T e, NOTES.md's corrected form, away from the limits."""
+    """dq = (J^T J + D(lambda))^-1 J^T e, the corrected eq. 52 of docs/paper-errata.md, away from the limits."""
     s = LMDLSSolver(leg)
     q0 = leg.comfort_centre
     target = leg.fk(q0 + [0.05, 0.05, -0.05])

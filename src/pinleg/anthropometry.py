@@ -26,7 +26,8 @@ REFERENCE_MASS_KG = 75.0
 
 #: Joint limits of Table 2 (degrees): hip flexion theta1, knee flexion theta2, ankle theta3 (90 = neutral).
 JOINT_LIMITS_DEG = {"hip": (-20.0, 120.0), "knee": (0.0, 118.0), "ankle": (50.0, 126.0)}
-#: Comfort zones of Table 2 (degrees). Hip and knee rows as printed; NOTES.md: the hip zone is 17 % of its range.
+#: Comfort zones of Table 2 (degrees), as printed. The hip zone is 17 % of its range, not the text's 35 %
+#: (docs/paper-errata.md).
 COMFORT_ZONES_DEG = {"hip": (15.75, 39.55), "knee": (0.0, 39.55), "ankle": (77.75, 103.3)}
 
 

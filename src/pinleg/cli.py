@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# ---- reproduce (owned by the reproduce engineer) ------------------------------------------------------------
+# ---- reproduce ------------------------------------------------------------
 def _add_reproduce(sub):
     p = sub.add_parser("reproduce", help="run every method on the paper trajectory: table, figures, joint files",
                        description="Run every IK method on the paper trajectory (Table 3) and write DIR/results.json, "
@@ -95,7 +95,7 @@ def _reproduce(args):
     return 0
 
 
-# ---- solve (owned by the reproduce engineer) ----------------------------------------------------------------
+# ---- solve ----------------------------------------------------------------
 def _add_solve(sub):
     p = sub.add_parser("solve", help="solve one target; answer as JSON",
                        description="Solve the IK of one sagittal target (x down, y forward, metres, frame R0) and "
@@ -158,7 +158,7 @@ def _solve(args):
     return 0
 
 
-# ---- animate (owned by the viewer engineer) -----------------------------------------------------------------
+# ---- animate -----------------------------------------------------------------
 def _add_animate(sub):
     p = sub.add_parser("animate", help="replay a solved trajectory in meshcat (HTML file or live server)",
                        description="Solve the paper trajectory (Table 3) with one or several IK methods and replay "

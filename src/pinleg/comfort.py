@@ -1,9 +1,9 @@
 """Comfort: the log barrier, D_CoM and the comfort index I_c (eq. 55).
 
 I_c = mean_t( xi * sum_i |d^3 theta_i/dt^3| + mu * D_CoM + beta * b(q) ), with the log barrier
-b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (NOTES.md's corrected form of the paper's barrier),
-which is +inf at a limit. The paper gives no values for xi, mu, beta: the defaults below make each term of
-order one on the paper trajectory solved by the analytical method (see docs/model.md).
+b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (the paper's eq. 28, its signs simplified:
+docs/paper-errata.md), which is +inf at a limit. The paper gives no values for xi, mu, beta: the defaults below
+make each term of order one on the paper trajectory solved by the analytical method (see docs/model.md).
 """
 
 from __future__ import annotations

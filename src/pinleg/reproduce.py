@@ -47,7 +47,7 @@ from .solvers import make_solver, solve_trajectory, solver_class
 from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
-#: Table 5 of the paper: computational time (s), RMSE (units not stated, NOTES.md) and I_c ("-" = infinite).
+#: Table 5 of the paper: computational time (s), RMSE (units not stated, docs/paper-errata.md) and I_c ("-" = infinite).
 PAPER_TABLE5 = {
     "ccd": {"time_s": 0.006101, "rmse": 0.0982, "comfort_index": "inf"},
     "mppi": {"time_s": 2.777852, "rmse": 0.0603, "comfort_index": 1.1530},
@@ -60,7 +60,7 @@ PAPER_TABLE5 = {
 PAPER_NAMES = {"ccd": "CCD", "mppi": "MPPI", "lmdls": "LMDLS", "optimization": "Optimization", "moga": "MOOGA",
                "nn": "NN"}
 #: Joint ranges reached (deg; hip, knee, ankle) quoted in the captions of the paper's joint figures. These are
-#: ranges reached by each method, not joint limits (NOTES.md).
+#: ranges reached by each method, not joint limits (docs/paper-errata.md).
 PAPER_RANGES_DEG = {
     "ccd": ((0, 120), (0, 117), (51, 126)),
     "mppi": ((42, 63), (79, 102), (61, 109)),
@@ -494,7 +494,7 @@ def table_markdown(doc: dict) -> str:
         f"Pinocchio {mach['pinocchio']}; {mach['date']}.",
         "",
         "Time: median wall time of the whole trajectory over the timed runs (after one warm-up run), set-up and "
-        "training excluded. The paper's RMSE has no stated unit (NOTES.md); ours is in m and mm. "
+        "training excluded. The paper's RMSE has no stated unit (docs/paper-errata.md); ours is in m and mm. "
         "∞: the comfort index is infinite (a joint touches a limit); —: not in the paper.",
         "",
         "| Method | time (ms) | paper time (ms) | runs | training (s) | RMSE (m) | RMSE (mm) | paper RMSE | "

@@ -15,7 +15,7 @@ PAPER_START = (0.824628, -0.0668736)
 PAPER_END = (0.772227, 0.481004)
 PAPER_VELOCITY = (1.33, 1.33)
 PAPER_DURATION_S = 0.5
-#: 1 ms steps over 0.5 s (the paper gives no sample count; NOTES.md)
+#: 1 ms steps over 0.5 s (the paper gives no sample count; docs/paper-errata.md)
 PAPER_SAMPLES = 501
 #: Durations accepted by :func:`min_jerk` (s): T^5 in eq. 6 stays well inside double precision.
 MIN_DURATION_S, MAX_DURATION_S = 1e-6, 1e6

@@ -39,8 +39,8 @@ def damping(leg: Leg, q: np.ndarray, a: float, b: float, floor: float) -> np.nda
     lambda_i = a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor.
 
     The paper's lambda = a (2 (q - q_c) / (q_max - q_min))^b is negative or complex for q < q_c unless b is an
-    even integer: NOTES.md's correction takes the magnitude and keeps a floor > 0 so that J^T J + D stays
-    invertible for a redundant chain (J^T J is singular for J in R^(2x3))."""
+    even integer: the correction (docs/paper-errata.md) takes the magnitude and keeps a floor > 0 so that
+    J^T J + D stays invertible for a redundant chain (J^T J is singular for J in R^(2x3))."""
     return a * np.abs(normalised_offset(leg, q)) ** b + floor
 
 
@@ -61,7 +61,7 @@ def interior(leg: Leg, q: np.ndarray, margin: float = 1e-6) -> np.ndarray:
 
 
 def log_barrier(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (NOTES.md's form of the paper's barrier)."""
+    """b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (the paper's eq. 28, docs/paper-errata.md)."""
     return barrier(leg, q)
 
 

@@ -13,7 +13,8 @@ Given the tip E and theta0 (so phi):
 - eq. 10: C = (|D - H|^2 - l1^2 - l2^2) / (2 l1 l2), H the hip;
 - eqs. 11-12: the knee angle from straight, kappa = +-acos(C) = atan2(S2, C2) with S2 = +-sqrt(1 - C2^2);
   ``branch`` is the sign of S2 (+1: kappa > 0, the reference leg's flexed knee);
-- eq. 14, corrected (NOTES.md): gamma1 = atan2(Dy - Hy, Dx - Hx) - atan2(l2 sin delta, l1 + l2 cos delta) with
+- eq. 14, corrected (docs/paper-errata.md):
+  gamma1 = atan2(Dy - Hy, Dx - Hx) - atan2(l2 sin delta, l1 + l2 cos delta) with
   delta = gamma2 - gamma1 = s2 kappa the angle between the link directions; for the reference leg (s2 = -1,
   delta = -theta2) this is theta1 = atan2(Dy, Dx) + atan2(L2 sin t2, L1 + L2 cos t2). The printed eq. 14 swaps
   the atan2 arguments and the knee sign; FK(IK(p)) = p holds to rounding only with the corrected form;

@@ -1,9 +1,10 @@
 """Levenberg-Marquardt damped least squares (paper, sec. 3.2.2, eqs. 51-54) with the joint limits respected.
 
-Each iteration minimises ||e - J dq||^2 + dq^T D dq (eq. 51 with NOTES.md's sign: the paper prints a minus), e the
-tip error and J the Pinocchio frame Jacobian's task rows (``Leg.jacobian`` in 2-D, ``Leg.jacobian3`` in 3-D):
+Each iteration minimises ||e - J dq||^2 + dq^T D dq (eq. 51 with a plus where the paper prints a minus:
+docs/paper-errata.md), e the tip error and J the Pinocchio frame Jacobian's task rows (``Leg.jacobian`` in 2-D,
+``Leg.jacobian3`` in 3-D):
 
-    dq = (J^T J + D(lambda))^-1 J^T e                                                        (NOTES.md's form)
+    dq = (J^T J + D(lambda))^-1 J^T e                                                        (docs/paper-errata.md)
 
 The paper's J^T (J^T J + lambda I)^-1 does not type-check for J in R^(2x3); with a scalar lambda the form above
 equals J^T (J J^T + lambda I)^-1 e. The per-joint damping (eq. 54, corrected: the magnitude, and a floor > 0)

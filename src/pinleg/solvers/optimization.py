@@ -2,9 +2,9 @@
 
 The paper writes the objective f(q) = |sqrt(xd^2 + yd^2) - r2| (eq. 26 in the printed order), the barrier form
 B_k(q) = f(q) + b(q)/k (eq. 27) with the log barrier b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i))
-(eq. 28), and the constraints x = xd, y = yd (eq. 29). With the target enforced as equality constraints (NOTES.md),
-f vanishes on the whole feasible set, so on that set B_k reduces to b(q)/k and its minimiser does not depend on k.
-pinleg therefore solves
+(eq. 28), and the constraints x = xd, y = yd (eq. 29). With the target enforced as equality constraints
+(docs/paper-errata.md), f vanishes on the whole feasible set, so on that set B_k reduces to b(q)/k and its
+minimiser does not depend on k. pinleg therefore solves
 
     min_q  b(q)          subject to  FK(q) = target  (eq. 1; 2-D sagittal or 3-D),  q_min <= q <= q_max,
 

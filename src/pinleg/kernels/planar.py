@@ -1,0 +1,160 @@
+"""Forward kinematics and Jacobian of a planar chain, compiled with numba.
+
+A chain whose joints all turn about one world axis n (:attr:`pinleg.Leg.planar`) moves in the plane spanned by
+the two other world axes (:attr:`pinleg.Leg.plane`). Read once from the Pinocchio model's joint placements
+(:func:`planar_chain`): for joint j (0-based) its parent p(j) (-1: the world), its placement offset o_j (m) and
+angle alpha_j (rad) in the parent's frame, and the sign s_j = +-1 of its axis along n. With absolute angles
+A_j = A_p(j) + alpha_j + s_j q_j (A_-1 = 0) and joint positions P_j = P_p(j) + R(A_p(j)) o_j (P_-1 = 0), the tip on
+joint t is
+
+    x(q) = P_t + R(A_t) o_tip,        phi(q) = A_t + alpha_tip (the tip frame's angle),
+
+with R(a) the 2-D rotation by a; for the reference leg this is eq. 1. The tip's velocity from joint j is
+s_j perp(x - P_j) (perp(u) = (-u_y, u_x), u turned by +90 deg) if j lies on the path from the world to the tip
+and 0 otherwise, so column j of the 2 x nq Jacobian is s_j [-(x_y - P_j,y), x_x - P_j,x]: the rows of
+``pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)`` along the plane's axes. One pass over the joints gives the
+tip and the Jacobian, about 3 nq flops and nq cos/sin pairs. The functions below are ``@njit(cache=True)``:
+compiled on first use and cached on disk; :func:`warmup` compiles them ahead of any timed call.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+
+class PlanarChain(NamedTuple):
+    """The planar chain's constants, float64/int64 arrays built once from a Leg (:func:`planar_chain`).
+
+    ``parents`` (nq,) int: parent joint of each joint, -1 for the world; parents come before their children.
+    ``signs`` (nq,): +-1, each joint axis along the plane normal. ``offsets`` (nq, 2) m and ``angles`` (nq,) rad:
+    each joint's placement in its parent's frame. ``levers`` (nq,): s_j where joint j moves the tip, 0 where not
+    (the Jacobian's column factors). ``tip_joint``: the joint carrying the tip (0-based). ``tip_offset`` (2,) m and
+    ``tip_angle`` rad: the tip frame's placement in that joint's frame."""
+
+    parents: np.ndarray
+    signs: np.ndarray
+    offsets: np.ndarray
+    angles: np.ndarray
+    levers: np.ndarray
+    tip_joint: int
+    tip_offset: np.ndarray
+    tip_angle: float
+
+    @property
+    def nq(self) -> int:
+        return len(self.signs)
+
+    @property
+    def serial(self) -> bool:
+        """True for a serial chain to the tip (joint j's parent is j - 1, the tip on the last joint)."""
+        n = len(self.signs)
+        return bool(np.array_equal(self.parents, np.arange(-1, n - 1)) and self.tip_joint == n - 1)
+
+
+def planar_chain(leg) -> PlanarChain | None:
+    """The :class:`PlanarChain` of a Leg (from :attr:`pinleg.Leg.planar_parameters`), or None for a chain that is not
+    planar. Joint indices are 0-based (Pinocchio's joint j + 1)."""
+    p = leg.planar_parameters
+    if p is None:
+        return None
+    parents = np.asarray(p["parents"], dtype=np.int64) - 1
+    tip_joint = int(p["tip_joint"]) - 1
+    moves_tip = np.zeros(len(parents), dtype=bool)
+    j = tip_joint
+    while j >= 0:
+        moves_tip[j] = True
+        j = int(parents[j])
+    signs = np.ascontiguousarray(p["signs"], dtype=np.float64)
+    return PlanarChain(parents=np.ascontiguousarray(parents), signs=signs,
+                       offsets=np.ascontiguousarray(p["offsets"], dtype=np.float64),
+                       angles=np.ascontiguousarray(p["angles"], dtype=np.float64),
+                       levers=np.where(moves_tip, signs, 0.0), tip_joint=tip_joint,
+                       tip_offset=np.ascontiguousarray(p["tip_offset"], dtype=np.float64),
+                       tip_angle=float(p["tip_angle"]))
+
+
+@njit(cache=True)
+def fk_jacobian_into(chain, q, frames, tip, jac):
+    """The tip x(q) into ``tip`` (2,) m and the Jacobian into ``jac`` (2, nq) m/rad for one q (nq,) rad;
+    ``frames`` (nq, 3) is scratch, left holding each joint's position P_j (m) and absolute angle A_j (rad).
+    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels."""
+    n = q.shape[0]
+    for j in range(n):
+        p = chain.parents[j]
+        bx, by, ba = (0.0, 0.0, 0.0) if p < 0 else (frames[p, 0], frames[p, 1], frames[p, 2])
+        c, s = math.cos(ba), math.sin(ba)
+        ox, oy = chain.offsets[j, 0], chain.offsets[j, 1]
+        frames[j, 0] = bx + (c * ox - s * oy)
+        frames[j, 1] = by + (s * ox + c * oy)
+        frames[j, 2] = ba + chain.angles[j] + chain.signs[j] * q[j]
+    t = chain.tip_joint
+    a = frames[t, 2]
+    c, s = math.cos(a), math.sin(a)
+    ox, oy = chain.tip_offset[0], chain.tip_offset[1]
+    tip[0] = frames[t, 0] + (c * ox - s * oy)
+    tip[1] = frames[t, 1] + (s * ox + c * oy)
+    for j in range(n):
+        lever = chain.levers[j]
+        jac[0, j] = -lever * (tip[1] - frames[j, 1])
+        jac[1, j] = lever * (tip[0] - frames[j, 0])
+    return a + chain.tip_angle
+
+
+@njit(cache=True)
+def planar_fk(chain, q):
+    """Tip position x(q) (2,) m in the plane for one configuration q (nq,) rad."""
+    n = q.shape[0]
+    frames = np.empty((n, 3))
+    tip = np.empty(2)
+    jac = np.empty((2, n))
+    fk_jacobian_into(chain, q, frames, tip, jac)
+    return tip
+
+
+@njit(cache=True)
+def planar_fk_jacobian(chain, q):
+    """Tip x(q) (2,) m and Jacobian dx/dq (2, nq) m/rad for one configuration q (nq,) rad."""
+    n = q.shape[0]
+    frames = np.empty((n, 3))
+    tip = np.empty(2)
+    jac = np.empty((2, n))
+    fk_jacobian_into(chain, q, frames, tip, jac)
+    return tip, jac
+
+
+@njit(cache=True)
+def planar_fk_batch(chain, q):
+    """Tips (N, 2) m and tip angles phi (N,) rad for configurations q (N, nq) rad."""
+    m, n = q.shape
+    frames = np.empty((n, 3))
+    jac = np.empty((2, n))
+    tips = np.empty((m, 2))
+    phi = np.empty(m)
+    for i in range(m):
+        phi[i] = fk_jacobian_into(chain, q[i], frames, tips[i], jac)
+    return tips, phi
+
+
+@njit(cache=True)
+def planar_fk_jacobian_batch(chain, q):
+    """Tips (N, 2) m and Jacobians (N, 2, nq) m/rad for configurations q (N, nq) rad."""
+    m, n = q.shape
+    frames = np.empty((n, 3))
+    tips = np.empty((m, 2))
+    jacs = np.empty((m, 2, n))
+    for i in range(m):
+        fk_jacobian_into(chain, q[i], frames, tips[i], jacs[i])
+    return tips, jacs
+
+
+def warmup(chain: PlanarChain) -> None:
+    """Compile (or load from numba's disk cache) the kinematics for this chain's types, outside any timed call."""
+    q = np.zeros((1, len(chain.signs)))
+    planar_fk(chain, q[0])
+    planar_fk_jacobian(chain, q[0])
+    planar_fk_batch(chain, q)
+    planar_fk_jacobian_batch(chain, q)

@@ -1,0 +1,66 @@
+"""The compiled kernels equal Pinocchio (planar FK and Jacobian to 1e-12) and their reference paths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pinleg.kernels import planar_chain, planar_fk, planar_fk_batch, planar_fk_jacobian, planar_fk_jacobian_batch
+
+
+@pytest.fixture(scope="module", params=["reference", "human"])
+def chain_leg(request, leg, human_leg):
+    return leg if request.param == "reference" else human_leg
+
+
+def _pinocchio(leg, q):
+    """Tip in the plane, sagittal rows of pin.computeFrameJacobian (LOCAL_WORLD_ALIGNED) and tip angle, by hand."""
+    rows = list(leg.plane)
+    data = leg.model.createData()
+    jac = pin.computeFrameJacobian(leg.model, data, q, leg.tip_id, pin.LOCAL_WORLD_ALIGNED)
+    pin.framesForwardKinematics(leg.model, data, q)
+    m = data.oMf[leg.tip_id]
+    e1, e2 = np.eye(3)[rows[0]], np.eye(3)[rows[1]]
+    phi = np.arctan2((m.rotation @ e1) @ e2, (m.rotation @ e1) @ e1)
+    return m.translation[rows], jac[:3][rows], phi
+
+
+def test_planar_kinematics_equal_pinocchio(chain_leg):
+    leg = chain_leg
+    chain = planar_chain(leg)
+    assert chain is not None and chain.serial and chain.nq == leg.nq
+    q = np.vstack([leg.random_configurations(200, seed=4), leg.lower, leg.upper,
+                   leg.random_configurations(20, seed=5) * 7.0])          # beyond the limits: still the same maths
+    want = [_pinocchio(leg, qi) for qi in q]
+    tips, jacs = planar_fk_jacobian_batch(chain, q)
+    tips2, phis = planar_fk_batch(chain, q)
+    for i, (tip, jac, phi) in enumerate(want):
+        np.testing.assert_allclose(tips[i], tip, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(jacs[i], jac, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tips2[i], tip, rtol=0, atol=1e-12)
+        assert abs(np.angle(np.exp(1j * (phis[i] - phi)))) <= 1e-12
+        one_tip, one_jac = planar_fk_jacobian(chain, q[i])
+        np.testing.assert_array_equal(one_tip, tips[i])
+        np.testing.assert_array_equal(one_jac, jacs[i])
+        np.testing.assert_array_equal(planar_fk(chain, q[i]), tips[i])
+
+
+def test_a_joint_off_the_tip_path_has_a_zero_column(leg):
+    """A tree (a joint that does not carry the tip): its Jacobian column is zero, as Pinocchio's."""
+    chain = planar_chain(leg)
+    # the reference leg with its toe carried by the knee (joint 1) instead of the ankle: the ankle is off the path
+    tree = chain._replace(tip_joint=1, levers=np.where(np.arange(3) <= 1, chain.signs, 0.0))
+    q = leg.random_configurations(5, seed=1)
+    tips, jacs = planar_fk_jacobian_batch(tree, q)
+    assert np.all(jacs[:, :, 2] == 0.0)
+    # x = P_1 + R(A_1) o_tip, the reference leg's offsets lying along each frame's x axis
+    a1 = chain.angles[0] + chain.signs[0] * q[:, 0] + chain.angles[1] + chain.signs[1] * q[:, 1]
+    p1 = chain.offsets[0] + np.stack([np.cos(chain.signs[0] * q[:, 0]), np.sin(chain.signs[0] * q[:, 0])], 1) \
+        * chain.offsets[1][0]
+    want = p1 + np.stack([np.cos(a1), np.sin(a1)], 1) * chain.tip_offset[0]
+    np.testing.assert_allclose(tips, want, atol=1e-12)
+
+
+def test_a_non_planar_chain_has_no_planar_kernel(human_leg_3d):
+    assert planar_chain(human_leg_3d) is None

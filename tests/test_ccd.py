@@ -59,12 +59,12 @@ def _reference_sweep(chain, q, target):
 
 def test_kernel_sweep_equals_the_reference_and_never_increases_the_error(leg, human_leg):
     for chain in (leg, human_leg):
-        signs, angles, offsets, tip_offset = kernel.serial_chain(chain.planar_parameters)
+        planar = kernel.serial_chain(chain)
         q = chain.random_configurations(20, seed=3)
         targets = chain.fk(chain.random_configurations(20, seed=4))
         for qi, target in zip(q, targets):
             levers, d = np.empty((chain.nq, 2)), np.empty(2)
-            tip = kernel.tip_and_levers(signs, angles, offsets, tip_offset, qi, levers)
+            tip = kernel.tip_and_levers(planar, qi, levers, np.empty((chain.nq, 3)), np.empty((2, chain.nq)))
             pts = chain.joint_positions(qi)[:, list(chain.plane)]
             np.testing.assert_allclose(tip, pts[-1], atol=1e-12)             # FK equal to Pinocchio
             np.testing.assert_allclose(levers, pts[-1] - pts[:-1], atol=1e-12)
@@ -73,7 +73,7 @@ def test_kernel_sweep_equals_the_reference_and_never_increases_the_error(leg, hu
             qk = qi.copy()
             for _ in range(30):
                 expected = _reference_sweep(chain, qk, target)
-                new = kernel.sweep(signs, chain.lower, chain.upper, qk, levers, d)
+                new = kernel.sweep(planar.signs, chain.lower, chain.upper, qk, levers, d)
                 np.testing.assert_allclose(qk, expected, atol=1e-10)
                 np.testing.assert_allclose(new, np.linalg.norm(chain.fk(qk) - target), atol=1e-12)  # carried levers
                 assert new <= error + 1e-12 and chain.within_limits(qk)

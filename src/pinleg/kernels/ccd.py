@@ -1,9 +1,8 @@
 """Compiled cyclic coordinate descent on a serial planar chain (the CCD method, ``solvers/ccd.py``).
 
-The chain is given by the planar parameters the Pinocchio model's joint placements give
-(:attr:`pinleg.Leg.planar_parameters`): ``signs`` (nq,) s_j = +-1, ``angles`` (nq,) rad, ``offsets`` (nq, 2) m,
-``tip_offset`` (2,) m. With absolute angles A_j = A_(j-1) + angles_j + s_j q_j (A_(-1) = 0) the joints sit at
-p_0 = offsets_0, p_j = p_(j-1) + R(A_(j-1)) offsets_j, and the tip at t = p_(nq-1) + R(A_(nq-1)) tip_offset.
+The chain is a serial :class:`~pinleg.kernels.planar.PlanarChain` (joint j's parent is joint j - 1, the tip on the
+last joint), read once from the Pinocchio model's joint placements; its kinematics are
+:func:`~pinleg.kernels.planar.fk_jacobian_into`: joint positions p_j and the tip t (m), s_j = +-1 the axis signs.
 
 A sweep turns the joints from the tip back to the root. Joint j is turned by the angle that aligns its lever
 r_j = t - p_j (m) with w_j = target - p_j = r_j + d, d = target - t (m): dq_j = s_j atan2(r_j x w_j, r_j . w_j),
@@ -21,6 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .planar import PlanarChain, fk_jacobian_into, planar_chain
+
 #: Sweeps between two recomputations of the levers from the kinematics.
 REFRESH = 25
 
@@ -29,25 +30,15 @@ CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 
 
 @njit(cache=True)
-def tip_and_levers(signs, angles, offsets, tip_offset, q, levers):
-    """The tip (x, y) (m) of the planar chain at q (nq,) rad; fills ``levers`` (nq, 2) with r_j = t - p_j (m)."""
-    nq = q.shape[0]
-    x, y = offsets[0, 0], offsets[0, 1]
-    levers[0, 0], levers[0, 1] = x, y
-    a = angles[0] + signs[0] * q[0]
-    for j in range(1, nq):
-        c, s = math.cos(a), math.sin(a)
-        x += c * offsets[j, 0] - s * offsets[j, 1]
-        y += s * offsets[j, 0] + c * offsets[j, 1]
-        levers[j, 0], levers[j, 1] = x, y
-        a += angles[j] + signs[j] * q[j]
-    c, s = math.cos(a), math.sin(a)
-    x += c * tip_offset[0] - s * tip_offset[1]
-    y += s * tip_offset[0] + c * tip_offset[1]
-    for j in range(nq):
-        levers[j, 0] = x - levers[j, 0]
-        levers[j, 1] = y - levers[j, 1]
-    return x, y
+def tip_and_levers(chain, q, levers, frames, jac):
+    """The tip (x, y) (m) of the planar chain at q (nq,) rad; fills ``levers`` (nq, 2) with r_j = t - p_j (m).
+    ``frames`` (nq, 3) and ``jac`` (2, nq) are scratch for :func:`~pinleg.kernels.planar.fk_jacobian_into`."""
+    tip = np.empty(2)
+    fk_jacobian_into(chain, q, frames, tip, jac)
+    for j in range(q.shape[0]):
+        levers[j, 0] = tip[0] - frames[j, 0]
+        levers[j, 1] = tip[1] - frames[j, 1]
+    return tip[0], tip[1]
 
 
 @njit(cache=True)
@@ -80,16 +71,15 @@ direction). Returns the tip error ||d|| (m) after the sweep."""
 
 
 @njit(cache=True)
-def _restart(signs, angles, offsets, tip_offset, target, q, levers, d):
+def _restart(chain, target, q, levers, d, frames, jac):
     """Levers and gap for a fresh start q; returns its tip error (m)."""
-    tx, ty = tip_and_levers(signs, angles, offsets, tip_offset, q, levers)
+    tx, ty = tip_and_levers(chain, q, levers, frames, jac)
     d[0], d[1] = target[0] - tx, target[1] - ty
     return math.hypot(d[0], d[1])
 
 
 @njit(cache=True)
-def solve_one(signs, angles, offsets, tip_offset, lower, upper, target, q, starts, tol, max_sweeps, stall,
-              restart_above):
+def solve_one(chain, lower, upper, target, q, starts, tol, max_sweeps, stall, restart_above):
     """CCD from q (nq,) rad (clipped into the limits first; overwritten with the answer) towards target (2,) m.
 
     A start ends when its error <= ``tol`` (m), when a sweep improves it by less than ``stall`` (m) while above
@@ -98,12 +88,13 @@ def solve_one(signs, angles, offsets, tip_offset, lower, upper, target, q, start
     is the best posture seen over all starts. Returns (sweeps over all starts, status code, restarts used)."""
     nq = q.shape[0]
     levers = np.empty((nq, 2))
+    frames, jac = np.empty((nq, 3)), np.empty((2, nq))
     d = np.empty(2)
     best = np.empty(nq)
     for j in range(nq):
         q[j] = min(max(q[j], lower[j]), upper[j])
         best[j] = q[j]
-    error = _restart(signs, angles, offsets, tip_offset, target, q, levers, d)
+    error = _restart(chain, target, q, levers, d, frames, jac)
     best_error = error
     iterations, local, used = 0, 0, 0
     status = MAX_ITERATIONS
@@ -112,8 +103,8 @@ def solve_one(signs, angles, offsets, tip_offset, lower, upper, target, q, start
             status = CONVERGED
             break
         if iterations > 0 and iterations % REFRESH == 0:
-            _restart(signs, angles, offsets, tip_offset, target, q, levers, d)
-        new = sweep(signs, lower, upper, q, levers, d)
+            _restart(chain, target, q, levers, d, frames, jac)
+        new = sweep(chain.signs, lower, upper, q, levers, d)
         iterations += 1
         local += 1
         stalled = error - new < stall and new > tol
@@ -130,7 +121,7 @@ def solve_one(signs, angles, offsets, tip_offset, lower, upper, target, q, start
                 q[:] = starts[used]
                 used += 1
                 local = 0
-                error = _restart(signs, angles, offsets, tip_offset, target, q, levers, d)
+                error = _restart(chain, target, q, levers, d, frames, jac)
                 continue
             status = MAX_ITERATIONS if local >= max_sweeps else STALLED
             break
@@ -140,8 +131,8 @@ def solve_one(signs, angles, offsets, tip_offset, lower, upper, target, q, start
 
 
 @njit(cache=True)
-def solve_path(signs, angles, offsets, tip_offset, lower, upper, targets, q0, starts, tol, max_sweeps, stall,
-               restart_above, warm, q_out, iterations, status, used):
+def solve_path(chain, lower, upper, targets, q0, starts, tol, max_sweeps, stall, restart_above, warm, q_out,
+               iterations, status, used):
     """:func:`solve_one` for each row of targets (N, 2) m into q_out (N, nq) rad, iterations, status and used (N,).
     ``warm`` True: a trajectory, each target starting from the previous answer (the first from q0 (nq,));
     False: independent targets, target i from row i of q0 (N, nq)."""
@@ -151,17 +142,13 @@ def solve_path(signs, angles, offsets, tip_offset, lower, upper, targets, q0, st
             q[:] = q0[0] if i == 0 else q_out[i - 1]
         else:
             q[:] = q0[i]
-        iterations[i], status[i], used[i] = solve_one(signs, angles, offsets, tip_offset, lower, upper, targets[i],
-                                                      q, starts, tol, max_sweeps, stall, restart_above)
+        iterations[i], status[i], used[i] = solve_one(chain, lower, upper, targets[i], q, starts, tol, max_sweeps,
+                                                      stall, restart_above)
         q_out[i] = q
 
 
-def serial_chain(params: dict | None) -> tuple | None:
-    """(signs, angles, offsets, tip_offset) as contiguous float64 arrays from :attr:`Leg.planar_parameters`, or
-    None where the kernels do not apply (not planar, or not a serial chain ending at the tip's joint)."""
-    if params is None:
-        return None
-    nq = len(params["signs"])
-    if list(params["parents"]) != list(range(nq)) or params["tip_joint"] != nq:
-        return None
-    return tuple(np.ascontiguousarray(params[k], dtype=float) for k in ("signs", "angles", "offsets", "tip_offset"))
+def serial_chain(leg) -> PlanarChain | None:
+    """The leg's :class:`~pinleg.kernels.planar.PlanarChain` where the kernels apply (a planar chain, serial to the
+    tip), else None."""
+    chain = planar_chain(leg)
+    return chain if chain is not None and chain.serial else None

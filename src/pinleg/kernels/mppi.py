@@ -1,7 +1,7 @@
 """Compiled Moore-Penrose pseudo-inverse method on a serial planar chain (the MPPI method, ``solvers/mppi.py``).
 
 Newton-Raphson on f(q) = target (eq. 50): q_(k+1) = q_k + J^+(q_k) (target - f(q_k)), with the planar tip f and
-its Jacobian J (2, nq), column j = s_j perp(t - p_j), from the chain of :mod:`pinleg.kernels.ccd`. The step has
+its Jacobian J (2, nq), column j = s_j perp(t - p_j), from :func:`~pinleg.kernels.planar.fk_jacobian_into`. The step has
 the pseudo-inverse's meaning of ``numpy.linalg.pinv(J, rcond)``: singular values of J at or below ``rcond`` times
 the largest are dropped. It is computed from a pivoted Gram-Schmidt factorisation of J's two rows,
 J = L Q^T (L (2, 2) lower triangular, Q (nq, 2) orthonormal columns), whose singular values are those of J:
@@ -19,18 +19,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .ccd import tip_and_levers
+from .planar import fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
-
-
-@njit(cache=True)
-def jacobian_from_levers(signs, levers, jac):
-    """Fills ``jac`` (2, nq) with the planar Jacobian, column j = s_j perp(r_j) = s_j (-r_jy, r_jx) (m/rad)."""
-    for j in range(levers.shape[0]):
-        jac[0, j] = -signs[j] * levers[j, 1]
-        jac[1, j] = signs[j] * levers[j, 0]
 
 
 @njit(cache=True)
@@ -87,23 +79,21 @@ def pinv_step(jac, ex, ey, rcond, dq):
 
 
 @njit(cache=True)
-def solve_one(signs, angles, offsets, tip_offset, target, q, tol, max_iterations, max_step, rcond):
+def solve_one(chain, target, q, tol, max_iterations, max_step, rcond):
     """Newton-Raphson with the pseudo-inverse from q (nq,) rad (overwritten with the answer) towards target (2,) m:
     stops when the tip error <= ``tol`` (m), after ``max_iterations`` steps, or when a step vanishes (norm < 1e-15
     rad: the error is outside the range of J). Returns (steps, status code)."""
     nq = q.shape[0]
-    levers = np.empty((nq, 2))
-    jac = np.empty((2, nq))
+    frames, tip, jac = np.empty((nq, 3)), np.empty(2), np.empty((2, nq))
     dq = np.empty(nq)
     steps = 0
     while True:
-        tx, ty = tip_and_levers(signs, angles, offsets, tip_offset, q, levers)
-        ex, ey = target[0] - tx, target[1] - ty
+        fk_jacobian_into(chain, q, frames, tip, jac)
+        ex, ey = target[0] - tip[0], target[1] - tip[1]
         if math.hypot(ex, ey) <= tol:
             return steps, CONVERGED
         if steps >= max_iterations:
             return steps, MAX_ITERATIONS
-        jacobian_from_levers(signs, levers, jac)
         pinv_step(jac, ex, ey, rcond, dq)
         norm = 0.0
         for j in range(nq):
@@ -118,8 +108,7 @@ def solve_one(signs, angles, offsets, tip_offset, target, q, tol, max_iterations
 
 
 @njit(cache=True)
-def solve_path(signs, angles, offsets, tip_offset, targets, q0, tol, max_iterations, max_step, rcond, warm, q_out,
-               iterations, status):
+def solve_path(chain, targets, q0, tol, max_iterations, max_step, rcond, warm, q_out, iterations, status):
     """:func:`solve_one` for each row of targets (N, 2) m into q_out (N, nq) rad, iterations and status (N,).
     ``warm`` True: a trajectory, each target from the previous answer (the first from q0 (1, nq)); False:
     independent targets, target i from row i of q0 (N, nq)."""
@@ -129,6 +118,5 @@ def solve_path(signs, angles, offsets, tip_offset, targets, q0, tol, max_iterati
             q[:] = q0[0] if i == 0 else q_out[i - 1]
         else:
             q[:] = q0[i]
-        iterations[i], status[i] = solve_one(signs, angles, offsets, tip_offset, targets[i], q, tol, max_iterations,
-                                             max_step, rcond)
+        iterations[i], status[i] = solve_one(chain, targets[i], q, tol, max_iterations, max_step, rcond)
         q_out[i] = q

@@ -67,7 +67,7 @@ class CCDSolver(BatchSolver):
         if p is not None:
             self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
             self._signs = p["signs"]
-        self._chain = kernel.serial_chain(p)   # the compiled kernel's chain, None where it does not apply
+        self._chain = kernel.serial_chain(leg)   # the compiled kernel's chain, None where it does not apply
         self._starts = leg.random_configurations(self.restarts, seed=self.seed)   # the k-th restart of every target
         self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
         self._scalars = (self.tol, self.max_iterations, self.stall, self.restart_above)
@@ -79,7 +79,7 @@ class CCDSolver(BatchSolver):
         n, nq = len(targets), self.leg.nq
         q = np.empty((n, nq))
         iterations, status, used = (np.empty(n, dtype=np.int64) for _ in range(3))
-        kernel.solve_path(*self._chain, *self._limits, np.ascontiguousarray(targets, dtype=float),
+        kernel.solve_path(self._chain, *self._limits, np.ascontiguousarray(targets, dtype=float),
                           np.ascontiguousarray(q0, dtype=float), self._starts, *self._scalars, warm, q, iterations,
                           status, used)
         return q, iterations, [_REASONS[c] for c in status.tolist()], used
@@ -88,7 +88,7 @@ class CCDSolver(BatchSolver):
         if self._chain is None or task.dim != 2:
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
-        iterations, status, used = kernel.solve_one(*self._chain, *self._limits, target, q, self._starts,
+        iterations, status, used = kernel.solve_one(self._chain, *self._limits, target, q, self._starts,
                                                     *self._scalars)
         return q, iterations, _REASONS[status], {"restarts": used}
 

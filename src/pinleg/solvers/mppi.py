@@ -45,7 +45,7 @@ class MPPISolver(BatchSolver):
         super().__init__(leg, **options)
         self.max_step = positive(self.options, "max_step")
         self.rcond = positive(self.options, "rcond")
-        self._chain = chain_kernel.serial_chain(leg.planar_parameters)   # None where the kernel does not apply
+        self._chain = chain_kernel.serial_chain(leg)   # None where the kernel does not apply
         self._scalars = (self.tol, self.max_iterations, self.max_step, self.rcond)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
@@ -55,7 +55,7 @@ class MPPISolver(BatchSolver):
         n = len(targets)
         q = np.empty((n, self.leg.nq))
         iterations, status = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-        kernel.solve_path(*self._chain, np.ascontiguousarray(targets, dtype=float),
+        kernel.solve_path(self._chain, np.ascontiguousarray(targets, dtype=float),
                           np.ascontiguousarray(q0, dtype=float), *self._scalars, warm, q, iterations, status)
         return q, iterations, [_REASONS[c] for c in status.tolist()]
 
@@ -63,7 +63,7 @@ class MPPISolver(BatchSolver):
         if self._chain is None or task.dim != 2:
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
-        iterations, status = kernel.solve_one(*self._chain, target, q, *self._scalars)
+        iterations, status = kernel.solve_one(self._chain, target, q, *self._scalars)
         return q, iterations, _REASONS[status], {}
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

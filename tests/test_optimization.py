@@ -1,6 +1,9 @@
-"""The interior-point optimisation method (sec. 3.2.3): trust-constr on b(q) s.t. FK(q) = target and the limits."""
+"""The interior-point optimisation method (sec. 3.2.3): min b(q) s.t. FK(q) = target and the limits, by the compiled
+Newton-KKT kernel (2-D, planar chains) or trust-constr (3-D); the kernel tested against trust-constr."""
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import pytest
@@ -8,14 +11,77 @@ import pytest
 import pinleg
 from pinleg.comfort import barrier
 from pinleg.errors import OptionError
+from pinleg.kernels import barrier as kernel
+from pinleg.kernels.planar import fk_jacobian_into, planar_chain
 from pinleg.solvers.optimization import OptimizationSolver
 
 
-def test_paper_trajectory_within_a_micrometre_inside_the_limits(leg):
+def test_paper_trajectory_within_a_nanometre_inside_the_limits(leg):
     res = pinleg.solve_trajectory(leg, pinleg.paper_trajectory().position, "optimization")
-    assert res.rmse <= 1e-6
+    assert res.rmse <= 1e-9
     assert res.success.all()
     assert leg.within_limits(res.q).all()
+    assert np.degrees(np.abs(np.diff(res.q, axis=0)).max()) < 1     # a smooth path: no jump between branches
+
+
+def _trust_constr(leg, target, start, comfort):
+    """The reference: scipy's trust-constr on the same problem (the method before the kernel)."""
+    from scipy.optimize import Bounds, NonlinearConstraint, minimize
+
+    span, centre = leg.upper - leg.lower, leg.comfort_centre
+    if comfort:
+        fun = lambda q: np.sum((2 * (q - centre) / span) ** 2)  # noqa: E731
+        jac, hess = (lambda q: 8 * (q - centre) / span**2), (lambda q: np.diag(8 / span**2))
+    else:
+        fun = lambda q: barrier(leg, q)  # noqa: E731
+        jac = lambda q: 1 / (leg.upper - q) - 1 / (q - leg.lower)  # noqa: E731
+        hess = lambda q: np.diag(1 / (leg.upper - q) ** 2 + 1 / (q - leg.lower) ** 2)  # noqa: E731
+    con = NonlinearConstraint(leg.fk, target, target, jac=leg.jacobian)
+    with warnings.catch_warnings():   # trust-constr's quasi-Newton constraint Hessian notes "delta_grad == 0.0"
+        warnings.simplefilter("ignore")
+        res = minimize(fun, np.clip(start, leg.lower + 1e-6, leg.upper - 1e-6), method="trust-constr", jac=jac,
+                       hess=hess, constraints=[con], bounds=Bounds(leg.lower, leg.upper, keep_feasible=True),
+                       options={"maxiter": 500, "gtol": 1e-12, "xtol": 1e-14})
+    return res.x
+
+
+def test_kernel_equals_trust_constr_on_the_same_problem(leg):
+    path = pinleg.paper_trajectory().position
+    for comfort, atol in ((False, 1e-6), (True, 1e-4)):   # comfort: the kernel's b/k at k = 1e10 stays in C's optimum
+        solver = OptimizationSolver(leg, objective="comfort" if comfort else "barrier")
+        for i in (0, 150, 320):
+            start = leg.comfort_centre if i == 0 else pinleg.solve(leg, path[i - 1], "optimization").q
+            r = solver.solve(path[i], q0=start)
+            assert r.success and r.error <= 1e-12
+            np.testing.assert_allclose(r.q, _trust_constr(leg, path[i], start, comfort), atol=atol)
+
+
+def test_kernel_pieces_constraint_hessian_and_linear_solve(leg, human_leg):
+    rng = np.random.default_rng(8)
+    for chain in (leg, human_leg):
+        planar = planar_chain(chain)
+        for q in chain.random_configurations(5, seed=9):
+            lam, h = rng.standard_normal(2), 1e-6
+            frames, tip, jac = np.empty((chain.nq, 3)), np.empty(2), np.empty((2, chain.nq))
+            fk_jacobian_into(planar, q, frames, tip, jac)
+            out = np.empty((chain.nq, chain.nq))
+            kernel.constraint_hessian(planar.signs, frames, tip, lam, out)
+            steps = np.eye(chain.nq) * h        # central differences of Pinocchio's Jacobian
+            fd = np.array([lam @ (chain.jacobian(q + e) - chain.jacobian(q - e)) / (2 * h) for e in steps])
+            np.testing.assert_allclose(out, fd, atol=1e-7)
+    for n in (2, 5, 7):
+        a, b, x = rng.standard_normal((n, n)), rng.standard_normal(n), np.empty(n)
+        assert kernel.solve_linear(a.copy(), b.copy(), x)
+        np.testing.assert_allclose(x, np.linalg.solve(a, b), atol=1e-10)
+    assert not kernel.solve_linear(np.zeros((3, 3)), np.ones(3), x[:3])
+
+
+def test_same_seed_same_numbers(leg):
+    targets = leg.fk(leg.random_configurations(20, seed=47))
+    a = pinleg.solve_many(leg, targets, "optimization", seed=3)
+    b = pinleg.solve_many(leg, targets, "optimization", seed=3)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert a.success.all()
 
 
 def test_random_reachable_targets_from_the_default_start(leg):

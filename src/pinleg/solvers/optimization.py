@@ -8,21 +8,25 @@ minimiser does not depend on k. pinleg therefore solves
 
     min_q  b(q)          subject to  FK(q) = target  (eq. 1; 2-D sagittal or 3-D),  q_min <= q <= q_max,
 
-with scipy's ``minimize(method="trust-constr")``, whose inequality/bound handling is itself an interior-point
-(barrier) method (Byrd, Hribar and Nocedal's trust-region interior point). The redundant leg has a one-dimensional
-self-motion manifold through every reachable target; b(q) picks the posture on it farthest from the limits in the
-barrier's sense. ``objective="comfort"`` uses instead the squared, range-scaled distance to the comfort centre
-(eq. 3), a smooth and bounded alternative.
+by Newton's method on its KKT conditions, an interior-point (barrier) method: every iterate stays strictly inside
+the joint box, where b is finite. The redundant leg has a one-dimensional self-motion manifold through every
+reachable target; b(q) picks the posture on it farthest from the limits in the barrier's sense.
+``objective="comfort"`` minimises instead the squared, range-scaled distance to the comfort centre C(q) (eq. 3)
+plus b(q)/k (eq. 27's barrier form, k = 10^2 ... 10^10), a smooth and bounded alternative.
 
-Derivatives: the constraint Jacobian is the Pinocchio frame Jacobian (``Leg.jacobian`` / ``jacobian3``), the
-objective's gradient and (diagonal) Hessian are exact, and the constraints' Hessian is a central difference of the
-analytic Jacobian (:func:`~pinleg.solvers._common.task_hessian_dot`), which cut the iterations from ~55 (BFGS
-updates) to ~13 per trajectory sample. Bounds are kept feasible throughout (``keep_feasible=True``) so the barrier
-stays finite; starts are moved 1e-6 rad inside the limits.
+2-D targets on a serial planar chain: the compiled kernel :mod:`pinleg.kernels.barrier` (Newton-KKT on the nq
+angles and the two multipliers with exact second derivatives of the planar tip, a fraction-to-the-boundary rule
+and a merit line search; see its docstring), one target, a warm-started trajectory or independent targets in one
+compiled call; tested equal to scipy's trust-constr on the same problem. Other chains and 3-D targets:
+``scipy.optimize.minimize(method="trust-constr")`` (Byrd, Hribar and Nocedal's trust-region interior point) with
+the Pinocchio Jacobian, the exact gradient and (diagonal) Hessian of the objective and a central-difference
+Hessian of the constraints (:func:`~pinleg.solvers._common.task_hessian_dot`); bounds kept feasible
+(``keep_feasible=True``); starts moved 1e-6 rad inside the limits.
 
-An unreachable target makes the equality constraints infeasible: when trust-constr ends above tolerance, a bounded
-least-squares fit (:func:`~pinleg.solvers._common.bounded_least_squares`) from its answer gives the closest
-reachable posture, reported with ``success=False`` (``extra["fallback"]`` says so).
+An unreachable target makes the equality constraints infeasible: when the solve ends above tolerance, a bounded
+least-squares fit (:func:`~pinleg.solvers._common.bounded_least_squares`) from its answer and from seeded random
+configurations looks for a feasible point to solve again from; the closest fit is the answer when none reaches the
+target, reported with ``success=False`` (``extra["fallback"]`` says so).
 """
 
 from __future__ import annotations
@@ -33,8 +37,11 @@ import numpy as np
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
 from ..errors import OptionError
+from ..kernels import barrier as kernel
+from ..kernels.ccd import serial_chain
 from . import register
 from ._common import (
+    BatchSolver,
     bounded_least_squares,
     comfort_cost,
     comfort_grad,
@@ -45,19 +52,25 @@ from ._common import (
     log_barrier_hess,
     task_hessian_dot,
 )
-from .base import Solver
+from .base import Task, TrajectoryResult, check_targets
 
 _OBJECTIVES = ("barrier", "comfort")
 
+#: The kernel's status codes as messages (the role of trust-constr's ``message``).
+_MESSAGES = {kernel.CONVERGED: "KKT conditions met within gtol", kernel.MAX_ITERATIONS: "max_iterations reached",
+             kernel.STALLED: "no decrease along the Newton step (a limit or an infeasible target)",
+             kernel.SINGULAR: "singular KKT system (the Jacobian lost rank)"}
+
 
 @register
-class OptimizationSolver(Solver):
+class OptimizationSolver(BatchSolver):
     """Interior-point optimisation (sec. 3.2.3): min b(q) (or the comfort distance) s.t. FK(q) = target and the
-    joint limits, by ``scipy.optimize.minimize(method="trust-constr")``.
+    joint limits, by the compiled Newton-KKT kernel (2-D, serial planar chains) or scipy's trust-constr.
 
-    Options: ``tol`` (m, success threshold on the tip error, default 1e-9), ``max_iterations`` (trust-constr's
-    ``maxiter``, 200), ``objective`` ("barrier" or "comfort"), ``gtol`` and ``xtol`` (trust-constr's stopping
-    tolerances on the Lagrangian gradient and the trust radius), ``restarts`` (8) and ``seed`` (0): when the first
+    Options: ``tol`` (m, success threshold on the tip error, default 1e-9), ``max_iterations`` (Newton iterations,
+    or trust-constr's ``maxiter``, 200), ``objective`` ("barrier" or "comfort"), ``gtol`` (the stop on the
+    Lagrangian gradient's and the constraints' infinity norms) and ``xtol`` (rad: the stop on the step, or
+    trust-constr's trust radius), ``restarts`` (8) and ``seed`` (0): when the first
     solve ends above tolerance, bounded least squares from the answer and from ``restarts`` seeded random
     configurations looks for a feasible point to restart from; the closest of these fits is the answer when none
     reaches the target.
@@ -84,8 +97,22 @@ class OptimizationSolver(Solver):
         else:
             self._f = (lambda q: float(comfort_cost(leg, q)), lambda q: comfort_grad(leg, q),
                        lambda q: comfort_hess(leg, q))
+        self._chain = serial_chain(leg)           # the compiled kernel's chain, None where it does not apply
+        self._box = tuple(np.ascontiguousarray(v, dtype=float) for v in (leg.lower, leg.upper, leg.comfort_centre))
+        self._starts = leg.random_configurations(int(self.options["restarts"]), seed=int(self.options["seed"]))
+        self._scalars = (self.options["objective"] == "comfort", self.max_iterations, float(self.options["gtol"]),
+                         float(self.options["xtol"]))
+
+    def _kernel(self, task) -> bool:
+        return self._chain is not None and task.dim == 2
 
     def _minimize(self, task, target, start):
+        """One interior-point solve from start: (q, iterations, message)."""
+        if self._kernel(task):
+            q = np.array(start, dtype=float)
+            iterations, status = kernel.solve_one(self._chain, *self._box, np.ascontiguousarray(target, dtype=float),
+                                                  q, self._starts, *self._scalars)
+            return q, int(iterations), _MESSAGES[status]
         leg = self.leg
         fun, grad, hess = self._f
         con = NonlinearConstraint(task.fk, target, target, jac=task.jacobian,
@@ -131,5 +158,56 @@ class OptimizationSolver(Solver):
         if error <= self.tol:
             return q, iterations, "converged", extra
         reason = ("constraints not met: closest point by bounded least squares" if extra["fallback"]
-                  else f"trust-constr stopped above tolerance ({extra['message']})")
+                  else f"the interior point stopped above tolerance ({extra['message']})")
         return q, iterations, reason, extra
+
+    # ------------------------------------------------------------------ many targets
+    def _kernel_path(self, task, targets, q0, warm: bool):
+        """The kernel on targets (N, 2) (``warm``: a trajectory from q0 (1, nq); else target i from q0[i]); a target
+        the kernel leaves above tolerance goes through :meth:`_solve` (restarts, fallback) and, on a trajectory,
+        the next sample starts from that answer. Returns (q (N, nq), iterations (N,), reasons)."""
+        n = len(targets)
+        q = np.empty((n, self.leg.nq))
+        iterations, status = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        reasons = ["converged"] * n
+        targets = np.ascontiguousarray(targets, dtype=float)
+        start, done = np.ascontiguousarray(q0, dtype=float), 0
+        while done < n:
+            part = slice(done, n)
+            kernel.solve_path(self._chain, *self._box, targets[part], start if warm else start[part], self._starts,
+                              *self._scalars, warm, q[part], iterations[part], status[part])
+            error = task.error(q[part], targets[part])
+            bad = np.flatnonzero(error > self.tol)
+            if not bad.size:
+                break
+            i = done + int(bad[0])
+            prev = (start[0] if i == 0 else q[i - 1]) if warm else start[i]
+            qi, it, reason, _ = self._solve(task, targets[i], prev)
+            q[i], iterations[i], reasons[i] = qi, it, reason
+            done = i + 1
+            if warm:
+                start = q[i][None, :].copy()
+        return q, iterations, reasons
+
+    def _solve_batch(self, task, targets, q0):
+        if self._kernel(task):
+            q, iterations, reasons = self._kernel_path(task, targets, q0, warm=False)
+            return q, iterations, reasons, {}
+        out = [self._solve(task, t, s) for t, s in zip(targets, q0)]
+        return np.array([o[0] for o in out]), np.array([o[1] for o in out]), [o[2] for o in out], {}
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
+        start); with the kernel, one compiled call for the samples it solves."""
+        targets = check_targets(targets)
+        task = Task(self.leg, targets.shape[1])
+        start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
+        if self._kernel(task):
+            q, iterations, reasons = self._kernel_path(task, targets, start[None, :], warm=True)
+        else:
+            out, qi = [], start
+            for target in targets:
+                qi, it, reason, _ = self._solve(task, target, qi)
+                out.append((qi, it, reason))
+            q, iterations, reasons = np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out]
+        return self.finish_many(task, targets, q, iterations, reasons)

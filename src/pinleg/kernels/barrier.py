@@ -1,0 +1,371 @@
+"""Compiled interior-point optimisation on a serial planar chain (the optimisation method, ``solvers/optimization.py``).
+
+The problem (sec. 3.2.3 with the target as equality constraints) is
+
+    min_q  phi(q) = w_b b(q) + w_c C(q)    subject to  c(q) = FK(q) - target = 0,   q_min < q < q_max,
+
+with the log barrier b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (eq. 28) and the comfort distance
+C(q) = sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2 (eq. 3). It is solved by Newton's method on the KKT
+conditions grad phi(q) + J(q)^T lambda = 0, c(q) = 0 (n + 2 unknowns q (rad) and lambda, n = nq), from a
+start first moved onto c = 0 inside the box (:func:`restore`). Each iteration then solves
+
+    [ W   J^T ] [ dq       ]     [ -grad phi ]
+    [ J   0   ] [ lambda+  ]  =  [ -c        ],     W = hess phi + sum_k lambda_k hess c_k (+ delta I),
+
+with the exact Hessians: hess b and hess C are diagonal, and for the planar chain the second derivatives of the
+tip are d^2 t / dq_i dq_j = -s_i s_j r_max(i,j) (r_k = t - p_k the lever of joint k, s_k its axis sign: turning
+joint i rotates the lever of every joint beyond it). delta > 0 is added only when the step is not a descent
+direction of the merit function M(q) = phi(q) + nu ||c(q)|| (nu >= ||lambda+||). The step length is at most
+0.995 of the way to the box (fraction to the boundary: the iterate stays strictly inside, where b is finite); each
+trial point q + alpha dq is pulled back towards c = 0 by up to three minimum-norm Newton steps
+-J^T (J J^T)^-1 c (a second-order correction: without it the curvature of the constraint set makes the full step
+raise ||c||, the merit function rejects it, and the iterates crawl along the set at ||c|| ~ 1e-4 m), and alpha is
+halved until M decreases (Armijo, 1e-4). The multipliers start as the least-squares estimate
+lambda = -(J J^T)^-1 J grad phi. Stop when ||grad phi + J^T lambda||_inf <= gtol and ||c||_inf <= gtol (scipy
+trust-constr's rule), or when a step is shorter than xtol (rad), or after max_iterations.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .planar import fk_jacobian_into
+
+#: Status codes the solver turns into reasons.
+CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
+
+#: Fraction of the distance to the box a step may cover.
+TAU = 0.995
+
+#: Phase 1 (restoration): the fraction of the distance to the box a step may cover, and its largest norm (rad).
+TAU_RESTORE, MAX_RESTORE_STEP = 0.5, 0.5
+
+#: Phase 1 steps per start.
+RESTORE_STEPS = 50
+
+#: Minimum-norm Newton steps pulling each trial point back towards the constraints.
+PULL = 3
+
+
+@njit(cache=True)
+def objective(lower, upper, centre, q, w_barrier, w_comfort, grad, hess):
+    """phi(q) = w_b b(q) + w_c C(q) (+inf outside the open box), its gradient into ``grad`` (nq,) and its
+    (diagonal) Hessian into ``hess`` (nq,): db/dq_i = 1/(q_max - q_i) - 1/(q_i - q_min),
+    d2b/dq_i^2 = 1/(q_max - q_i)^2 + 1/(q_i - q_min)^2, dC/dq_i = 8 (q_i - q_c,i) / range_i^2, d2C = 8 / range_i^2."""
+    value = 0.0
+    for i in range(q.shape[0]):
+        up, low = upper[i] - q[i], q[i] - lower[i]
+        if up <= 0.0 or low <= 0.0:
+            return math.inf
+        span = upper[i] - lower[i]
+        u = 2.0 * (q[i] - centre[i]) / span
+        value += -w_barrier * (math.log(up) + math.log(low)) + w_comfort * u * u
+        grad[i] = w_barrier * (1.0 / up - 1.0 / low) + w_comfort * 8.0 * (q[i] - centre[i]) / (span * span)
+        hess[i] = w_barrier * (1.0 / (up * up) + 1.0 / (low * low)) + w_comfort * 8.0 / (span * span)
+    return value
+
+
+@njit(cache=True)
+def solve_linear(a, b, x):
+    """x = a^-1 b for a small square system by Gaussian elimination with partial pivoting; a and b are
+    overwritten. Returns False (x untouched) when a pivot is zero or not finite (a singular system)."""
+    n = b.shape[0]
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[p, k]):
+                p = i
+        if not abs(a[p, k]) > 0.0 or not math.isfinite(a[p, k]):
+            return False
+        if p != k:
+            for j in range(n):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+            b[k], b[p] = b[p], b[k]
+        for i in range(k + 1, n):
+            f = a[i, k] / a[k, k]
+            for j in range(k, n):
+                a[i, j] -= f * a[k, j]
+            b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * x[j]
+        x[i] = s / a[i, i]
+    return True
+
+
+@njit(cache=True)
+def constraint_hessian(signs, frames, tip, lam, out):
+    """sum_k lambda_k d^2 t_k / dq^2 into the top-left (nq, nq) block of ``out``, for the planar tip t (m) of a serial
+    chain: d^2 t / dq_i dq_j = -s_i s_j r_max(i,j) with r_k = t - p_k (``frames`` (nq, 3) holds p_k from
+    :func:`~pinleg.kernels.planar.fk_jacobian_into`, ``tip`` (2,) t, ``lam`` (2,) the multipliers)."""
+    n = signs.shape[0]
+    for i in range(n):
+        for j in range(n):
+            k = max(i, j)
+            rx, ry = tip[0] - frames[k, 0], tip[1] - frames[k, 1]
+            out[i, j] = -signs[i] * signs[j] * (lam[0] * rx + lam[1] * ry)
+
+
+@njit(cache=True)
+def _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess):
+    """Kinematics, constraint c = FK(q) - target (into ``c``) and the objective at q; returns (phi, ||c||)."""
+    fk_jacobian_into(chain, q, frames, tip, jac)
+    c[0], c[1] = tip[0] - target[0], tip[1] - target[1]
+    return objective(lower, upper, centre, q, w_b, w_c, grad, hess), math.hypot(c[0], c[1])
+
+
+@njit(cache=True)
+def _pull(chain, lower, upper, target, q, frames, tip, jac, c, steps):
+    """Pulls q (in place) towards the constraint set c(q) = 0 by up to ``steps`` minimum-norm Newton steps
+    dq = -J^T (J J^T)^-1 c (the MPPI step, shortened to stay 0.995 of the way inside the box), stopping early once
+    ||c|| <= 1e-15 m; leaves the kinematics and c of the final q in ``frames``, ``tip``, ``jac``, ``c``."""
+    n = q.shape[0]
+    for k in range(steps + 1):
+        fk_jacobian_into(chain, q, frames, tip, jac)
+        c[0], c[1] = tip[0] - target[0], tip[1] - target[1]
+        if k == steps or math.hypot(c[0], c[1]) <= 1e-15:
+            return
+        a, b, d = 0.0, 0.0, 0.0
+        for j in range(n):
+            a += jac[0, j] * jac[0, j]
+            b += jac[0, j] * jac[1, j]
+            d += jac[1, j] * jac[1, j]
+        det = a * d - b * b
+        if not det > 1e-12 * (a + d) * (a + d):
+            return
+        y0 = (d * c[0] - b * c[1]) / det
+        y1 = (a * c[1] - b * c[0]) / det
+        alpha = 1.0                                # fraction to the boundary: stay inside the box
+        for j in range(n):
+            step = -(jac[0, j] * y0 + jac[1, j] * y1)
+            if step > 0.0:
+                alpha = min(alpha, TAU * (upper[j] - q[j]) / step)
+            elif step < 0.0:
+                alpha = min(alpha, TAU * (lower[j] - q[j]) / step)
+        for j in range(n):
+            q[j] -= alpha * (jac[0, j] * y0 + jac[1, j] * y1)
+
+
+@njit(cache=True)
+def _multipliers(jac, grad, lam):
+    """Least-squares multipliers lambda = -(J J^T)^-1 J grad into ``lam`` (2,) (zero when J J^T is singular)."""
+    a, b, d, g0, g1 = 0.0, 0.0, 0.0, 0.0, 0.0
+    for j in range(jac.shape[1]):
+        a += jac[0, j] * jac[0, j]
+        b += jac[0, j] * jac[1, j]
+        d += jac[1, j] * jac[1, j]
+        g0 += jac[0, j] * grad[j]
+        g1 += jac[1, j] * grad[j]
+    det = a * d - b * b
+    if det > 0.0:
+        lam[0] = -(d * g0 - b * g1) / det
+        lam[1] = -(a * g1 - b * g0) / det
+    else:
+        lam[0] = lam[1] = 0.0
+
+
+@njit(cache=True)
+def restore(chain, lower, upper, target, q, max_steps, ctol, xtol):
+    """Phase 1, feasibility: moves q (in place, strictly inside the box) onto c(q) = 0 by scaled minimum-norm
+    Newton steps dq = -D J^T (J D J^T)^-1 c with D = diag(1 / (1/(q_max - q)^2 + 1/(q - q_min)^2)), the inverse
+    Hessian of the barrier (a joint near a limit moves less: the step that minimises dq^T hess b dq / 2 subject to
+    J dq = -c), at most 0.995 of the way to the box and halved until ||c|| decreases. Returns (steps, reached):
+    reached when ||c|| <= ctol (m)."""
+    n = q.shape[0]
+    frames, tip, jac = np.empty((n, 3)), np.empty(2), np.empty((2, n))
+    w, step, trial = np.empty(n), np.empty(n), np.empty(n)
+    c = np.empty(2)
+    fk_jacobian_into(chain, q, frames, tip, jac)
+    c[0], c[1] = tip[0] - target[0], tip[1] - target[1]
+    cnorm = math.hypot(c[0], c[1])
+    for k in range(max_steps):
+        if cnorm <= ctol:
+            return k, True
+        a, b, d = 0.0, 0.0, 0.0
+        for j in range(n):
+            w[j] = 1.0
+            a += w[j] * jac[0, j] * jac[0, j]
+            b += w[j] * jac[0, j] * jac[1, j]
+            d += w[j] * jac[1, j] * jac[1, j]
+        det = a * d - b * b
+        if not det > 1e-14 * (a + d) * (a + d):
+            return k, False
+        y0 = (d * c[0] - b * c[1]) / det
+        y1 = (a * c[1] - b * c[0]) / det
+        alpha, dnorm = 1.0, 0.0
+        for j in range(n):
+            step[j] = -w[j] * (jac[0, j] * y0 + jac[1, j] * y1)
+            dnorm += step[j] * step[j]
+            if step[j] > 0.0:
+                alpha = min(alpha, TAU_RESTORE * (upper[j] - q[j]) / step[j])
+            elif step[j] < 0.0:
+                alpha = min(alpha, TAU_RESTORE * (lower[j] - q[j]) / step[j])
+        dnorm = math.sqrt(dnorm)
+        alpha = min(alpha, MAX_RESTORE_STEP / dnorm)
+        while alpha * dnorm > xtol:
+            for j in range(n):
+                trial[j] = q[j] + alpha * step[j]
+            fk_jacobian_into(chain, trial, frames, tip, jac)
+            tx, ty = tip[0] - target[0], tip[1] - target[1]
+            if math.hypot(tx, ty) < (1.0 - 1e-4 * alpha) * cnorm:
+                break
+            alpha *= 0.5
+        if alpha * dnorm <= xtol:
+            return k, False
+        q[:] = trial
+        c[0], c[1] = tx, ty
+        cnorm = math.hypot(tx, ty)
+    return max_steps, cnorm <= ctol
+
+
+@njit(cache=True)
+def newton_kkt(chain, lower, upper, centre, target, q, starts, w_b, w_c, max_iterations, gtol, xtol):
+    """The optimisation for the target (2,) m and the objective weights (w_b, w_c) from q (nq,) rad (strictly inside
+    the limits; overwritten with the answer): :func:`newton` from q; if it does not converge, :func:`restore` from
+    q and then from the rows of ``starts`` (k, nq) (seeded in-limit configurations) in turn, ``RESTORE_STEPS``
+    steps each, with :func:`newton` from each feasible point it finds, until one converges. When none does, q is
+    the first attempt's answer. Returns (all steps, status code)."""
+    n = q.shape[0]
+    start, first = q.copy(), np.empty(n)
+    total, status = newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol)
+    if status == CONVERGED:
+        return total, status
+    first[:] = q
+    first_status = status
+    for k in range(-1, starts.shape[0]):
+        for j in range(n):
+            value = start[j] if k < 0 else starts[k, j]
+            q[j] = min(max(value, lower[j] + 1e-6), upper[j] - 1e-6)
+        steps, reached = restore(chain, lower, upper, target, q, RESTORE_STEPS, gtol, xtol)
+        total += steps
+        if reached:
+            steps, status = newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol)
+            total += steps
+            if status == CONVERGED:
+                return total, status
+    q[:] = first
+    return total, first_status
+
+
+@njit(cache=True)
+def newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol):
+    """Phase 2: Newton-KKT from q (nq,) rad (strictly inside the limits; overwritten with the answer), at most
+    ``max_iterations`` steps (the module docstring). Returns (steps, status code)."""
+    n = q.shape[0]
+    m = n + 2
+    frames, tip, jac = np.empty((n, 3)), np.empty(2), np.empty((2, n))
+    c, grad, hess = np.empty(2), np.empty(n), np.empty(n)
+    t_c, t_grad, t_hess = np.empty(2), np.empty(n), np.empty(n)
+    lam, kkt, rhs, sol, trial = np.empty(2), np.empty((m, m)), np.empty(m), np.empty(m), np.empty(n)
+    signs = chain.signs
+    done = 0
+    phi, cnorm = _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
+    if not math.isfinite(phi):
+        return done, STALLED
+    _multipliers(jac, grad, lam)
+    nu = 0.0
+    for it in range(max_iterations):
+        worst = max(abs(c[0]), abs(c[1]))
+        converged = worst <= gtol
+        for j in range(n):
+            if abs(grad[j] + jac[0, j] * lam[0] + jac[1, j] * lam[1]) > gtol:
+                converged = False
+        if converged:
+            return done + it, CONVERGED
+        delta, scale = 0.0, 0.0
+        for j in range(n):
+            scale = max(scale, abs(hess[j]))
+        found = False
+        dnorm, slope = 0.0, 0.0
+        for _ in range(12):                       # regularise until the step descends the merit function
+            constraint_hessian(signs, frames, tip, lam, kkt)
+            for i in range(n):
+                kkt[i, i] += hess[i] + delta
+                kkt[i, n], kkt[i, n + 1] = jac[0, i], jac[1, i]
+                kkt[n, i], kkt[n + 1, i] = jac[0, i], jac[1, i]
+                rhs[i] = -grad[i]
+            kkt[n, n] = kkt[n, n + 1] = kkt[n + 1, n] = kkt[n + 1, n + 1] = 0.0
+            rhs[n], rhs[n + 1] = -c[0], -c[1]
+            if not solve_linear(kkt, rhs, sol):
+                return done + it, SINGULAR
+            nu = max(nu, 1.1 * math.hypot(sol[n], sol[n + 1]) + 1e-8)
+            gdq, dnorm = 0.0, 0.0
+            for j in range(n):
+                gdq += grad[j] * sol[j]
+                dnorm += sol[j] * sol[j]
+            dnorm = math.sqrt(dnorm)
+            slope = gdq - nu * cnorm
+            if slope < 0.0 or dnorm <= xtol:
+                found = True
+                break
+            delta = max(10.0 * delta, 1e-8 * max(scale, 1.0))
+        if not found or dnorm <= xtol:
+            return done + it, CONVERGED if max(abs(c[0]), abs(c[1])) <= gtol else STALLED
+        alpha = 1.0                                # fraction to the boundary
+        for j in range(n):
+            if sol[j] > 0.0:
+                alpha = min(alpha, TAU * (upper[j] - q[j]) / sol[j])
+            elif sol[j] < 0.0:
+                alpha = min(alpha, TAU * (lower[j] - q[j]) / sol[j])
+        merit = phi + nu * cnorm
+        accepted = False
+        for _ in range(40):
+            for j in range(n):
+                trial[j] = q[j] + alpha * sol[j]
+            _pull(chain, lower, upper, target, trial, frames, tip, jac, t_c, PULL)
+            t_phi = objective(lower, upper, centre, trial, w_b, w_c, t_grad, t_hess)
+            t_cn = math.hypot(t_c[0], t_c[1])
+            if t_phi + nu * t_cn <= merit + 1e-4 * alpha * slope:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:                           # restore the state at q and stop: no decrease found
+            _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
+            return done + it + 1, STALLED
+        q[:] = trial
+        phi, cnorm = t_phi, t_cn
+        c[:], grad[:], hess[:] = t_c, t_grad, t_hess
+        lam[0] += alpha * (sol[n] - lam[0])
+        lam[1] += alpha * (sol[n + 1] - lam[1])
+        if alpha * dnorm <= xtol:
+            return done + it + 1, CONVERGED if max(abs(c[0]), abs(c[1])) <= gtol else STALLED
+    return done + max_iterations, MAX_ITERATIONS
+
+
+@njit(cache=True)
+def solve_one(chain, lower, upper, centre, target, q, starts, comfort, max_iterations, gtol, xtol):
+    """The optimisation method from q (nq,) rad (moved 1e-6 rad inside the limits; overwritten with the answer):
+    ``comfort`` False minimises the barrier b (one Newton-KKT solve); True minimises the comfort distance C with
+    the barrier b / k of eq. 27 added, k = 10^2 ... 10^10 (each solve warm-started from the previous). Returns
+    (Newton iterations, status code of the last solve)."""
+    for j in range(q.shape[0]):
+        q[j] = min(max(q[j], lower[j] + 1e-6), upper[j] - 1e-6)
+    if not comfort:
+        return newton_kkt(chain, lower, upper, centre, target, q, starts, 1.0, 0.0, max_iterations, gtol, xtol)
+    total, status = 0, CONVERGED
+    for e in range(2, 11):
+        it, status = newton_kkt(chain, lower, upper, centre, target, q, starts, 10.0 ** -e, 1.0, max_iterations, gtol,
+                                xtol)
+        total += it
+    return total, status
+
+
+@njit(cache=True)
+def solve_path(chain, lower, upper, centre, targets, q0, starts, comfort, max_iterations, gtol, xtol, warm, q_out,
+               iterations, status):
+    """:func:`solve_one` for each row of targets (N, 2) m into q_out (N, nq) rad, iterations and status (N,).
+    ``warm`` True: a trajectory, each target from the previous answer (the first from q0 (1, nq)); False:
+    independent targets, target i from row i of q0 (N, nq)."""
+    q = np.empty(q_out.shape[1])
+    for i in range(targets.shape[0]):
+        if warm:
+            q[:] = q0[0] if i == 0 else q_out[i - 1]
+        else:
+            q[:] = q0[i]
+        iterations[i], status[i] = solve_one(chain, lower, upper, centre, targets[i], q, starts, comfort,
+                                             max_iterations, gtol, xtol)
+        q_out[i] = q

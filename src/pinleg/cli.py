@@ -9,7 +9,7 @@ import argparse
 import math
 import sys
 
-from .errors import PinlegError
+from .errors import OptionError, PinlegError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -96,66 +96,95 @@ def _reproduce(args):
 
 
 # ---- solve ----------------------------------------------------------------
+_SOLVE_DESCRIPTION = """\
+Solve the IK of one target, or of a whole path or marker file.
+
+  pinleg solve X Y [Z]                       one target in R0 (x down, y forward, m): JSON on stdout
+  pinleg solve --path FILE --out angles.mot  a path: CSV t,x,y in R0 (m), or one marker of a TRC/C3D file
+  pinleg solve --markers FILE.trc --map RGTRO=hip,RLEK=knee,... --out angles.mot   marker IK
+
+The leg: the reference leg, --height/--mass (a subject built by pinleg), or --urdf/--tip/--joints (any chain;
+3-D targets for chains that are not planar). Angles given on the command line are in degrees; .mot files are
+written in degrees, .csv files in radians.
+Exit status: 0 every target solved; 1 some target not solved (the answer or file is still written); 2 bad
+input or an error (nothing written); 130 interrupted."""
+
+
 def _add_solve(sub):
-    p = sub.add_parser("solve", help="solve one target; answer as JSON",
-                       description="Solve the IK of one sagittal target (x down, y forward, metres, frame R0) and "
-                                   "print the answer as JSON on stdout: q in radians and degrees, the joint names, "
-                                   "the tip error (m), success, iterations and the reason the method stopped.")
-    p.add_argument("x", type=_finite_float, help="target x (m, down from the hip)")
-    p.add_argument("y", type=_finite_float, help="target y (m, forward of the hip)")
-    p.add_argument("--method", default="lmdls", help="IK method (default lmdls); see pinleg.METHODS")
-    p.add_argument("--theta0", type=_finite_float, default=None, metavar="RAD",
-                   help="foot orientation theta0 (rad, eq. 15) for the methods that take it (analytical)")
-    p.add_argument("--q0", type=_finite_float, nargs="+", default=None, metavar="RAD",
-                   help="start configuration, one angle per joint (rad); default: the method's own start")
-    p.add_argument("--tol", type=_finite_float, default=None, metavar="M", help="success tolerance (m)")
-    p.add_argument("--max-iterations", type=_int_at_least(1), default=None, metavar="N", help="iteration cap")
-    p.add_argument("--seed", type=_int_at_least(0), default=None, help="seed, for the methods that draw at random")
-    p.add_argument("--urdf", default=None, metavar="PATH", help="URDF of the leg (default: the reference leg)")
-    p.add_argument("--tip", default="toe", help="tip frame of --urdf (default toe)")
+    p = sub.add_parser("solve", help="solve one target (JSON), or a path or marker file (to .mot/.csv)",
+                       description=_SOLVE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("target", type=_finite_float, nargs="*", metavar="X Y [Z]",
+                   help="one target (m, R0: x down from the hip, y forward[, z lateral])")
+    src = p.add_argument_group("files")
+    src.add_argument("--path", default=None, metavar="FILE",
+                     help="target path: .csv (columns t,x,y[,z] in m in R0; t optional) or .trc/.c3d with --marker")
+    src.add_argument("--marker", default=None, metavar="NAME",
+                     help="the marker of a .trc/.c3d --path that the tip follows")
+    src.add_argument("--hip", default=None, metavar="NAME",
+                     help="the hip marker, origin of R0 (default: the one named like 'hip' on the marker's side)")
+    src.add_argument("--foot", default=None, metavar="HEEL,TOE",
+                     help="heel and toe markers, for the walking direction on a treadmill (default: guessed)")
+    src.add_argument("--vertical", default=None, metavar="AXIS",
+                     help="the lab's up axis: x, y, z, -z, ... or three numbers (default: found from the data)")
+    src.add_argument("--forward", default=None, metavar="AXIS",
+                     help="the walking direction in the lab's axes (default: the hip's travel, or the foot's)")
+    src.add_argument("--markers", default=None, metavar="FILE", help="marker IK: a .trc/.c3d file (with --map)")
+    src.add_argument("--map", default=None, metavar="A=frame,...",
+                     help="marker IK: file markers to leg frames, e.g. RGTRO=hip,RLEK=knee,RLMAL=ankle,RTOE=toe")
+    src.add_argument("--rate", type=_animate_positive, default=None, metavar="HZ",
+                     help="sample rate of a CSV path without a t column (default: t is the sample number)")
+    src.add_argument("--out", default=None, metavar="FILE",
+                     help="joint angles of a path: .mot (OpenSim, degrees) or .csv (radians)")
+    src.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    leg = p.add_argument_group("leg")
+    leg.add_argument("--height", type=_finite_float, default=None, metavar="M", help="subject height (m)")
+    leg.add_argument("--mass", type=_finite_float, default=None, metavar="KG", help="subject mass (kg)")
+    leg.add_argument("--side", choices=("right", "left"), default="right", help="subject leg side (default right)")
+    leg.add_argument("--urdf", default=None, metavar="PATH", help="URDF of the chain (default: the reference leg)")
+    leg.add_argument("--tip", default=None, help="tip frame of --urdf (default toe)")
+    leg.add_argument("--joints", default=None, metavar="A,B,...", help="joints of --urdf that move (default: all)")
+    m = p.add_argument_group("method")
+    m.add_argument("--method", default="lmdls", help="IK method (default lmdls); see pinleg.METHODS")
+    m.add_argument("--theta0", type=_finite_float, default=None, metavar="DEG",
+                   help="foot orientation theta0 (deg, eq. 15) for the methods that take it (analytical)")
+    m.add_argument("--q0", type=_finite_float, nargs="+", default=None, metavar="DEG",
+                   help="start configuration, one angle per joint (deg); default: the method's own start")
+    m.add_argument("--tol", type=_finite_float, default=None, metavar="M", help="success tolerance (m)")
+    m.add_argument("--max-iterations", type=_int_at_least(1), default=None, metavar="N", help="iteration cap")
+    m.add_argument("--seed", type=_int_at_least(0), default=None, help="seed, for the methods that draw at random")
     p.set_defaults(func=_solve)
 
 
 def _solve(args):
-    import json
-    import warnings
+    given = [name for name, v in (("a target X Y", args.target), ("--path", args.path),
+                                  ("--markers", args.markers)) if v]
+    if len(given) != 1:
+        raise OptionError("give one of: a target X Y, --path FILE, --markers FILE" if not given else
+                          f"give only one of {' and '.join(given)}")
+    if args.target and len(args.target) not in (2, 3):
+        raise OptionError(f"a target needs 2 or 3 numbers (X Y [Z], m), got {len(args.target)}")
+    if args.target and args.out is not None:
+        raise OptionError("--out is for a --path or --markers file; one target answers as JSON on stdout")
+    if not args.target:
+        _check_out(args.out)
+    from .solve_command import run_solve
 
-    import numpy as np
+    return run_solve(args)
 
-    from .errors import OptionError
-    from .leg import Leg
-    from .solvers import make_solver, solver_class
 
-    cls = solver_class(args.method)
-    options = {}
-    for key, value in (("theta0", args.theta0), ("tol", args.tol), ("max_iterations", args.max_iterations),
-                       ("seed", args.seed)):
-        if value is None:
-            continue
-        if key not in cls.defaults:
-            flag = "--" + key.replace("_", "-")
-            raise OptionError(f"{flag} does not apply to method {args.method!r} "
-                              f"(its options: {', '.join(sorted(cls.defaults))})")
-        options[key] = value
-    leg = Leg.from_urdf(args.urdf, tip=args.tip)
-    if args.q0 is not None and len(args.q0) != leg.nq:
-        raise OptionError(f"--q0 needs {leg.nq} angles ({', '.join(leg.joint_names)}), got {len(args.q0)}")
-    from .reproduce import _ticker
+def _check_out(out):
+    if out is None:
+        raise OptionError("give --out FILE.mot (OpenSim, degrees) or --out FILE.csv (radians)")
+    from pathlib import Path
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        # the network trains on its first use (minutes), then loads from its cache: show the elapsed time
-        with _ticker(f"{args.method}: set-up", args.method.startswith("nn") and sys.stderr.isatty()):
-            solver = make_solver(leg, args.method, **options)
-        result = solver.solve([args.x, args.y], args.q0)
-    for w in caught:
-        print(f"pinleg solve: warning: {w.message}", file=sys.stderr)
-    answer = {"method": args.method, "target_m": [args.x, args.y], "joint_names": leg.joint_names,
-              "q_rad": [float(v) for v in result.q], "q_deg": [float(v) for v in np.degrees(result.q)],
-              "error_m": float(result.error), "success": bool(result.success), "iterations": int(result.iterations),
-              "reason": str(result.reason), "within_limits": bool(leg.within_limits(result.q))}
-    print(json.dumps(answer, indent=1, allow_nan=False))
-    return 0
+    path = Path(out).expanduser()
+    if path.suffix.lower() not in (".mot", ".csv"):
+        raise OptionError(f"--out {out}: the file must end in .mot (OpenSim, degrees) or .csv (radians)")
+    if path.is_dir():
+        raise OptionError(f"--out {out} is a folder; give a file name such as {path / 'angles.mot'}")
+    parent = path.absolute().parent
+    if parent.exists() and not parent.is_dir():
+        raise OptionError(f"--out {out}: {parent} is not a folder")
 
 
 # ---- animate -----------------------------------------------------------------
@@ -272,19 +301,21 @@ def _animate(args):
 
 
 def main(argv=None) -> int:
+    """Run the command line; returns the exit status: 0 done, 1 ``solve``: some target not solved, 2 bad
+    input or an error (argparse's or pinleg's, an OSError), 130 interrupted (docs/errors.md)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except PinlegError as exc:
         print(f"pinleg {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+        return 2
     except KeyboardInterrupt:
         print(f"pinleg {args.command}: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
         print(f"pinleg {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+        return 2
 
 
 if __name__ == "__main__":

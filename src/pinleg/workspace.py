@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ._checks import is_count
 from .errors import TargetError
@@ -30,6 +29,8 @@ class Workspace:
         target = check_target(target, 2)
         tree = self.__dict__.get("_tree")
         if tree is None:
+            from scipy.spatial import cKDTree  # here, not at import: a plain solve does not need it
+
             tree = cKDTree(self.points)
             object.__setattr__(self, "_tree", tree)
         d, i = tree.query(target)

@@ -1,0 +1,292 @@
+"""What ``pinleg solve`` does once its arguments are parsed: build the leg, read the targets, solve, answer.
+
+Kept apart from :mod:`pinleg.cli` so that parsing a command line imports nothing heavy; this module imports
+numpy and Pinocchio (through :class:`pinleg.Leg`) and only the solver module of the method asked for.
+Degrees are converted to radians here, once (``--theta0``, ``--q0``). Exit status: 0 every target solved,
+1 some target not solved, 2 bad input (raised as a :class:`pinleg.errors.PinlegError`, handled by the CLI).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataError, OptionError
+
+#: A target farther than this many times the leg's reach is refused as a unit mistake (mm read as m).
+UNIT_FACTOR = 10.0
+
+
+def run_solve(args) -> int:
+    """Run ``pinleg solve`` for parsed ``args``; returns the exit status (0 all solved, 1 some not)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            leg = build_leg(args)
+            if args.target:
+                return _one_target(args, leg)
+            if args.markers:
+                return _marker_file(args, leg)
+            return _path_file(args, leg)
+        finally:
+            for w in caught:
+                print(f"pinleg solve: warning: {w.message}", file=sys.stderr)
+
+
+# ------------------------------------------------------------------------------------------------ the leg
+def build_leg(args):
+    """The reference leg, a subject built by pinleg (``--height``/``--mass``/``--side``), or any chain of a
+    URDF (``--urdf``/``--tip``/``--joints``)."""
+    from .leg import Leg
+
+    subject = args.height is not None or args.mass is not None
+    if subject and (args.urdf is not None or args.joints is not None or args.tip is not None):
+        raise OptionError("give either --height/--mass (a subject built by pinleg) or --urdf/--tip/--joints")
+    if subject:
+        return _subject_leg(args)
+    joints = None
+    if args.joints is not None:
+        joints = [j.strip() for j in args.joints.split(",")]
+        if not all(joints):
+            raise OptionError(f"--joints {args.joints!r} has an empty item")
+    return Leg.from_urdf(args.urdf, tip=args.tip or "toe", joints=joints)
+
+
+def _subject_leg(args):
+    import tempfile
+
+    from .anthropometry import REFERENCE_HEIGHT_M, REFERENCE_MASS_KG, build_leg_urdf, comfort_zones_rad
+    from .leg import Leg
+
+    height = REFERENCE_HEIGHT_M if args.height is None else args.height
+    mass = REFERENCE_MASS_KG if args.mass is None else args.mass
+    text = build_leg_urdf(height, mass, side=args.side)
+    with tempfile.TemporaryDirectory(prefix="pinleg-subject-") as folder:
+        path = Path(folder) / f"subject_{height:g}m_{mass:g}kg_{args.side}.urdf"
+        path.write_text(text)
+        return Leg.from_urdf(path, comfort=comfort_zones_rad())
+
+
+def reach(leg) -> float:
+    """The farthest the tip can be from the origin of R0 [m]: the first joint's distance plus the lengths
+    between consecutive joints and the tip (configuration-independent for revolute chains)."""
+    p = leg.joint_positions(0.5 * (leg.lower + leg.upper))
+    return float(np.linalg.norm(p[0]) + np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+
+
+def check_scale(targets: np.ndarray, leg, what: str) -> None:
+    """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip:
+    almost always millimetres (or centimetres) read as metres."""
+    dist = np.linalg.norm(np.atleast_2d(targets), axis=1)
+    k = int(np.argmax(dist))
+    r = reach(leg)
+    if dist[k] > UNIT_FACTOR * r:
+        raise DataError(f"{what}{'' if len(dist) == 1 else f' (row {k + 1})'} is {dist[k]:.4g} m from the hip, "
+                        f"{dist[k] / r:.0f} times the leg's reach ({r:.3f} m): is it in millimetres? pinleg's "
+                        f"targets are in metres")
+
+
+# ------------------------------------------------------------------------------------------------ options
+def solver_options(args, method: str) -> dict:
+    """The method's options from the command line, ``--theta0`` converted from degrees."""
+    from .solvers import solver_class
+
+    cls = solver_class(method)
+    options = {}
+    for key, value in (("theta0", args.theta0), ("tol", args.tol), ("max_iterations", args.max_iterations),
+                       ("seed", args.seed)):
+        if value is None:
+            continue
+        if key not in cls.defaults:
+            flag = "--" + key.replace("_", "-")
+            raise OptionError(f"{flag} does not apply to method {method!r} "
+                              f"(its options: {', '.join(sorted(cls.defaults))})")
+        options[key] = math.radians(value) if key == "theta0" else value
+    return options
+
+
+def start(args, leg) -> np.ndarray | None:
+    """``--q0`` in radians (given in degrees), or None."""
+    if args.q0 is None:
+        return None
+    if len(args.q0) != leg.nq:
+        raise OptionError(f"--q0 needs {leg.nq} angles in degrees ({', '.join(leg.joint_names)}), "
+                          f"got {len(args.q0)}")
+    return np.radians(np.asarray(args.q0, dtype=float))
+
+
+def _make_solver(leg, method, options, quiet):
+    from .solvers import make_solver
+
+    if method.startswith("nn") and sys.stderr.isatty() and not quiet:
+        from .reproduce import _ticker  # the network trains on its first use (minutes): show the elapsed time
+
+        with _ticker(f"{method}: set-up", True):
+            return make_solver(leg, method, **options)
+    return make_solver(leg, method, **options)
+
+
+# ------------------------------------------------------------------------------------------------ one target
+def _one_target(args, leg) -> int:
+    import json
+
+    target = np.asarray(args.target, dtype=float)
+    options = solver_options(args, args.method)
+    q0 = start(args, leg)
+    check_scale(target, leg, f"the target {list(args.target)}")
+    result = _make_solver(leg, args.method, options, args.quiet).solve(target, q0)
+    answer = {"method": args.method, "target_m": [float(v) for v in target], "joint_names": leg.joint_names,
+              "q_rad": [float(v) for v in result.q], "q_deg": [float(v) for v in np.degrees(result.q)],
+              "error_m": float(result.error), "success": bool(result.success), "iterations": int(result.iterations),
+              "reason": str(result.reason), "within_limits": bool(leg.within_limits(result.q))}
+    print(json.dumps(answer, indent=1, allow_nan=False))
+    if not result.success:
+        print(f"pinleg solve: the target was not solved: {result.reason} (error {result.error:.3g} m)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+# ------------------------------------------------------------------------------------------------ files
+def _path_file(args, leg) -> int:
+    t, targets, what = path_targets(args)
+    check_scale(targets, leg, f"{Path(args.path).name}: a target")
+    options = solver_options(args, args.method)
+    q0 = start(args, leg)
+    solver = _make_solver(leg, args.method, options, args.quiet)
+    result = solve_with_progress(leg, solver, targets, q0, quiet=args.quiet)
+    return _finish(args, leg, t, result, what)
+
+
+def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
+    """(t (N,) s, targets (N, d) m in R0, a description) of ``--path``: a CSV in R0, or one marker of a TRC/C3D
+    file brought into R0 (:func:`pinleg.lab.markers_to_r0`)."""
+    path = Path(args.path)
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        if args.marker is not None:
+            raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
+        from .readers import read_path_csv
+
+        data = read_path_csv(path)
+        n = len(data.position)
+        if data.t is not None:
+            t = data.t
+        else:
+            t = np.arange(n) / (args.rate or 1.0)
+            if args.rate is None:
+                print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the "
+                      f"sample number", file=sys.stderr)
+        return t, data.position, f"{n} targets of {path.name}"
+    if suffix not in (".trc", ".c3d"):
+        raise DataError(f"{path.name}: a path is a .csv, .trc or .c3d file")
+    if args.marker is None:
+        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
+    from .lab import markers_to_r0
+    from .readers import read_markers
+
+    data = read_markers(path)
+    data.marker(args.marker)  # a missing name lists the markers
+    hip = args.hip or guess_marker(data.names, args.marker, ("hip", "hjc", "gtro", "troch"), "hip")
+    heel, toe = _foot(args, data.names)
+    r0 = markers_to_r0(data, hip=hip, names=[args.marker], vertical=args.vertical, forward=args.forward,
+                       heel=heel, toe=toe)
+    return data.t, r0.positions[args.marker], (f"{len(data.t)} frames of marker {args.marker!r} of {path.name} "
+                                               f"(R0: hip {hip!r}, forward from {r0.frame.forward_from})")
+
+
+def guess_marker(names, like: str, keys: tuple[str, ...], what: str, required: bool = True) -> str | None:
+    """The one marker whose name contains one of ``keys`` on the side of marker ``like`` (its first letter R/L),
+    or an :class:`OptionError` (``required``) / None."""
+    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
+    found = [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+    if len(found) == 1:
+        return found[0]
+    if not required:
+        return None
+    flag = {"hip": "--hip NAME", "heel": "--foot HEEL,TOE", "toe": "--foot HEEL,TOE"}[what]
+    raise OptionError(f"cannot tell which marker is the {what} ({'none' if not found else ', '.join(found)} "
+                      f"found by name): give {flag}; markers are: {', '.join(names)}")
+
+
+def _foot(args, names) -> tuple[str | None, str | None]:
+    if args.foot is not None:
+        parts = [p.strip() for p in args.foot.split(",")]
+        if len(parts) != 2 or not all(parts):
+            raise OptionError(f"--foot takes two marker names HEEL,TOE, got {args.foot!r}")
+        return parts[0], parts[1]
+    like = args.marker or ""
+    return (guess_marker(names, like, ("heel", "hee"), "heel", required=False),
+            guess_marker(names, like, ("toe",), "toe", required=False))
+
+
+def _marker_file(args, leg) -> int:
+    raise OptionError("--markers (marker IK) needs pinleg.solve_markers, which this version does not have")
+
+
+# ------------------------------------------------------------------------------------------------ solving
+class Progress:
+    """Progress on stderr: one line rewritten in place on a terminal; on a pipe or file, plain lines (every
+    10 % and at the end), with no carriage returns or cursor codes."""
+
+    def __init__(self, total: int, desc: str, enabled: bool = True, stream=None):
+        self.total, self.desc, self.enabled = total, desc, enabled
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0, self.next_pct = time.perf_counter(), 10
+
+    def update(self, done: int) -> None:
+        if not self.enabled:
+            return
+        pct = 100 * done // max(self.total, 1)
+        line = f"{self.desc}: {done}/{self.total} targets ({pct} %), {time.perf_counter() - self.t0:.1f} s"
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if done >= self.total else ""))
+        elif pct >= self.next_pct or done >= self.total:
+            self.stream.write(line + "\n")
+            self.next_pct = (pct // 10 + 1) * 10
+        self.stream.flush()
+
+
+def solve_with_progress(leg, solver, targets, q0, quiet: bool = False, chunks: int = 20):
+    """:func:`pinleg.solve_trajectory` over ``targets`` in about ``chunks`` pieces, each warm-started from the
+    previous piece's last answer as the whole trajectory would be, reporting :class:`Progress` in between."""
+    from .solvers import TrajectoryResult, solve_trajectory
+
+    n = len(targets)
+    step = max(1, math.ceil(n / chunks))
+    bar = Progress(n, f"pinleg solve: {solver.name}", enabled=not quiet)
+    parts, q = [], q0
+    for i in range(0, n, step):
+        part = solve_trajectory(leg, targets[i: i + step], q0=q, solver=solver)
+        parts.append(part)
+        q = part.q[-1]
+        bar.update(min(i + step, n))
+    return TrajectoryResult(q=np.concatenate([p.q for p in parts]), error=np.concatenate([p.error for p in parts]),
+                            success=np.concatenate([p.success for p in parts]),
+                            iterations=np.concatenate([p.iterations for p in parts]),
+                            reasons=[r for p in parts for r in p.reasons], time_s=sum(p.time_s for p in parts),
+                            method=solver.name, setup_time_s=solver.setup_time_s)
+
+
+def _finish(args, leg, t, result, what: str) -> int:
+    """Write ``--out`` and report; 1 when some target was not solved."""
+    from . import jointfiles
+
+    out = Path(args.out).expanduser()
+    write = jointfiles.write_mot if out.suffix.lower() == ".mot" else jointfiles.write_csv
+    write(out, t, result.q, leg.joint_names)
+    ok = np.asarray(result.success, dtype=bool)
+    print(f"wrote {out}: {what}, {int(ok.sum())}/{len(ok)} solved, RMSE {result.rmse:.3e} m, "
+          f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")
+    if not ok.all():
+        k = int(np.flatnonzero(~ok)[0])
+        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not solved (the first, row {k + 1}: "
+              f"{result.reasons[k]}, error {float(result.error[k]):.3g} m)", file=sys.stderr)
+        return 1
+    return 0

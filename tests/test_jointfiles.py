@@ -4,7 +4,16 @@ import numpy as np
 import pytest
 
 from pinleg import ConfigurationError
-from pinleg.jointfiles import read_csv, read_mot, safe_name, to_gait2392, write_csv, write_mot
+from pinleg.jointfiles import (
+    OPENSIM_MODELS,
+    read_csv,
+    read_mot,
+    safe_name,
+    to_gait2392,
+    to_opensim,
+    write_csv,
+    write_mot,
+)
 
 NAMES = ["hip", "knee", "ankle"]
 
@@ -112,3 +121,101 @@ def test_gait2392_mapping_signs_and_offsets():
     np.testing.assert_allclose(out, [[0.5, -1.0, 0.2]])
     with pytest.raises(ConfigurationError):
         to_gait2392(q, ["a", "b", "c"])
+
+
+# ---------------------------------------------------------------------------------------------------- OpenSim
+def opensim_table(path):
+    """Labels, inDegrees and values of a .mot as OpenSim itself reads it."""
+    import opensim
+
+    table = opensim.TimeSeriesTable(str(path))
+    return (list(table.getColumnLabels()), table.getTableMetaDataAsString("inDegrees"),
+            np.array(table.getIndependentColumn()), table.getMatrix().to_numpy())
+
+
+def test_write_mot_with_the_wrong_number_of_names_says_the_names_are_wrong(tmp_path, motion):
+    t, q = motion
+    with pytest.raises(ConfigurationError, match="names are wrong: 2 names .* 3 columns"):
+        write_mot(tmp_path / "x.mot", t, q, ["hip", "knee"])
+    with pytest.raises(ConfigurationError, match="names are wrong"):
+        write_csv(tmp_path / "x.csv", t, q, ["hip", "knee", "ankle", "toe"])
+    with pytest.raises(ConfigurationError, match="list of column names"):
+        write_mot(tmp_path / "x.mot", t, q[:, :1], "hip")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("in_degrees", [True, False])
+def test_opensim_reads_pinleg_mot(tmp_path, motion, in_degrees):
+    t, q = motion
+    path = write_mot(tmp_path / "a.mot", t, q, NAMES, in_degrees=in_degrees)
+    labels, flag, time, values = opensim_table(path)
+    assert labels == NAMES and flag == ("yes" if in_degrees else "no")
+    np.testing.assert_allclose(time, t, atol=1e-12)
+    np.testing.assert_allclose(values, np.degrees(q) if in_degrees else q, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["gait2392", "rajagopal2016"])
+def test_opensim_reads_mapped_mot(tmp_path, motion, model):
+    t, _ = motion
+    q = np.column_stack([np.linspace(-0.2, 1.5, len(t)), np.linspace(0.0, 1.9, len(t)), np.linspace(1.0, 2.0, len(t))])
+    mapped = to_opensim(q, NAMES, model)
+    path = write_mot(tmp_path / f"{model}.mot", t, mapped.values, mapped.names)
+    labels, flag, _, values = opensim_table(path)
+    assert labels == ["hip_flexion_r", "knee_angle_r", "ankle_angle_r"] and flag == "yes"
+    np.testing.assert_allclose(values, np.degrees(mapped.values), atol=1e-10)
+    knee = np.degrees(values[:, 1])
+    assert (knee <= 1e-9).all() if model == "gait2392" else (knee >= -1e-9).all()
+
+
+def test_opensim_reads_every_mot_of_reproduce(tmp_path):
+    from pinleg import reproduce
+
+    out = tmp_path / "run"
+    reproduce.run(out, samples=12, methods=["analytical", "ccd"], repeats=1, progress=False, workspace_samples=100,
+                  animations=False)
+    mots = sorted((out / "joints").glob("*.mot"))
+    assert [p.stem for p in mots] == ["analytical", "ccd"]
+    for p in mots:
+        labels, flag, time, values = opensim_table(p)
+        t, q, names = read_mot(p)
+        assert labels == names == ["hip", "knee", "ankle"] and flag == "yes" and values.shape == (12, 3)
+        np.testing.assert_allclose(values, np.degrees(q), atol=1e-10)
+        np.testing.assert_allclose(time, t, atol=1e-12)
+
+
+def test_mappings_have_each_models_signs_and_ranges():
+    q = np.array([[0.5, 1.0, np.pi / 2 + 0.2]])
+    g, r = to_opensim(q, NAMES, "gait2392"), to_opensim(q, NAMES, "rajagopal2016")
+    np.testing.assert_allclose(g.values, [[0.5, -1.0, 0.2]])
+    np.testing.assert_allclose(r.values, [[0.5, 1.0, 0.2]])
+    assert g.outside == {} and r.outside == {}
+    gait, raja = OPENSIM_MODELS["gait2392"], OPENSIM_MODELS["rajagopal2016"]
+    assert np.degrees([gait["knee"].lower, gait["knee"].upper]) == pytest.approx([-120, 10])
+    assert np.degrees([raja["knee"].lower, raja["knee"].upper]) == pytest.approx([0, 120], abs=1e-3)
+    assert np.degrees([raja["hip"].lower, raja["ankle"].lower, raja["ankle"].upper]) == pytest.approx([-30, -40, 30])
+
+
+def test_mapping_reports_frames_outside_the_models_range():
+    # pinleg's ankle reaches 126 deg (36 deg dorsiflexion): beyond Rajagopal's 30, inside gait2392's 90
+    q = np.array([[0.3, 0.5, np.radians(100)], [0.3, 0.5, np.radians(124)], [-0.34, 2.0, np.radians(125)]])
+    assert to_opensim(q, NAMES, "gait2392").outside == {}
+    out = to_opensim(q, NAMES, "rajagopal2016").outside
+    assert list(out) == ["ankle_angle_r"] and out["ankle_angle_r"].tolist() == [1, 2]
+
+
+def test_paper_path_of_the_reference_leg_fits_both_models():
+    import pinleg
+
+    leg = pinleg.Leg.from_urdf()
+    res = pinleg.solve_trajectory(leg, pinleg.paper_trajectory(51).position, method="analytical")
+    for model in OPENSIM_MODELS:
+        assert to_opensim(res.q, leg.joint_names, model).outside == {}
+
+
+def test_mapping_refuses_unknown_models_and_joints():
+    with pytest.raises(ConfigurationError, match="unknown OpenSim model"):
+        to_opensim(np.zeros((1, 3)), NAMES, "gait2354")
+    with pytest.raises(ConfigurationError, match="no rajagopal2016 coordinate"):
+        to_opensim(np.zeros((1, 3)), ["a", "b", "c"], "rajagopal2016")
+    with pytest.raises(ConfigurationError, match=r"shape \(N, 3\)"):
+        to_opensim(np.zeros((1, 2)), NAMES)

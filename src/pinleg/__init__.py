@@ -8,6 +8,7 @@ from .anthropometry import build_leg_urdf
 from .comfort import barrier, comfort_index
 from .errors import CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError, TrajectoryError
 from .leg import Leg
+from .markers import MarkerResult, solve_markers
 from .solvers import IKResult, TrajectoryResult, make_solver, methods, solve, solve_many, solve_trajectory
 from .trajectory import Trajectory, min_jerk, paper_trajectory
 from .workspace import Workspace, is_reachable, sample_workspace
@@ -19,5 +20,6 @@ METHODS = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn", "
 
 __all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
            "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",
-           "methods", "IKResult", "TrajectoryResult", "METHODS", "PinlegError", "ModelError", "TargetError",
+           "methods", "IKResult", "TrajectoryResult", "solve_markers", "MarkerResult",
+           "METHODS", "PinlegError", "ModelError", "TargetError",
            "ConfigurationError", "TrajectoryError", "OptionError", "CacheError"]

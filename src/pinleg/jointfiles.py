@@ -16,8 +16,9 @@ OpenSim ``.mot`` (the Storage text format, version 1)::
 
 Columns carry the chain's joint names in pinleg's convention (for the reference leg: hip flexion theta1, knee
 flexion theta2, ankle theta3 with 90 deg neutral). OpenSim's gait models name and sign these differently;
-:func:`to_gait2392` maps the reference leg to ``hip_flexion_r``, ``knee_angle_r`` (negative in flexion) and
-``ankle_angle_r`` (0 at neutral, positive in dorsiflexion) for a file that drives gait2392/Rajagopal directly.
+:func:`to_opensim` maps the reference leg to ``hip_flexion_r``, ``knee_angle_r`` and ``ankle_angle_r`` (0 at
+neutral, positive in dorsiflexion) of gait2392 (knee negative in flexion) or Rajagopal 2016 (knee positive in
+flexion), each with its own ranges (:data:`OPENSIM_MODELS`), for a file that drives that model directly.
 
 File names: :func:`safe_name` keeps letters, digits, ``.``, ``_``, ``-`` and ``+`` (legal on Linux, macOS and
 Windows, so ``nn+lmdls.csv`` stays as it is) and replaces anything else by ``_``.
@@ -28,7 +29,9 @@ from __future__ import annotations
 
 import io
 import re
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -53,8 +56,13 @@ def _check(t, q, names) -> tuple[np.ndarray, np.ndarray, list[str]]:
         q = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
         raise ConfigurationError("t and q must be arrays of numbers") from None
+    if isinstance(names, str):
+        raise ConfigurationError(f"names must be a list of column names, one per column of q, got the string {names!r}")
     names = [str(n) for n in names]
-    if t.ndim != 1 or q.ndim != 2 or len(t) != len(q) or q.shape[1] != len(names) or len(t) == 0:
+    if q.ndim == 2 and q.shape[1] != len(names):
+        raise ConfigurationError(f"the names are wrong: {len(names)} names {names} for the {q.shape[1]} columns of q "
+                                 f"(one name per joint column)")
+    if t.ndim != 1 or q.ndim != 2 or len(t) != len(q) or len(t) == 0:
         raise ConfigurationError(f"need t (N,), q (N, {len(names)}) with N >= 1; got t {t.shape}, q {q.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
         raise ConfigurationError("t or q has NaN or infinite values")
@@ -147,18 +155,75 @@ def read_mot(path) -> tuple[np.ndarray, np.ndarray, list[str]]:
 
 
 # ---------------------------------------------------------------------------------------------------- OpenSim
-#: reference-leg joint -> (OpenSim gait2392/Rajagopal coordinate, sign, offset in rad)
-GAIT2392 = {"hip": ("hip_flexion_r", 1.0, 0.0), "knee": ("knee_angle_r", -1.0, 0.0),
-            "ankle": ("ankle_angle_r", 1.0, -np.pi / 2)}
+@dataclass(frozen=True)
+class Coordinate:
+    """One OpenSim coordinate driven by a pinleg joint: value = ``sign`` * q + ``offset`` (rad); ``lower``,
+    ``upper``: the coordinate's range in that model (rad, from its .osim)."""
+
+    name: str
+    sign: float
+    offset: float
+    lower: float
+    upper: float
+
+
+#: pinleg's reference-leg joints -> the right-leg coordinates of OpenSim's gait models, with each model's sign,
+#: offset and range (radians, as in gait2392_thelen2003muscle.osim and Rajagopal2016.osim of opensim-models).
+#: The ankle is 0 at pinleg's 90 deg neutral and positive in dorsiflexion in both; the knee is negative in
+#: flexion in gait2392 (range -120..10 deg) and positive in Rajagopal 2016 (0..120 deg).
+OPENSIM_MODELS: dict[str, dict[str, Coordinate]] = {
+    "gait2392": {
+        "hip": Coordinate("hip_flexion_r", 1.0, 0.0, -2.0943951, 2.0943951),
+        "knee": Coordinate("knee_angle_r", -1.0, 0.0, -2.0943951, 0.17453293),
+        "ankle": Coordinate("ankle_angle_r", 1.0, -np.pi / 2, -1.57079633, 1.57079633),
+    },
+    "rajagopal2016": {
+        "hip": Coordinate("hip_flexion_r", 1.0, 0.0, -0.52359878, 2.0943951),
+        "knee": Coordinate("knee_angle_r", 1.0, 0.0, 0.0, 2.0944),
+        "ankle": Coordinate("ankle_angle_r", 1.0, -np.pi / 2, -0.6981317, 0.52359878),
+    },
+}
+#: Kept for callers of the first mapping: joint -> (coordinate, sign, offset in rad) of gait2392.
+GAIT2392 = {k: (c.name, c.sign, c.offset) for k, c in OPENSIM_MODELS["gait2392"].items()}
+
+
+class OpenSimCoordinates(NamedTuple):
+    """``values`` (N, nq) rad in the model's convention; ``names``: its coordinate names; ``outside``:
+    coordinate name -> indices of the frames outside that model's range (empty when all are inside)."""
+
+    values: np.ndarray
+    names: list
+    outside: dict
+
+
+def to_opensim(q, names, model: str = "gait2392") -> OpenSimCoordinates:
+    """Reference-leg angles q (N, nq) rad -> the coordinates of an OpenSim model (``gait2392`` or
+    ``rajagopal2016``, :data:`OPENSIM_MODELS`): value = sign q + offset. Frames outside the model's ranges are
+    reported in ``outside``, not clipped (OpenSim clamps or rejects them as the model says)."""
+    if model not in OPENSIM_MODELS:
+        raise ConfigurationError(f"unknown OpenSim model {model!r}; models are: {', '.join(OPENSIM_MODELS)}")
+    mapping = OPENSIM_MODELS[model]
+    names = [names] if isinstance(names, str) else list(names)
+    missing = [n for n in names if n not in mapping]
+    if missing:
+        raise ConfigurationError(f"no {model} coordinate for joint(s) {missing}; mapped joints: {list(mapping)}")
+    try:
+        q = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError("q must be an array of joint angles in rad") from None
+    if q.ndim != 2 or q.shape[1] != len(names):
+        raise ConfigurationError(f"q must have shape (N, {len(names)}) for joints {names}, got {q.shape}")
+    coords = [mapping[n] for n in names]
+    values = np.column_stack([c.sign * q[:, i] + c.offset for i, c in enumerate(coords)]) if len(q) else q.copy()
+    outside = {c.name: np.flatnonzero((values[:, i] < c.lower - 1e-9) | (values[:, i] > c.upper + 1e-9))
+               for i, c in enumerate(coords)}
+    return OpenSimCoordinates(values, [c.name for c in coords], {k: v for k, v in outside.items() if len(v)})
 
 
 def to_gait2392(q, names) -> tuple[np.ndarray, list[str]]:
     """Reference-leg angles (N, 3) rad -> OpenSim gait2392 coordinates (rad): hip_flexion_r = theta1,
     knee_angle_r = -theta2 (OpenSim's knee is negative in flexion), ankle_angle_r = theta3 - pi/2 (0 at the
-    paper's 90 deg neutral; raising theta3 lifts the toe, i.e. dorsiflexion, positive in OpenSim)."""
-    q = np.asarray(q, dtype=float)
-    missing = [n for n in names if n not in GAIT2392]
-    if missing:
-        raise ConfigurationError(f"no gait2392 coordinate for joint(s) {missing}")
-    out = np.column_stack([GAIT2392[n][1] * q[:, i] + GAIT2392[n][2] for i, n in enumerate(names)])
-    return out, [GAIT2392[n][0] for n in names]
+    paper's 90 deg neutral; raising theta3 lifts the toe, i.e. dorsiflexion, positive in OpenSim).
+    :func:`to_opensim` does the same for either model and reports frames outside its ranges."""
+    out = to_opensim(q, names, "gait2392")
+    return out.values, out.names

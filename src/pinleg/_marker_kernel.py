@@ -1,0 +1,178 @@
+"""The compiled marker-IK loop of a planar chain (numba): the bounded Levenberg-Marquardt of
+:mod:`pinleg.markers`, frame after frame, with the chain's FK and Jacobian written out.
+
+Planar chain (:attr:`pinleg.Leg.planar_parameters`, joints 0-based, parent -1 the world): absolute angles
+A_j = A_p(j) + alpha_j + s_j q_j and positions P_j = P_p(j) + R(A_p(j)) o_j. Marker i sits on joint t_i at the
+offset u_i in that joint's frame: x_i = P_t + R(A_t) u_i (t_i = -1: fixed in the world at u_i). Column j of its
+Jacobian is l_ij perp(x_i - P_j), perp(v) = (-v_y, v_x), with l_ij = s_j if joint j moves marker i, else 0.
+Imported only when a planar marker fit runs, so that ``import pinleg`` does not pay for numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: reason codes of :func:`fit_sequence`
+GRADIENT, STEP, LIMIT = 0, 1, 2
+
+
+@njit(cache=True)
+def kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, with_jac):
+    """Marker positions into x (M, 2) m and, if ``with_jac``, Jacobians into jac (M, 2, nq) m/rad;
+    pos (nq, 2) and ang (nq,) are scratch left holding P_j and A_j."""
+    n = q.shape[0]
+    for j in range(n):
+        p = parents[j]
+        bx, by, ba = 0.0, 0.0, 0.0
+        if p >= 0:
+            bx, by, ba = pos[p, 0], pos[p, 1], ang[p]
+        c, s = math.cos(ba), math.sin(ba)
+        pos[j, 0] = bx + c * offsets[j, 0] - s * offsets[j, 1]
+        pos[j, 1] = by + s * offsets[j, 0] + c * offsets[j, 1]
+        ang[j] = ba + angles[j] + signs[j] * q[j]
+    for i in range(mjoint.shape[0]):
+        t = mjoint[i]
+        if t < 0:
+            x[i, 0], x[i, 1] = moffset[i, 0], moffset[i, 1]
+        else:
+            c, s = math.cos(ang[t]), math.sin(ang[t])
+            x[i, 0] = pos[t, 0] + c * moffset[i, 0] - s * moffset[i, 1]
+            x[i, 1] = pos[t, 1] + s * moffset[i, 0] + c * moffset[i, 1]
+        if with_jac:
+            for j in range(n):
+                jac[i, 0, j] = -levers[i, j] * (x[i, 1] - pos[j, 1])
+                jac[i, 1, j] = levers[i, j] * (x[i, 0] - pos[j, 0])
+
+
+@njit(cache=True)
+def positions(parents, signs, offsets, angles, mjoint, moffset, levers, q, out):
+    """Marker positions into out (N, M, 2) m for configurations q (N, nq) rad."""
+    n = q.shape[1]
+    pos, ang = np.empty((n, 2)), np.empty(n)
+    jac = np.empty((mjoint.shape[0], 2, n))
+    for f in range(q.shape[0]):
+        kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q[f], pos, ang, out[f], jac, False)
+
+
+@njit(cache=True)
+def _cost(x, target, sw):
+    c = 0.0
+    for i in range(x.shape[0]):
+        dx, dy = x[i, 0] - target[i, 0], x[i, 1] - target[i, 1]
+        c += sw[i] * sw[i] * (dx * dx + dy * dy)
+    return c
+
+
+@njit(cache=True)
+def _normal_equations(x, jac, target, sw, g, a):
+    """g = J_w^T r_w (nq,) and a = J_w^T J_w (nq, nq) of the weighted residual."""
+    n = g.shape[0]
+    g[:] = 0.0
+    a[:, :] = 0.0
+    for i in range(x.shape[0]):
+        w2 = sw[i] * sw[i]
+        for d in range(2):
+            r = x[i, d] - target[i, d]
+            for j in range(n):
+                g[j] += w2 * jac[i, d, j] * r
+                for k in range(n):
+                    a[j, k] += w2 * jac[i, d, j] * jac[i, d, k]
+
+
+@njit(cache=True)
+def _damped_step(a, g, free, lam, dq, m):
+    """dq solving (A + lam diag(A)) dq = -g over the free joints (0 elsewhere), by Cholesky; False if singular."""
+    n = g.shape[0]
+    for j in range(n):
+        for k in range(n):
+            m[j, k] = a[j, k] if (free[j] and free[k]) else 0.0
+        d = max(a[j, j], 1e-12)
+        m[j, j] = a[j, j] + lam * d if free[j] else 1.0
+        dq[j] = -g[j] if free[j] else 0.0
+    for j in range(n):  # in place: m -> its Cholesky factor L (lower)
+        s = m[j, j]
+        for k in range(j):
+            s -= m[j, k] * m[j, k]
+        if s <= 0.0:
+            return False
+        m[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = m[i, j]
+            for k in range(j):
+                s -= m[i, k] * m[j, k]
+            m[i, j] = s / m[j, j]
+    for j in range(n):
+        s = dq[j]
+        for k in range(j):
+            s -= m[j, k] * dq[k]
+        dq[j] = s / m[j, j]
+    for j in range(n - 1, -1, -1):
+        s = dq[j]
+        for k in range(j + 1, n):
+            s -= m[k, j] * dq[k]
+        dq[j] = s / m[j, j]
+    return True
+
+
+@njit(cache=True)
+def fit_sequence(parents, signs, offsets, angles, mjoint, moffset, levers, targets, sw, lower, upper, q0, gtol,
+                 xtol, max_iterations, q_out, it_out, code_out):
+    """Fit every frame of targets (N, M, 2) m, frame k from frame k - 1's answer (frame 0 from q0); answers into
+    q_out (N, nq), iteration counts into it_out (N,) and reason codes into code_out (N,)."""
+    n = q0.shape[0]
+    nm = mjoint.shape[0]
+    pos, ang = np.empty((n, 2)), np.empty(n)
+    x, jac = np.empty((nm, 2)), np.empty((nm, 2, n))
+    x_new = np.empty((nm, 2))
+    g, a, m = np.empty(n), np.empty((n, n)), np.empty((n, n))
+    dq, q_new = np.empty(n), np.empty(n)
+    free = np.empty(n, dtype=np.bool_)
+    q = q0.copy()
+    for f in range(targets.shape[0]):
+        target = targets[f]
+        kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+        cost = _cost(x, target, sw)
+        lam = 1e-3
+        code, its = LIMIT, max_iterations
+        for it in range(1, max_iterations + 1):
+            _normal_equations(x, jac, target, sw, g, a)
+            gmax = 0.0
+            for j in range(n):
+                free[j] = not ((q[j] <= lower[j] and g[j] > 0) or (q[j] >= upper[j] and g[j] < 0))
+                if free[j]:
+                    gmax = max(gmax, abs(g[j]))
+            if gmax < gtol:
+                code, its = GRADIENT, it - 1
+                break
+            cost_new = math.inf
+            while True:
+                if _damped_step(a, g, free, lam, dq, m):
+                    for j in range(n):
+                        q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+                    kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q_new, pos, ang, x_new,
+                               jac, False)
+                    cost_new = _cost(x_new, target, sw)
+                    if cost_new <= cost or lam > 1e12:
+                        break
+                elif lam > 1e12:
+                    break
+                lam *= 4.0
+            if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
+                code, its = STEP, it
+                break
+            step = 0.0
+            for j in range(n):
+                step = max(step, abs(q_new[j] - q[j]))
+                q[j] = q_new[j]
+            cost = cost_new
+            lam = max(lam / 3.0, 1e-12)
+            if step < xtol:
+                code, its = STEP, it
+                break
+            kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+        q_out[f] = q
+        it_out[f] = its
+        code_out[f] = code

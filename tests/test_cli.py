@@ -44,21 +44,22 @@ def test_solve_prints_json(capsys, leg):
     assert set(ans) >= {"iterations", "reason", "method", "target_m", "within_limits"}
 
 
-def test_solve_unreachable_is_an_answer_not_an_error(capsys):
-    assert main(["solve", "3", "3", "--method", "lmdls"]) == 0
-    ans = json.loads(capsys.readouterr().out)
+def test_solve_unreachable_is_an_answer_with_status_1(capsys):
+    assert main(["solve", "3", "3", "--method", "lmdls"]) == 1
+    out, err = capsys.readouterr()
+    ans = json.loads(out)
     assert ans["success"] is False and ans["error_m"] > 1.0
+    assert err.startswith("pinleg solve: the target was not solved: ") and err.count("\n") == 1
 
 
 def test_solve_with_start_and_negative_numbers(capsys):
-    assert main(["solve", "0.8", "-0.05", "--method", "lmdls", "--q0", "0.5", "1.0", "1.6"]) == 0
+    assert main(["solve", "0.8", "-0.05", "--method", "lmdls", "--q0", "28.6", "57.3", "91.7"]) == 0
     assert json.loads(capsys.readouterr().out)["success"] is True
 
 
 @pytest.mark.parametrize("argv", [
     ["solve", "0.8", "abc"],
     ["solve", "0.8", "nan"],
-    ["solve", "0.8"],
     ["solve", "0.8", "0.1", "--max-iterations", "0"],
     ["reproduce"],
     ["reproduce", "--out", "x", "--samples", "3"],
@@ -71,6 +72,7 @@ def test_argparse_errors_are_one_line(capsys, argv):
 
 @pytest.mark.parametrize("argv, match", [
     (["solve", "0.8", "0.1", "--method", "nope"], "unknown method"),
+    (["solve", "0.8"], "a target needs 2 or 3 numbers"),
     (["solve", "0.8", "0.1", "--method", "lmdls", "--q0", "1", "2"], "--q0 needs 3"),
     (["solve", "0.8", "0.1", "--method", "ccd", "--theta0", "0.2"], "--theta0 does not apply"),
     (["solve", "0.8", "0.1", "--urdf", "/nonexistent.urdf"], "URDF file not found"),
@@ -99,7 +101,7 @@ def test_reproduce_command_writes_the_folder(capsys, tmp_path):
 def test_script_and_console_entry_point_give_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "scripts/reproduce_paper.py", "--out", str(tmp_path / "x"),
                            "--methods", "nope"], capture_output=True, text=True, cwd=_root())
-    assert proc.returncode == 1 and proc.stderr.count("\n") == 1 and "unknown method" in proc.stderr
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "unknown method" in proc.stderr
 
 
 def _root():

@@ -59,8 +59,10 @@ def a_file(tmp_path):
 
 
 SOLVE_BAD = [
-    (["solve"], "required"),
-    (["solve", "0.8"], "required: y"),
+    (["solve"], "give one of: a target X Y, --path FILE, --markers FILE"),
+    (["solve", "0.8"], "a target needs 2 or 3 numbers"),
+    (["solve", "0.8", "0.1", "0.2", "0.3"], "a target needs 2 or 3 numbers"),
+    (["solve", "800", "100"], "is 806.2 m from the hip, .* times the leg's reach .*: is it in millimetres"),
     (["solve", "abc", "0.1"], "expected a number"),
     (["solve", "0.8", "0.1", "--method", "nope"], "unknown method 'nope'"),
     (["solve", "0.8", "0.1", "--method", ""], "unknown method ''"),
@@ -163,9 +165,9 @@ def test_animate_bad_arguments(capsys, tmp_path, a_file):
 
 
 def test_console_entry_point_gives_one_line(tmp_path):
-    """The module entry point as a user runs it: one line on stderr, status 1 or 2, no traceback."""
-    for argv, status in ((["solve", "0.8", "0.1", "--method", "nope"], 1), (["solve", "x", "0.1"], 2),
-                         (["reproduce", "--out", str(tmp_path / "r"), "--methods", "a,,b"], 1)):
+    """The module entry point as a user runs it: one line on stderr, status 2, no traceback."""
+    for argv, status in ((["solve", "0.8", "0.1", "--method", "nope"], 2), (["solve", "x", "0.1"], 2),
+                         (["reproduce", "--out", str(tmp_path / "r"), "--methods", "a,,b"], 2)):
         proc = subprocess.run([sys.executable, "-m", "pinleg.cli", *argv], capture_output=True, text=True,
                               timeout=120)
         assert proc.returncode == status, proc.stderr

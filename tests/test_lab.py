@@ -64,10 +64,10 @@ def test_treadmill_trial_walks_by_its_foot():
     r0 = markers_to_r0(tread, hip="RHip", names=LEG, heel="RHeel", toe="RToe")
     assert r0.frame.forward_from == "heel to toe"
     angle = np.degrees(np.arccos(np.clip(r0.frame.forward @ overground.frame.forward, -1, 1)))
-    assert angle < 10
+    assert angle < 7  # 4.8 deg on this trial
     # relative to the hip nothing moved: the toe path differs only by the small turn of the forward axis
     err = np.abs(r0.positions["RToe"] - overground.positions["RToe"]).max()
-    assert err < 0.05
+    assert err < 0.03  # 13 mm on this trial
 
 
 def test_given_axes():

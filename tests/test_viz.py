@@ -279,8 +279,8 @@ def test_cli_animate(tmp_path, capsys):
     assert cli.main(["animate", "--method", "analytical", "--samples", "11", "--serve", "--speed", "5"]) == 0
     text = capsys.readouterr().out
     assert re.search(r"viewer: http://127\.0\.0\.1:\d+/static/", text) and "streamed" in text
-    assert cli.main(["animate", "--method", "analytical"]) == 1
+    assert cli.main(["animate", "--method", "analytical"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--out" in err[0]
-    assert cli.main(["animate", "--method", "nope", "--out", str(out)]) == 1
+    assert cli.main(["animate", "--method", "nope", "--out", str(out)]) == 2
     assert "unknown method" in capsys.readouterr().err

@@ -144,7 +144,7 @@ def _add_solve(sub):
     leg.add_argument("--tip", default=None, help="tip frame of --urdf (default toe)")
     leg.add_argument("--joints", default=None, metavar="A,B,...", help="joints of --urdf that move (default: all)")
     m = p.add_argument_group("method")
-    m.add_argument("--method", default="lmdls", help="IK method (default lmdls); see pinleg.METHODS")
+    m.add_argument("--method", default=None, help="IK method (default lmdls); see pinleg.METHODS")
     m.add_argument("--theta0", type=_finite_float, default=None, metavar="DEG",
                    help="foot orientation theta0 (deg, eq. 15) for the methods that take it (analytical)")
     m.add_argument("--q0", type=_finite_float, nargs="+", default=None, metavar="DEG",
@@ -167,6 +167,8 @@ def _solve(args):
         raise OptionError("--out is for a --path or --markers file; one target answers as JSON on stdout")
     if not args.target:
         _check_out(args.out)
+    if not args.markers and args.method is None:
+        args.method = "lmdls"
     from .solve_command import run_solve
 
     return run_solve(args)

@@ -81,8 +81,11 @@ def reach(leg) -> float:
 
 def check_scale(targets: np.ndarray, leg, what: str) -> None:
     """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip:
-    almost always millimetres (or centimetres) read as metres."""
-    dist = np.linalg.norm(np.atleast_2d(targets), axis=1)
+    almost always millimetres (or centimetres) read as metres. The targets are checked first (finite, not
+    absurd: :func:`pinleg.solvers.base.check_targets`)."""
+    from .solvers.base import check_targets
+
+    dist = np.linalg.norm(check_targets(np.atleast_2d(targets)), axis=1)
     k = int(np.argmax(dist))
     r = reach(leg)
     if dist[k] > UNIT_FACTOR * r:
@@ -226,7 +229,54 @@ def _foot(args, names) -> tuple[str | None, str | None]:
 
 
 def _marker_file(args, leg) -> int:
-    raise OptionError("--markers (marker IK) needs pinleg.solve_markers, which this version does not have")
+    """Marker IK (:func:`pinleg.solve_markers`) on the markers of ``--markers`` named by ``--map``."""
+    from .lab import markers_to_r0
+    from .markers import solve_markers
+    from .readers import read_markers
+
+    for flag, value in (("--marker", args.marker), ("--method", args.method), ("--theta0", args.theta0),
+                        ("--tol", args.tol), ("--max-iterations", args.max_iterations), ("--seed", args.seed),
+                        ("--rate", args.rate)):
+        if value is not None:
+            raise OptionError(f"{flag} does not apply to --markers (marker IK)")
+    mapping = marker_map(args.map)
+    path = Path(args.markers)
+    data = read_markers(path)
+    for name in mapping:
+        data.marker(name)  # a missing name lists the markers
+    by_frame = {frame: name for name, frame in mapping.items()}
+    hip = args.hip or by_frame.get("hip")
+    if hip is None:
+        raise OptionError("no marker is mapped to the frame 'hip' (the origin of R0): map one "
+                          "(e.g. --map RGTRO=hip,...) or give --hip NAME")
+    heel, toe = _foot(args, data.names) if args.foot is not None else (by_frame.get("heel"), by_frame.get("toe"))
+    r0 = markers_to_r0(data, hip=hip, names=list(mapping), vertical=args.vertical, forward=args.forward,
+                       heel=heel, toe=toe)
+    markers = {frame: r0.positions[name] for name, frame in mapping.items()}
+    bar = Progress(len(data.t), "pinleg solve: markers", enabled=not args.quiet, unit="frames")
+    result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
+    bar.update(len(data.t))
+    errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
+                       for f, e in result.marker_errors.items())
+    return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
+                   solved="converged")
+
+
+def marker_map(text: str | None) -> dict[str, str]:
+    """``--map A=frame,B=frame`` as {file marker: leg frame}."""
+    if not text:
+        raise OptionError("--markers needs --map FILE_MARKER=frame,... (e.g. RGTRO=hip,RLEK=knee,RTOE=toe)")
+    mapping: dict[str, str] = {}
+    for item in text.split(","):
+        name, sep, frame = (s.strip() for s in item.partition("="))
+        if not sep or not name or not frame:
+            raise OptionError(f"--map item {item!r} is not MARKER=frame")
+        if name in mapping:
+            raise OptionError(f"--map names marker {name!r} twice")
+        if frame in mapping.values():
+            raise OptionError(f"--map puts two markers on the frame {frame!r}")
+        mapping[name] = frame
+    return mapping
 
 
 # ------------------------------------------------------------------------------------------------ solving
@@ -234,17 +284,18 @@ class Progress:
     """Progress on stderr: one line rewritten in place on a terminal; on a pipe or file, plain lines (every
     10 % and at the end), with no carriage returns or cursor codes."""
 
-    def __init__(self, total: int, desc: str, enabled: bool = True, stream=None):
-        self.total, self.desc, self.enabled = total, desc, enabled
+    def __init__(self, total: int, desc: str, enabled: bool = True, stream=None, unit: str = "targets"):
+        self.total, self.desc, self.enabled, self.unit, self.finished = total, desc, enabled, unit, False
         self.stream = sys.stderr if stream is None else stream
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.t0, self.next_pct = time.perf_counter(), 10
 
     def update(self, done: int) -> None:
-        if not self.enabled:
+        if not self.enabled or self.finished:
             return
+        self.finished = done >= self.total
         pct = 100 * done // max(self.total, 1)
-        line = f"{self.desc}: {done}/{self.total} targets ({pct} %), {time.perf_counter() - self.t0:.1f} s"
+        line = f"{self.desc}: {done}/{self.total} {self.unit} ({pct} %), {time.perf_counter() - self.t0:.1f} s"
         if self.tty:
             self.stream.write("\r" + line + ("\n" if done >= self.total else ""))
         elif pct >= self.next_pct or done >= self.total:
@@ -274,7 +325,7 @@ def solve_with_progress(leg, solver, targets, q0, quiet: bool = False, chunks: i
                             method=solver.name, setup_time_s=solver.setup_time_s)
 
 
-def _finish(args, leg, t, result, what: str) -> int:
+def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
     """Write ``--out`` and report; 1 when some target was not solved."""
     from . import jointfiles
 
@@ -282,11 +333,11 @@ def _finish(args, leg, t, result, what: str) -> int:
     write = jointfiles.write_mot if out.suffix.lower() == ".mot" else jointfiles.write_csv
     write(out, t, result.q, leg.joint_names)
     ok = np.asarray(result.success, dtype=bool)
-    print(f"wrote {out}: {what}, {int(ok.sum())}/{len(ok)} solved, RMSE {result.rmse:.3e} m, "
+    print(f"wrote {out}: {what}, {int(ok.sum())}/{len(ok)} {solved}, RMSE {result.rmse:.3e} m, "
           f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
-        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not solved (the first, row {k + 1}: "
+        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not {solved} (the first, row {k + 1}: "
               f"{result.reasons[k]}, error {float(result.error[k]):.3g} m)", file=sys.stderr)
         return 1
     return 0

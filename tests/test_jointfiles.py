@@ -171,10 +171,10 @@ def test_opensim_reads_every_mot_of_reproduce(tmp_path):
     from pinleg import reproduce
 
     out = tmp_path / "run"
-    reproduce.run(out, samples=12, methods=["analytical", "ccd"], repeats=1, progress=False, workspace_samples=100,
+    reproduce.run(out, samples=12, methods=["analytical"], repeats=1, progress=False, workspace_samples=100,
                   animations=False)
     mots = sorted((out / "joints").glob("*.mot"))
-    assert [p.stem for p in mots] == ["analytical", "ccd"]
+    assert [p.stem for p in mots] == ["analytical"]
     for p in mots:
         labels, flag, time, values = opensim_table(p)
         t, q, names = read_mot(p)

@@ -22,7 +22,6 @@ so the hip sits at the ground's origin and a marker at (x, y) in R0 is at (y, -x
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 import time
 import xml.etree.ElementTree as ET
@@ -185,6 +184,7 @@ def _opensim():
         import opensim
     except ImportError:
         raise ConfigurationError("OpenSim is not installed: pip install 'pinleg[opensim]'") from None
+    opensim.Logger.removeFileSink()  # no opensim.log in the caller's working directory
     return opensim
 
 
@@ -223,18 +223,18 @@ def _marker_table(osim, ground: Mapping[str, np.ndarray], rate: float):
 
 
 def run_opensim_ik(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping[str, float] | None = None,
-                   rate: float = 100.0, accuracy: float = 1e-8, workdir=None) -> OpenSimIK:
+                   rate: float = 100.0, accuracy: float = 1e-5, workdir=None) -> OpenSimIK:
     """OpenSim's ``InverseKinematicsTool`` on :func:`write_osim` of ``leg`` with the same markers.
 
     markers: frame name -> (N, 2) positions in R0 [m] (as :func:`pinleg.solve_markers` takes them), written to a
     TRC file in ground axes (:func:`r0_to_ground`) at ``rate`` Hz; weights: name -> IK task weight (default 1);
-    accuracy: OpenSim's IK convergence tolerance. The files (model, TRC, setup, output .mot) go to ``workdir``
-    (default: a temporary folder, removed after). Returns an :class:`OpenSimIK`.
+    accuracy: OpenSim's IK convergence tolerance (its default). The files (model, TRC, setup, output .mot) go to
+    ``workdir`` (default: a temporary folder, removed after). Returns an :class:`OpenSimIK`.
     """
     osim = _opensim()
     check_leg(leg)
     names = list(markers)
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, _quiet(osim):
         folder = Path(workdir) if workdir is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         model_path = write_osim(leg, folder / "leg.osim", markers=names)
@@ -261,8 +261,7 @@ def run_opensim_ik(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping
         tool.setOutputMotionFileName(str(out))
         tool.printToXML(str(folder / "ik_setup.xml"))
         start = time.perf_counter()
-        with _quiet(osim):
-            ok = tool.run()
+        ok = tool.run()
         elapsed = time.perf_counter() - start
         if not ok:
             raise ConfigurationError("OpenSim's InverseKinematicsTool failed (see OpenSim's log)")
@@ -301,15 +300,16 @@ def _solver_time(osim, model_path: str, table, names, weights, accuracy: float) 
 
 
 class _quiet:
-    """OpenSim's log quietened to warnings while its tools run."""
+    """OpenSim's log quietened to warnings while its tools run, then set back."""
 
     def __init__(self, osim):
         self.osim = osim
 
     def __enter__(self):
+        self.level = self.osim.Logger.getLevelString()
         self.osim.Logger.setLevelString("warn")
         return self
 
     def __exit__(self, *exc):
-        self.osim.Logger.setLevelString(os.environ.get("PINLEG_OPENSIM_LOG", "warn"))
+        self.osim.Logger.setLevelString(self.level)
         return False

@@ -1,0 +1,133 @@
+"""The .osim pinleg writes, checked by OpenSim itself: it loads, its markers sit where pinleg's frames are for the
+same coordinates, and OpenSim's InverseKinematicsTool agrees with pinleg.solve_markers on the same markers
+(synthetic and the three recorded trials shipped in examples/data) within 0.5 deg."""
+
+from pathlib import Path
+
+import numpy as np
+import opensim
+import pinocchio as pin
+import pytest
+
+import pinleg
+from pinleg import ModelError
+from pinleg.lab import markers_to_r0
+from pinleg.opensim_model import markers_in_ground, osim_xml, r0_to_ground, run_opensim_ik, write_osim
+from pinleg.readers import read_trc
+
+DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
+TRIALS = ("fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke")
+#: the trials' right-leg markers -> the reference leg's frames (the hip is R0's origin)
+MAP = {"RKnee": "knee", "RAnkle": "ankle", "RToe": "toe"}
+NAMES = ("hip", "knee", "ankle", "toe")
+
+
+@pytest.fixture(scope="module")
+def leg():
+    return pinleg.Leg.from_urdf()
+
+
+@pytest.fixture(autouse=True)
+def _no_log_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # OpenSim would write opensim.log into the working directory
+    opensim.Logger.removeFileSink()
+
+
+def frame_positions(leg, q, names=NAMES):
+    pin.framesForwardKinematics(leg.model, leg.data, q)
+    return {n: leg.data.oMf[leg.model.getFrameId(n)].translation.copy() for n in names}
+
+
+def test_opensim_loads_the_model_with_pinlegs_coordinates_and_masses(leg, tmp_path):
+    path = write_osim(leg, tmp_path / "leg.osim")
+    model = opensim.Model(str(path))
+    model.initSystem()
+    coords = model.getCoordinateSet()
+    assert [coords.get(i).getName() for i in range(coords.getSize())] == leg.joint_names
+    for i, name in enumerate(leg.joint_names):
+        c = coords.get(name)
+        assert (c.getRangeMin(), c.getRangeMax()) == pytest.approx((leg.lower[i], leg.upper[i]), abs=1e-15)
+        assert c.getDefaultClamped()
+    bodies = model.getBodySet()
+    assert sum(bodies.get(i).getMass() for i in range(bodies.getSize())) == pytest.approx(leg.total_mass)
+    markers = model.getMarkerSet()
+    assert sorted(markers.get(i).getName() for i in range(markers.getSize())) == sorted(NAMES)
+
+
+def test_markers_in_opensim_sit_on_pinlegs_frames(leg, tmp_path):
+    model = opensim.Model(str(write_osim(leg, tmp_path / "leg.osim")))
+    state = model.initSystem()
+    for q in leg.random_configurations(5, seed=3):
+        for name, value in zip(leg.joint_names, q):
+            model.getCoordinateSet().get(name).setValue(state, float(value))
+        model.realizePosition(state)
+        for name, p in frame_positions(leg, q).items():
+            ground = model.getMarkerSet().get(name).getLocationInGround(state).to_numpy()
+            np.testing.assert_allclose(ground, r0_to_ground(p), atol=1e-12)
+
+
+def test_ground_axes_are_y_up_x_forward(leg):
+    # R0's x is down and y forward: a point 1 m below and 0.2 m ahead of the hip is at (0.2, -1, z) in ground
+    np.testing.assert_allclose(r0_to_ground([1.0, 0.2, 0.1]), [0.2, -1.0, 0.1])
+    ground = markers_in_ground(leg, {"toe": np.array([[0.8, 0.1]])})["toe"]
+    np.testing.assert_allclose(ground, [[0.1, -0.8, frame_positions(leg, leg.neutral)["toe"][2]]])
+
+
+def test_write_osim_is_whole_or_nothing(leg, tmp_path):
+    path = tmp_path / "leg.osim"
+    path.write_text("old")
+    with pytest.raises(ModelError, match="not in the leg; its frames are"):
+        write_osim(leg, path, markers=["toe", "elbow"])
+    assert path.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["leg.osim"]
+    write_osim(leg, path, markers=["toe"])
+    assert path.read_text() == osim_xml(leg, markers=["toe"])
+
+
+def synthetic(leg, n=60, seed=0, noise=0.005):
+    t = np.linspace(0.0, 1.0, n)
+    lo, hi = leg.lower + 0.1, leg.upper - 0.1
+    q = (lo + hi) / 2 + 0.4 * (hi - lo) * np.sin(2 * np.pi * np.outer(t, [1.0, 1.3, 0.7]) + [0.0, 1.0, 2.0])
+    rng = np.random.default_rng(seed)
+    pts = [frame_positions(leg, qi) for qi in q]
+    return {n: np.array([p[n][list(leg.plane)] for p in pts]) + rng.normal(0, noise, (len(q), 2)) for n in NAMES}
+
+
+def weighted_cost(leg, q, markers, weights):
+    out = np.zeros(len(q))
+    for k, qk in enumerate(q):
+        p = frame_positions(leg, qk, tuple(markers))
+        out[k] = sum(weights.get(n, 1.0) * np.sum((p[n][list(leg.plane)] - m[k]) ** 2) for n, m in markers.items())
+    return out
+
+
+@pytest.mark.parametrize("weights", [None, {"toe": 3.0, "knee": 0.5}])
+def test_pinleg_and_opensim_ik_agree_on_synthetic_markers(leg, weights):
+    markers = synthetic(leg)
+    ours = pinleg.solve_markers(leg, markers, weights)
+    theirs = run_opensim_ik(leg, markers, weights)
+    assert ours.success.all()
+    assert np.degrees(np.abs(ours.q - theirs.q)).max() < 0.5
+    # the same cost: pinleg's optimum is at least as low as OpenSim's on every frame
+    w = weights or {}
+    assert np.all(weighted_cost(leg, ours.q, markers, w) <= weighted_cost(leg, theirs.q, markers, w) + 1e-12)
+
+
+@pytest.mark.parametrize("trial", TRIALS)
+def test_pinleg_and_opensim_ik_agree_on_the_recorded_trials(leg, trial):
+    data = read_trc(DATA / f"{trial}.trc")
+    r0 = markers_to_r0(data, "RHip", list(MAP), heel="RHeel", toe="RToe")
+    markers = {"hip": np.zeros((len(data.t), 2)), **{MAP[k]: v for k, v in r0.positions.items()}}
+    ours = pinleg.solve_markers(leg, markers)
+    theirs = run_opensim_ik(leg, markers, rate=data.rate)
+    assert ours.success.all() and leg.within_limits(ours.q).all() and leg.within_limits(theirs.q, tol=1e-6).all()
+    assert np.degrees(np.abs(ours.q - theirs.q)).max() < 0.5
+    assert np.all(weighted_cost(leg, ours.q, markers, {}) <= weighted_cost(leg, theirs.q, markers, {}) + 1e-12)
+    assert 0.0 < ours.error.max() < 0.15  # real markers on a model of other segment lengths: reported, not judged
+
+
+def test_run_opensim_ik_keeps_its_files_when_asked(leg, tmp_path):
+    markers = {n: v[:5] for n, v in synthetic(leg, n=5).items()}
+    out = run_opensim_ik(leg, markers, workdir=tmp_path / "ik")
+    assert {"leg.osim", "markers.trc", "ik_setup.xml", "ik.mot"} <= {p.name for p in (tmp_path / "ik").iterdir()}
+    assert out.q.shape == (5, 3) and out.coordinates == leg.joint_names and out.time_s > 0
+    assert not (tmp_path / "opensim.log").exists()

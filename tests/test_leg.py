@@ -114,7 +114,8 @@ def test_human_model_sagittal_chain(human_leg):
 def test_non_planar_chain_has_3d_placement_only(human_leg):
     from conftest import HUMAN_JOINTS, human_urdf_path
 
-    leg = pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS + ["left_hip_X"])
+    leg = pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS + ["left_hip_X"],
+                               tip_offset=(0.2, -0.07, 0.0))
     assert not leg.planar and leg.plane is None and leg.nq == 4
     q = leg.random_configurations(3, seed=11)
     assert leg.position(q).shape == (3, 3) and leg.jacobian3(q).shape == (3, 3, 4)
@@ -132,7 +133,9 @@ def test_builder_scales_with_subject(tmp_path):
     path = tmp_path / "tall.urdf"
     path.write_text(pinleg.build_leg_urdf(1.90, 90.0, side="left"))
     tall = pinleg.Leg.from_urdf(path, comfort_share=0.35)
-    np.testing.assert_allclose(tall.fk(np.radians([0, 0, 90])), [(0.245 + 0.246) * 1.9, 0.152 * 1.9], atol=1e-12)
+    stand = np.radians([0, 0, 90])
+    np.testing.assert_allclose(tall.fk(stand), [(0.245 + 0.246) * 1.9, 0.152 * 1.9], atol=1e-12)
+    np.testing.assert_allclose(tall.frame_fk("heel", stand), [(0.245 + 0.246) * 1.9, -0.2 * 0.152 * 1.9], atol=1e-12)
     assert tall.position(np.radians([0, 0, 90]))[2] == pytest.approx(-0.191 * 1.9 / 2)
     assert tall.total_mass == pytest.approx((0.100 + 0.0465 + 0.0145) * 90.0)
 
@@ -170,3 +173,118 @@ def test_installed_package_ships_the_model():
     from pinleg.leg import MODELS_DIR
 
     assert (MODELS_DIR / "leg.urdf").is_file() and (MODELS_DIR / "leg.comfort.json").is_file()
+
+
+def test_reference_model_is_pretty_printed_xml():
+    lines = REFERENCE_URDF.read_text().splitlines()
+    assert len(lines) > 50 and max(len(ln) for ln in lines) < 200
+    assert any(ln.startswith("    <") for ln in lines)  # indented children
+
+
+# ------------------------------------------------------------------ frames for markers
+def test_marker_frames_of_the_reference_leg(leg):
+    assert leg.frames == ["hip", "knee", "ankle", "heel", "toe"]
+    q = leg.random_configurations(20, seed=12)
+    p = leg.frame_positions(leg.frames, q)  # (N, 5, 3)
+    assert p.shape == (20, 5, 3)
+    np.testing.assert_allclose(p[:, 0, :2], 0, atol=1e-12)  # the hip is R0's origin in the plane
+    t1 = q[:, 0]
+    np.testing.assert_allclose(p[:, 1, :2], L1 * np.stack([np.cos(t1), np.sin(t1)], -1), atol=1e-12)
+    np.testing.assert_allclose(p[:, 4, :2], leg.fk(q), atol=1e-12)
+    # the heel: on the ankle-toe line, heel_distance behind the ankle
+    ankle, heel, toe = p[:, 2], p[:, 3], p[:, 4]
+    axis = (toe - ankle) / L3
+    np.testing.assert_allclose(heel, ankle - anth.heel_distance() * axis, atol=1e-12)
+    assert anth.heel_distance() == pytest.approx(0.2 * L3)
+    np.testing.assert_allclose(leg.frame_fk("heel", q), heel[:, :2], atol=1e-15)
+    np.testing.assert_allclose(leg.frame_position("toe", q[0]), leg.position(q[0]), atol=1e-15)
+
+
+def test_frame_jacobians_equal_central_differences(leg):
+    h = 1e-6
+    for q in leg.random_configurations(5, seed=13):
+        for name in leg.frames:
+            fd = np.column_stack([(leg.frame_fk(name, q + h * e) - leg.frame_fk(name, q - h * e)) / (2 * h)
+                                  for e in np.eye(3)])
+            np.testing.assert_allclose(leg.frame_jacobian(name, q), fd, atol=1e-8)
+    q = leg.random_configurations(4, seed=14)
+    np.testing.assert_allclose(leg.frame_jacobian("toe", q), leg.jacobian(q), atol=1e-14)
+    assert leg.frame_jacobians(leg.frames, q).shape == (4, 5, 3, 3)
+    assert leg.frame_jacobian3("heel", q[0]).shape == (3, 3)
+    assert leg.frame_positions(["heel"], np.empty((0, 3))).shape == (0, 1, 3)
+
+
+def test_unknown_frame_names_the_marker_frames(leg):
+    with pytest.raises(pinleg.ModelError, match="'nose'.*hip, knee, ankle, heel, toe"):
+        leg.frame_position("nose", leg.neutral)
+    with pytest.raises(pinleg.ModelError, match="list of names"):
+        leg.frame_positions("heel", leg.neutral)
+
+
+# ------------------------------------------------------------------ URDF text, tip offsets, joints that do not move
+def test_from_urdf_takes_urdf_text(leg):
+    text = pinleg.build_leg_urdf()
+    from_text = pinleg.Leg.from_urdf(text)
+    assert from_text.urdf_path is None and from_text.frames == leg.frames
+    q = leg.random_configurations(5, seed=15)
+    np.testing.assert_allclose(from_text.fk(q), leg.fk(q), atol=1e-15)
+    assert from_text.visual_model is not None and from_text.visual_model.ngeoms == leg.visual_model.ngeoms
+
+
+@pytest.mark.parametrize("arg, match", [
+    ("leg.urdf-that-is-not-here", "not found.*or the URDF text itself"),
+    (b"<robot name='x'><link name='a'>", "cannot read URDF the URDF text"),
+])
+def test_from_urdf_text_or_path_errors_say_how(arg, match):
+    with pytest.raises(pinleg.ModelError, match=match):
+        pinleg.Leg.from_urdf(arg)
+
+
+def test_tip_offset_adds_an_operational_frame(leg):
+    q = leg.random_configurations(10, seed=16)
+    offset = (0.03, 0.01, 0.0)
+    moved = pinleg.Leg.from_urdf(tip="toe", tip_offset=offset)
+    assert moved.tip == "toe_tip" and "toe_tip" in moved.frames
+    phi = leg.foot_angle(q)  # the toe frame's x axis is the foot's direction in the plane
+    want = leg.fk(q) + offset[0] * np.stack([np.cos(phi), np.sin(phi)], -1) \
+        + offset[1] * np.stack([-np.sin(phi), np.cos(phi)], -1)
+    np.testing.assert_allclose(moved.fk(q), want, atol=1e-12)
+    np.testing.assert_allclose(moved.fk(q, fast=True), moved.fk(q, fast=False), atol=1e-12)
+    named = pinleg.Leg.from_urdf(tip="ankle", tip_offset=(0.1, 0, 0), tip_name="midfoot")
+    assert named.tip == "midfoot"
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(tip_offset=(1, 2)), r"tip_offset must be \(x, y, z\)"),
+    (dict(tip_offset=(0, np.nan, 0)), "tip_offset must be finite"),
+    (dict(tip_offset=(0, 0, 0), tip_name="heel"), "tip_name 'heel' must be a new frame name"),
+])
+def test_bad_tip_offsets(kwargs, match):
+    with pytest.raises(pinleg.ModelError, match=match):
+        pinleg.Leg.from_urdf(**kwargs)
+
+
+def test_a_joint_that_cannot_move_the_tip_is_refused():
+    from conftest import HUMAN_JOINTS, human_urdf_path
+
+    refused = r"\['left_ankle_Z'\] do not move the tip frame 'left_foot'.*tip_offset"
+    with pytest.raises(pinleg.ModelError, match=refused):
+        pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS)
+    with pytest.raises(pinleg.ModelError, match=r"\['ankle'\] do not move the tip frame 'ankle'"):
+        pinleg.Leg.from_urdf(tip="ankle")
+
+
+def test_human_leg_in_one_call_moves_the_toe_with_the_ankle():
+    for side in ("left", "right"):
+        leg = pinleg.Leg.human(side=side)
+        assert leg.joint_names == [f"{side}_{j}" for j in ("hip_Z", "knee_Z", "ankle_Z")]
+        assert leg.tip == f"{side}_toe" and leg.planar
+        jac = leg.jacobian(leg.random_configurations(20, seed=17))
+        assert np.all(np.linalg.norm(jac[:, :, 2], axis=1) > 0.1)  # the ankle column: the toe is 0.22 m away
+        foot = leg.frame_position(f"{side}_foot", leg.neutral)
+        assert np.linalg.norm(leg.position(leg.neutral) - foot) == pytest.approx(np.hypot(0.207, 0.077))
+    target = leg.fk(leg.comfort_centre + np.array([0.3, 0.4, -0.2]))
+    result = pinleg.solve(leg, target, method="lmdls")
+    assert result.success and np.linalg.norm(leg.fk(result.q) - target) < 1e-9
+    with pytest.raises(pinleg.ModelError, match="side must be"):
+        pinleg.Leg.human(side="middle")

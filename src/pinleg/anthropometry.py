@@ -7,18 +7,21 @@ of the stature H). ``docs/model.md`` lists every number taken and every choice m
 
 The model follows the paper's modified Denavit-Hartenberg table (Table 1): frame R0 has x down, y forward,
 z lateral; the hip joint sits at (0, 0, b); every joint turns about z, the knee about -z so that its angle
-is knee flexion theta2; the tip frame ``toe`` is the big toe E.
+is knee flexion theta2; the tip frame ``toe`` is the big toe E. A frame ``heel`` sits on the foot axis (the
+ankle-toe line) behind the ankle, for markers; each joint carries its comfort zone (``<pinleg:comfort>``).
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import ModelError
+from .urdf import with_comfort_elements
 
 #: Reference subject: stature (m) and body mass (kg). A 1.75 m, 75 kg adult is the subject of models/leg.urdf.
 REFERENCE_HEIGHT_M = 1.75
@@ -43,8 +46,9 @@ class SegmentRow:
 
 
 #: Winter (2009) Table 4.1 and Fig. 4.1. Thigh: greater trochanter to femoral condyles; leg: femoral condyles to
-#: medial malleolus; foot: Fig. 4.1's foot length 0.152 H stands for the ankle-to-toe link E (the three-link model
-#: has no heel behind the ankle), with Table 4.1's foot mass, centre of mass (0.50) and radius of gyration (0.475).
+#: medial malleolus; foot: Fig. 4.1's foot length 0.152 H stands for the ankle-to-toe link E (the three-link foot
+#: starts at the ankle; the heel frame behind it is a marker point), with Table 4.1's foot mass, centre of mass
+#: (0.50) and radius of gyration (0.475).
 WINTER_2009 = (
     SegmentRow("thigh", 0.245, 0.100, 0.433, 0.323),
     SegmentRow("shank", 0.246, 0.0465, 0.433, 0.302),
@@ -52,6 +56,10 @@ WINTER_2009 = (
 )
 #: Fig. 4.1's hip width 0.191 H; the hip joint's lateral offset b (Table 1's d1) is half of it.
 HIP_WIDTH_PER_HEIGHT = 0.191
+#: The heel frame's distance behind the ankle on the foot axis, as a share of the ankle-to-toe link L3 (0.152 H):
+#: 0.2 L3 = 0.0304 H, 53.2 mm for the reference subject. Winter gives the foot's length, not where the ankle sits
+#: along it; docs/model.md gives the reasons for this choice.
+HEEL_PER_FOOT = 0.2
 
 
 @dataclass(frozen=True)
@@ -91,6 +99,12 @@ def hip_offset(height_m: float = REFERENCE_HEIGHT_M) -> float:
     return HIP_WIDTH_PER_HEIGHT * height_m / 2
 
 
+def heel_distance(height_m: float = REFERENCE_HEIGHT_M) -> float:
+    """Distance (m) of the heel frame behind the ankle along the foot axis: ``HEEL_PER_FOOT`` L3."""
+    _check_subject(height_m, REFERENCE_MASS_KG)
+    return HEEL_PER_FOOT * WINTER_2009[2].length_per_height * height_m
+
+
 def _check_subject(height_m, mass_kg):
     for name, value, lo, hi in (("height_m", height_m, 0.5, 2.5), ("mass_kg", mass_kg, 10.0, 300.0)):
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
@@ -99,85 +113,129 @@ def _check_subject(height_m, mass_kg):
 
 
 def build_leg_urdf(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERENCE_MASS_KG,
-                   side: str = "right") -> str:
-    """The sagittal leg of a subject as URDF text, built with yourdfpy.
+                   side: str = "right", comfort: Mapping[str, tuple[float, float]] | None = None) -> str:
+    """The sagittal leg of a subject as URDF text (pretty-printed XML), built with yourdfpy.
 
     Joints ``hip``, ``knee``, ``ankle`` (revolute about z, the knee about -z), limits of Table 2, a fixed
-    frame ``toe`` at the big toe. ``side="left"`` mirrors the lateral offset b. Visuals are primitives.
+    frame ``toe`` at the big toe and a fixed frame ``heel`` on the foot axis ``heel_distance(height_m)`` behind the
+    ankle. ``side="left"`` mirrors the lateral offset b. Visuals are primitives. Each joint carries its comfort
+    zone as ``<pinleg:comfort lower upper/>`` (rad): Table 2's, or ``comfort`` (joint name -> (lower, upper) in
+    rad) for the joints it names, so the text or a file written from it loads with them (``Leg.from_urdf``).
     """
     from yourdfpy import URDF
-    from yourdfpy.urdf import (
-        Box,
-        Color,
-        Cylinder,
-        Geometry,
-        Inertial,
-        Joint,
-        Limit,
-        Link,
-        Material,
-        Robot,
-        Sphere,
-        Visual,
-    )
 
     if side not in ("right", "left"):
         raise ModelError(f"side must be 'right' or 'left', got {side!r}")
+    zones = _comfort_zones(comfort)
+    text = URDF(robot=_robot(height_m, mass_kg, side), build_scene_graph=False, load_meshes=False).write_xml_string()
+    return with_comfort_elements(text if isinstance(text, str) else text.decode(), zones)
+
+
+def _comfort_zones(comfort) -> dict[str, tuple[float, float]]:
+    """Table 2's comfort zones (rad) with the caller's in place of those it names, each checked inside its limits."""
+    zones = {k: (lo, hi) for k, (lo, hi) in comfort_zones_rad().items()}
+    if comfort is None:
+        return zones
+    if not isinstance(comfort, Mapping):
+        raise ModelError(f"comfort must map joint names to (lower, upper) in rad, got {comfort!r}")
+    unknown = sorted(set(comfort) - set(zones))
+    if unknown:
+        raise ModelError(f"comfort zones name joints not in the leg: {unknown}; joints are hip, knee, ankle")
+    for name, zone in comfort.items():
+        try:
+            a, b = (float(v) for v in zone)
+        except (TypeError, ValueError):
+            raise ModelError(f"comfort zone of {name!r} must be (lower, upper) in rad, got {zone!r}") from None
+        lo, hi = (math.radians(v) for v in JOINT_LIMITS_DEG[name])
+        if not lo <= a < b <= hi:
+            raise ModelError(f"comfort zone of {name!r} [{a}, {b}] rad is not inside its limits [{lo:.4f}, {hi:.4f}]")
+        zones[name] = (a, b)
+    return zones
+
+
+def _origin(xyz=(0.0, 0.0, 0.0), pitch: float = 0.0) -> np.ndarray:
+    """Homogeneous transform: translation xyz, rotation pitch about y (turns a z cylinder onto x)."""
+    t = np.eye(4)
+    c, s = math.cos(pitch), math.sin(pitch)
+    t[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+    t[:3, 3] = xyz
+    return t
+
+
+def _segment_link(seg: Segment, width: float, heel: float = 0.0):
+    """A yourdfpy Link for a segment: its inertia, a cylinder (a box from the heel to the toe for the foot) and a
+    sphere at its joint."""
+    from yourdfpy.urdf import Box, Cylinder, Geometry, Inertial, Link, Sphere, Visual
+
+    if seg.name == "foot":
+        shape = Geometry(box=Box(size=np.array([seg.length + heel, 0.3 * width, width])))
+        visual = Visual(name=f"{seg.name}_visual", origin=_origin(((seg.length - heel) / 2, 0, 0)), geometry=shape,
+                        material=_skin())
+    else:
+        shape = Geometry(cylinder=Cylinder(radius=width / 2, length=seg.length))
+        visual = Visual(name=f"{seg.name}_visual", origin=_origin((seg.length / 2, 0, 0), math.pi / 2),
+                        geometry=shape, material=_skin())
+    knob = Visual(name=f"{seg.name}_joint", origin=_origin(), geometry=Geometry(sphere=Sphere(radius=width * 0.6)),
+                  material=_bone())
+    return Link(name=seg.name, inertial=Inertial(origin=_origin((seg.com, 0, 0)), mass=seg.mass,
+                                                 inertia=np.diag(seg.inertia)), visuals=[visual, knob])
+
+
+def _skin():
+    from yourdfpy.urdf import Color, Material
+
+    return Material(name="skin", color=Color(rgba=np.array([0.87, 0.72, 0.6, 1.0])))
+
+
+def _bone():
+    from yourdfpy.urdf import Color, Material
+
+    return Material(name="joint", color=Color(rgba=np.array([0.3, 0.3, 0.35, 1.0])))
+
+
+def _revolute(name: str, parent: str, child: str, xyz, axis, effort: float):
+    from yourdfpy.urdf import Joint, Limit
+
+    lo, hi = (math.radians(v) for v in JOINT_LIMITS_DEG[name])
+    return Joint(name=name, type="revolute", parent=parent, child=child, origin=_origin(xyz),
+                 axis=np.array(axis, dtype=float), limit=Limit(effort=effort, velocity=10.0, lower=lo, upper=hi))
+
+
+def _point(name: str, parent: str, x: float):
+    """A massless link with a small sphere, fixed at (x, 0, 0) of ``parent``: a frame for the tip or a marker."""
+    from yourdfpy.urdf import Geometry, Joint, Link, Sphere, Visual
+
+    link = Link(name=name, visuals=[Visual(name=f"{name}_visual", origin=_origin(),
+                                           geometry=Geometry(sphere=Sphere(radius=0.012)), material=_bone())])
+    return link, Joint(name=f"{name}_joint", type="fixed", parent=parent, child=name, origin=_origin((x, 0, 0)))
+
+
+def _robot(height_m: float, mass_kg: float, side: str):
+    """The yourdfpy Robot of the leg: pelvis, thigh, shank, foot, toe and heel; hip, knee and ankle joints."""
+    from yourdfpy.urdf import Box, Geometry, Link, Robot, Visual
+
     thigh, shank, foot = segments(height_m, mass_kg)
     b = hip_offset(height_m) * (1 if side == "right" else -1)
-
-    def origin(xyz=(0.0, 0.0, 0.0), pitch=0.0):
-        """Homogeneous transform: translation xyz, rotation pitch about y (turns a z cylinder onto x)."""
-        t = np.eye(4)
-        c, s = math.cos(pitch), math.sin(pitch)
-        t[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
-        t[:3, 3] = xyz
-        return t
-
-    skin = Material(name="skin", color=Color(rgba=np.array([0.87, 0.72, 0.6, 1.0])))
-    bone = Material(name="joint", color=Color(rgba=np.array([0.3, 0.3, 0.35, 1.0])))
-
-    def segment_link(seg: Segment, width: float) -> Link:
-        inertia = np.diag(seg.inertia)
-        if seg.name == "foot":
-            shape = Geometry(box=Box(size=np.array([seg.length, 0.3 * width, width])))
-            visual = Visual(name=f"{seg.name}_visual", origin=origin((seg.length / 2, 0, 0)), geometry=shape,
-                            material=skin)
-        else:
-            shape = Geometry(cylinder=Cylinder(radius=width / 2, length=seg.length))
-            visual = Visual(name=f"{seg.name}_visual", origin=origin((seg.length / 2, 0, 0), math.pi / 2),
-                            geometry=shape, material=skin)
-        knob = Visual(name=f"{seg.name}_joint", origin=origin(), geometry=Geometry(sphere=Sphere(radius=width * 0.6)),
-                      material=bone)
-        return Link(name=seg.name, inertial=Inertial(origin=origin((seg.com, 0, 0)), mass=seg.mass, inertia=inertia),
-                    visuals=[visual, knob])
-
-    def revolute(name, parent, child, xyz, axis, effort):
-        lo, hi = (math.radians(v) for v in JOINT_LIMITS_DEG[name])
-        return Joint(name=name, type="revolute", parent=parent, child=child, origin=origin(xyz),
-                     axis=np.array(axis, dtype=float), limit=Limit(effort=effort, velocity=10.0, lower=lo, upper=hi))
-
+    heel = heel_distance(height_m)
     width = 0.12 * thigh.length / 0.43  # drawing only: about 12 cm for the reference thigh
-    pelvis = Link(name="pelvis", visuals=[Visual(name="pelvis_visual", origin=origin((-0.05, 0, b / 2)),
+    pelvis = Link(name="pelvis", visuals=[Visual(name="pelvis_visual", origin=_origin((-0.05, 0, b / 2)),
                                                  geometry=Geometry(box=Box(size=np.array([0.1, 0.12, abs(b) + 0.1]))),
-                                                 material=bone)])
-    toe = Link(name="toe", visuals=[Visual(name="toe_visual", origin=origin(),
-                                           geometry=Geometry(sphere=Sphere(radius=0.012)), material=bone)])
-    robot = Robot(
+                                                 material=_bone())])
+    toe_link, toe_joint = _point("toe", "foot", foot.length)
+    heel_link, heel_joint = _point("heel", "foot", -heel)
+    return Robot(
         name=f"pinleg_{side}_leg",
-        links=[pelvis, segment_link(thigh, width), segment_link(shank, 0.8 * width), segment_link(foot, 0.7 * width),
-               toe],
+        links=[pelvis, _segment_link(thigh, width), _segment_link(shank, 0.8 * width),
+               _segment_link(foot, 0.7 * width, heel), toe_link, heel_link],
         joints=[
             # effort and velocity limits are required by URDF; pinleg does not use them
-            revolute("hip", "pelvis", "thigh", (0, 0, b), (0, 0, 1), 250.0),
-            revolute("knee", "thigh", "shank", (thigh.length, 0, 0), (0, 0, -1), 250.0),
-            revolute("ankle", "shank", "foot", (shank.length, 0, 0), (0, 0, 1), 150.0),
-            Joint(name="toe_joint", type="fixed", parent="foot", child="toe", origin=origin((foot.length, 0, 0))),
+            _revolute("hip", "pelvis", "thigh", (0, 0, b), (0, 0, 1), 250.0),
+            _revolute("knee", "thigh", "shank", (thigh.length, 0, 0), (0, 0, -1), 250.0),
+            _revolute("ankle", "shank", "foot", (shank.length, 0, 0), (0, 0, 1), 150.0),
+            toe_joint, heel_joint,
         ],
-        materials=[skin, bone],
+        materials=[_skin(), _bone()],
     )
-    text = URDF(robot=robot, build_scene_graph=False, load_meshes=False).write_xml_string()
-    return text if isinstance(text, str) else text.decode()
 
 
 def comfort_zones_rad() -> dict[str, list[float]]:

@@ -7,12 +7,8 @@ Positions are in metres in the URDF's world frame, which for the reference leg i
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import sys
-import tempfile
-import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -21,17 +17,20 @@ import pinocchio as pin
 
 from ._checks import is_count
 from .errors import ConfigurationError, ModelError
+from .urdf import UrdfSource, build_models, comfort_elements, comfort_path, human_urdf_path, load_comfort, read_urdf
+
+__all__ = ["Leg", "check_leg", "comfort_path", "load_comfort", "MODELS_DIR", "REFERENCE_URDF", "COMFORT_SHARE",
+           "HUMAN_TOE_OFFSET"]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 REFERENCE_URDF = MODELS_DIR / "leg.urdf"
-#: Share of each joint range taken as comfort zone where a model has no comfort file (paper, sec. 3.2.2).
+#: Share of each joint range taken as comfort zone where a model gives none (paper, sec. 3.2.2).
 COMFORT_SHARE = 0.35
-
-
-def comfort_path(urdf_path: str | os.PathLike) -> Path:
-    """Where a URDF's comfort zones live: ``NAME.comfort.json`` beside ``NAME.urdf``."""
-    p = Path(urdf_path)
-    return p.with_name(p.stem + ".comfort.json")
+#: The toe of example-robot-data's human model in its ``*_foot`` frame (m; x forward, y up along the shank): the
+#: foot mesh's front (x 0.207 m) at its sole (y -0.077 m), in the sagittal plane of the ankle (z 0).
+HUMAN_TOE_OFFSET = (0.207, -0.077, 0.0)
+#: A joint whose tip Jacobian column is below this norm (m/rad) at every sampled configuration does not move the tip.
+STILL_COLUMN = 1e-9
 
 
 def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -87,88 +86,69 @@ class Leg:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike | None = None, tip: str = "toe", joints=None, comfort=None,
-                  package_dirs=None, comfort_share: float | None = None) -> Leg:
-        """Load a chain from a URDF file.
+    def from_urdf(cls, path: str | os.PathLike | None = None, tip: str = "toe", joints: Iterable[str] | None = None,
+                  comfort: Mapping[str, tuple[float, float]] | None = None, package_dirs=None,
+                  comfort_share: float | None = None, tip_offset=None, tip_name: str | None = None) -> Leg:
+        """Load a chain from a URDF file or from URDF text.
 
-        ``path`` None loads the reference leg (models/leg.urdf). ``tip`` is the end-effector frame. ``joints``
-        names the joints that move (None: every actuated joint); the others are locked at their neutral
-        (clipped into their limits). ``comfort`` maps joint names to (lower, upper) comfort zones in radians;
-        None reads ``NAME.comfort.json`` beside the URDF, or falls back to the 35 % rule
-        (``comfort_share``) around the middle of each range. ``comfort_share`` forces the 35 % rule.
+        ``path``: a .urdf file, the URDF text itself (a string starting with ``<``, as ``build_leg_urdf`` returns),
+        or None for the reference leg (models/leg.urdf). ``tip`` is the end-effector frame. ``tip_offset``
+        (x, y, z) in m, in ``tip``'s own coordinates, puts the end effector at that point of the frame instead: a
+        new operational frame ``tip_name`` (default ``TIP_tip``) becomes the tip. ``joints`` names the joints that
+        move (None: every actuated joint); the others are locked at their neutral (clipped into their limits).
+        A kept joint that cannot move the tip (a zero Jacobian column at every sampled configuration, e.g. a tip
+        on the joint's axis) is a :class:`ModelError` that suggests ``tip_offset``.
+
+        Comfort zones (rad), first found: ``comfort`` (joint name -> (lower, upper)); ``comfort_share`` (the 35 %
+        rule, forced); the URDF's ``<pinleg:comfort>`` elements; ``NAME.comfort.json`` beside a URDF file; the
+        35 % rule around the middle of each range. A joint without a zone from the chosen source gets the rule.
         """
-        if path is not None and not isinstance(path, (str, os.PathLike)):
-            raise ModelError(f"path must be a URDF file path, got {path!r}")
-        if not isinstance(tip, str):
-            raise ModelError(f"tip must be the name of a frame, got {tip!r}")
-        if joints is not None:
-            if isinstance(joints, str) or not isinstance(joints, Iterable):
-                raise ModelError(f"joints must be a list of joint names, got {joints!r}")
-            joints = list(joints)
-            if not all(isinstance(j, str) for j in joints):
-                raise ModelError(f"joints must be a list of joint names, got {joints!r}")
-        path = REFERENCE_URDF if path is None else Path(path)
-        if not path.is_file():
-            raise ModelError(f"URDF file not found: {path}")
-        # package:// meshes resolve against the folders above the URDF (example-robot-data's layout among them)
-        dirs = [str(d) for d in (package_dirs or [])] + [str(p) for p in path.resolve().parents[:6]]
-        try:
-            with warnings.catch_warnings(), _captured_stderr() as parser_log:
-                warnings.simplefilter("ignore")
-                model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # Pinocchio raises a bare RuntimeError/ValueError on bad XML
-            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            # urdfdom says what is wrong on the C++ stderr (captured above); Pinocchio's message only says "invalid"
-            said = [ln.split("Error:", 1)[1].strip() for ln in parser_log.text.splitlines() if "Error:" in ln]
-            detail = said[0] if said else first_line
-            detail = f"invalid XML ({detail})" if detail.startswith("Error=XML") else detail
-            raise ModelError(f"cannot read URDF {path}: {detail}") from None
-        try:
-            visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
-        except Exception:  # meshes not found: the chain still works, only the viewer loses its geometry
-            visual = None
-        actuated = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq > 0]
-        if joints is None:
-            keep = actuated
-        else:
-            joints = list(joints)
-            missing = [j for j in joints if j not in actuated]
-            if missing:
-                raise ModelError(f"joint(s) {missing} not movable in {path.name}; movable joints: {actuated}")
-            if not joints:
-                raise ModelError("joints is empty: the chain needs at least one movable joint")
-            keep = joints
-        lock = [model.getJointId(n) for n in actuated if n not in keep]
-        if not model.existFrame(tip):
-            frames = sorted({f.name for f in model.frames if f.name != "universe"})
-            raise ModelError(f"tip frame {tip!r} is not in {path.name}; frames are: {', '.join(frames)}")
-        if lock:
-            q_ref = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
-            if visual is not None:
-                model, visual = pin.buildReducedModel(model, visual, lock, q_ref)
-            else:
-                model = pin.buildReducedModel(model, lock, q_ref)
-        if comfort is None and comfort_share is None and comfort_path(path).is_file():
-            # the file covers every joint of the URDF: keep the zones of the joints that move here
-            comfort = {k: v for k, v in load_comfort(comfort_path(path)).items() if k in keep}
-        return cls(model, visual, tip=tip, comfort=comfort, urdf_path=path, comfort_share=comfort_share)
+        source = _urdf_source(path)
+        tip, joints = _check_tip_and_joints(tip, joints)
+        model, visual = build_models(source, package_dirs)
+        keep = _kept_joints(model, joints, source.label)
+        _check_frame(model, tip, source.label)
+        model, visual = _lock_others(model, visual, keep)
+        if tip_offset is not None:
+            tip = _add_tip_frame(model, tip, tip_offset, tip_name)
+        zones = _choose_comfort(source, keep, comfort, comfort_share)
+        leg = cls(model, visual, tip=tip, comfort=zones, urdf_path=source.path, comfort_share=comfort_share)
+        _check_joints_move_tip(leg)
+        return leg
+
+    @classmethod
+    def human(cls, side: str = "left", **kwargs) -> Leg:
+        """The sagittal leg of example-robot-data's human model, its file found for you.
+
+        Joints ``{side}_hip_Z``, ``{side}_knee_Z``, ``{side}_ankle_Z`` (the others locked); the tip ``{side}_toe``
+        sits at ``HUMAN_TOE_OFFSET`` (m) in the ``{side}_foot`` frame: the front of the foot mesh at the sole, so
+        the ankle moves it. Other keyword arguments go to :meth:`from_urdf`.
+        """
+        if side not in ("left", "right"):
+            raise ModelError(f"side must be 'left' or 'right', got {side!r}")
+        options = dict(tip=f"{side}_foot", joints=[f"{side}_{j}" for j in ("hip_Z", "knee_Z", "ankle_Z")],
+                       tip_offset=HUMAN_TOE_OFFSET, tip_name=f"{side}_toe")
+        options.update(kwargs)
+        return cls.from_urdf(human_urdf_path(), **options)
 
     def _comfort(self, comfort, share):
+        """Comfort bounds (rad): the 35 % rule (``share`` of each range around its middle) where ``comfort``
+        names no zone, the given zones elsewhere (each checked to lie inside its joint's limits)."""
+        try:
+            share = COMFORT_SHARE if share is None else float(share)
+        except (TypeError, ValueError):
+            raise ModelError(f"comfort_share must be a number in (0, 1], got {share!r}") from None
+        if not 0 < share <= 1:
+            raise ModelError(f"comfort_share must be in (0, 1], got {share}")
+        mid, half = (self.lower + self.upper) / 2, share * (self.upper - self.lower) / 2
+        lo, hi = mid - half, mid + half
         if comfort is None:
-            try:
-                share = COMFORT_SHARE if share is None else float(share)
-            except (TypeError, ValueError):
-                raise ModelError(f"comfort_share must be a number in (0, 1], got {share!r}") from None
-            if not 0 < share <= 1:
-                raise ModelError(f"comfort_share must be in (0, 1], got {share}")
-            mid, half = (self.lower + self.upper) / 2, share * (self.upper - self.lower) / 2
-            return mid - half, mid + half
+            return lo, hi
         if not isinstance(comfort, Mapping):
             raise ModelError(f"comfort must map joint names to (lower, upper) in rad, got {comfort!r}")
         unknown = set(comfort) - set(self.joint_names)
         if unknown:
             raise ModelError(f"comfort zones name joints not in the chain: {sorted(unknown)}")
-        lo, hi = self.lower.copy(), self.upper.copy()
         for i, name in enumerate(self.joint_names):
             if name in comfort:
                 try:
@@ -366,6 +346,67 @@ class Leg:
         return np.array([self.data.oMi[j].translation for j in range(1, self.model.njoints)]
                         + [self.data.oMf[self.tip_id].translation])
 
+    # ------------------------------------------------------------------ frames (markers)
+    @property
+    def frames(self) -> list[str]:
+        """Frames that can carry a marker, in chain order: each moving joint's frame (on its axis: ``hip``,
+        ``knee``, ``ankle`` on the reference leg), then the frames fixed to the moving links away from their joint
+        (``heel``, ``toe``); the tip is always among them."""
+        m = self.model
+        names = [m.names[j] for j in range(1, m.njoints) if m.existFrame(m.names[j])]
+        fixed = pin.FrameType.BODY, pin.FrameType.OP_FRAME
+        points = sorted((f.parentJoint, i) for i, f in enumerate(m.frames)
+                        if f.parentJoint > 0 and f.type in fixed and np.linalg.norm(f.placement.translation) > 1e-12)
+        names += [m.frames[i].name for _, i in points if m.frames[i].name not in names]
+        return names if self.tip in names else names + [self.tip]
+
+    def _frame_ids(self, names) -> list[int]:
+        if isinstance(names, str) or not isinstance(names, Iterable):
+            raise ModelError(f"frame names must be a list of names, got {names!r}")
+        names = list(names)
+        bad = [n for n in names if not isinstance(n, str) or not self.model.existFrame(n)]
+        if bad:
+            raise ModelError(f"frame(s) {bad} not in the chain; marker frames are: {', '.join(self.frames)}")
+        return [self.model.getFrameId(n) for n in names]
+
+    def frame_positions(self, names: Iterable[str], q) -> np.ndarray:
+        """World positions (m) of several frames from one forward kinematics a configuration: (k, 3) for q of
+        shape (nq,), (N, k, 3) for (N, nq)."""
+        ids = self._frame_ids(names)
+
+        def one(qi):
+            pin.forwardKinematics(self.model, self.data, qi)
+            return np.array([pin.updateFramePlacement(self.model, self.data, i).translation for i in ids])
+        return self._batched(q, one)
+
+    def frame_jacobians(self, names: Iterable[str], q) -> np.ndarray:
+        """Translational Jacobians (LOCAL_WORLD_ALIGNED, m/rad) of several frames, d p_k / d q: (k, 3, nq) or
+        (N, k, 3, nq); one ``pin.computeJointJacobians`` a configuration."""
+        ids = self._frame_ids(names)
+
+        def one(qi):
+            pin.computeJointJacobians(self.model, self.data, qi)
+            return np.array([pin.getFrameJacobian(self.model, self.data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in ids])
+        return self._batched(q, one)
+
+    def frame_position(self, name: str, q) -> np.ndarray:
+        """World position (m) of frame ``name``: (3,) or (N, 3)."""
+        return self.frame_positions([name], q)[..., 0, :]
+
+    def frame_jacobian3(self, name: str, q) -> np.ndarray:
+        """Translational Jacobian of frame ``name`` (LOCAL_WORLD_ALIGNED): (3, nq) or (N, 3, nq)."""
+        return self.frame_jacobians([name], q)[..., 0, :, :]
+
+    def frame_fk(self, name: str, q) -> np.ndarray:
+        """Position of frame ``name`` in the sagittal plane (m), as ``fk`` for the tip: (2,) or (N, 2)."""
+        self._need_plane()
+        return self.frame_position(name, q)[..., list(self.plane)]
+
+    def frame_jacobian(self, name: str, q) -> np.ndarray:
+        """Sagittal rows of frame ``name``'s Jacobian, as ``jacobian`` for the tip: (2, nq) or (N, 2, nq)."""
+        self._need_plane()
+        return self.frame_jacobian3(name, q)[..., list(self.plane), :]
+
     def random_configurations(self, n: int, seed: int = 0, margin: float = 0.0) -> np.ndarray:
         """n configurations drawn uniformly inside the limits (eq. 2), shrunk by ``margin`` rad on each side."""
         for name, value in (("n", n), ("seed", seed)):
@@ -376,33 +417,8 @@ class Leg:
         return lo + rng.random((int(n), self.nq)) * (hi - lo)
 
     def __repr__(self):
-        src = self.urdf_path.name if self.urdf_path else "model"
+        src = self.urdf_path.name if self.urdf_path else "URDF text"
         return f"Leg({src!r}, tip={self.tip!r}, joints={self.joint_names})"
-
-
-class _captured_stderr:
-    """Collect what C++ code writes on file descriptor 2 (urdfdom's parse errors) instead of printing it; the text
-    is in ``.text`` after the block. A no-op (nothing captured) where fd 2 cannot be duplicated."""
-
-    def __enter__(self):
-        self.text, self._saved = "", None
-        try:
-            sys.stderr.flush()
-            self._file = tempfile.TemporaryFile()
-            self._saved = os.dup(2)
-            os.dup2(self._file.fileno(), 2)
-        except (OSError, ValueError, AttributeError):
-            self._saved = None
-        return self
-
-    def __exit__(self, *exc):
-        if self._saved is not None:
-            os.dup2(self._saved, 2)
-            os.close(self._saved)
-            self._file.seek(0)
-            self.text = self._file.read().decode("utf-8", "replace")
-            self._file.close()
-        return False
 
 
 def check_leg(leg, where: str = "leg") -> Leg:
@@ -414,10 +430,94 @@ def check_leg(leg, where: str = "leg") -> Leg:
     return leg
 
 
-def load_comfort(path) -> dict:
-    """Read a comfort file: ``{"joint": [lower_rad, upper_rad], ...}``."""
+# ---------------------------------------------------------------------- the steps of Leg.from_urdf
+def _urdf_source(path) -> UrdfSource:
+    """Read: the reference leg for None, else a file or URDF text."""
+    return read_urdf(REFERENCE_URDF if path is None else path)
+
+
+def _check_tip_and_joints(tip, joints) -> tuple[str, list[str] | None]:
+    """The tip frame's name and the list of joint names (read once from any iterable), or a ModelError."""
+    if not isinstance(tip, str):
+        raise ModelError(f"tip must be the name of a frame, got {tip!r}")
+    if joints is None:
+        return tip, None
+    if isinstance(joints, str) or not isinstance(joints, Iterable):
+        raise ModelError(f"joints must be a list of joint names, got {joints!r}")
+    joints = list(joints)
+    if not all(isinstance(j, str) for j in joints):
+        raise ModelError(f"joints must be a list of joint names, got {joints!r}")
+    return tip, joints
+
+
+def _kept_joints(model: pin.Model, joints: list[str] | None, label: str) -> list[str]:
+    """Choose joints: the ones that move (every actuated joint for None)."""
+    actuated = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq > 0]
+    if joints is None:
+        return actuated
+    missing = [j for j in joints if j not in actuated]
+    if missing:
+        raise ModelError(f"joint(s) {missing} not movable in {label}; movable joints: {actuated}")
+    if not joints:
+        raise ModelError("joints is empty: the chain needs at least one movable joint")
+    return joints
+
+
+def _check_frame(model: pin.Model, name: str, label: str) -> None:
+    if not model.existFrame(name):
+        frames = sorted({f.name for f in model.frames if f.name != "universe"})
+        raise ModelError(f"tip frame {name!r} is not in {label}; frames are: {', '.join(frames)}")
+
+
+def _lock_others(model: pin.Model, visual, keep: list[str]):
+    """Lock: every actuated joint not kept, at its neutral clipped into its limits (``pin.buildReducedModel``)."""
+    lock = [model.getJointId(model.names[j]) for j in range(1, model.njoints)
+            if model.joints[j].nq > 0 and model.names[j] not in keep]
+    if not lock:
+        return model, visual
+    q_ref = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
+    if visual is not None:
+        return pin.buildReducedModel(model, visual, lock, q_ref)
+    return pin.buildReducedModel(model, lock, q_ref), None
+
+
+def _add_tip_frame(model: pin.Model, tip: str, offset, name: str | None) -> str:
+    """Tip frame: an operational frame at ``offset`` (x, y, z) m in frame ``tip``'s coordinates; its name."""
     try:
-        data = json.loads(Path(path).read_text())
-        return {str(k): (float(v[0]), float(v[1])) for k, v in data["comfort_zones_rad"].items()}
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
-        raise ModelError(f"cannot read comfort zones from {path}: {exc}") from None
+        xyz = np.array(offset, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise ModelError(f"tip_offset must be (x, y, z) in m in the frame {tip!r}, got {offset!r}") from None
+    if not np.all(np.isfinite(xyz)):
+        raise ModelError(f"tip_offset must be finite (x, y, z) in m, got {offset!r}")
+    name = f"{tip}_tip" if name is None else name
+    if not isinstance(name, str) or model.existFrame(name):
+        raise ModelError(f"tip_name {name!r} must be a new frame name (give another tip_name)")
+    parent = model.frames[model.getFrameId(tip)]
+    placement = parent.placement * pin.SE3(np.eye(3), xyz)
+    model.addFrame(pin.Frame(name, parent.parentJoint, model.getFrameId(tip), placement, pin.FrameType.OP_FRAME))
+    return name
+
+
+def _choose_comfort(source: UrdfSource, keep: list[str], comfort, share) -> Mapping | None:
+    """Comfort: the caller's zones; else none when the 35 % rule is forced; else the URDF's comfort elements; else
+    the sidecar NAME.comfort.json; else none (the 35 % rule). Zones of joints that do not move here are dropped."""
+    if comfort is not None:
+        return comfort
+    if share is not None:
+        return None
+    zones = comfort_elements(source.text)
+    if not zones and source.path is not None and comfort_path(source.path).is_file():
+        zones = load_comfort(comfort_path(source.path))
+    return {k: v for k, v in zones.items() if k in keep} or None
+
+
+def _check_joints_move_tip(leg: Leg, samples: int = 8) -> None:
+    """A kept joint whose tip Jacobian column vanishes at the neutral and at ``samples`` random configurations
+    (seed 0) cannot move the tip: a ModelError naming it and suggesting a tip offset."""
+    q = np.vstack([leg.neutral, leg.random_configurations(samples, seed=0)])
+    norms = np.linalg.norm(leg.jacobian3(q), axis=1)  # (N, nq)
+    still = [name for name, n in zip(leg.joint_names, norms.T) if np.all(n < STILL_COLUMN)]
+    if still:
+        raise ModelError(f"joint(s) {still} do not move the tip frame {leg.tip!r} (it sits on their axis: a zero "
+                         f"Jacobian column at every sampled configuration); put the tip off the axis with "
+                         f"tip_offset=(x, y, z) in m in that frame, choose another tip, or leave the joint out")

@@ -51,7 +51,7 @@ def test_opensim_loads_the_model_with_pinlegs_coordinates_and_masses(leg, tmp_pa
     bodies = model.getBodySet()
     assert sum(bodies.get(i).getMass() for i in range(bodies.getSize())) == pytest.approx(leg.total_mass)
     markers = model.getMarkerSet()
-    assert sorted(markers.get(i).getName() for i in range(markers.getSize())) == sorted(NAMES)
+    assert sorted(markers.get(i).getName() for i in range(markers.getSize())) == sorted(NAMES + ("heel",))
 
 
 def test_markers_in_opensim_sit_on_pinlegs_frames(leg, tmp_path):

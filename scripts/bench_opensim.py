@@ -30,7 +30,7 @@ from pinleg.readers import read_trc
 
 ROOT = Path(__file__).resolve().parents[1]
 TRIALS = ("fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke")
-MAP = {"RKnee": "knee", "RAnkle": "ankle", "RToe": "toe"}
+MAP = {"RKnee": "knee", "RAnkle": "ankle", "RHeel": "heel", "RToe": "toe"}
 HEADING = "## Marker IK against OpenSim"
 
 
@@ -56,7 +56,9 @@ def synthetic(leg, n: int = 1000, seed: int = 0) -> tuple[dict, float]:
 def measure(leg, markers: dict, rate: float, repeats: int) -> dict:
     n = len(next(iter(markers.values())))
     pinleg.solve_markers(leg, markers)  # compile / warm up
-    ours = min((pinleg.solve_markers(leg, markers) for _ in range(repeats)), key=lambda r: r.time_s)
+    # pinleg's solve is short (about a millisecond a trial): best of 10x more runs, so that one time slice
+    # taken by another process does not decide its time
+    ours = min((pinleg.solve_markers(leg, markers) for _ in range(10 * repeats)), key=lambda r: r.time_s)
     runs = [run_opensim_ik(leg, markers, rate=rate) for _ in range(repeats)]
     theirs = runs[0]
     return {"frames": n, "diff_deg": float(np.degrees(np.abs(ours.q - theirs.q)).max()),
@@ -69,13 +71,14 @@ def section(rows: dict, repeats: int, load_before, load_after) -> str:
     import opensim
 
     lines = [HEADING, "",
-             "`python scripts/bench_opensim.py`: pinleg's `solve_markers` and OpenSim's `InverseKinematicsTool` on "
-             "the same planar model (the `.osim` that `pinleg.opensim_model.write_osim` builds from the reference "
-             "leg) and the same markers (right hip, knee, ankle and toe, weight 1 each; OpenSim's default "
-             "accuracy 1e-5). Times per frame, best of "
-             f"{repeats} runs; the tool's time includes reading the model and the TRC file and writing the .mot, "
-             "as a user runs it; the solver's is its per-frame `assemble`/`track` alone. ``max |dq|``: the largest "
-             "joint-angle difference between the two answers.", "",
+             "`python scripts/bench_opensim.py`: pinleg's `solve_markers` and OpenSim's `InverseKinematicsTool` on",
+             "the same planar model (the `.osim` that `pinleg.opensim_model.write_osim` builds from the reference",
+             "leg) and the same markers (the recorded trials' right hip, knee, ankle, heel and toe on the frames of",
+             "the same names, weight 1 each; OpenSim's default accuracy 1e-5). Times per frame: OpenSim's best of",
+             f"{repeats} runs, pinleg's best of {10 * repeats} (after a warm-up call that compiles it). The tool's",
+             "time includes reading the model and the TRC file and writing the .mot, as a user runs it; the solver's",
+             "is its per-frame `assemble`/`track` alone. max |dq|: the largest joint-angle difference between the",
+             "two answers over all frames and joints.", "",
              f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, OpenSim "
              f"{opensim.__version__}; load average {load_before:.2f} before and {load_after:.2f} after the run.", "",
              "| trial | frames | max \\|dq\\| (deg) | pinleg RMS marker error (mm) | pinleg (us/frame) | "

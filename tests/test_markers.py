@@ -125,10 +125,19 @@ def test_progress_and_start(leg):
     np.testing.assert_allclose(res.q, solve_markers(leg, markers).q, atol=1e-7)
 
 
-def test_two_markers_on_the_foot_fix_the_posture(leg):
+@pytest.mark.parametrize("pair", [("heel", "toe"), ("ankle", "toe")])
+def test_two_markers_on_the_foot_fix_the_posture(leg, pair):
     q = walk(leg, n=30, seed=10)
-    res = solve_markers(leg, frames_of(leg, q, ("ankle", "toe")), q0=q[0])
+    res = solve_markers(leg, frames_of(leg, q, pair))
     np.testing.assert_allclose(res.q, q, atol=1e-7)
+
+
+def test_all_five_frames_carry_markers(leg):
+    assert leg.frames == ["hip", "knee", "ankle", "heel", "toe"]
+    q = walk(leg, n=30, seed=11)
+    res = solve_markers(leg, frames_of(leg, q, tuple(leg.frames)))
+    np.testing.assert_allclose(res.q, q, atol=1e-7)
+    assert list(res.marker_errors) == leg.frames
 
 
 def test_is_exported():
@@ -138,7 +147,7 @@ def test_is_exported():
 @pytest.mark.parametrize("markers, match", [
     ({}, "non-empty dict"),
     ([np.zeros((3, 2))], "non-empty dict"),
-    ({"elbow": np.zeros((3, 2))}, "not in the leg; its frames are: .*ankle.*toe"),
+    ({"elbow": np.zeros((3, 2))}, "not in the leg; its frames are: hip, knee, ankle, heel, toe"),
     ({"toe": np.zeros((3, 4))}, r"shape \(N, 2\)"),
     ({"toe": np.zeros((2, 30))}, "transposed"),
     ({"toe": np.zeros((3, 2)), "ankle": np.zeros((4, 2))}, "same shape"),

@@ -18,7 +18,7 @@ from pinleg.readers import read_trc
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 TRIALS = ("fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke")
 #: the trials' right-leg markers -> the reference leg's frames (the hip is R0's origin)
-MAP = {"RKnee": "knee", "RAnkle": "ankle", "RToe": "toe"}
+MAP = {"RKnee": "knee", "RAnkle": "ankle", "RHeel": "heel", "RToe": "toe"}
 NAMES = ("hip", "knee", "ankle", "toe")
 
 

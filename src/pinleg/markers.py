@@ -53,19 +53,13 @@ class MarkerResult(TrajectoryResult):
     weights: dict = field(default_factory=dict)
 
 
-def marker_frames(leg: Leg) -> list[str]:
-    """The frames of the leg a marker may name (every Pinocchio frame but ``universe``), sorted."""
-    return sorted({f.name for f in leg.model.frames if f.name != "universe"})
-
-
 def _check_markers(leg: Leg, markers) -> tuple[list[str], np.ndarray]:
     """Names and measured positions (M, N, d) from the dict, or a :class:`TargetError` naming the problem."""
     if not isinstance(markers, Mapping) or not markers:
         raise TargetError("markers must be a non-empty dict from frame names of the leg to (N, 2) arrays in R0 (m)")
-    frames = marker_frames(leg)
     unknown = [n for n in markers if not isinstance(n, str) or not leg.model.existFrame(n)]
     if unknown:
-        raise TargetError(f"marker frame(s) {unknown} are not in the leg; its frames are: {', '.join(frames)}")
+        raise TargetError(f"marker frame(s) {unknown} are not in the leg; its frames are: {', '.join(leg.frames)}")
     names = list(markers)
     arrays = []
     for name in names:

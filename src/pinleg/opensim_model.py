@@ -114,8 +114,7 @@ def osim_xml(leg: Leg, markers=None, name: str | None = None) -> str:
     markers = list(markers)
     unknown = [m for m in markers if not isinstance(m, str) or not model.existFrame(m)]
     if unknown:
-        frames = sorted({f.name for f in model.frames if f.name != "universe"})
-        raise ModelError(f"marker frame(s) {unknown} are not in the leg; its frames are: {', '.join(frames)}")
+        raise ModelError(f"marker frame(s) {unknown} are not in the leg; its frames are: {', '.join(leg.frames)}")
     bodies = {j: _body_name(model, j) for j in range(1, model.njoints)}
     doc = ET.Element("OpenSimDocument", Version="40600")
     root = ET.SubElement(doc, "Model", name=name or model.name or "pinleg_leg")

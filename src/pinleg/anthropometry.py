@@ -157,7 +157,7 @@ def _origin(xyz=(0.0, 0.0, 0.0), pitch: float = 0.0) -> np.ndarray:
     """Homogeneous transform: translation xyz, rotation pitch about y (turns a z cylinder onto x)."""
     t = np.eye(4)
     c, s = math.cos(pitch), math.sin(pitch)
-    t[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+    t[:3, :3] = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     t[:3, 3] = xyz
     return t
 

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -50,7 +51,8 @@ class Leg:
     Attributes: ``model``, ``data`` (Pinocchio), ``visual_model`` (geometry for the viewer, or None),
     ``nq``, ``joint_names``, ``lower``, ``upper`` (rad), ``comfort_lower``, ``comfort_upper`` and
     ``comfort_centre`` (rad, eq. 3), ``tip`` (frame name), ``plane`` (indices of the two world axes of the
-    sagittal plane, or None for a chain that is not planar), ``planar`` (bool).
+    sagittal plane, or None for a chain that is not planar), ``planar`` (bool), ``frames`` (the frames that can
+    carry a marker; ``frame_position``/``frame_jacobian`` and their relatives give their kinematics).
     """
 
     def __init__(self, model: pin.Model, visual_model=None, tip: str = "toe", comfort=None, urdf_path=None,
@@ -87,8 +89,9 @@ class Leg:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_urdf(cls, path: str | os.PathLike | None = None, tip: str = "toe", joints: Iterable[str] | None = None,
-                  comfort: Mapping[str, tuple[float, float]] | None = None, package_dirs=None,
-                  comfort_share: float | None = None, tip_offset=None, tip_name: str | None = None) -> Leg:
+                  comfort: Mapping[str, tuple[float, float]] | None = None,
+                  package_dirs: Iterable[str | os.PathLike] | None = None, comfort_share: float | None = None,
+                  tip_offset: Sequence[float] | np.ndarray | None = None, tip_name: str | None = None) -> Leg:
         """Load a chain from a URDF file or from URDF text.
 
         ``path``: a .urdf file, the URDF text itself (a string starting with ``<``, as ``build_leg_urdf`` returns),
@@ -126,8 +129,8 @@ class Leg:
         """
         if side not in ("left", "right"):
             raise ModelError(f"side must be 'left' or 'right', got {side!r}")
-        options = dict(tip=f"{side}_foot", joints=[f"{side}_{j}" for j in ("hip_Z", "knee_Z", "ankle_Z")],
-                       tip_offset=HUMAN_TOE_OFFSET, tip_name=f"{side}_toe")
+        options: dict[str, Any] = dict(tip=f"{side}_foot", tip_offset=HUMAN_TOE_OFFSET, tip_name=f"{side}_toe",
+                                       joints=[f"{side}_{j}" for j in ("hip_Z", "knee_Z", "ankle_Z")])
         options.update(kwargs)
         return cls.from_urdf(human_urdf_path(), **options)
 

@@ -148,7 +148,7 @@ def human_urdf_path() -> Path:
         raise ModelError("the human model needs example-robot-data: pip install example-robot-data") from None
     for f in dist.files or []:
         if str(f).endswith("human_description/robots/human.urdf"):
-            return Path(dist.locate_file(f)).resolve()
+            return Path(str(dist.locate_file(f))).resolve()
     raise ModelError("example-robot-data has no human_description/robots/human.urdf; reinstall it")
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import HUMAN_JOINTS_3D, human_urdf_path
+from conftest import HUMAN_JOINTS_3D, HUMAN_TOE_OFFSET, human_urdf_path
 
 import pinleg
 from pinleg.cli import main
@@ -75,7 +75,7 @@ def test_marker_of_a_c3d_to_csv_and_a_subject(capsys, tmp_path):
     t, q, names = read_csv(out)
     data = read_markers(C3D)
     toe = markers_to_r0(data, hip="LHip", names=["LToe"]).positions["LToe"]
-    leg = pinleg.Leg.from_urdf(_write(tmp_path / "s.urdf", pinleg.build_leg_urdf(1.6, 55, side="left")))
+    leg = pinleg.Leg.from_urdf(pinleg.build_leg_urdf(1.6, 55, side="left"))
     np.testing.assert_allclose(t, data.t)
     np.testing.assert_allclose(leg.fk(q), toe, atol=1e-8)
 
@@ -92,7 +92,8 @@ def test_any_chain_with_3d_targets(capsys, tmp_path, human_leg_3d):
     csv.write_text("t,x,y,z\n" + "".join(f"{0.01 * i},{x},{y},{z}\n" for i, (x, y, z) in enumerate(targets)))
     out = tmp_path / "a.mot"
     rc = main(["solve", "--path", str(csv), "--out", str(out), "--urdf", str(human_urdf_path()), "--tip",
-               "left_foot", "--joints", ",".join(HUMAN_JOINTS_3D), "--quiet"])
+               "left_foot", "--tip-offset", ",".join(map(str, HUMAN_TOE_OFFSET)), "--joints",
+               ",".join(HUMAN_JOINTS_3D), "--quiet"])
     assert rc == 0, capsys.readouterr().err
     _, q_out, names = read_mot(out)
     assert names == HUMAN_JOINTS_3D
@@ -235,6 +236,7 @@ def test_short_gap_is_filled(capsys, tmp_path):
     (["--path", str(CSV), "--marker", "RToe", "--out", "a.mot"], "--marker is for a .trc/.c3d"),
     (["0.8", "0.1", "--path", str(CSV), "--out", "a.mot"], "give only one of a target X Y and --path"),
     (["--path", str(CSV), "--out", "a.mot", "--height", "1.7", "--urdf", "x.urdf"], "either --height/--mass"),
+    (["--path", str(CSV), "--out", "a.mot", "--tip-offset", "0.1,0"], "three numbers X,Y,Z"),
     (["--path", str(TRC), "--marker", "RToe", "--out", "a.mot", "--vertical", "up"], "an axis is x, y, z"),
     (["--path", str(TRC), "--marker", "RToe", "--out", "a.mot", "--hip", "LHip", "--forward", "y"],
      "along the vertical"),

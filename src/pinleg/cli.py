@@ -142,6 +142,8 @@ def _add_solve(sub):
     leg.add_argument("--side", choices=("right", "left"), default="right", help="subject leg side (default right)")
     leg.add_argument("--urdf", default=None, metavar="PATH", help="URDF of the chain (default: the reference leg)")
     leg.add_argument("--tip", default=None, help="tip frame of --urdf (default toe)")
+    leg.add_argument("--tip-offset", default=None, metavar="X,Y,Z",
+                     help="the end effector at this point of the tip frame (m, in its own axes), e.g. a toe")
     leg.add_argument("--joints", default=None, metavar="A,B,...", help="joints of --urdf that move (default: all)")
     m = p.add_argument_group("method")
     m.add_argument("--method", default=None, help="IK method (default lmdls); see pinleg.METHODS")

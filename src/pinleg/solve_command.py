@@ -45,7 +45,8 @@ def build_leg(args):
     from .leg import Leg
 
     subject = args.height is not None or args.mass is not None
-    if subject and (args.urdf is not None or args.joints is not None or args.tip is not None):
+    if subject and (args.urdf is not None or args.joints is not None or args.tip is not None
+                    or args.tip_offset is not None):
         raise OptionError("give either --height/--mass (a subject built by pinleg) or --urdf/--tip/--joints")
     if subject:
         return _subject_leg(args)
@@ -54,22 +55,28 @@ def build_leg(args):
         joints = [j.strip() for j in args.joints.split(",")]
         if not all(joints):
             raise OptionError(f"--joints {args.joints!r} has an empty item")
-    return Leg.from_urdf(args.urdf, tip=args.tip or "toe", joints=joints)
+    return Leg.from_urdf(args.urdf, tip=args.tip or "toe", joints=joints, tip_offset=_tip_offset(args.tip_offset))
 
 
 def _subject_leg(args):
-    import tempfile
-
-    from .anthropometry import REFERENCE_HEIGHT_M, REFERENCE_MASS_KG, build_leg_urdf, comfort_zones_rad
+    from .anthropometry import REFERENCE_HEIGHT_M, REFERENCE_MASS_KG, build_leg_urdf
     from .leg import Leg
 
     height = REFERENCE_HEIGHT_M if args.height is None else args.height
     mass = REFERENCE_MASS_KG if args.mass is None else args.mass
-    text = build_leg_urdf(height, mass, side=args.side)
-    with tempfile.TemporaryDirectory(prefix="pinleg-subject-") as folder:
-        path = Path(folder) / f"subject_{height:g}m_{mass:g}kg_{args.side}.urdf"
-        path.write_text(text)
-        return Leg.from_urdf(path, comfort=comfort_zones_rad())
+    return Leg.from_urdf(build_leg_urdf(height, mass, side=args.side))
+
+
+def _tip_offset(text: str | None):
+    if text is None:
+        return None
+    try:
+        offset = [float(v) for v in text.split(",")]
+    except ValueError:
+        offset = []
+    if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
+        raise OptionError(f"--tip-offset takes three numbers X,Y,Z in m, got {text!r}")
+    return offset
 
 
 def reach(leg) -> float:

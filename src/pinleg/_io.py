@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -30,3 +31,28 @@ def write_atomic(path, data: str | bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+#: A marked region of a text file: ``<!-- BEGIN name ... -->`` up to ``<!-- END name -->``, both lines kept.
+_REGION = r"(<!-- BEGIN {name}\b[^\n]*-->\n)(.*?)(<!-- END {name} -->)"
+
+
+def replace_regions(text: str, regions: dict[str, str], where: str = "the text") -> str:
+    """``text`` with the body of each marked region ``name`` replaced by ``regions[name]`` (a trailing newline
+    added). A region that is missing, or marked twice, is an :class:`~pinleg.errors.OptionError` naming it."""
+    from .errors import OptionError
+
+    for name, body in regions.items():
+        pattern = re.compile(_REGION.format(name=re.escape(name)), re.S)
+        found = len(pattern.findall(text))
+        if found != 1:
+            raise OptionError(f"{where} has {found} regions marked '<!-- BEGIN {name} -->' ... "
+                              f"'<!-- END {name} -->' (need exactly one)")
+        text = pattern.sub(lambda m, body=body: m.group(1) + body.rstrip("\n") + "\n" + m.group(3), text)
+    return text
+
+
+def rewrite_regions(path, regions: dict[str, str]) -> Path:
+    """Replace the marked regions of the file ``path`` (:func:`replace_regions`), written whole or not at all."""
+    path = Path(path)
+    return write_atomic(path, replace_regions(path.read_text(), regions, where=str(path)))

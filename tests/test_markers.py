@@ -180,3 +180,37 @@ def test_bad_start_and_leg(leg):
         solve_markers(leg, markers, q0=[0.1, 0.2])
     with pytest.raises(OptionError, match="pinleg.Leg"):
         solve_markers("leg.urdf", markers)
+
+
+def smooth(leg, n, seed=0):
+    t = np.linspace(0.0, 1.0, n)
+    lo, hi = leg.lower + 0.1, leg.upper - 0.1
+    freq = np.random.default_rng(seed).uniform(0.5, 1.5, leg.nq)
+    return (lo + hi) / 2 + 0.4 * (hi - lo) * np.sin(2 * np.pi * np.outer(t, freq) + np.arange(leg.nq))
+
+
+def test_the_human_models_leg_in_2d_and_3d():
+    human = pinleg.Leg.human()
+    q = smooth(human, 60)
+    pos = human.frame_positions(human.frames, q)
+    two = {n: pos[:, i, list(human.plane)] for i, n in enumerate(human.frames)}
+    three = {n: pos[:, i] for i, n in enumerate(human.frames)}
+    for markers in (two, three):
+        res = solve_markers(human, markers)
+        assert res.success.all()
+        np.testing.assert_allclose(res.q, q, atol=1e-7)
+
+
+def test_a_chain_that_is_not_planar_takes_3d_markers():
+    from pinleg.leg import HUMAN_TOE_OFFSET, human_urdf_path
+
+    joints = ["left_hip_X", "left_hip_Y", "left_hip_Z", "left_knee_Z", "left_ankle_Z"]
+    leg3 = pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", tip_offset=HUMAN_TOE_OFFSET, tip_name="left_toe",
+                                joints=joints)
+    assert not leg3.planar
+    q = smooth(leg3, 30, seed=1) * 0.5 + leg3.comfort_centre * 0.5
+    pos = leg3.frame_positions(leg3.frames, q)
+    res = solve_markers(leg3, {n: pos[:, i] for i, n in enumerate(leg3.frames)}, q0=q[0])
+    assert res.success.all() and res.error.max() < 1e-8
+    with pytest.raises(TargetError, match="not planar: give 3-D markers"):
+        solve_markers(leg3, {n: pos[:, i, :2] for i, n in enumerate(leg3.frames)})

@@ -54,14 +54,16 @@ def test_opensim_loads_the_model_with_pinlegs_coordinates_and_masses(leg, tmp_pa
     assert sorted(markers.get(i).getName() for i in range(markers.getSize())) == sorted(NAMES + ("heel",))
 
 
-def test_markers_in_opensim_sit_on_pinlegs_frames(leg, tmp_path):
-    model = opensim.Model(str(write_osim(leg, tmp_path / "leg.osim")))
+@pytest.mark.parametrize("which", ["reference", "human"])
+def test_markers_in_opensim_sit_on_pinlegs_frames(leg, tmp_path, which):
+    chain = leg if which == "reference" else pinleg.Leg.human()
+    model = opensim.Model(str(write_osim(chain, tmp_path / "leg.osim", markers=chain.frames)))
     state = model.initSystem()
-    for q in leg.random_configurations(5, seed=3):
-        for name, value in zip(leg.joint_names, q):
+    for q in chain.random_configurations(5, seed=3):
+        for name, value in zip(chain.joint_names, q):
             model.getCoordinateSet().get(name).setValue(state, float(value))
         model.realizePosition(state)
-        for name, p in frame_positions(leg, q).items():
+        for name, p in frame_positions(chain, q, chain.frames).items():
             ground = model.getMarkerSet().get(name).getLocationInGround(state).to_numpy()
             np.testing.assert_allclose(ground, r0_to_ground(p), atol=1e-12)
 

@@ -1,6 +1,6 @@
-"""The fast paths equal the paths they replace: the planar kernels equal Pinocchio, the task-space step equals
-(J^T J + D)^-1 J^T e, the one-target LMDLS kernel equals the batch and the Pinocchio loop, the trajectory path keeps
-its warm start."""
+"""The fast paths equal the paths they replace: the task-space step equals (J^T J + D)^-1 J^T e, the compiled
+LMDLS kernels (one target, trajectory, batch, with and without the null-space motion) equal the reference loop on
+Pinocchio, the trajectory path keeps its warm start."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import pinleg
+from pinleg.kernels.lmdls import damped_step_into
 from pinleg.solvers import _sequence
-from pinleg.solvers._common import PlanarChain, damping, dls_step, dls_step_1
 from pinleg.solvers.base import Task
-from pinleg.solvers.lmdls import LMDLSSolver
+from pinleg.solvers.lmdls import LMDLSSolver, damping, dls_step
 
 
 @pytest.fixture(scope="module", params=["reference", "human"])
@@ -19,56 +19,31 @@ def chain_leg(request, leg, human_leg):
     return leg if request.param == "reference" else human_leg
 
 
-def test_planar_kernels_equal_pinocchio(chain_leg):
-    leg = chain_leg
-    ch = PlanarChain.of(leg)
-    assert ch is not None
-    q = leg.random_configurations(200, seed=4)
-    fk, jac = leg.fk(q, fast=False), leg.jacobian(q, fast=False)        # Pinocchio, row by row
-    tip, jb = ch.kin_batch(np.ascontiguousarray(q.T))
-    np.testing.assert_allclose(tip.T, fk, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(np.moveaxis(jb, -1, 0), jac, rtol=0, atol=1e-12)
-    kin = ch.compile_kin()
-    for qi, fi, ji in zip(q[:50], fk, jac):
-        x, y, jx, jy = kin(tuple(qi.tolist()))
-        np.testing.assert_allclose([x, y], fi, rtol=0, atol=1e-12)
-        np.testing.assert_allclose([jx, jy], ji, rtol=0, atol=1e-12)
-
-
-def test_a_non_serial_or_non_planar_chain_has_no_kernel(human_leg_3d):
-    assert PlanarChain.of(human_leg_3d) is None
-    assert LMDLSSolver(human_leg_3d)._kernel is None
-
-
 def test_task_space_step_is_the_damped_least_squares_step(leg):
     """W J^T (J W J^T + I)^-1 e = (J^T J + D)^-1 J^T e with W = D^-1; a frozen joint (W_jj = 0) is the old
-    system with a unit row and column and no right-hand side."""
+    system with a unit row and column and no right-hand side. Numpy (2-D and 3-D) and the compiled 2x2 form."""
     rng = np.random.default_rng(0)
     q = leg.random_configurations(64, seed=5)
-    jac = leg.jacobian(q)                                               # (N, 2, 3)
     e = rng.normal(0, 0.05, (64, 2))
-    lam = rng.uniform(1e-6, 1.0, 1) * damping(leg, q, 1e-2, 2.0, 1e-4)
-    jtj = np.swapaxes(jac, 1, 2) @ jac
-    g = np.einsum("nji,nj->ni", jac, e)
-    want = np.linalg.solve(jtj + lam[:, :, None] * np.eye(3), g[..., None])[..., 0]
-    got = dls_step(np.ascontiguousarray(np.moveaxis(jac, 0, -1)), (1 / lam).T.copy(), e.T.copy()).T
-    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
-    free = np.ones((64, 3))
-    free[:, 1] = 0.0                                                    # the knee frozen
-    a = (jtj + lam[:, :, None] * np.eye(3)) * free[:, :, None] * free[:, None, :] + (1 - free)[:, :, None] * np.eye(3)
-    want_frozen = np.linalg.solve(a, (g * free)[..., None])[..., 0]
-    got_frozen = dls_step(np.ascontiguousarray(np.moveaxis(jac, 0, -1)), (free / lam).T.copy(), e.T.copy()).T
-    np.testing.assert_allclose(got_frozen, want_frozen, rtol=1e-9, atol=1e-12)
-    assert np.all(got_frozen[:, 1] == 0.0)
-    one = dls_step_1(jac[0, 0].tolist(), jac[0, 1].tolist(), (1 / lam[0]).tolist(), e[0, 0], e[0, 1])
-    np.testing.assert_allclose(one, got[0], rtol=0, atol=1e-15)
-    # the same step in the 3x3 form for 3-D targets (np.linalg.solve of the task-space system)
-    j3 = leg.jacobian3(q)
-    e3 = rng.normal(0, 0.05, (64, 3))
-    want3 = np.linalg.solve(np.swapaxes(j3, 1, 2) @ j3 + lam[:, :, None] * np.eye(3),
-                            np.einsum("nji,nj->ni", j3, e3)[..., None])[..., 0]
-    got3 = dls_step(np.ascontiguousarray(np.moveaxis(j3, 0, -1)), (1 / lam).T.copy(), e3.T.copy()).T
-    np.testing.assert_allclose(got3, want3, rtol=1e-6, atol=1e-10)  # J^T J is singular: the 3x3 form loses digits
+    lam = rng.uniform(1e-6, 1.0, (64, 1)) * damping(leg, q, 1e-2, 2.0, 1e-4)
+    free = np.ones(3)
+    free[1] = 0.0                                                        # the knee frozen
+    for qi, ei, li in zip(q, e, lam):
+        jac = leg.jacobian(qi)
+        want = np.linalg.solve(jac.T @ jac + np.diag(li), jac.T @ ei)
+        np.testing.assert_allclose(dls_step(jac, 1 / li, ei), want, rtol=1e-9, atol=1e-12)
+        got = np.empty(3)
+        damped_step_into(jac, 1 / li, ei[0], ei[1], got)
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+        a = (jac.T @ jac + np.diag(li)) * free[:, None] * free[None, :] + np.diag(1 - free)
+        want_frozen = np.linalg.solve(a, (jac.T @ ei) * free)
+        damped_step_into(jac, free / li, ei[0], ei[1], got)
+        np.testing.assert_allclose(got, want_frozen, rtol=1e-9, atol=1e-12)
+        assert got[1] == 0.0
+        np.testing.assert_allclose(dls_step(jac, free / li, ei), want_frozen, rtol=1e-9, atol=1e-12)
+        j3, e3 = leg.jacobian3(qi), rng.normal(0, 0.05, 3)               # 3-D: J^T J is singular, fewer digits
+        want3 = np.linalg.solve(j3.T @ j3 + np.diag(li), j3.T @ e3)
+        np.testing.assert_allclose(dls_step(j3, 1 / li, e3), want3, rtol=1e-6, atol=1e-10)
 
 
 def _targets(leg, n=120, seed=9):
@@ -78,41 +53,70 @@ def _targets(leg, n=120, seed=9):
     return np.vstack([reach, far])
 
 
-@pytest.mark.parametrize("start", ["default", "limits"])
-def test_one_target_kernel_equals_the_batch(chain_leg, start):
+@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}, {"b": 3.0, "a": 0.1}])
+def test_compiled_step_equals_the_numpy_step(chain_leg, options):
+    """One candidate of the iteration, at random postures (some on a limit: the freeze branch), errors and mu."""
+    from pinleg.kernels import planar_chain
+    from pinleg.kernels.lmdls import lmdls_step
+
     leg = chain_leg
-    s = LMDLSSolver(leg)
-    assert s._kernel is not None
-    targets = _targets(leg)
-    q0 = leg.comfort_centre if start == "default" else leg.upper     # at the limits: the freeze branch
-    batch = s.solve_many(targets, q0)
-    one = [s.solve(t, q0) for t in targets]
-    assert np.array_equal([r.success for r in one], batch.success)
-    ok = batch.success
-    # reached targets: the same iterations (math.cos in the kernel, a half-angle tangent in the batch: rounding apart)
-    np.testing.assert_allclose(np.array([r.q for r in one])[ok], batch.q[ok], rtol=0, atol=1e-10)
-    assert [r.iterations for r, k in zip(one, ok) if k] == batch.iterations[ok].tolist()
-    assert [r.reason for r in one] == batch.reasons
-    restarts = s._solve_batch(Task(leg, 2), targets, np.tile(q0, (len(targets), 1)))[3]["restarts"]
-    assert [r.extra["restarts"] for r in one] == [int(k) for k in restarts]
-    # targets out of reach: the same closest distance (the posture can slide along a flat valley)
-    np.testing.assert_allclose([r.error for r in one], batch.error, rtol=1e-6, atol=1e-12)
+    s = LMDLSSolver(leg, **options)
+    chain = planar_chain(leg)
+    rng = np.random.default_rng(7)
+    q = leg.random_configurations(60, seed=6)
+    q[::3, 2] = leg.upper[2]                       # on a limit (not the knee's: straight or folded is singular)
+    q[1::3, 0] = leg.lower[0]
+    targets = leg.fk(q) + rng.normal(0, 0.05, (60, 2))
+    for qi, t, mu in zip(q, targets, 10.0 ** rng.uniform(-8, 2, 60)):
+        sv = np.linalg.svd(leg.jacobian(qi), compute_uv=False)
+        if sv[1] < 1e-3 * sv[0]:     # near a singular posture (a knee straight or folded) both are rounding
+            continue
+        got = lmdls_step(chain, s._settings, t, qi, mu)
+        want = s._candidate(qi, t - leg.fk(qi, fast=False), leg.jacobian(qi, fast=False), mu)
+        # at mu = 1e-8 the 2x2 system is stiff; on a limit the barrier's gradient is ~1e9 and N z loses digits
+        inner = np.clip(qi, leg.lower + 1e-9, leg.upper - 1e-9)
+        grad = np.abs(1 / (leg.upper - inner) - 1 / (inner - leg.lower)).max() if "null_gain" in options else 0.0
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12 + 1e-15 * grad)
 
 
-def test_kernel_equals_the_pinocchio_loop(leg):
-    """The unrolled kernel and the loop on pin.computeFrameJacobian take the same steps (rounding apart)."""
-    s = LMDLSSolver(leg)
+@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}, {"b": 3.0, "a": 0.1}])
+@pytest.mark.parametrize("start", ["default", "limits"])
+def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
+    """The compiled one-target kernel and the numpy loop on pin.computeFrameJacobian take the same steps
+    (rounding apart), from the comfort centre and from the upper limits (the freeze branch)."""
+    leg = chain_leg
+    s = LMDLSSolver(leg, **options)
     task = Task(leg, 2)
-    targets = _targets(leg, 60, seed=3)
-    for t in targets:
-        q_k, it_k, why_k, ex_k = s._solve(task, t, leg.comfort_centre)
-        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, leg.comfort_centre)
+    q0 = leg.comfort_centre if start == "default" else leg.upper
+    for t in _targets(leg, 45, seed=3):
+        q_k, it_k, why_k, ex_k = s._solve(task, t, q0)
+        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, q0)
         e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
-        if e_k <= s.tol:       # reached: both reach it the same way
-            assert e_g <= s.tol and it_k == it_g and why_k == why_g
+        if "null_gain" in options:   # rounding apart can grow over a long null-space run: the same verdict
+            assert (e_k <= s.tol) == (e_g <= s.tol)
+        elif e_k <= s.tol:     # reached: both reach it the same way
+            assert e_g <= s.tol and it_k == it_g and why_k == why_g and ex_k == ex_g
             np.testing.assert_allclose(q_k, q_g, atol=1e-9)
         else:                  # not reached: the same closest distance
             assert e_g == pytest.approx(e_k, rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}])
+def test_one_target_equals_the_batch(chain_leg, options):
+    """The batch kernel runs the one-target loop per target: bit for bit the same answers."""
+    leg = chain_leg
+    s = LMDLSSolver(leg, **options)
+    targets = _targets(leg)
+    for q0 in (leg.comfort_centre, leg.upper):
+        batch = s.solve_many(targets, q0)
+        one = [s.solve(t, q0) for t in targets]
+        np.testing.assert_array_equal(np.array([r.q for r in one]), batch.q)
+        assert [r.iterations for r in one] == batch.iterations.tolist()
+        assert [r.reason for r in one] == batch.reasons
+        assert np.array_equal([r.success for r in one], batch.success)
+    starts = leg.random_configurations(len(targets), seed=2)
+    batch = s.solve_many(targets, starts)
+    np.testing.assert_array_equal(np.array([s.solve(t, q).q for t, q in zip(targets, starts)]), batch.q)
 
 
 def test_generic_path_on_3d_targets(human_leg_3d):
@@ -128,34 +132,41 @@ def test_generic_path_on_3d_targets(human_leg_3d):
         np.testing.assert_allclose(r.q, q, atol=1e-8)
 
 
-def test_trajectory_keeps_the_warm_start(leg):
-    """solve_sequence (the kernel loop) equals solving sample by sample from the previous answer."""
-    s = LMDLSSolver(leg)
+@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}])
+def test_trajectory_keeps_the_warm_start(leg, options):
+    """solve_sequence (the compiled trajectory) equals solving sample by sample from the previous answer."""
+    s = LMDLSSolver(leg, **options)
     path = pinleg.paper_trajectory().position[::5]
     fast = pinleg.solve_trajectory(leg, path, solver=s)
     slow = _sequence(s, path, None)
-    np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fast.q, np.array([r.q for r in slow]))
     assert fast.iterations.tolist() == [r.iterations for r in slow]
     assert fast.success.all() and fast.rmse <= 1e-9
     # unreachable samples in the middle: restarts, and the best start's answer carried to the next sample
     rough = np.vstack([path[:4], [[2.0, 0.0], [0.05, 0.02]], path[4:8]])
     fast = pinleg.solve_trajectory(leg, rough, solver=s)
     slow = _sequence(s, rough, None)
-    np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fast.q, np.array([r.q for r in slow]))
     assert fast.reasons == [r.reason for r in slow] and not fast.success[4]
     # a path whose first sample starts at a limit: q0 is honoured
     other = pinleg.solve_trajectory(leg, path[:5], solver=s, q0=leg.lower)
     first = s.solve(path[0], leg.lower)
-    np.testing.assert_allclose(other.q[0], first.q, atol=1e-12)
+    np.testing.assert_array_equal(other.q[0], first.q)
 
 
-def test_null_motion_takes_the_batch_path(leg):
-    s = LMDLSSolver(leg, null_gain=0.05)
-    assert s._kernel is None
-    targets = _targets(leg, 30, seed=1)[:30]
-    batch = s.solve_many(targets)
-    one = np.array([s.solve(t).q for t in targets])
-    np.testing.assert_allclose(one, batch.q, atol=1e-12)
+def test_compiled_null_motion_equals_numpy(chain_leg):
+    """The kernel's null-space motion (2x2 inverse of J J^T) equals numpy's pinv form."""
+    from pinleg.kernels.lmdls import null_motion_add
+
+    leg = chain_leg
+    s = LMDLSSolver(leg, null_gain=0.01)
+    rng = np.random.default_rng(4)
+    for q in leg.random_configurations(50, seed=8):
+        jac = leg.jacobian(q)
+        e = rng.normal(0, 2e-3, 2)
+        got = np.zeros(3)
+        null_motion_add(s._settings, q, jac, float(np.linalg.norm(e)), got)
+        np.testing.assert_allclose(got, s._null_motion(jac, q, e), rtol=0, atol=1e-13)
 
 
 # ------------------------------------------------------------------------------------------- analytical

@@ -7,9 +7,10 @@ import pytest
 
 import pinleg
 from pinleg.errors import ConfigurationError, OptionError
-from pinleg.solvers._common import damping
+from pinleg.kernels import planar_chain
+from pinleg.kernels.lmdls import lmdls_step
 from pinleg.solvers.base import Task
-from pinleg.solvers.lmdls import LMDLSSolver
+from pinleg.solvers.lmdls import LMDLSSolver, damping
 
 
 def test_damping_is_positive_for_any_exponent(leg):
@@ -22,17 +23,59 @@ def test_damping_is_positive_for_any_exponent(leg):
     np.testing.assert_allclose(damping(leg, leg.comfort_centre, 0.1, 2.0, 1e-4), 1e-4)
 
 
-def test_first_step_is_the_damped_least_squares_step(leg):
-    """dq = (J^T J + D(lambda))^-1 J^T e, NOTES.md's corrected form, away from the limits."""
-    s = LMDLSSolver(leg)
-    q0 = leg.comfort_centre
-    target = leg.fk(q0 + [0.05, 0.05, -0.05])
-    e = target - leg.fk(q0)
-    jac = leg.jacobian(q0)
+def _first_step_cases(leg):
+    """Off-centre starts (where the per-joint damping term differs from the floor) and a target near each."""
+    rng = np.random.default_rng(17)
+    q0 = leg.random_configurations(12, seed=23, margin=0.15)
+    q0[0] = leg.comfort_centre + 0.6 * (leg.upper - leg.comfort_centre)          # far towards the upper limits
+    targets = leg.fk(q0 + rng.normal(0.0, 0.04, q0.shape))
+    return q0, targets
+
+
+def _expected_first_step(leg, s, q0, target, jac, tip):
+    """q0 + (J^T J + D(lambda))^-1 J^T e, NOTES.md's corrected form, with D = diag(a |2 (q - q_c) / range|^b +
+    floor) at mu = 1 (the first iteration)."""
     d = np.diag(damping(leg, q0, s.a, s.b, s.floor))
-    expected = q0 + np.linalg.solve(jac.T @ jac + d, jac.T @ e)
-    got = s._step(Task(leg, 2), q0[None], e[None], np.ones(1))[0]
-    np.testing.assert_allclose(got, expected, atol=1e-12)
+    e = target - tip
+    return q0 + np.linalg.solve(jac.T @ jac + d, jac.T @ e)
+
+
+@pytest.mark.parametrize("b", [2.0, 3.0])
+def test_first_step_is_the_damped_least_squares_step(leg, b):
+    """One iteration (max_iterations=1, no restarts) from off-centre starts, through every path: one target, the
+    batch, the trajectory and the compiled step itself. The per-joint term a |2 (q - q_c) / range|^b is far from
+    zero there (dropping it changes the step by more than the tolerance)."""
+    s = LMDLSSolver(leg, max_iterations=1, restarts=0, b=b, a=0.5)
+    q0, targets = _first_step_cases(leg)
+    lam = damping(leg, q0, s.a, s.b, s.floor)
+    assert np.all(lam.max(axis=1) > 20 * s.floor)                             # the term matters at these starts
+    chain = planar_chain(leg)
+    want = np.array([_expected_first_step(leg, s, q, t, leg.jacobian(q), leg.fk(q)) for q, t in zip(q0, targets)])
+    assert np.all(leg.within_limits(want, tol=0.0))                           # no projection involved
+    floor_only = np.array([q + np.linalg.solve(leg.jacobian(q).T @ leg.jacobian(q) + s.floor * np.eye(3),
+                                               leg.jacobian(q).T @ (t - leg.fk(q))) for q, t in zip(q0, targets)])
+    assert np.abs(floor_only - want).max() > 1e-3
+    one = np.array([s.solve(t, q).q for q, t in zip(q0, targets)])
+    batch = s.solve_many(targets, q0).q
+    step = np.array([lmdls_step(chain, s._settings, t, q, 1.0) for q, t in zip(q0, targets)])
+    for got in (one, batch, step):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # a trajectory of one sample from each start
+    for q, t, w in zip(q0[:3], targets[:3], want[:3]):
+        np.testing.assert_allclose(pinleg.solve_trajectory(leg, t[None], solver=s, q0=q).q[0], w, atol=1e-12)
+
+
+def test_first_step_of_the_pinocchio_loop(human_leg_3d):
+    """The reference loop on pin.computeFrameJacobian (3-D targets), one iteration from off-centre starts."""
+    leg = human_leg_3d
+    s = LMDLSSolver(leg, max_iterations=1, restarts=0, a=0.5)
+    q0 = leg.random_configurations(6, seed=3, margin=0.2)
+    targets = leg.position(q0 + np.random.default_rng(1).normal(0, 0.03, q0.shape))
+    for q, t in zip(q0, targets):
+        want = _expected_first_step(leg, s, q, t, leg.jacobian3(q), leg.position(q))
+        want = np.clip(want, leg.lower, leg.upper)
+        np.testing.assert_allclose(s.solve(t, q).q, want, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(s.solve_many(t[None], q).q[0], want, rtol=0, atol=1e-10)
 
 
 def test_thousand_random_reachable_targets_from_the_default_start(leg):
@@ -86,11 +129,12 @@ def test_null_space_comfort_motion(leg):
     """null_gain > 0: the extra motion lies in the null space of J and keeps the paper path off the limits."""
     s = LMDLSSolver(leg, null_gain=0.003)
     q = leg.random_configurations(20, seed=6)
-    e = np.full((20, 2), 0.01)
-    jac = leg.jacobian(q)
-    dn = s._null_motion(jac, q, e)
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", jac, dn), 0.0, atol=1e-12)
-    assert np.all(np.linalg.norm(dn, axis=1) <= 0.003 + 1e-15)
+    e = np.array([0.01, 0.01])
+    for qi in q:
+        jac = leg.jacobian(qi)
+        dn = s._null_motion(jac, qi, e)
+        np.testing.assert_allclose(jac @ dn, 0.0, atol=1e-12)
+        assert np.linalg.norm(dn) <= 0.003 + 1e-15
     tr = pinleg.paper_trajectory()
     plain = pinleg.solve_trajectory(leg, tr.position, solver=LMDLSSolver(leg))
     comfy = pinleg.solve_trajectory(leg, tr.position, solver=s)

@@ -13,7 +13,8 @@ with R(a) the 2-D rotation by a; for the reference leg this is eq. 1. The tip's 
 s_j perp(x - P_j) (perp(u) = (-u_y, u_x), u turned by +90 deg) if j lies on the path from the world to the tip
 and 0 otherwise, so column j of the 2 x nq Jacobian is s_j [-(x_y - P_j,y), x_x - P_j,x]: the rows of
 ``pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)`` along the plane's axes. One pass over the joints gives the
-tip and the Jacobian, about 3 nq flops and nq cos/sin pairs. The functions below are ``@njit(cache=True)``:
+tip and the Jacobian: one cos/sin pair per joint not on the world, and O(nq) flops. The functions below are
+``@njit(cache=True)`` (with numpy's error model: a division by zero gives inf, no Python exception check):
 compiled on first use and cached on disk; :func:`warmup` compiles them ahead of any timed call.
 """
 
@@ -77,7 +78,7 @@ def planar_chain(leg) -> PlanarChain | None:
                        tip_angle=float(p["tip_angle"]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fk_jacobian_into(chain, q, frames, tip, jac):
     """The tip x(q) into ``tip`` (2,) m and the Jacobian into ``jac`` (2, nq) m/rad for one q (nq,) rad;
     ``frames`` (nq, 3) is scratch, left holding each joint's position P_j (m) and absolute angle A_j (rad).
@@ -85,12 +86,15 @@ def fk_jacobian_into(chain, q, frames, tip, jac):
     n = q.shape[0]
     for j in range(n):
         p = chain.parents[j]
-        bx, by, ba = (0.0, 0.0, 0.0) if p < 0 else (frames[p, 0], frames[p, 1], frames[p, 2])
-        c, s = math.cos(ba), math.sin(ba)
         ox, oy = chain.offsets[j, 0], chain.offsets[j, 1]
-        frames[j, 0] = bx + (c * ox - s * oy)
-        frames[j, 1] = by + (s * ox + c * oy)
-        frames[j, 2] = ba + chain.angles[j] + chain.signs[j] * q[j]
+        if p < 0:                                     # on the world: A_-1 = 0, R(0) o_j = o_j
+            frames[j, 0], frames[j, 1], base = ox, oy, 0.0
+        else:
+            base = frames[p, 2]
+            c, s = math.cos(base), math.sin(base)
+            frames[j, 0] = frames[p, 0] + (c * ox - s * oy)
+            frames[j, 1] = frames[p, 1] + (s * ox + c * oy)
+        frames[j, 2] = base + chain.angles[j] + chain.signs[j] * q[j]
     t = chain.tip_joint
     a = frames[t, 2]
     c, s = math.cos(a), math.sin(a)
@@ -104,7 +108,7 @@ def fk_jacobian_into(chain, q, frames, tip, jac):
     return a + chain.tip_angle
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def planar_fk(chain, q):
     """Tip position x(q) (2,) m in the plane for one configuration q (nq,) rad."""
     n = q.shape[0]
@@ -115,7 +119,7 @@ def planar_fk(chain, q):
     return tip
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def planar_fk_jacobian(chain, q):
     """Tip x(q) (2,) m and Jacobian dx/dq (2, nq) m/rad for one configuration q (nq,) rad."""
     n = q.shape[0]
@@ -126,7 +130,7 @@ def planar_fk_jacobian(chain, q):
     return tip, jac
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def planar_fk_batch(chain, q):
     """Tips (N, 2) m and tip angles phi (N,) rad for configurations q (N, nq) rad."""
     m, n = q.shape
@@ -139,7 +143,7 @@ def planar_fk_batch(chain, q):
     return tips, phi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def planar_fk_jacobian_batch(chain, q):
     """Tips (N, 2) m and Jacobians (N, 2, nq) m/rad for configurations q (N, nq) rad."""
     m, n = q.shape

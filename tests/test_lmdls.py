@@ -33,7 +33,7 @@ def _first_step_cases(leg):
 
 
 def _expected_first_step(leg, s, q0, target, jac, tip):
-    """q0 + (J^T J + D(lambda))^-1 J^T e, NOTES.md's corrected form, with D = diag(a |2 (q - q_c) / range|^b +
+    """q0 + (J^T J + D(lambda))^-1 J^T e, the corrected eq. 52 of docs/paper-errata.md, with D = diag(a |2 (q - q_c) / range|^b +
     floor) at mu = 1 (the first iteration)."""
     d = np.diag(damping(leg, q0, s.a, s.b, s.floor))
     e = target - tip

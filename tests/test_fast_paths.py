@@ -53,7 +53,7 @@ def _targets(leg, n=120, seed=9):
     return np.vstack([reach, far])
 
 
-@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}, {"b": 3.0, "a": 0.1}])
+@pytest.mark.parametrize("options", [{"null_gain": 0.0}, {}, {"b": 3.0, "a": 0.1, "null_gain": 0.0}])
 def test_compiled_step_equals_the_numpy_step(chain_leg, options):
     """One candidate of the iteration, at random postures (some on a limit: the freeze branch), errors and mu."""
     from pinleg.kernels import planar_chain
@@ -75,11 +75,11 @@ def test_compiled_step_equals_the_numpy_step(chain_leg, options):
         want = s._candidate(qi, t - leg.fk(qi, fast=False), leg.jacobian(qi, fast=False), mu)
         # at mu = 1e-8 the 2x2 system is stiff; on a limit the barrier's gradient is ~1e9 and N z loses digits
         inner = np.clip(qi, leg.lower + 1e-9, leg.upper - 1e-9)
-        grad = np.abs(1 / (leg.upper - inner) - 1 / (inner - leg.lower)).max() if "null_gain" in options else 0.0
+        grad = np.abs(1 / (leg.upper - inner) - 1 / (inner - leg.lower)).max() if s.null_gain > 0 else 0.0
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12 + 1e-15 * grad)
 
 
-@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}, {"b": 3.0, "a": 0.1}])
+@pytest.mark.parametrize("options", [{"null_gain": 0.0}, {}, {"b": 3.0, "a": 0.1, "null_gain": 0.0}])
 @pytest.mark.parametrize("start", ["default", "limits"])
 def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
     """The compiled one-target kernel and the numpy loop on pin.computeFrameJacobian take the same steps
@@ -92,7 +92,7 @@ def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
         q_k, it_k, why_k, ex_k = s._solve(task, t, q0)
         q_g, it_g, why_g, ex_g = s._solve_generic(task, t, q0)
         e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
-        if "null_gain" in options:   # rounding apart can grow over a long null-space run: the same verdict
+        if s.null_gain > 0:   # rounding apart can grow over a long null-space run: the same verdict
             assert (e_k <= s.tol) == (e_g <= s.tol)
         elif e_k <= s.tol:     # reached: both reach it the same way
             assert e_g <= s.tol and it_k == it_g and why_k == why_g and ex_k == ex_g
@@ -101,7 +101,7 @@ def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
             assert e_g == pytest.approx(e_k, rel=1e-6, abs=1e-9)
 
 
-@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}])
+@pytest.mark.parametrize("options", [{"null_gain": 0.0}, {}])
 def test_one_target_equals_the_batch(chain_leg, options):
     """The batch kernel runs the one-target loop per target: bit for bit the same answers."""
     leg = chain_leg
@@ -132,7 +132,7 @@ def test_generic_path_on_3d_targets(human_leg_3d):
         np.testing.assert_allclose(r.q, q, atol=1e-8)
 
 
-@pytest.mark.parametrize("options", [{}, {"null_gain": 0.01}])
+@pytest.mark.parametrize("options", [{"null_gain": 0.0}, {}])
 def test_trajectory_keeps_the_warm_start(leg, options):
     """solve_sequence (the compiled trajectory) equals solving sample by sample from the previous answer."""
     s = LMDLSSolver(leg, **options)

@@ -33,8 +33,8 @@ def _first_step_cases(leg):
 
 
 def _expected_first_step(leg, s, q0, target, jac, tip):
-    """q0 + (J^T J + D(lambda))^-1 J^T e, the corrected eq. 52 of docs/paper-errata.md, with D = diag(a |2 (q - q_c) / range|^b +
-    floor) at mu = 1 (the first iteration)."""
+    """q0 + (J^T J + D(lambda))^-1 J^T e, the corrected eq. 52 of docs/paper-errata.md, with
+    D = diag(a |2 (q - q_c) / range|^b + floor) at mu = 1 (the first iteration)."""
     d = np.diag(damping(leg, q0, s.a, s.b, s.floor))
     e = target - tip
     return q0 + np.linalg.solve(jac.T @ jac + d, jac.T @ e)
@@ -45,7 +45,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
     """One iteration (max_iterations=1, no restarts) from off-centre starts, through every path: one target, the
     batch, the trajectory and the compiled step itself. The per-joint term a |2 (q - q_c) / range|^b is far from
     zero there (dropping it changes the step by more than the tolerance)."""
-    s = LMDLSSolver(leg, max_iterations=1, restarts=0, b=b, a=0.5)
+    s = LMDLSSolver(leg, max_iterations=1, restarts=0, b=b, a=0.5, null_gain=0.0)
     q0, targets = _first_step_cases(leg)
     lam = damping(leg, q0, s.a, s.b, s.floor)
     assert np.all(lam.max(axis=1) > 20 * s.floor)                             # the term matters at these starts
@@ -68,7 +68,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
 def test_first_step_of_the_pinocchio_loop(human_leg_3d):
     """The reference loop on pin.computeFrameJacobian (3-D targets), one iteration from off-centre starts."""
     leg = human_leg_3d
-    s = LMDLSSolver(leg, max_iterations=1, restarts=0, a=0.5)
+    s = LMDLSSolver(leg, max_iterations=1, restarts=0, a=0.5, null_gain=0.0)
     q0 = leg.random_configurations(6, seed=3, margin=0.2)
     targets = leg.position(q0 + np.random.default_rng(1).normal(0, 0.03, q0.shape))
     for q, t in zip(q0, targets):
@@ -126,7 +126,8 @@ def test_bad_options(leg):
 
 
 def test_null_space_comfort_motion(leg):
-    """null_gain > 0: the extra motion lies in the null space of J and keeps the paper path off the limits."""
+    """null_gain > 0: the extra motion lies in the null space of J and keeps the paper path off the limits; the
+    default is comfortable (a finite comfort index on the paper path)."""
     s = LMDLSSolver(leg, null_gain=0.003)
     q = leg.random_configurations(20, seed=6)
     e = np.array([0.01, 0.01])
@@ -136,8 +137,10 @@ def test_null_space_comfort_motion(leg):
         np.testing.assert_allclose(jac @ dn, 0.0, atol=1e-12)
         assert np.linalg.norm(dn) <= 0.003 + 1e-15
     tr = pinleg.paper_trajectory()
-    plain = pinleg.solve_trajectory(leg, tr.position, solver=LMDLSSolver(leg))
+    plain = pinleg.solve_trajectory(leg, tr.position, solver=LMDLSSolver(leg, null_gain=0.0))
     comfy = pinleg.solve_trajectory(leg, tr.position, solver=s)
     assert comfy.rmse <= 1e-9 and comfy.success.all()
     assert np.isinf(pinleg.barrier(leg, plain.q)).any()          # the plain path straightens the knee onto 0
     assert np.all(np.isfinite(pinleg.barrier(leg, comfy.q)))     # the comfort motion keeps it off every limit
+    default = pinleg.solve_trajectory(leg, tr.position, "lmdls")
+    assert default.rmse <= 1e-9 and np.isfinite(pinleg.comfort_index(leg, default.q, tr.t).value)

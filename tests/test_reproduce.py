@@ -37,7 +37,9 @@ def test_every_file_exists_and_parses(run_dir):
     out, doc = run_dir
     data = _strict_json((out / "results.json").read_text())
     assert data == _strict_json(json.dumps(doc, allow_nan=False))
-    assert list(data["methods"]) == METHODS
+    rows = [r for m in METHODS for r in [m, *reproduce.VARIANTS.get(m, {})]]   # each method, then its variants
+    assert list(data["methods"]) == rows
+    assert data["methods"]["lmdls-plain"]["options"]["null_gain"] == 0.0
     tr = data["trajectory"]
     assert tr["samples"] == SAMPLES == len(tr["t"]) == len(tr["target"]) and tr["duration_s"] == pytest.approx(0.5)
     np.testing.assert_allclose(tr["target"], pinleg.paper_trajectory(SAMPLES).position)

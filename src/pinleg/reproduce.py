@@ -72,6 +72,9 @@ PAPER_RANGES_DEG = {
 #: The paper's figure labels: (joint angles, position error) per method; fig. 11 is the workspace/trajectory.
 PAPER_FIGURES = {"ccd": (52, 53), "mppi": (303, 28), "lmdls": (18, 41), "optimization": (20, 19), "moga": (21, 22),
                  "nn": (26, 25)}
+#: Extra rows of Table 5: a method run again under another name with other options. ``lmdls`` runs with its
+#: default null-space comfort motion; ``lmdls-plain`` is the paper's iteration without it (null_gain 0).
+VARIANTS = {"lmdls": {"lmdls-plain": {"null_gain": 0.0}}}
 #: Timed runs per method when ``repeats`` is None (see :func:`auto_repeats`).
 MAX_REPEATS, FAST_S, TIME_BUDGET_S = 5, 2.0, 10.0
 #: Stem of the animation holding every method (``animations/all_methods.html``).
@@ -320,6 +323,11 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
             results[name] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
                                        options=options.get(name))
             steps[name] = time.perf_counter() - t0
+            for label, extra in VARIANTS.get(name, {}).items():
+                t0 = time.perf_counter()
+                results[label] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
+                                            options={**(options.get(name) or {}), **extra})
+                steps[label] = time.perf_counter() - t0
         bar.close()
         t0 = time.perf_counter()
         doc = _document(leg, traj, results, seed, repeats, samples)

@@ -22,10 +22,11 @@ that step pinleg adds what the paper leaves out to keep every iterate inside the
   ``max_iterations`` run out, restarts from the next of ``restarts`` configurations drawn inside the limits with
   ``seed`` (deterministic, the same for every target); the answer is the best posture over all starts.
 
-Optional (``null_gain`` k > 0, off by default): a comfort motion in the null space of J, k (I - J^+ J) (-grad C(q))
-with C the analytical method's posture cost (log barrier + range-normalised distance to the comfort centre),
-normalised to at most k rad and faded by min(1, ||e|| / 1 mm); it does not move the tip to first order and keeps a
-warm-started path away from the limits.
+Comfort (``null_gain`` k, default 0.01; 0 is the paper's iteration): a motion in the null space of J,
+k (I - J^+ J) (-grad C(q)) with C the analytical method's posture cost (log barrier + range-normalised distance to
+the comfort centre), normalised to at most k rad and faded by min(1, ||e|| / 1 mm); it does not move the tip to
+first order and keeps a warm-started path away from the limits (without it the paper path straightens the knee
+onto its 0 limit, where the comfort index is infinite; docs/methods.md has the measurements behind the default).
 
 The step is computed in its task-space form, the same step by the push-through identity
 (J^T J + D) W J^T = J^T (J W J^T + I) with W = D^-1:
@@ -89,15 +90,15 @@ class LMDLSSolver(BatchSolver):
     Options (defaults): ``tol`` (1e-10 m), ``max_iterations`` (100 per start), ``a`` (1e-2), ``b`` (2.0) and
     ``floor`` (1e-4) of the damping lambda_i, ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of the adaptive
     factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
-    ``null_gain`` (0: off, the paper's method; k > 0 adds a comfort motion in the null space of J of at most k
-    rad per iteration, see :meth:`_null_motion`).
+    ``null_gain`` (0.01 rad: a comfort motion in the null space of J of at most that per iteration, see
+    :meth:`_null_motion`; 0: off, the paper's iteration).
     ``iterations`` counts every step over all starts; ``extra["restarts"]`` the restarts used.
     """
 
     name = "lmdls"
     respects_limits = True
     defaults = {"tol": 1e-10, "max_iterations": 100, "a": 1e-2, "b": 2.0, "floor": 1e-4, "mu_min": 1e-8,
-                "up": 10.0, "down": 0.3, "restarts": 10, "seed": 0, "patience": 10, "null_gain": 0.0}
+                "up": 10.0, "down": 0.3, "restarts": 10, "seed": 0, "patience": 10, "null_gain": 0.01}
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)

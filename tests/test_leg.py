@@ -250,14 +250,20 @@ def test_tip_offset_adds_an_operational_frame(leg):
         + offset[1] * np.stack([-np.sin(phi), np.cos(phi)], -1)
     np.testing.assert_allclose(moved.fk(q), want, atol=1e-12)
     np.testing.assert_allclose(moved.fk(q, fast=True), moved.fk(q, fast=False), atol=1e-12)
-    named = pinleg.Leg.from_urdf(tip="ankle", tip_offset=(0.1, 0, 0), tip_name="midfoot")
-    assert named.tip == "midfoot"
+    named = pinleg.Leg.from_urdf(tip="ankle", tip_offset=(0.1, 0, 0), tip_name="midfoot",
+                                 points={"shin": ("knee", (0.2, 0.05, 0))})
+    assert named.tip == "midfoot" and named.frames == ["hip", "knee", "ankle", "shin", "heel", "toe", "midfoot"]
+    ankle = leg.frame_fk("ankle", q)
+    np.testing.assert_allclose(named.frame_fk("midfoot", q), ankle + 0.1 / L3 * (leg.fk(q) - ankle), atol=1e-12)
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(tip_offset=(1, 2)), r"tip_offset must be \(x, y, z\)"),
-    (dict(tip_offset=(0, np.nan, 0)), "tip_offset must be finite"),
-    (dict(tip_offset=(0, 0, 0), tip_name="heel"), "tip_name 'heel' must be a new frame name"),
+    (dict(tip_offset=(1, 2)), r"tip offset must be \(x, y, z\)"),
+    (dict(tip_offset=(0, np.nan, 0)), "tip offset must be finite"),
+    (dict(tip_offset=(0, 0, 0), tip_name="heel"), "tip name 'heel' must be a new frame name"),
+    (dict(points={"mid": ("shin", (0, 0, 0))}), "point 'mid': frame 'shin' is not in the model"),
+    (dict(points={"mid": "foot"}), r"point 'mid' must be \(frame, \(x, y, z\)\)"),
+    (dict(points=["mid"]), "points must map new frame names"),
 ])
 def test_bad_tip_offsets(kwargs, match):
     with pytest.raises(pinleg.ModelError, match=match):
@@ -283,6 +289,9 @@ def test_human_leg_in_one_call_moves_the_toe_with_the_ankle():
         assert np.all(np.linalg.norm(jac[:, :, 2], axis=1) > 0.1)  # the ankle column: the toe is 0.22 m away
         foot = leg.frame_position(f"{side}_foot", leg.neutral)
         assert np.linalg.norm(leg.position(leg.neutral) - foot) == pytest.approx(np.hypot(0.207, 0.077))
+        assert leg.frames == leg.joint_names + [f"{side}_heel", f"{side}_toe"]
+        heel, toe = leg.frame_fk(f"{side}_heel", leg.neutral), leg.fk(leg.neutral)
+        assert np.linalg.norm(toe - heel) == pytest.approx(0.207 + 0.064)  # heel and toe on the sole
     target = leg.fk(leg.comfort_centre + np.array([0.3, 0.4, -0.2]))
     result = pinleg.solve(leg, target, method="lmdls")
     assert result.success and np.linalg.norm(leg.fk(result.q) - target) < 1e-9

@@ -21,7 +21,7 @@ from .errors import ConfigurationError, ModelError
 from .urdf import UrdfSource, build_models, comfort_elements, comfort_path, human_urdf_path, load_comfort, read_urdf
 
 __all__ = ["Leg", "check_leg", "comfort_path", "load_comfort", "MODELS_DIR", "REFERENCE_URDF", "COMFORT_SHARE",
-           "HUMAN_TOE_OFFSET"]
+           "HUMAN_TOE_OFFSET", "HUMAN_HEEL_OFFSET"]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 REFERENCE_URDF = MODELS_DIR / "leg.urdf"
@@ -30,6 +30,8 @@ COMFORT_SHARE = 0.35
 #: The toe of example-robot-data's human model in its ``*_foot`` frame (m; x forward, y up along the shank): the
 #: foot mesh's front (x 0.207 m) at its sole (y -0.077 m), in the sagittal plane of the ankle (z 0).
 HUMAN_TOE_OFFSET = (0.207, -0.077, 0.0)
+#: Its heel marker frame in the same frame (m): the back of the foot mesh (x -0.064 m) at its sole.
+HUMAN_HEEL_OFFSET = (-0.064, -0.077, 0.0)
 #: A joint whose tip Jacobian column is below this norm (m/rad) at every sampled configuration does not move the tip.
 STILL_COLUMN = 1e-9
 
@@ -91,13 +93,15 @@ class Leg:
     def from_urdf(cls, path: str | os.PathLike | None = None, tip: str = "toe", joints: Iterable[str] | None = None,
                   comfort: Mapping[str, tuple[float, float]] | None = None,
                   package_dirs: Iterable[str | os.PathLike] | None = None, comfort_share: float | None = None,
-                  tip_offset: Sequence[float] | np.ndarray | None = None, tip_name: str | None = None) -> Leg:
+                  tip_offset: Sequence[float] | np.ndarray | None = None, tip_name: str | None = None,
+                  points: Mapping[str, tuple[str, Sequence[float]]] | None = None) -> Leg:
         """Load a chain from a URDF file or from URDF text.
 
         ``path``: a .urdf file, the URDF text itself (a string starting with ``<``, as ``build_leg_urdf`` returns),
         or None for the reference leg (models/leg.urdf). ``tip`` is the end-effector frame. ``tip_offset``
         (x, y, z) in m, in ``tip``'s own coordinates, puts the end effector at that point of the frame instead: a
-        new operational frame ``tip_name`` (default ``TIP_tip``) becomes the tip. ``joints`` names the joints that
+        new operational frame ``tip_name`` (default ``TIP_tip``) becomes the tip. ``points`` adds marker frames the
+        same way: new frame name -> (frame, (x, y, z) m in that frame). ``joints`` names the joints that
         move (None: every actuated joint); the others are locked at their neutral (clipped into their limits).
         A kept joint that cannot move the tip (a zero Jacobian column at every sampled configuration, e.g. a tip
         on the joint's axis) is a :class:`ModelError` that suggests ``tip_offset``.
@@ -112,6 +116,7 @@ class Leg:
         keep = _kept_joints(model, joints, source.label)
         _check_frame(model, tip, source.label)
         model, visual = _lock_others(model, visual, keep)
+        _add_points(model, points)
         if tip_offset is not None:
             tip = _add_tip_frame(model, tip, tip_offset, tip_name)
         zones = _choose_comfort(source, keep, comfort, comfort_share)
@@ -125,12 +130,14 @@ class Leg:
 
         Joints ``{side}_hip_Z``, ``{side}_knee_Z``, ``{side}_ankle_Z`` (the others locked); the tip ``{side}_toe``
         sits at ``HUMAN_TOE_OFFSET`` (m) in the ``{side}_foot`` frame: the front of the foot mesh at the sole, so
-        the ankle moves it. Other keyword arguments go to :meth:`from_urdf`.
+        the ankle moves it; a marker frame ``{side}_heel`` at ``HUMAN_HEEL_OFFSET``, the back of the mesh at the sole.
+        Other keyword arguments go to :meth:`from_urdf`.
         """
         if side not in ("left", "right"):
             raise ModelError(f"side must be 'left' or 'right', got {side!r}")
         options: dict[str, Any] = dict(tip=f"{side}_foot", tip_offset=HUMAN_TOE_OFFSET, tip_name=f"{side}_toe",
-                                       joints=[f"{side}_{j}" for j in ("hip_Z", "knee_Z", "ankle_Z")])
+                                       joints=[f"{side}_{j}" for j in ("hip_Z", "knee_Z", "ankle_Z")],
+                                       points={f"{side}_heel": (f"{side}_foot", HUMAN_HEEL_OFFSET)})
         options.update(kwargs)
         return cls.from_urdf(human_urdf_path(), **options)
 
@@ -484,21 +491,41 @@ def _lock_others(model: pin.Model, visual, keep: list[str]):
     return pin.buildReducedModel(model, lock, q_ref), None
 
 
-def _add_tip_frame(model: pin.Model, tip: str, offset, name: str | None) -> str:
-    """Tip frame: an operational frame at ``offset`` (x, y, z) m in frame ``tip``'s coordinates; its name."""
+def _add_point_frame(model: pin.Model, name, frame: str, offset, what: str = "point") -> str:
+    """An operational frame ``name`` at ``offset`` (x, y, z) m in frame ``frame``'s coordinates; its name."""
+    if not isinstance(frame, str) or not model.existFrame(frame):
+        raise ModelError(f"{what} {name!r}: frame {frame!r} is not in the model")
     try:
         xyz = np.array(offset, dtype=float).reshape(3)
     except (TypeError, ValueError):
-        raise ModelError(f"tip_offset must be (x, y, z) in m in the frame {tip!r}, got {offset!r}") from None
+        raise ModelError(f"{what} offset must be (x, y, z) in m in the frame {frame!r}, got {offset!r}") from None
     if not np.all(np.isfinite(xyz)):
-        raise ModelError(f"tip_offset must be finite (x, y, z) in m, got {offset!r}")
-    name = f"{tip}_tip" if name is None else name
+        raise ModelError(f"{what} offset must be finite (x, y, z) in m, got {offset!r}")
     if not isinstance(name, str) or model.existFrame(name):
-        raise ModelError(f"tip_name {name!r} must be a new frame name (give another tip_name)")
-    parent = model.frames[model.getFrameId(tip)]
+        raise ModelError(f"{what} name {name!r} must be a new frame name (give another name)")
+    parent = model.frames[model.getFrameId(frame)]
     placement = parent.placement * pin.SE3(np.eye(3), xyz)
-    model.addFrame(pin.Frame(name, parent.parentJoint, model.getFrameId(tip), placement, pin.FrameType.OP_FRAME))
+    model.addFrame(pin.Frame(name, parent.parentJoint, model.getFrameId(frame), placement, pin.FrameType.OP_FRAME))
     return name
+
+
+def _add_points(model: pin.Model, points) -> None:
+    """Marker points: ``points`` maps new frame names to (frame, (x, y, z) m in that frame)."""
+    if points is None:
+        return
+    if not isinstance(points, Mapping):
+        raise ModelError(f"points must map new frame names to (frame, (x, y, z)), got {points!r}")
+    for name, spec in points.items():
+        try:
+            frame, offset = spec
+        except (TypeError, ValueError):
+            raise ModelError(f"point {name!r} must be (frame, (x, y, z)), got {spec!r}") from None
+        _add_point_frame(model, name, frame, offset)
+
+
+def _add_tip_frame(model: pin.Model, tip: str, offset, name: str | None) -> str:
+    """Tip frame: an operational frame at ``offset`` (x, y, z) m in frame ``tip``'s coordinates; its name."""
+    return _add_point_frame(model, f"{tip}_tip" if name is None else name, tip, offset, what="tip")
 
 
 def _choose_comfort(source: UrdfSource, keep: list[str], comfort, share) -> Mapping | None:

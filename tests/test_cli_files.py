@@ -120,6 +120,37 @@ def test_rate_gives_time(capsys, tmp_path):
     np.testing.assert_allclose(read_csv(out)[0], [0, 0.02, 0.04])
 
 
+def _treadmill_trc(tmp_path: Path) -> Path:
+    """The healthy trial with the hip's mean forward motion subtracted from every marker (Y up), as a TRC."""
+    lines = TRC.read_text().splitlines()
+    rows = np.array([[float(v) for v in ln.split("\t")] for ln in lines[6:]])
+    xyz = rows[:, 2:].reshape(len(rows), -1, 3)
+    velocity = (xyz[-1, 0] - xyz[0, 0]) / (rows[-1, 1] - rows[0, 1])
+    velocity[1] = 0.0
+    xyz -= (rows[:, 1] - rows[0, 1])[:, None, None] * velocity
+    body = ["\t".join([f"{int(r[0])}", f"{r[1]:.6f}", *(f"{v:.4f}" for v in p.ravel())]) for r, p in zip(rows, xyz)]
+    path = tmp_path / "treadmill.trc"
+    path.write_text("\n".join(lines[:6] + body) + "\n")
+    return path
+
+
+def test_treadmill_trial_from_the_command_line(capsys, tmp_path):
+    path = _treadmill_trc(tmp_path)
+    out = tmp_path / "a.mot"
+    assert main(["solve", "--path", str(path), "--marker", "RToe", "--out", str(out), "--quiet"]) == 0
+    assert "forward from heel to toe" in capsys.readouterr().out  # the foot markers found by name
+    _, q, _ = read_mot(out)
+    assert main(["solve", "--path", str(TRC), "--marker", "RToe", "--out", str(tmp_path / "b.mot"), "--quiet"]) == 0
+    assert "forward from hip velocity" in capsys.readouterr().out
+    _, q_overground, _ = read_mot(tmp_path / "b.mot")
+    assert np.degrees(np.abs(q - q_overground)).max() < 10  # the same walk, seen from a 4.8 deg turned axis
+    path.write_text(path.read_text().replace("RHeel", "RHeal"))  # no heel marker by name, and the hip stays put
+    assert "give the foot's heel and toe markers" in _failure(capsys, ["solve", "--path", str(path), "--marker",
+                                                                      "RToe", "--out", str(out)])
+    assert main(["solve", "--path", str(path), "--marker", "RToe", "--foot", "RHeal,RToe", "--out", str(out),
+                 "--quiet"]) == 0
+
+
 # ------------------------------------------------------------------------------------------------ markers
 def test_marker_ik_from_a_trc(capsys, tmp_path):
     out = tmp_path / "ik.mot"
@@ -129,6 +160,10 @@ def test_marker_ik_from_a_trc(capsys, tmp_path):
     assert "164/164 converged" in text and "RKnee->knee" in text
     t, q, names = read_mot(out)
     assert q.shape == (164, 3) and names == ["hip", "knee", "ankle"]
+    # two points on the foot: the heel too
+    assert main(["solve", "--markers", str(TRC), "--map", "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe",
+                 "--out", str(out), "--height", "1.75", "--quiet"]) == 0
+    assert "RHeel->heel" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("argv, match", [

@@ -9,7 +9,6 @@ import time
 import warnings
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .._checks import is_count
 from ..comfort import barrier
@@ -98,6 +97,8 @@ def bounded_least_squares(task, target: np.ndarray, q0: np.ndarray) -> tuple[np.
     """The closest posture inside the limits: min ||FK(q) - target||^2 s.t. q_min <= q <= q_max by scipy's
     ``least_squares`` (trust-region reflective) with the Pinocchio Jacobian, from q0. Returns (q, nfev)."""
     leg = task.leg
+    from scipy.optimize import least_squares  # here: importing scipy.optimize costs a cold `pinleg solve` ~0.4 s
+
     fit = least_squares(lambda q: task.fk(q) - target, clip(leg, q0), jac=lambda q: task.jacobian(q),
                         bounds=(leg.lower, leg.upper), xtol=1e-15, ftol=1e-15, gtol=1e-15, method="trf")
     return clip(leg, fit.x), int(fit.nfev)

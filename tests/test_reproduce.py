@@ -170,3 +170,47 @@ def test_json_number():
     assert reproduce.json_number(float("inf")) == "inf"
     assert reproduce.json_number(float("nan")) is None
     assert reproduce.json_number(np.float64(1.5)) == 1.5
+
+
+def test_docs_regions_are_rewritten_from_the_run(run_dir, tmp_path):
+    """--docs: the marked regions of results.md and methods.md hold this run's numbers; the prose is kept."""
+    from pathlib import Path
+
+    from pinleg import reproduce_docs
+
+    _, doc = run_dir
+    repo_docs = Path(__file__).resolve().parents[1] / "docs"
+    for name in reproduce_docs.REGIONS:
+        (tmp_path / name).write_text((repo_docs / name).read_text())
+    before = (tmp_path / "results.md").read_text()
+    reproduce_docs.write_docs(doc, tmp_path, "pinleg reproduce --out X --docs docs")
+    results, methods = (tmp_path / "results.md").read_text(), (tmp_path / "methods.md").read_text()
+    assert "pinleg reproduce --out X --docs docs" in results
+    for name, r in doc["methods"].items():
+        row = next(line for line in results.splitlines() if line.startswith(f"| {name} ") and "paper" not in line
+                   and line.count("|") == 12)
+        assert reproduce_docs.num(r["rmse_m"], ".1e") in row and reproduce_docs.share(r["success_fraction"]) in row
+        assert f"| {name} | {reproduce_docs.num(r['rmse_m'], '.2g')} |" in methods
+    # the hand-written text outside the regions is untouched
+    assert results.split("<!-- BEGIN reproduce-run")[0] == before.split("<!-- BEGIN reproduce-run")[0]
+    assert results.split("<!-- END reproduce-network -->")[1] == before.split("<!-- END reproduce-network -->")[1]
+
+
+def test_shares_keep_a_decimal_unless_exact():
+    from pinleg.reproduce_docs import share
+
+    assert share(499 / 501) == "99.6 %" and share(1.0) == "100 %" and share(0.0) == "0 %"
+    assert share(0.9999) == "100.0 %"
+
+
+def test_docs_needs_a_full_run_and_marked_files(tmp_path, capsys):
+    from pinleg.cli import main
+
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path), "--methods", "lmdls"]) == 1
+    assert "--docs publishes a full run" in capsys.readouterr().err
+    (tmp_path / "results.md").write_text("no regions\n")
+    (tmp_path / "methods.md").write_text("no regions\n")
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "reproduce-run" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()

@@ -49,6 +49,9 @@ def _add_reproduce(sub):
                    help="Monte Carlo samples of the workspace figure (default 127282, the paper's)")
     p.add_argument("--no-animations", action="store_true", help="skip the meshcat HTML animations")
     p.add_argument("--quiet", action="store_true", help="no progress bars on stderr")
+    p.add_argument("--docs", metavar="DOCS", default=None,
+                   help="also rewrite the measured regions of DOCS/results.md and DOCS/methods.md from this run "
+                        "(the repository's docs/ folder; a full run: every method, 501 samples)")
     p.set_defaults(func=_reproduce)
 
 
@@ -78,11 +81,32 @@ def _finite_float(text):
 _finite_float.__name__ = "number"
 
 
-def _reproduce(args):
-    from .reproduce import run
+def _reproduce_command(args) -> str:
+    """The command line of this run, as the docs quote it."""
+    parts = ["pinleg reproduce", "--out", str(args.out)]
+    if args.seed:
+        parts += ["--seed", str(args.seed)]
+    if args.repeats is not None:
+        parts += ["--repeats", str(args.repeats)]
+    if args.no_animations:
+        parts.append("--no-animations")
+    return " ".join(parts + ["--docs", str(args.docs)])
 
+
+def _reproduce(args):
+    from .errors import OptionError
+    from .reproduce import run
+    from .reproduce_docs import check_docs, write_docs
+
+    if args.docs is not None:
+        if args.methods is not None or args.samples != 501:
+            raise OptionError("--docs publishes a full run: drop --methods and --samples")
+        check_docs(args.docs)
     doc = run(args.out, samples=args.samples, seed=args.seed, methods=args.methods, repeats=args.repeats,
               progress=not args.quiet, workspace_samples=args.workspace_samples, animations=not args.no_animations)
+    if args.docs is not None:
+        for path in write_docs(doc, args.docs, _reproduce_command(args)):
+            print(f"wrote {path}")
     width = max(len(n) for n in doc["methods"])
     print(f"{'method':<{width}}  {'time (ms)':>10}  {'RMSE (m)':>10}  {'max err (m)':>11}  {'I_c':>8}")
     for name, r in doc["methods"].items():

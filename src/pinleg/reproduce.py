@@ -43,6 +43,7 @@ from ._io import umask, write_atomic
 from .comfort import comfort_index
 from .errors import OptionError
 from .leg import Leg
+from .reproduce_docs import share
 from .solvers import make_solver, solve_trajectory, solver_class
 from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
@@ -516,8 +517,8 @@ def table_markdown(doc: dict) -> str:
             f"| {label} | {_fmt(r['time_s'], '.3f', 1e3)} | {_fmt(p.get('time_s'), '.3f', 1e3)} | {r['repeats']} | "
             f"{_fmt(r['training_time_s'], '.2f')} | {_fmt(r['rmse_m'], '.3e')} | {_fmt(r['rmse_m'], '.3g', 1e3)} | "
             f"{_fmt(p.get('rmse'), '.5g')} | {_fmt(r['max_error_m'], '.3g', 1e3)} | "
-            f"{100 * r['success_fraction']:.0f} % | {_fmt(r['comfort_index'], '.4f')} | "
-            f"{_fmt(p.get('comfort_index'), '.4f')} | {100 * r['within_limits_fraction']:.0f} % |")
+            f"{share(r['success_fraction'])} | {_fmt(r['comfort_index'], '.4f')} | "
+            f"{_fmt(p.get('comfort_index'), '.4f')} | {share(r['within_limits_fraction'])} |")
     names = s["joint_names"]
     lines += ["", "## Comfort index terms (eq. 55)", "",
               "| Method | I_c | energy (xi sum abs jerk) | mu D_CoM | beta barrier | samples in comfort zones |",
@@ -526,7 +527,7 @@ def table_markdown(doc: dict) -> str:
         c = r["comfort_terms"]
         lines.append(f"| {n} | {_fmt(r['comfort_index'], '.4f')} | {_fmt(c['energy'], '.4f')} | "
                      f"{_fmt(c['com'], '.4f')} | {_fmt(c['barrier'], '.4f')} | "
-                     f"{100 * r['in_comfort_fraction']:.0f} % |")
+                     f"{share(r['in_comfort_fraction'])} |")
     lines += ["", "## Joint ranges reached (deg)", "",
               "Ours beside the ranges quoted in the captions of the paper's joint figures (ranges reached, not "
               "limits). Limits: " + ", ".join(f"{j} {lo:g} to {hi:g}" for j, lo, hi in

@@ -206,11 +206,11 @@ def test_shares_keep_a_decimal_unless_exact():
 def test_docs_needs_a_full_run_and_marked_files(tmp_path, capsys):
     from pinleg.cli import main
 
-    assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path), "--methods", "lmdls"]) == 1
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path), "--methods", "lmdls"]) == 2
     assert "--docs publishes a full run" in capsys.readouterr().err
     (tmp_path / "results.md").write_text("no regions\n")
     (tmp_path / "methods.md").write_text("no regions\n")
-    assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path)]) == 1
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "reproduce-run" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()

@@ -94,7 +94,6 @@ def _reproduce_command(args) -> str:
 
 
 def _reproduce(args):
-    from .errors import OptionError
     from .reproduce import run
     from .reproduce_docs import check_docs, write_docs
 

@@ -1,4 +1,5 @@
-"""NSGA-II (pymoo) on the tip error and the log barrier (sec. 3.2.4)."""
+"""NSGA-II on the tip error and the log barrier (sec. 3.2.4): the compiled kernel (2-D, planar chains) and pymoo
+(3-D)."""
 
 from __future__ import annotations
 
@@ -8,16 +9,85 @@ import pytest
 import pinleg
 from pinleg.comfort import barrier
 from pinleg.errors import OptionError
+from pinleg.kernels import nsga2
 from pinleg.solvers.moga import MOGASolver
 
 
-def test_paper_path_within_a_millimetre_inside_the_limits(leg):
-    """The paper's path at 101 samples (5 ms steps: larger warm-start jumps than the 501-sample default)."""
-    res = pinleg.solve_trajectory(leg, pinleg.paper_trajectory(101).position, "moga")
-    assert res.rmse <= 1e-3
-    assert np.all(res.error[res.success] <= 5e-4)
-    assert res.success.mean() >= 0.99
+def test_paper_path_at_the_papers_accuracy_inside_the_limits(leg):
+    res = pinleg.solve_trajectory(leg, pinleg.paper_trajectory().position, "moga")
+    assert res.rmse <= 1.34e-4                       # the paper's MOOGA RMSE
+    assert res.success.all() and np.all(res.error <= 1e-4)
     assert leg.within_limits(res.q).all()
+    coarse = pinleg.solve_trajectory(leg, pinleg.paper_trajectory(101).position, "moga")   # 5 ms steps
+    assert coarse.success.mean() >= 0.99 and leg.within_limits(coarse.q).all()
+
+
+def test_trajectory_kernel_equals_one_target_solves(leg):
+    path = pinleg.paper_trajectory().position[:40:8]
+    res = pinleg.solve_trajectory(leg, path, "moga")
+    q = None
+    for i, target in enumerate(path):
+        one = pinleg.solve(leg, target, "moga", q0=q)
+        np.testing.assert_array_equal(one.q, res.q[i])
+        assert one.iterations == res.iterations[i]
+        q = one.q
+    many = pinleg.solve_many(leg, path, "moga")
+    np.testing.assert_array_equal(many.q[2], pinleg.solve(leg, path[2], "moga").q)
+
+
+def _dominates(f, a, b):
+    return np.all(f[a] <= f[b]) and np.any(f[a] < f[b])
+
+
+def test_kernel_survival_is_nsga2s_rank_and_crowding():
+    """Survival against a plain reference: fronts by pairwise dominance (infeasible last, by violation), the
+    splitting front by crowding distance."""
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        n, keep_n = 30, 12
+        f = np.round(rng.standard_normal((n, 2)), 1)            # rounded: ties and duplicates happen
+        cv = np.where(rng.random(n) < 0.2, rng.random(n), 0.0)
+        keep, rank, crowd = np.empty(keep_n, dtype=np.int64), np.full(n, -1), np.zeros(n)
+        nsga2.survive(f[:, 0].copy(), f[:, 1].copy(), cv, n, keep_n, keep, rank, crowd)
+        feasible = [i for i in range(n) if cv[i] <= 0]
+        left, level, ref = list(feasible), 0, {}
+        while left:                                             # reference fronts
+            front = [i for i in left if not any(_dominates(f, j, i) for j in left if j != i)]
+            for i in front:
+                ref[i] = level
+            left = [i for i in left if i not in front]
+            level += 1
+        kept = set(keep.tolist())
+        for i in kept:
+            if cv[i] > 0:
+                assert len(feasible) < keep_n                   # infeasible only when the feasible run out
+            else:
+                assert rank[i] == ref[i]
+                # every feasible member of a better front survives
+                assert all(j in kept for j in feasible if ref[j] < ref[i])
+        if len(feasible) >= keep_n:
+            assert kept <= set(feasible)
+        else:
+            worse = [i for i in range(n) if cv[i] > 0 and i not in kept]
+            assert all(cv[i] >= max(cv[j] for j in kept if cv[j] > 0) for i in worse)
+
+
+def test_kernel_operators_stay_in_the_box_and_are_seeded(leg):
+    lower, upper = leg.lower.copy(), leg.upper.copy()
+    x = leg.random_configurations(2, seed=1)
+    c1, c2 = np.empty(3), np.empty(3)
+    for _ in range(200):
+        nsga2.sbx(x[0], x[1], lower, upper, 5.0, c1, c2)
+        assert leg.within_limits(c1) and leg.within_limits(c2)
+        nsga2.sbx(x[0], x[1], lower, upper, 1e4, c1, c2)      # a huge eta: the children are the parents' values
+        for child in (c1, c2):
+            near = np.minimum(np.abs(child - x[0]), np.abs(child - x[1]))
+            assert np.all(near <= 1e-3 * np.abs(x[0] - x[1]))
+        m = x[0].copy()
+        nsga2.polynomial_mutation(m, lower, upper, 20.0)
+        assert leg.within_limits(m)
+    assert nsga2.power(1.7, 6.0) == pytest.approx(1.7**6, rel=1e-15)
+    assert nsga2.power(0.3, 2.5) == pytest.approx(0.3**2.5, rel=1e-15)
 
 
 def test_random_reachable_targets_from_a_uniform_population(leg):
@@ -82,7 +152,9 @@ def test_bad_options(leg):
 
 
 def test_3d_targets_of_a_chain_that_is_not_planar(human_leg_3d):
+    """pymoo's NSGA2 on 3-D targets of five joints, at half a millimetre (the 2-D default 1e-4 m takes it past the
+    generation cap on some targets)."""
     q = human_leg_3d.random_configurations(2, seed=6, margin=0.1)
-    res = pinleg.solve_many(human_leg_3d, human_leg_3d.position(q), "moga")
+    res = pinleg.solve_many(human_leg_3d, human_leg_3d.position(q), "moga", tol=5e-4)
     assert res.success.all()
     assert human_leg_3d.within_limits(res.q).all()

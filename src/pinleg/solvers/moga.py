@@ -1,4 +1,4 @@
-"""The multi-objective genetic algorithm (paper, sec. 3.2.4): NSGA-II from pymoo on two objectives.
+"""The multi-objective genetic algorithm (paper, sec. 3.2.4): NSGA-II on two objectives.
 
 For a target p_d the GA minimises, over q in the joint box [q_min, q_max] (Table 2),
 
@@ -8,9 +8,12 @@ For a target p_d the GA minimises, over q in the joint box [q_min, q_max] (Table
 the "same objective function and constraints" as the optimisation method (sec. 4), with the target turned into an
 objective. b is evaluated 1e-6 rad inside the box so that it stays finite on it. Choices the paper leaves open:
 
-- NSGA-II (Deb et al. 2002): ``pymoo.algorithms.moo.nsga2.NSGA2`` with SBX crossover (prob 0.9, eta 5: wider
-  children than the usual 15, which stalled near 1 mm on some targets of the human model), polynomial mutation
-  (eta 20), binary tournament on rank and crowding, population ``pop_size`` = 40.
+- NSGA-II (Deb et al. 2002) with SBX crossover (prob 0.9, eta 5: wider children than the usual 15, which stalled
+  near 1 mm on some targets of the human model), polynomial mutation (eta 20), binary tournament on dominance and
+  crowding, population ``pop_size`` = 40. 2-D targets on a serial planar chain run the compiled NSGA-II of
+  :mod:`pinleg.kernels.nsga2` (the same operators as pymoo's ``NSGA2``; one target, a warm-started trajectory or
+  independent targets in one compiled call); 3-D targets and other chains run
+  ``pymoo.algorithms.moo.nsga2.NSGA2``.
 - Initial population: uniform in the box (eq. 2) when q0 is None; around q0 (q0 itself and Gaussian draws of
   standard deviation ``sigma`` times each joint's range, clipped) when a start is given, e.g. the previous sample
   of a trajectory.
@@ -34,12 +37,17 @@ from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 
 from ..comfort import barrier
+from ..kernels import nsga2 as kernel
+from ..kernels.ccd import serial_chain
 from . import register
-from ._common import bounded_least_squares, count, interior, positive
-from .base import Solver
+from ._common import BatchSolver, bounded_least_squares, count, interior, positive
+from .base import Task, TrajectoryResult, check_targets
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
-MIN_GENERATIONS = 5
+MIN_GENERATIONS = kernel.MIN_GENERATIONS
+
+#: SBX and polynomial-mutation distribution indices.
+ETA_CROSSOVER, ETA_MUTATION = 5.0, 20.0
 
 
 class _IKProblem(Problem):
@@ -62,10 +70,10 @@ class _IKProblem(Problem):
 
 
 @register
-class MOGASolver(Solver):
+class MOGASolver(BatchSolver):
     """NSGA-II over (tip error, log barrier) in the joint box; see the module docstring.
 
-    Options: ``tol`` (m, 5e-4: success threshold and the selection radius on the front), ``max_iterations``
+    Options: ``tol`` (m, 1e-4: success threshold and the selection radius on the front), ``max_iterations``
     (generations, 400), ``pop_size`` (40), ``sigma`` (0.02: spread of a warm-started population, as a share of
     each joint's range), ``error_cap`` (m, 0.01), ``seed`` (0: the same seed gives the same numbers),
     ``return_front`` (False: True puts the final non-dominated set in ``extra["front"]``), ``polish`` (False).
@@ -73,7 +81,7 @@ class MOGASolver(Solver):
 
     name = "moga"
     respects_limits = True
-    defaults = {"tol": 5e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.02, "error_cap": 0.01, "seed": 0,
+    defaults = {"tol": 1e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.02, "error_cap": 0.01, "seed": 0,
                 "return_front": False, "polish": False}
 
     def __init__(self, leg, **options):
@@ -82,6 +90,16 @@ class MOGASolver(Solver):
         self.sigma = positive(self.options, "sigma")
         self.error_cap = positive(self.options, "error_cap")
         self.seed = count(self.options, "seed", 0)
+        self._chain = serial_chain(leg)       # the compiled kernel's chain, None where it does not apply
+        self._box = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
+        self._scalars = (self.pop_size, self.sigma, self.error_cap, self.tol, self.max_iterations, ETA_CROSSOVER,
+                         ETA_MUTATION, self.seed)
+
+    def _kernel(self, task) -> bool:
+        return self._chain is not None and task.dim == 2
+
+    def _reason(self, converged) -> str:
+        return "converged" if converged else f"generation cap ({self.max_iterations}) reached"
 
     def check_start(self, q0):
         # q0 None keeps its meaning here: the GA's first population is then uniform in the box (eq. 2)
@@ -97,6 +115,8 @@ class MOGASolver(Solver):
         return np.clip(pop, leg.lower, leg.upper)
 
     def _solve(self, task, target, q0):
+        if self._kernel(task):
+            return self._solve_kernel(task, target, q0)
         leg = self.leg
         problem = _IKProblem(task, target, self.error_cap)
         algorithm = NSGA2(pop_size=self.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
@@ -118,9 +138,76 @@ class MOGASolver(Solver):
                  "barrier": float(bar[best]), "polished": False}
         if self.options["return_front"]:
             extra["front"] = {"q": X, "error": error, "barrier": bar}
+        q, reason = self._polish(task, target, q, float(error[best]), reason, extra)
+        return q, int(algorithm.n_gen), reason, extra
+
+    def _polish(self, task, target, q, error, reason, extra):
+        """``polish=True``: bounded least squares from the GA's answer, kept when it is closer (not part of the GA)."""
         if self.options["polish"]:
             q_ls, _ = bounded_least_squares(task, target, q)
-            if task.error(q_ls, target) < error[best]:
+            if task.error(q_ls, target) < error:
                 q, extra["polished"] = q_ls, True
                 reason = "converged" if task.error(q, target) <= self.tol else reason
-        return q, int(algorithm.n_gen), reason, extra
+        return q, reason
+
+    # ------------------------------------------------------------------ the compiled NSGA-II (2-D, serial chain)
+    def _solve_kernel(self, task, target, q0):
+        pop = np.empty((self.pop_size, self.leg.nq))
+        start = self.leg.comfort_centre if q0 is None else np.asarray(q0, dtype=float)
+        best, generations, converged, error, bar, rank = kernel.solve_one(
+            self._chain, *self._box, np.ascontiguousarray(target, dtype=float), np.ascontiguousarray(start),
+            q0 is not None, *self._scalars, pop)
+        q = pop[best].copy()
+        extra = {"generations": int(generations), "evaluations": int(generations) * self.pop_size,
+                 "barrier": float(bar[best]), "polished": False}
+        if self.options["return_front"]:
+            front = rank == 0                  # the non-dominated feasible members of the final population
+            extra["front"] = {"q": pop[front].copy(), "error": error[front], "barrier": bar[front]}
+        q, reason = self._polish(task, target, q, float(error[best]), self._reason(converged), extra)
+        return q, int(generations), reason, extra
+
+    def _kernel_path(self, targets, q0, sequence: bool):
+        """The kernel on targets (N, 2): a trajectory (``sequence``, from q0 (1, nq) or None) or independent targets
+        (q0 (N, nq) or None). Returns (q (N, nq), generations (N,), reasons)."""
+        n = len(targets)
+        q = np.empty((n, self.leg.nq))
+        generations, converged, bars = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_), np.empty(n)
+        start = np.tile(self.leg.comfort_centre, (1 if sequence else n, 1)) if q0 is None else q0
+        kernel.solve_path(self._chain, *self._box, np.ascontiguousarray(targets, dtype=float),
+                          np.ascontiguousarray(start, dtype=float), q0 is not None, *self._scalars, sequence, q,
+                          generations, converged, bars)
+        reasons = [self._reason(c) for c in converged.tolist()]
+        if self.options["polish"]:
+            task = Task(self.leg, 2)
+            for i in range(n):
+                q[i], reasons[i] = self._polish(task, targets[i], q[i], float(task.error(q[i], targets[i])),
+                                                reasons[i], {})
+        return q, generations, reasons
+
+    def batch_start(self, q0, n: int):
+        # q0 None keeps its meaning: each target's first population is uniform in the box (eq. 2)
+        return None if q0 is None else super().batch_start(q0, n)
+
+    def _solve_batch(self, task, targets, q0):
+        if self._kernel(task):
+            q, generations, reasons = self._kernel_path(targets, q0, sequence=False)
+            return q, generations, reasons, {}
+        out = [self._solve(task, t, None if q0 is None else q0[i]) for i, t in enumerate(targets)]
+        return np.array([o[0] for o in out]), np.array([o[1] for o in out]), [o[2] for o in out], {}
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A trajectory: each sample's first population around the previous answer (the first sample's uniform in
+        the box for q0 None, else around q0); with the kernel, one compiled call."""
+        targets = check_targets(targets)
+        task = Task(self.leg, targets.shape[1])
+        start = None if q0 is None else self.leg.check_q(q0, "q0")
+        if self._kernel(task):
+            q, generations, reasons = self._kernel_path(targets, None if start is None else start[None, :],
+                                                        sequence=True)
+        else:
+            out, qi = [], start
+            for target in targets:
+                qi, it, reason, _ = self._solve(task, target, qi)
+                out.append((qi, it, reason))
+            q, generations, reasons = np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out]
+        return self.finish_many(task, targets, q, generations, reasons)

@@ -1,0 +1,368 @@
+"""Compiled NSGA-II on the MOGA method's problem (``solvers/moga.py``) for a serial planar chain.
+
+For a target p_d (2,) m the population of postures q (nq,) rad in the joint box [q_min, q_max] is ranked on two
+objectives and one constraint (the definitions of ``solvers/moga.py``):
+
+    F1 = log(||FK(q) - p_d|| + 1e-15),    F2 = b(q) evaluated 1e-6 rad inside the box (eq. 28),
+    G  = ||FK(q) - p_d|| - error_cap <= 0.
+
+NSGA-II (Deb, Pratap, Agarwal and Meyarivan 2002) with the operators pymoo's ``NSGA2`` uses in the method:
+
+- constrained binary tournament: a feasible member (G <= 0) beats an infeasible one, of two infeasible members the
+  smaller violation wins; of two feasible ones the dominating one, else the larger crowding distance; ties at
+  random. Two random permutations of the population give the pairs; 2 x pop_size / 2 parents;
+- SBX crossover (probability 0.9 per mating, 0.5 per variable, distribution index eta_c), children clamped into
+  the box; polynomial mutation (probability 0.9 per child, 1/nq per variable, eta_m);
+- survival from parents + children: the feasible members by non-dominated fronts, the splitting front by crowding
+  distance (largest first, ties at random), then the infeasible ones by increasing violation.
+
+Random numbers come from numba's generator seeded with ``seed`` at the start of each target's solve, so a target
+gets the same numbers alone or in a sequence (not the same stream as pymoo's: the same algorithm, other draws).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Generations run at least before the stop on reaching the tolerance is checked.
+MIN_GENERATIONS = 5
+
+#: SBX: crossover probability per mating and per variable; polynomial mutation: probability per child.
+P_CROSS, P_CROSS_VAR, P_MUTATE = 0.9, 0.5, 0.9
+
+#: Margin (rad) inside the box where the barrier objective is evaluated.
+MARGIN = 1e-6
+
+
+@njit(cache=True)
+def tip_error(chain, x, target):
+    """||FK(x) - target|| (m) for a serial planar chain (joint j's parent j - 1, the tip on the last joint): the tip
+    alone, t = p_(nq-1) + R(A_(nq-1)) tip_offset with p_0 = offsets_0, p_j = p_(j-1) + R(A_(j-1)) offsets_j and
+    A_j = A_(j-1) + angles_j + s_j x_j, the recursion of :func:`~pinleg.kernels.planar.fk_jacobian_into` without
+    the Jacobian (the GA needs no derivative)."""
+    px, py = chain.offsets[0, 0], chain.offsets[0, 1]
+    a = chain.angles[0] + chain.signs[0] * x[0]
+    for j in range(1, x.shape[0]):
+        c, s = math.cos(a), math.sin(a)
+        px += c * chain.offsets[j, 0] - s * chain.offsets[j, 1]
+        py += s * chain.offsets[j, 0] + c * chain.offsets[j, 1]
+        a += chain.angles[j] + chain.signs[j] * x[j]
+    c, s = math.cos(a), math.sin(a)
+    px += c * chain.tip_offset[0] - s * chain.tip_offset[1]
+    py += s * chain.tip_offset[0] + c * chain.tip_offset[1]
+    return math.hypot(px - target[0], py - target[1])
+
+
+@njit(cache=True)
+def evaluate(chain, lower, upper, target, cap, x):
+    """(tip error (m), F2 = barrier 1e-6 rad inside the box, constraint violation max(0, error - cap) (m)) of one
+    posture x (nq,) rad."""
+    error = tip_error(chain, x, target)
+    prod = 1.0                                   # b = -log of the product of the distances: one logarithm
+    for j in range(x.shape[0]):
+        v = min(max(x[j], lower[j] + MARGIN), upper[j] - MARGIN)
+        prod *= (upper[j] - v) * (v - lower[j])
+    return error, -math.log(prod), max(0.0, error - cap)
+
+
+@njit(cache=True)
+def dominates(f1, f2, a, b):
+    """True when member a dominates member b on the objectives (f1, f2) (both minimised)."""
+    return f1[a] <= f1[b] and f2[a] <= f2[b] and (f1[a] < f1[b] or f2[a] < f2[b])
+
+
+@njit(cache=True)
+def crowding(f1, f2, members, count, out):
+    """Crowding distances of the front ``members[:count]`` (ordered by increasing f1, so by decreasing f2: a front
+    of two objectives is a staircase) into ``out[members]``: the two ends infinite, an inner member the gap between
+    its neighbours on each objective normalised by the front's span, summed over the two objectives."""
+    if count <= 2:
+        for k in range(count):
+            out[members[k]] = math.inf
+        return
+    lo1, hi1, lo2, hi2 = math.inf, -math.inf, math.inf, -math.inf
+    for k in range(count):
+        i = members[k]
+        lo1, hi1 = min(lo1, f1[i]), max(hi1, f1[i])
+        lo2, hi2 = min(lo2, f2[i]), max(hi2, f2[i])
+    out[members[0]] = math.inf
+    out[members[count - 1]] = math.inf
+    for k in range(1, count - 1):
+        i, prev, nxt = members[k], members[k - 1], members[k + 1]
+        d = 0.0
+        if hi1 > lo1:
+            d += (f1[nxt] - f1[prev]) / (hi1 - lo1)
+        if hi2 > lo2:
+            d += abs(f2[prev] - f2[nxt]) / (hi2 - lo2)
+        out[i] = d
+
+
+@njit(cache=True)
+def shuffled(n, out):
+    """A random permutation of 0 .. n-1 into ``out[:n]`` (Fisher-Yates)."""
+    for i in range(n):
+        out[i] = i
+    for i in range(n - 1, 0, -1):
+        j = np.random.randint(0, i + 1)
+        out[i], out[j] = out[j], out[i]
+
+
+@njit(cache=True)
+def survive(f1, f2, cv, n, n_survive, keep, rank, crowd):
+    """NSGA-II survival of the n members (objectives f1, f2, violation cv): the indices of the n_survive survivors
+    into ``keep``; ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding distance
+    within the front) for the members ranked. Non-dominated sorting of two objectives by one sweep: the feasible
+    members sorted by (f1, f2); each joins the first front none of whose members dominates it, which is the first
+    front whose least f2 so far is above its f2 (or equal, from a duplicate of the same f1)."""
+    feasible = np.empty(n, dtype=np.int64)
+    infeasible = np.empty(n, dtype=np.int64)
+    nf, ni = 0, 0
+    for i in range(n):
+        if cv[i] <= 0.0:
+            feasible[nf] = i
+            nf += 1
+        else:
+            infeasible[ni] = i
+            ni += 1
+    feasible = feasible[:nf]
+    by_f2 = feasible[np.argsort(f2[feasible], kind="mergesort")]
+    order = by_f2[np.argsort(f1[by_f2], kind="mergesort")]        # lexicographic (f1, f2)
+    min_f2, min_f1 = np.empty(nf), np.empty(nf)
+    n_fronts = 0
+    for i in order:
+        k = 0
+        while k < n_fronts and (min_f2[k] < f2[i] or (min_f2[k] == f2[i] and min_f1[k] < f1[i])):
+            k += 1
+        if k == n_fronts:
+            n_fronts += 1
+        min_f2[k], min_f1[k] = f2[i], f1[i]
+        rank[i] = k
+    members = np.empty(max(nf, 1), dtype=np.int64)
+    key = np.empty(max(nf, 1))
+    tie = np.empty(max(nf, 1), dtype=np.int64)
+    kept = 0
+    for level in range(n_fronts):
+        if kept >= n_survive:
+            break
+        size = 0
+        for i in order:                                         # the front in increasing f1
+            if rank[i] == level:
+                members[size] = i
+                size += 1
+        crowding(f1, f2, members, size, crowd)
+        if kept + size <= n_survive:
+            for k in range(size):
+                keep[kept] = members[k]
+                kept += 1
+        else:                                   # the splitting front: largest crowding first, ties at random
+            shuffled(size, tie)
+            for k in range(size):
+                key[k] = -crowd[members[tie[k]]]
+            best = np.argsort(key[:size], kind="mergesort")
+            for k in range(n_survive - kept):
+                keep[kept] = members[tie[best[k]]]
+                kept += 1
+    if kept < n_survive:                        # the infeasible ones by increasing violation
+        worst = infeasible[:ni][np.argsort(cv[infeasible[:ni]], kind="mergesort")]
+        for i in worst:
+            rank[i] = n
+            crowd[i] = 0.0
+            if kept < n_survive:
+                keep[kept] = i
+                kept += 1
+
+
+@njit(cache=True)
+def tournament(f1, f2, cv, rank, crowd, a, b):
+    """The winner of a binary tournament between members a and b (see the module docstring)."""
+    if cv[a] > 0.0 or cv[b] > 0.0:
+        if cv[a] < cv[b]:
+            return a
+        if cv[b] < cv[a]:
+            return b
+        return a if np.random.random() < 0.5 else b
+    if dominates(f1, f2, a, b):
+        return a
+    if dominates(f1, f2, b, a):
+        return b
+    if crowd[a] > crowd[b]:
+        return a
+    if crowd[b] > crowd[a]:
+        return b
+    return a if np.random.random() < 0.5 else b
+
+
+@njit(cache=True)
+def power(x, e):
+    """x ** e for x >= 0, by multiplications when e is a whole number below 64 (the distribution indices
+    eta + 1 usually are), else by pow."""
+    if e == math.floor(e) and 0.0 <= e < 64.0:
+        n, result, base = int(e), 1.0, x
+        while n:
+            if n & 1:
+                result *= base
+            base *= base
+            n >>= 1
+        return result
+    return x ** e
+
+
+@njit(cache=True)
+def _sbx_beta(beta, u, eta):
+    """The SBX spread factor for the bound-aware beta and the uniform draw u."""
+    alpha = 2.0 - 1.0 / power(beta, eta + 1.0)
+    if u <= 1.0 / alpha:
+        return (u * alpha) ** (1.0 / (eta + 1.0))
+    return (1.0 / (2.0 - u * alpha)) ** (1.0 / (eta + 1.0))
+
+
+@njit(cache=True)
+def sbx(p1, p2, lower, upper, eta, c1, c2):
+    """Simulated binary crossover (bounded form, as pymoo's) of parents p1, p2 (nq,) into children c1, c2 (nq,)."""
+    for j in range(p1.shape[0]):
+        c1[j], c2[j] = p1[j], p2[j]
+        if np.random.random() >= P_CROSS_VAR or abs(p1[j] - p2[j]) <= 1e-14 or lower[j] == upper[j]:
+            continue
+        y1, y2 = min(p1[j], p2[j]), max(p1[j], p2[j])
+        delta = y2 - y1
+        u = np.random.random()
+        lo_child = 0.5 * ((y1 + y2) - _sbx_beta(1.0 + 2.0 * (y1 - lower[j]) / delta, u, eta) * delta)
+        hi_child = 0.5 * ((y1 + y2) + _sbx_beta(1.0 + 2.0 * (upper[j] - y2) / delta, u, eta) * delta)
+        if np.random.random() < 0.5:
+            lo_child, hi_child = hi_child, lo_child
+        c1[j] = min(max(lo_child, lower[j]), upper[j])
+        c2[j] = min(max(hi_child, lower[j]), upper[j])
+
+
+@njit(cache=True)
+def polynomial_mutation(x, lower, upper, eta):
+    """Polynomial mutation (as pymoo's) of x (nq,) in place, each variable with probability 1/nq."""
+    n = x.shape[0]
+    for j in range(n):
+        if np.random.random() >= 1.0 / n or lower[j] == upper[j]:
+            continue
+        span = upper[j] - lower[j]
+        d1, d2 = (x[j] - lower[j]) / span, (upper[j] - x[j]) / span
+        u = np.random.random()
+        root = 1.0 / (eta + 1.0)
+        if u <= 0.5:
+            dq = (2.0 * u + (1.0 - 2.0 * u) * power(1.0 - d1, eta + 1.0)) ** root - 1.0
+        else:
+            dq = 1.0 - (2.0 * (1.0 - u) + 2.0 * (u - 0.5) * power(1.0 - d2, eta + 1.0)) ** root
+        x[j] = min(max(x[j] + dq * span, lower[j]), upper[j])
+
+
+@njit(cache=True)
+def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, max_generations, eta_c, eta_m,
+              seed, pop):
+    """NSGA-II for one target (2,) m. ``warm`` True: the first population is q0 (nq,) and Gaussian draws of
+    standard deviation ``sigma`` times each joint's range around it (clipped); False: uniform in the box. Stops
+    when a member is within ``tol`` (m) after at least MIN_GENERATIONS generations, or after ``max_generations``
+    (the first is the initial population). ``pop`` (pop_size, nq) receives the final population.
+    Returns (index of the answer in pop, generations, converged, errors (pop_size,), barriers (pop_size,),
+    ranks (pop_size,)): the answer is the least-barrier member within tol, else the least-error member."""
+    np.random.seed(seed)
+    nq = q0.shape[0]
+    n2 = 2 * pop_size
+    x = np.empty((n2, nq))
+    error, f1, f2, cv = np.empty(n2), np.empty(n2), np.empty(n2), np.empty(n2)
+    rank, crowd = np.empty(n2, dtype=np.int64), np.empty(n2)
+    keep = np.empty(pop_size, dtype=np.int64)
+    x_new = np.empty((pop_size, nq))
+    err_new, f1_new, f2_new, cv_new = np.empty(pop_size), np.empty(pop_size), np.empty(pop_size), np.empty(pop_size)
+    rank_new, crowd_new = np.empty(pop_size, dtype=np.int64), np.empty(pop_size)
+    perm, winners = np.empty(2 * pop_size, dtype=np.int64), np.empty(pop_size, dtype=np.int64)
+    for i in range(pop_size):
+        for j in range(nq):
+            if warm:
+                v = q0[j] if i == 0 else q0[j] + sigma * (upper[j] - lower[j]) * np.random.standard_normal()
+            else:
+                v = lower[j] + np.random.random() * (upper[j] - lower[j])
+            x[i, j] = min(max(v, lower[j]), upper[j])
+        error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x[i])
+        f1[i] = math.log(error[i] + 1e-15)
+    n = pop_size
+    survive(f1, f2, cv, n, pop_size, keep, rank, crowd)
+    generations = 1
+    converged = False
+    while True:
+        # the survivors become rows 0 .. pop_size - 1
+        for k in range(pop_size):
+            i = keep[k]
+            x_new[k] = x[i]
+            err_new[k], f1_new[k], f2_new[k], cv_new[k] = error[i], f1[i], f2[i], cv[i]
+            rank_new[k], crowd_new[k] = rank[i], crowd[i]
+        x[:pop_size] = x_new
+        error[:pop_size], f1[:pop_size], f2[:pop_size], cv[:pop_size] = err_new, f1_new, f2_new, cv_new
+        rank[:pop_size], crowd[:pop_size] = rank_new, crowd_new
+        best_error = math.inf
+        for i in range(pop_size):
+            best_error = min(best_error, error[i])
+        if generations >= MIN_GENERATIONS and best_error <= tol:
+            converged = True
+            break
+        if generations >= max_generations:
+            break
+        # mating: two permutations give pop_size tournaments, whose winners pair up into pop_size / 2 matings
+        shuffled(pop_size, perm)
+        shuffled(pop_size, perm[pop_size:])
+        for t in range(pop_size):
+            winners[t] = tournament(f1, f2, cv, rank, crowd, perm[2 * t], perm[2 * t + 1])
+        child = pop_size
+        for mate in range(pop_size // 2):
+            a, b = winners[2 * mate], winners[2 * mate + 1]
+            if np.random.random() < P_CROSS:
+                sbx(x[a], x[b], lower, upper, eta_c, x[child], x[child + 1])
+            else:
+                x[child], x[child + 1] = x[a], x[b]
+            child += 2
+        if pop_size % 2:                        # an odd population: one more mating, its first child kept
+            a, b = winners[0], winners[pop_size - 1]
+            scratch = np.empty(nq)
+            sbx(x[a], x[b], lower, upper, eta_c, x[child], scratch)
+            child += 1
+        for i in range(pop_size, n2):
+            if np.random.random() < P_MUTATE:
+                polynomial_mutation(x[i], lower, upper, eta_m)
+            error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x[i])
+            f1[i] = math.log(error[i] + 1e-15)
+        survive(f1, f2, cv, n2, pop_size, keep, rank, crowd)
+        generations += 1
+    pop[:] = x[:pop_size]
+    best = -1
+    for i in range(pop_size):
+        if error[i] <= tol and (best < 0 or f2[i] < f2[best]):
+            best = i
+    if best < 0:
+        best = 0
+        for i in range(1, pop_size):
+            if error[i] < error[best]:
+                best = i
+    return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), rank[:pop_size].copy()
+
+
+@njit(cache=True)
+def solve_path(chain, lower, upper, targets, q0, warm, pop_size, sigma, cap, tol, max_generations, eta_c, eta_m,
+               seed, sequence, q_out, generations, converged, barriers):
+    """:func:`solve_one` for each row of targets (N, 2) m: the answers into q_out (N, nq) rad, generations,
+    converged and barriers (N,). ``sequence`` True: a trajectory, each target's population around the previous
+    answer (the first around q0[0], or uniform when ``warm`` is False); False: independent targets, each around
+    q0[i] (``warm``) or uniform."""
+    nq = q_out.shape[1]
+    pop = np.empty((pop_size, nq))
+    start = np.empty(nq)
+    for i in range(targets.shape[0]):
+        if sequence:
+            start[:] = q0[0] if i == 0 else q_out[i - 1]
+            here_warm = warm or i > 0
+        else:
+            start[:] = q0[i]
+            here_warm = warm
+        best, generations[i], converged[i], _, bar, _ = solve_one(chain, lower, upper, targets[i], start, here_warm,
+                                                                  pop_size, sigma, cap, tol, max_generations, eta_c,
+                                                                  eta_m, seed, pop)
+        q_out[i] = pop[best]
+        barriers[i] = bar[best]

@@ -1,16 +1,19 @@
-"""Figures of the paper's comparison (matplotlib, Agg, no pyplot state): the workspace with the trajectory
-(paper fig. 11), joint angles against time with limits and comfort zones (figs. 52, 303, 18, 20, 21, 26),
-position error against time (figs. 53, 28, 41, 19, 22, 25) and a comparison of all methods.
+"""Figures of a solved path and of a comparison of methods (matplotlib, Agg, no pyplot state): the workspace with
+the foot path (paper fig. 11), joint angles against time with limits and comfort zones (figs. 52, 303, 18, 20,
+21, 26), position error against time (figs. 53, 28, 41, 19, 22, 25) and a comparison of all methods.
 
-Each function draws on a fresh :class:`matplotlib.figure.Figure` (rendered by the Agg canvas, so it needs no
-display and never touches ``pyplot``'s global figures) and writes a PNG whole or not at all. Angles are shown in
-degrees; everything passed in is SI (m, s, rad).
+Each ``plot_*`` function draws a fresh :class:`matplotlib.figure.Figure` (rendered by the Agg canvas, so it needs
+no display and never touches ``pyplot``'s global figures) and returns it; the matching ``*_figure`` function writes
+it as a PNG whole or not at all (:func:`save_png`) and returns the path. Titles and labels come from the caller;
+the defaults name no particular trajectory. Angles are shown in degrees; everything passed in is SI (m, s, rad).
+Joint limits are drawn in :data:`LIMIT_COLOUR`, comfort zones in :data:`COMFORT_COLOUR`; methods take the
+colours of :data:`METHOD_COLOURS` in turn, which contains neither.
 """
 
 from __future__ import annotations
 
 import io
-import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +25,17 @@ from .leg import Leg
 
 #: Floor for errors on a log axis (m): exact answers (error 0) are drawn there.
 ERROR_FLOOR = 1e-16
-_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray",
-            "tab:olive", "tab:cyan")
+#: Colour of joint limits (lines and the shading outside the range).
+LIMIT_COLOUR = "tab:red"
+#: Colour of comfort zones.
+COMFORT_COLOUR = "tab:green"
+#: Colours of methods, in turn (none is the limits' red or the comfort zones' green).
+METHOD_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:gray", "tab:olive",
+                  "tab:cyan", "black")
+#: Colour of the paper's bars in :func:`plot_comparison`.
+PAPER_COLOUR = "tab:orange"
+#: Mark of an infinite value (a comfort index with a joint at its limit) above its bar.
+INFINITE_MARK = "\u221e"
 
 
 def _figure(*size) -> Figure:
@@ -32,24 +44,34 @@ def _figure(*size) -> Figure:
     return fig
 
 
+def method_colour(k: int) -> str:
+    """Colour of the ``k``-th method (0-based) in every figure: :data:`METHOD_COLOURS` in turn."""
+    return METHOD_COLOURS[k % len(METHOD_COLOURS)]
+
+
 def save_png(fig: Figure, path, dpi: int = 120) -> Path:
-    """Render ``fig`` with Agg and write it atomically as PNG."""
+    """Render ``fig`` with Agg at ``dpi`` dots per inch and write it atomically as a PNG at ``path``; returns
+    the path."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return write_atomic(path, buf.getvalue())
 
 
-def workspace_figure(points: np.ndarray, targets: np.ndarray, path, title: str | None = None) -> Path:
-    """Monte Carlo workspace (eq. 2; ``points`` (M, 2) tip positions, m) with the foot path ``targets`` (N, 2).
+def plot_workspace(points: np.ndarray, targets: np.ndarray, title: str = "",
+                   path_label: str = "foot path") -> Figure:
+    """The leg's workspace and a foot path in the sagittal plane, as a person sees it: forward (y, m) to the
+    right, down (x, m) downward, the hip (origin of R0) marked.
 
-    Drawn in the sagittal plane as a person sees it: forward (y) to the right, down (x) downward."""
+    points: (M, 2) tip positions in R0 [m], e.g. :func:`pinleg.sample_workspace`'s (eq. 2), drawn as a grey
+    cloud. targets: (N, 2) foot path in R0 [m], drawn as a line with its start and end marked, labelled
+    ``path_label``. title: the figure's title (default "Workspace of the leg and the foot path")."""
     fig = _figure(6.5, 6)
     ax = fig.add_subplot()
     ax.scatter(points[:, 1], points[:, 0], s=0.3, c="0.5", alpha=0.5, linewidths=0, rasterized=True,
                label=f"workspace ({len(points):,} samples)")
-    ax.plot(targets[:, 1], targets[:, 0], "-", c="tab:red", lw=2.5, label="trajectory (Table 3)")
-    ax.plot(targets[0, 1], targets[0, 0], "o", c="tab:green", ms=7, label="start (push-off)")
-    ax.plot(targets[-1, 1], targets[-1, 0], "s", c="tab:blue", ms=7, label="end (heel strike)")
+    ax.plot(targets[:, 1], targets[:, 0], "-", c="tab:red", lw=2.5, label=path_label)
+    ax.plot(targets[0, 1], targets[0, 0], "o", c="tab:green", ms=7, label="start")
+    ax.plot(targets[-1, 1], targets[-1, 0], "s", c="tab:blue", ms=7, label="end")
     ax.plot(0, 0, "k+", ms=12, mew=2, label="hip (origin of R0)")
     ax.set_xlabel("y, forward (m)")
     ax.set_ylabel("x, down (m)")
@@ -57,14 +79,25 @@ def workspace_figure(points: np.ndarray, targets: np.ndarray, path, title: str |
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left", fontsize=8, markerscale=1.5)
-    ax.set_title(title or "Workspace of the leg and the foot trajectory (paper fig. 11)")
-    return save_png(fig, path)
+    ax.set_title(title or "Workspace of the leg and the foot path")
+    return fig
 
 
-def joints_figure(leg: Leg, t: np.ndarray, q: np.ndarray, path, title: str = "",
-                  reached_paper_deg=None) -> Path:
-    """Joint angles (deg) against time, one panel per joint: the joint range (outside it shaded red), the
-    comfort zone (shaded green), our range reached, and the paper's reached range (dashed) where given."""
+def workspace_figure(points: np.ndarray, targets: np.ndarray, path, title: str = "",
+                     path_label: str = "foot path") -> Path:
+    """:func:`plot_workspace` (``points`` (M, 2) and ``targets`` (N, 2) in R0 [m], ``title``, ``path_label``)
+    written as a PNG at ``path``; returns the path."""
+    return save_png(plot_workspace(points, targets, title, path_label), path)
+
+
+def plot_joints(leg: Leg, t: np.ndarray, q: np.ndarray, title: str = "",
+                reached_paper_deg: Sequence[tuple[float, float]] | None = None) -> Figure:
+    """Joint angles [deg] against time [s], one panel per joint: outside the joint range shaded red, the comfort
+    zone shaded green, the range reached printed in the corner, and the paper's reached range (dashed) where given.
+
+    leg: the chain (its ``joint_names``, limits and comfort zones, rad). t: (N,) times [s]. q: (N, nq) joint
+    angles [rad]. title: the figure's title (default "Joint angles"). reached_paper_deg: one (low, high) pair
+    per joint [deg], the range a reference reached, or None."""
     nq = leg.nq
     fig = _figure(7, 2.1 * nq + 0.6)
     axes = fig.subplots(nq, 1, sharex=True, squeeze=False)[:, 0]
@@ -75,10 +108,10 @@ def joints_figure(leg: Leg, t: np.ndarray, q: np.ndarray, path, title: str = "",
         span = hi[i] - lo[i]
         ymin = min(lo[i], qd[:, i].min()) - 0.08 * span
         ymax = max(hi[i], qd[:, i].max()) + 0.08 * span
-        ax.axhspan(ymin, lo[i], color="tab:red", alpha=0.12, lw=0)
-        ax.axhspan(hi[i], ymax, color="tab:red", alpha=0.12, lw=0, label="outside the joint range")
-        ax.axhspan(clo[i], chi[i], color="tab:green", alpha=0.15, lw=0, label="comfort zone")
-        ax.plot(t, qd[:, i], c=_COLOURS[i % len(_COLOURS)], lw=1.8, label="pinleg")
+        ax.axhspan(ymin, lo[i], color=LIMIT_COLOUR, alpha=0.12, lw=0)
+        ax.axhspan(hi[i], ymax, color=LIMIT_COLOUR, alpha=0.12, lw=0, label="outside the joint range")
+        ax.axhspan(clo[i], chi[i], color=COMFORT_COLOUR, alpha=0.15, lw=0, label="comfort zone")
+        ax.plot(t, qd[:, i], c=method_colour(0), lw=1.8, label="pinleg")
         if reached_paper_deg is not None:
             a, b = reached_paper_deg[i]
             ax.axhline(a, ls="--", c="k", lw=0.9, label="paper: range reached")
@@ -92,17 +125,27 @@ def joints_figure(leg: Leg, t: np.ndarray, q: np.ndarray, path, title: str = "",
     axes[0].legend(handles, labels, fontsize=7, loc="upper left", ncol=2)
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(title or "Joint angles")
-    return save_png(fig, path)
+    return fig
 
 
-def error_figure(t: np.ndarray, error: np.ndarray, path, title: str = "", tol: float | None = None) -> Path:
-    """Tip position error |FK(q(t)) - target(t)| (m) against time, on a log axis (zeros drawn at
-    ``ERROR_FLOOR``), with the RMSE and maximum in the legend."""
+def joints_figure(leg: Leg, t: np.ndarray, q: np.ndarray, path, title: str = "",
+                  reached_paper_deg: Sequence[tuple[float, float]] | None = None) -> Path:
+    """:func:`plot_joints` (``leg``, ``t`` (N,) [s], ``q`` (N, nq) [rad], ``title``, ``reached_paper_deg``
+    [deg]) written as a PNG at ``path``; returns the path."""
+    return save_png(plot_joints(leg, t, q, title, reached_paper_deg), path)
+
+
+def plot_error(t: np.ndarray, error: np.ndarray, title: str = "", tol: float | None = None) -> Figure:
+    """Tip position error |FK(q(t)) - target(t)| [m] against time [s] on a log axis (exact answers drawn at
+    :data:`ERROR_FLOOR`), with the RMSE and the maximum in the legend.
+
+    t: (N,) times [s]. error: (N,) distances [m]. title: the figure's title (default "Position error").
+    tol: a tolerance [m] drawn as a dotted line, or None."""
     fig = _figure(7, 3.2)
     ax = fig.add_subplot()
     e = np.maximum(np.asarray(error, dtype=float), ERROR_FLOOR)
     rmse = float(np.sqrt(np.mean(np.square(error))))
-    ax.semilogy(t, e, c="tab:blue", lw=1.5, label=f"error (RMSE {rmse:.3g} m, max {np.max(error):.3g} m)")
+    ax.semilogy(t, e, c=method_colour(0), lw=1.5, label=f"error (RMSE {rmse:.3g} m, max {np.max(error):.3g} m)")
     if tol is not None:
         ax.axhline(tol, ls=":", c="k", lw=1, label=f"method tolerance {tol:.0e} m")
     ax.set_xlabel("t (s)")
@@ -110,66 +153,113 @@ def error_figure(t: np.ndarray, error: np.ndarray, path, title: str = "", tol: f
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(title or "Position error")
-    return save_png(fig, path)
+    return fig
 
 
-def comparison_figure(names, time_s, rmse_m, comfort, path, paper=None) -> Path:
-    """Bars per method: trajectory time (s), RMSE (m) and comfort index, ours beside the paper's (hatched)
-    where ``paper`` maps a name to ``{"time_s", "rmse", "comfort_index"}``; infinite comfort is marked."""
+def error_figure(t: np.ndarray, error: np.ndarray, path, title: str = "", tol: float | None = None) -> Path:
+    """:func:`plot_error` (``t`` (N,) [s], ``error`` (N,) [m], ``title``, ``tol`` [m]) written as a PNG at
+    ``path``; returns the path."""
+    return save_png(plot_error(t, error, title, tol), path)
+
+
+def _values(vs) -> np.ndarray:
+    """Floats of ``vs``: None (missing) is NaN; "inf" or math.inf is infinite."""
+    return np.array([np.nan if v is None else float(v) for v in vs], dtype=float)
+
+
+def _bars(ax, x: np.ndarray, values: np.ndarray, width: float, top: float, label: str, **style) -> None:
+    """Bars of the finite ``values`` at ``x`` (floored at ERROR_FLOOR for the log axis); an infinite value is a
+    faded bar up to ``top`` with one :data:`INFINITE_MARK` centred over it; a missing value (NaN) draws nothing."""
+    finite = np.where(np.isfinite(values), np.maximum(values, ERROR_FLOOR), np.nan)
+    ax.bar(x, finite, width, label=label, **style)
+    inf = np.isinf(values)
+    if not inf.any():
+        return
+    ax.bar(x[inf], np.full(int(inf.sum()), top), width, alpha=0.35, **style)
+    colour = style.get("edgecolor") if style.get("color") == "none" else style.get("color")
+    for xi in x[inf]:
+        ax.text(xi, top, INFINITE_MARK, ha="center", va="bottom", fontsize=12, color=colour)
+
+
+def _paper_values(paper: Mapping | None, names: list[str], key: str) -> np.ndarray:
+    return _values([(paper.get(n) or {}).get(key) if paper else None for n in names])
+
+
+def plot_comparison(names: Sequence[str], time_s: Sequence[float | None], rmse_m: Sequence[float | None],
+                    comfort: Sequence[float | None], paper: Mapping[str, Mapping] | None = None,
+                    title: str = "") -> Figure:
+    """Three bar panels, one bar per method on log axes: time [s], RMSE [m] and comfort index I_c
+    (dimensionless, eq. 55), pinleg's (solid) beside the paper's (hatched) where ``paper`` gives them. An
+    infinite value (a joint at its limit, where the log barrier of I_c is infinite) is drawn as one
+    :data:`INFINITE_MARK` over its bar; a missing one (None) draws nothing. The paper does not state the unit
+    of its RMSE, and the RMSE panel says so.
+
+    names: method names (the x axis). time_s, rmse_m, comfort: one value per name [s, m, -] or None.
+    paper: name -> {"time_s", "rmse", "comfort_index"} (numbers, None, or "inf"), or None for no paper bars.
+    title: the figure's title (default "IK methods compared")."""
     names = list(names)
-    fig = _figure(11, 4.2)
+    fig = _figure(11, 4.4)
     axes = fig.subplots(1, 3)
-    x = np.arange(len(names))
+    x = np.arange(len(names), dtype=float)
     w = 0.4
-    series = (("time_s", time_s, "time for the trajectory (s)", True),
-              ("rmse", rmse_m, "RMSE (m)", True), ("comfort_index", comfort, "comfort index $I_c$ (log)", True))
-    for ax, (key, ours, label, log) in zip(axes, series):
-        ours = np.array([np.nan if v is None else float(v) for v in ours])
-        finite = np.where(np.isfinite(ours), ours, np.nan)
-        if log:
-            finite = np.maximum(finite, ERROR_FLOOR)
-        ax.bar(x - w / 2, finite, w, label="pinleg", color="tab:blue")
-        top = np.nanmax(finite) if np.any(np.isfinite(finite)) else 1.0
-        for i, v in enumerate(ours):
-            if math.isinf(v):
-                ax.text(x[i] - w / 2, top, "inf", ha="center", va="bottom", fontsize=8, color="tab:blue")
+    panels = (("time_s", time_s, "time for the path (s)"),
+              ("rmse", rmse_m, "RMSE (pinleg: m; paper: unit not stated)"),
+              ("comfort_index", comfort, f"comfort index $I_c$ ({INFINITE_MARK}: a joint at its limit)"))
+    for ax, (key, ours, label) in zip(axes, panels):
+        mine, theirs = _values(ours), _paper_values(paper, names, key)
+        finite = np.concatenate([mine[np.isfinite(mine)], theirs[np.isfinite(theirs)]])
+        finite = np.maximum(finite, ERROR_FLOOR)
+        low, high = (finite.min(), finite.max()) if finite.size else (0.1, 1.0)
+        ax.set_yscale("log")
+        room = 30 if np.isinf(mine).any() or np.isinf(theirs).any() else 3  # for the infinite marks
+        ax.set_ylim(low / 2, high * room)
+        _bars(ax, x - w / 2, mine, w, high * 3, "pinleg", color=method_colour(0))
         if paper:
-            pv = []
-            for n in names:
-                p = (paper.get(n) or {}).get(key)
-                pv.append(np.nan if p is None or isinstance(p, str) else float(p))
-            pv = np.array(pv)
-            ax.bar(x + w / 2, pv, w, label="paper", color="none", edgecolor="tab:orange", hatch="//")
-            for i, n in enumerate(names):
-                p = (paper.get(n) or {}).get(key)
-                if isinstance(p, str):
-                    ax.text(x[i] + w / 2, top, p, ha="center", va="bottom", fontsize=8, color="tab:orange")
-        if log:
-            ax.set_yscale("log")
+            _bars(ax, x + w / 2, theirs, w, high * 3, "paper", color="none", edgecolor=PAPER_COLOUR, hatch="//")
         ax.set_xticks(x, names, rotation=40, ha="right", fontsize=8)
-        ax.set_title(label, fontsize=10)
+        ax.set_title(label, fontsize=9)
         ax.grid(alpha=0.3, axis="y", which="both")
-    axes[0].legend(fontsize=8)
-    fig.suptitle("IK methods on the paper trajectory: pinleg and the paper's Table 5")
-    return save_png(fig, path)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper right", ncol=2, fontsize=8)
+    fig.suptitle(title or "IK methods compared")
+    return fig
 
 
-def joints_overlay_figure(leg: Leg, t: np.ndarray, q_by_name: dict, path) -> Path:
-    """All methods' joint angles (deg) overlaid, one panel per joint, with the limits and comfort zones."""
+def comparison_figure(names: Sequence[str], time_s: Sequence[float | None], rmse_m: Sequence[float | None],
+                      comfort: Sequence[float | None], path, paper: Mapping[str, Mapping] | None = None,
+                      title: str = "") -> Path:
+    """:func:`plot_comparison` (``names``, ``time_s`` [s], ``rmse_m`` [m], ``comfort`` [-], ``paper``,
+    ``title``) written as a PNG at ``path``; returns the path."""
+    return save_png(plot_comparison(names, time_s, rmse_m, comfort, paper, title), path)
+
+
+def plot_joints_overlay(leg: Leg, t: np.ndarray, q_by_name: Mapping[str, np.ndarray], title: str = "") -> Figure:
+    """Every method's joint angles [deg] against time [s] overlaid, one panel per joint, with the joint limits
+    (red lines) and the comfort zone (shaded green); method k has colour :func:`method_colour` (k).
+
+    leg: the chain (its ``joint_names``, limits and comfort zones, rad). t: (N,) times [s].
+    q_by_name: method name -> (N, nq) joint angles [rad]. title: the figure's title (default "Joint angles of
+    every method")."""
     nq = leg.nq
     fig = _figure(8, 2.2 * nq + 0.8)
     axes = fig.subplots(nq, 1, sharex=True, squeeze=False)[:, 0]
     lo, hi = np.degrees(leg.lower), np.degrees(leg.upper)
     clo, chi = np.degrees(leg.comfort_lower), np.degrees(leg.comfort_upper)
     for i, ax in enumerate(axes):
-        ax.axhspan(clo[i], chi[i], color="tab:green", alpha=0.12, lw=0, label="comfort zone")
-        ax.axhline(lo[i], c="tab:red", lw=0.8, ls="-")
-        ax.axhline(hi[i], c="tab:red", lw=0.8, ls="-", label="joint limits")
+        ax.axhspan(clo[i], chi[i], color=COMFORT_COLOUR, alpha=0.12, lw=0, label="comfort zone")
+        ax.axhline(lo[i], c=LIMIT_COLOUR, lw=0.8, ls="-")
+        ax.axhline(hi[i], c=LIMIT_COLOUR, lw=0.8, ls="-", label="joint limits")
         for k, (name, q) in enumerate(q_by_name.items()):
-            ax.plot(t, np.degrees(q[:, i]), lw=1.3, c=_COLOURS[k % len(_COLOURS)], label=name)
+            ax.plot(t, np.degrees(q[:, i]), lw=1.3, c=method_colour(k), label=name)
         ax.set_ylabel(f"{leg.joint_names[i]} (deg)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=4, loc="upper left")
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle("Joint angles of every method on the paper trajectory")
-    return save_png(fig, path)
+    fig.suptitle(title or "Joint angles of every method")
+    return fig
+
+
+def joints_overlay_figure(leg: Leg, t: np.ndarray, q_by_name: Mapping[str, np.ndarray], path,
+                          title: str = "") -> Path:
+    """:func:`plot_joints_overlay` (``leg``, ``t`` (N,) [s], ``q_by_name`` name -> (N, nq) [rad], ``title``)
+    written as a PNG at ``path``; returns the path."""
+    return save_png(plot_joints_overlay(leg, t, q_by_name, title), path)

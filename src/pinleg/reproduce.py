@@ -413,15 +413,19 @@ def _write_figures(tmp: Path, leg, traj, results, seed, workspace_samples, progr
     for name, r in bar:
         if name == "workspace" and r is None:
             ws = sample_workspace(leg, int(workspace_samples), seed=seed)
-            plots.workspace_figure(ws.points, traj.position, fig_dir / "workspace_trajectory.png")
+            plots.workspace_figure(ws.points, traj.position, fig_dir / "workspace_trajectory.png",
+                                   title="Workspace of the leg and the foot trajectory (paper fig. 11)",
+                                   path_label="trajectory (Table 3)")
         elif name == "comparison" and r is None:
             ns = list(results)
             plots.comparison_figure(ns, [results[n]["time_s"] for n in ns],
                                     [_as_float(results[n]["rmse_m"]) for n in ns],
                                     [_as_float(results[n]["comfort_index"]) for n in ns],
-                                    fig_dir / "comparison.png", paper=PAPER_TABLE5)
+                                    fig_dir / "comparison.png", paper=PAPER_TABLE5,
+                                    title="IK methods on the paper trajectory: pinleg and the paper's Table 5")
             plots.joints_overlay_figure(leg, traj.t, {n: results[n]["_q"] for n in ns},
-                                        fig_dir / "joints_all_methods.png")
+                                        fig_dir / "joints_all_methods.png",
+                                        title="Joint angles of every method on the paper trajectory")
         else:
             jf, ef = figure_names(name)
             label = PAPER_NAMES.get(name, name)

@@ -44,11 +44,12 @@ def replace_regions(text: str, regions: dict[str, str], where: str = "the text")
 
     for name, body in regions.items():
         pattern = re.compile(_REGION.format(name=re.escape(name)), re.S)
-        found = len(pattern.findall(text))
-        if found != 1:
-            raise OptionError(f"{where} has {found} regions marked '<!-- BEGIN {name} -->' ... "
+        matches = list(pattern.finditer(text))
+        if len(matches) != 1:
+            raise OptionError(f"{where} has {len(matches)} regions marked '<!-- BEGIN {name} -->' ... "
                               f"'<!-- END {name} -->' (need exactly one)")
-        text = pattern.sub(lambda m, body=body: m.group(1) + body.rstrip("\n") + "\n" + m.group(3), text)
+        match = matches[0]
+        text = text[:match.end(1)] + body.rstrip("\n") + "\n" + text[match.start(3):]
     return text
 
 

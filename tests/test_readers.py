@@ -61,7 +61,7 @@ def test_units_from_the_header(tmp_path):
 
 
 def test_c3d_units_from_point_units(tmp_path):
-    ezc3d = pytest.importorskip("ezc3d")
+    import ezc3d
     for unit, scale in (("mm", 1000.0), ("m", 1.0)):
         c = ezc3d.c3d()
         c["parameters"]["POINT"]["RATE"]["value"] = np.array([50.0])
@@ -167,3 +167,18 @@ def test_bad_csv(tmp_path, text, match):
     bad.write_text(text)
     with pytest.raises(DataError, match=match):
         read_path_csv(bad)
+
+
+def test_opensim_reads_the_excerpts_and_writes_trc_pinleg_reads(tmp_path):
+    """OpenSim's own TRC reader and writer (opensim 4.6): the shipped TRC loads there, and a TRC written by
+    OpenSim loads in pinleg with the same markers, unit, rate, times and positions."""
+    import opensim
+    for stem in TRIALS:
+        table = opensim.TimeSeriesTableVec3(str(DATA / f"{stem}.trc"))
+        assert list(table.getColumnLabels()) == list(NAMES) and table.getTableMetaDataAsString("Units") == "mm"
+        opensim.TRCFileAdapter().write(table, str(tmp_path / f"{stem}.trc"))
+        ours, theirs = read_trc(DATA / f"{stem}.trc"), read_trc(tmp_path / f"{stem}.trc")
+        assert theirs.names == ours.names and theirs.unit == "mm" and theirs.rate == ours.rate
+        np.testing.assert_allclose(theirs.t, ours.t, atol=1e-9)
+        for name in NAMES:
+            np.testing.assert_allclose(theirs.marker(name), ours.marker(name), atol=1e-9)

@@ -13,7 +13,7 @@ import numpy as np
 import pinleg
 
 #: Modules whose import registers cases, in report order.
-MODULES = ("benchmarks.cases",)
+MODULES = ("benchmarks.cases", "benchmarks.opensim_ik")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,101 @@
+"""Every script in examples/ runs from a foreign working directory, exits 0, prints what it shows and writes its
+files where it is told (never into the repository). New scripts are found by glob and run too."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SCRIPTS = sorted(EXAMPLES.glob("*.py"))
+#: Arguments of a script where its defaults would take longer than a test should.
+ARGS = {"many_targets.py": ["500"]}
+TIMEOUT_S = 120
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """All scripts started at once (each from its own empty working directory, outputs to $PINLEG_EXAMPLES_OUT),
+    then waited for: name -> (returncode, stdout, stderr, cwd, out)."""
+    before = sorted(p.name for p in EXAMPLES.rglob("*"))
+    started = {}
+    for script in SCRIPTS:
+        cwd = tmp_path_factory.mktemp(script.stem)
+        out = cwd / "out"
+        env = {**os.environ, "PINLEG_EXAMPLES_OUT": str(out), "MPLBACKEND": "Agg"}
+        proc = subprocess.Popen([sys.executable, str(script), *ARGS.get(script.name, [])], cwd=cwd, env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        started[script.name] = (proc, cwd, out)
+    done = {}
+    for name, (proc, cwd, out) in started.items():
+        stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
+        done[name] = (proc.returncode, stdout, stderr, cwd, out)
+    assert sorted(p.name for p in EXAMPLES.rglob("*")) == before, "an example wrote into examples/"
+    return done
+
+
+def test_there_are_examples_and_each_is_listed_in_the_readme():
+    assert len(SCRIPTS) >= 5
+    readme = (EXAMPLES / "README.md").read_text()
+    for script in SCRIPTS:
+        assert f"`{script.name}`" in readme, f"{script.name} is not in examples/README.md"
+        doc = script.read_text().split('"""')[1]
+        assert len(doc.strip()) > 80, f"{script.name} has no docstring saying what it shows"
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
+def test_example_runs_from_any_directory(runs, script):
+    code, stdout, stderr, cwd, out = runs[script.name]
+    assert code == 0, f"{script.name} exited {code}:\n{stderr[-3000:]}"
+    assert stdout.strip(), f"{script.name} printed nothing"
+    assert "Traceback" not in stderr
+    assert {p.name for p in cwd.iterdir()} <= {"out"}, "an example wrote into its working directory"
+
+
+def test_one_target_shows_the_fields_and_an_unreachable_target(runs):
+    stdout = runs["one_target.py"][1]
+    for method in ("analytical", "ccd", "lmdls", "optimization"):
+        assert any(line.startswith(method) and "True" in line for line in stdout.splitlines()), method
+    assert "success=False" in stdout and "reason: " in stdout
+
+
+def test_own_subject_writes_mot_files_that_opensim_reads(runs):
+    import opensim
+
+    stdout, out = runs["own_subject_path.py"][1], runs["own_subject_path.py"][4]
+    assert "501/501 solved" in stdout
+    knees = {}
+    for model in ("gait2392", "rajagopal2016"):
+        table = opensim.TimeSeriesTable(str(out / f"swing_{model}.mot"))
+        assert list(table.getColumnLabels()) == ["hip_flexion_r", "knee_angle_r", "ankle_angle_r"]
+        assert table.getTableMetaDataAsString("inDegrees") == "yes"
+        values = table.getMatrix().to_numpy()
+        assert values.shape == (501, 3) and np.all(np.isfinite(values))
+        knees[model] = values[:, 1]
+    assert np.all(knees["gait2392"] < 0) and np.allclose(knees["rajagopal2016"], -knees["gait2392"])
+    assert np.all((knees["rajagopal2016"] > 0) & (knees["rajagopal2016"] < 120))  # degrees, a knee's range
+
+
+def test_recorded_trial_writes_a_replay_and_credits_the_data(runs):
+    stdout, out = runs["recorded_trial.py"][1], runs["recorded_trial.py"][4]
+    assert "Fukuchi et al. 2018" in stdout and "10.7717/peerj.5960" in stdout
+    assert "164/164 frames converged" in stdout
+    page = (out / "recorded_trial.html").read_text()
+    assert len(page) > 100_000 and page.lstrip().lower().startswith("<!doctype html") and "</html>" in page
+
+
+def test_human_urdf_solves_the_swing(runs):
+    stdout = runs["human_urdf.py"][1]
+    assert stdout.count("251/251 solved") == 2 and "within limits: True" in stdout
+
+
+def test_many_targets_reports_throughput_and_unreachable_grid_points(runs):
+    stdout = runs["many_targets.py"][1]
+    assert "500 random reachable targets" in stdout and "targets/s" in stdout
+    assert all(f"{m} " in stdout and "100.0%" in stdout for m in ("analytical", "mppi", "lmdls"))
+    assert "reachable" in stdout and "reason:" in stdout

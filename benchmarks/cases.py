@@ -8,7 +8,8 @@ from __future__ import annotations
 import shutil
 import tempfile
 from collections.abc import Callable
-from typing import Any
+from functools import partial
+from typing import Any, cast
 
 import numpy as np
 
@@ -28,11 +29,13 @@ FRONT_DOOR = ("lmdls", "analytical", "ccd", "mppi")
 #: Speed goals: per target on the paper path (x ik_LM), solve_many (x ik_LM), analytical (targets/s, one core),
 #: memory (bytes for 1e7 targets), one call (s) and its ratio to a per-call ik_LM.
 PATH_SPEEDUP, MANY_SPEEDUP, RATE, MEMORY, CALL_SPEEDUP = 10.0, 100.0, 1e6, 2 * 2**30, 2.0
+#: Methods run through solve_many on ``Sizes.memory`` targets (lmdls: the default method).
+MEMORY_METHODS = ("lmdls",)
 CALL_BUDGET_S = {"lmdls": 20e-6, "analytical": 20e-6, "ccd": 50e-6, "mppi": 50e-6}
 #: The paper's methods: at least as fast as Table 5 at the paper's accuracy (RMSE bound, m) or better.
 PAPER_RMSE = {"ccd": 1e-9, "optimization": 1e-9, "moga": 1.34e-4, "mppi": 1e-9}
-PAPER_TIME_S = {"ccd": PAPER_TABLE5["ccd"]["time_s"], "optimization": PAPER_TABLE5["optimization"]["time_s"],
-                "moga": PAPER_TABLE5["moga"]["time_s"], "mppi": 25e-3}
+PAPER_TIME_S = {m: float(cast(dict, PAPER_TABLE5[m])["time_s"]) for m in ("ccd", "optimization", "moga")}
+PAPER_TIME_S["mppi"] = 25e-3  # the goal for MPPI is 25 ms, not the paper's 2.8 s
 SEED = 20240501
 
 
@@ -77,7 +80,7 @@ def _row_quality(ctx: Context, t: Timing, targets: np.ndarray, tol: float) -> di
 def _path_calls(ctx: Context, tol: float) -> dict[str, Callable[[], Any]]:
     leg, path = ctx.leg, ctx.path
     calls: dict[str, Callable[[], Any]] = {
-        m: (lambda m=m: pinleg.solve_trajectory(leg, path, method=m)) for m in pinleg.METHODS}
+        m: partial(pinleg.solve_trajectory, leg, path, method=m) for m in pinleg.METHODS}
     calls[RTB] = lambda: peers.rtb_ik_lm(path, warm=True, tol=tol)
     calls[PINK] = lambda: peers.pink_ik(path, warm=True, tol=tol)
     return calls
@@ -124,8 +127,7 @@ def paper_path(ctx: Context) -> Section:
 # ---------------------------------------------------------------------------------------------- many targets
 def _many_calls(ctx: Context, targets: np.ndarray, k: int, tol: float) -> dict[str, Callable[[], Any]]:
     leg = ctx.leg
-    calls: dict[str, Callable[[], Any]] = {
-        m: (lambda m=m: pinleg.solve_many(leg, targets, method=m)) for m in BATCH}
+    calls: dict[str, Callable[[], Any]] = {m: partial(pinleg.solve_many, leg, targets, method=m) for m in BATCH}
     calls[RTB] = lambda: peers.rtb_ik_lm(targets[:k], tol=tol)
     calls[PINK] = lambda: peers.pink_ik(targets[:k], tol=tol)
     return calls
@@ -191,7 +193,7 @@ def analytical_rate(ctx: Context) -> Section:
 def memory(ctx: Context) -> Section:
     """solve_many on ctx.sizes.memory targets in a child process: time and peak resident memory."""
     n = ctx.sizes.memory
-    runs = {m: run_child(["many", "--method", m, "--n", str(n)]) for m in ("lmdls", "analytical")}
+    runs = {m: run_child(["many", "--method", m, "--n", str(n)]) for m in MEMORY_METHODS}
     rows = [[f"`{m}`", f"{n:,}", fmt_time(r["seconds"]), f"{n / r['seconds']:.3g}", fmt_gib(r["peak_rss"]),
              fmt_gib(r["rss_before"]), fmt_share(r["success"]), fmt_m(r["max_error"])] for m, r in runs.items()]
     for m, r in runs.items():
@@ -210,11 +212,15 @@ def memory(ctx: Context) -> Section:
 # ---------------------------------------------------------------------------------------------- front door
 def _door_calls(ctx: Context, targets: np.ndarray, tol: float) -> dict[str, Callable[[], Any]]:
     leg = ctx.leg
-    calls: dict[str, Callable[[], Any]] = {
-        m: (lambda m=m: [pinleg.solve(leg, t, m) for t in targets]) for m in FRONT_DOOR}
+    calls: dict[str, Callable[[], Any]] = {m: partial(_solve_each, leg, targets, m) for m in FRONT_DOOR}
     calls[RTB] = lambda: [peers.rtb_one(t, tol=tol) for t in targets]
     calls[PINK] = lambda: [peers.pink_one(t, tol=tol) for t in targets]
     return calls
+
+
+def _solve_each(leg: pinleg.Leg, targets: np.ndarray, method: str) -> list:
+    """``pinleg.solve`` once per target, in a Python loop."""
+    return [pinleg.solve(leg, t, method) for t in targets]
 
 
 def _door_success(ctx: Context, out: list, targets: np.ndarray, tol: float) -> float:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -53,8 +54,10 @@ class Context:
 
 @dataclass(frozen=True)
 class Table:
+    """Column headers and rows of cells (any value; rendered with ``str``)."""
+
     headers: list[str]
-    rows: list[list[str]]
+    rows: list[list[Any]]
 
 
 @dataclass(frozen=True)

@@ -170,52 +170,64 @@ def test_compiled_null_motion_equals_numpy(chain_leg):
 
 
 # ------------------------------------------------------------------------------------------- analytical
+def _numpy_costs(leg, s, targets, phis, branch):
+    """The reference: numpy's closed form (AnalyticalSolver.closed_form) and comfort.py's barrier plus the
+    range-normalised distance to the comfort centre; +inf out of reach or at a limit. (N, G) for phis (G,)."""
+    n, g = len(targets), len(phis)
+    q, reach = s.closed_form(targets[:, None, :], phis[None, :], np.full((n, g), branch))
+    inside = leg.within_limits(q.reshape(-1, 3), tol=0.0).reshape(n, g) & reach
+    offset = 2 * (q - leg.comfort_centre) / (leg.upper - leg.lower)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cost = pinleg.barrier(leg, q.reshape(-1, 3)).reshape(n, g) + np.sum(offset**2, axis=-1)
+    return q, np.where(inside, cost, np.inf)
+
+
 def test_analytical_kernel_equals_closed_form_and_posture_cost(chain_leg):
-    from pinleg.solvers._common import posture_cost
+    from pinleg.kernels.analytical import closed_form_batch, cost_at
     from pinleg.solvers.analytical import AnalyticalSolver
 
     leg = chain_leg
     s = AnalyticalSolver(leg)
-    targets = leg.fk(leg.random_configurations(60, seed=12))
-    phis = np.linspace(-np.pi, np.pi, 50)
+    k = s.kernel_constants
+    targets = np.vstack([leg.fk(leg.random_configurations(40, seed=12)), [[2.0, 0.0]]])
+    phis = np.linspace(-np.pi, np.pi, 30)
+    q = np.empty(3)
     for b in (1.0, -1.0):
-        costs, qs = s._kernel(targets[:, :1], targets[:, 1:], phis, (b,), want_q=True)
-        q_ref, reach = s.closed_form(targets[:, None, :], phis[None, :], np.full((60, 50), b))
-        inside = leg.within_limits(q_ref.reshape(-1, 3), tol=0.0).reshape(60, 50) & reach
-        want = np.where(inside, posture_cost(leg, q_ref), np.inf)
-        got = costs[0]
+        q_ref, want = _numpy_costs(leg, s, targets, phis, b)
+        got = np.array([[cost_at(k, t[0], t[1], p, b, q) for p in phis] for t in targets])
         assert np.array_equal(np.isfinite(got), np.isfinite(want))
         fin = np.isfinite(want)
         np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(np.stack(qs[0], axis=-1)[fin], q_ref[fin], rtol=0, atol=1e-12)
+        tt = np.repeat(targets, len(phis), axis=0)
+        qb, reach = closed_form_batch(k, tt, np.tile(phis, len(targets)), np.full(len(tt), b))
+        np.testing.assert_allclose(qb, q_ref.reshape(-1, 3), rtol=0, atol=1e-12)
+        assert np.array_equal(reach, s.closed_form(tt, np.tile(phis, len(targets)), np.full(len(tt), b))[1])
 
 
 def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
     """Between two consecutive breakpoints, every sampled foot angle is in the limits or none is."""
+    from pinleg.kernels.analytical import MAX_BREAKPOINTS, breakpoints_into
     from pinleg.solvers.analytical import AnalyticalSolver
 
     leg = chain_leg
     s = AnalyticalSolver(leg)
-    lo, hi = s.foot_angle_range()
-    full = hi - lo >= 2 * np.pi
-    lo, hi = (-np.pi, np.pi) if full else (lo, hi)
     targets = np.vstack([leg.fk(leg.random_configurations(40, seed=13)),
                          np.random.default_rng(2).uniform(-1.0, 1.0, (20, 2))])
-    bp = s._breakpoints(targets, lo, hi, full)
-    for t, row in zip(targets, bp):
-        row = row[np.isfinite(row)]
+    bp = np.empty(MAX_BREAKPOINTS)
+    for t in targets:
+        row = bp[:breakpoints_into(s.kernel_constants, t[0], t[1], bp)].copy()
+        assert np.all(np.diff(row) >= 0)
         for a, b in zip(row[:-1], row[1:]):
             if b - a < 1e-9:
                 continue
             inner = np.linspace(a, b, 41)[1:-1]
-            for branch in s._live:
-                ok = np.isfinite(s._kernel(t[0], t[1], inner, (branch,))[0])
+            for branch in s.kernel_constants.branches:
+                ok = np.isfinite(_numpy_costs(leg, s, t[None], inner, branch)[1][0])
                 assert ok.all() or not ok.any()
 
 
 def test_analytical_search_is_no_worse_than_a_dense_grid(chain_leg):
-    """The comfort search (exact intervals, 12 samples each, Brent) against 20,000 foot angles."""
-    from pinleg.solvers._common import posture_cost
+    """The compiled comfort search (exact intervals, 12 samples each, Brent) against 20,000 foot angles."""
     from pinleg.solvers.analytical import AnalyticalSolver
 
     leg = chain_leg
@@ -227,11 +239,11 @@ def test_analytical_search_is_no_worse_than_a_dense_grid(chain_leg):
     phis = np.linspace(-np.pi, np.pi, 20000) if hi - lo >= 2 * np.pi else np.linspace(lo, hi, 20000)
     best = np.full(len(targets), np.inf)
     for b in s.branches:
-        for i in range(0, len(targets), 50):
-            c = s._kernel(targets[i:i + 50, :1], targets[i:i + 50, 1:], phis, (b,))[0]
-            best[i:i + 50] = np.minimum(best[i:i + 50], c.min(axis=1))
-    got = posture_cost(leg, res.q)
-    assert np.all(got <= best + 1e-9 * np.abs(best))
+        for i in range(0, len(targets), 25):
+            best[i:i + 25] = np.minimum(best[i:i + 25], _numpy_costs(leg, s, targets[i:i + 25], phis, b)[1].min(1))
+    offset = 2 * (res.q - leg.comfort_centre) / (leg.upper - leg.lower)
+    cost = pinleg.barrier(leg, res.q) + np.sum(offset**2, axis=-1)
+    assert np.all(cost <= best + 1e-9 * np.abs(best))
 
 
 def test_analytical_theta0_path_equals_the_candidates(leg):

@@ -1,0 +1,373 @@
+"""The analytical method's closed form (eqs. 8-15) and its comfort search over the foot angle, compiled with numba.
+
+Constants of a planar 3R chain (:class:`Planar3R`, built by the solver from the Pinocchio model): the hip H, link
+lengths l1, l2, l3 (m), joint signs s_j, the foot link's direction beta3 and the tip angle (rad). For a tip E
+(m), a foot angle phi (rad, the tip frame's absolute angle) and a branch b = +-1 (the sign of S2, eq. 11):
+
+    a3 = phi - tip_angle,  D = E - H - l3 (cos(a3 + beta3), sin(a3 + beta3))                    (eq. 8)
+    C2 = (|D|^2 - l1^2 - l2^2) / (2 l1 l2),  kappa = acos(C2),  S = sqrt(1 - C2^2)             (eqs. 10-12)
+    psi = atan2(l2 S, l1 + l2 C2),  theta = atan2(D_y, D_x),  sb = s2 b
+    q1 = s1 (theta - sb psi) - K1,  q2 = b kappa + K2,  q3 = s3 (a3 + K3) - s3 theta + s3 sb (psi - kappa)   (14-15)
+
+each angle taken as its 2 pi representative nearest the middle of its range (K1, K2, K3 from the placements;
+:meth:`pinleg.solvers.analytical.AnalyticalSolver.closed_form` is the numpy form of the same maths). The comfort
+cost of a posture is C(q) = -log prod_j (q_max,j - q_j)(q_j - q_min,j) + sum_j (2 (q_j - q_c,j) / (q_max,j -
+q_min,j))^2, +inf where the target is out of reach (|C2| > 1) or a joint is at or beyond a limit.
+
+The search for the comfort-optimal foot angle (:func:`comfort_search`) per target: the breakpoints, foot angles where
+a closed-form posture can enter or leave the limits (circle-circle intersections, :func:`breakpoints_into`); in each
+interval between two of them whose midpoint is in the limits (so is all of it; neighbours merged where the other
+is too), ``grid`` Chebyshev samples and Brent's method (scipy's ``fminbound``) from each of the two lowest sampled
+local minima; the lowest cost over intervals, valleys and live branches.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+#: Brent's absolute tolerance on phi (rad) and the golden ratio's complement.
+XATOL = 1e-10
+GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
+SQRT_EPS = math.sqrt(2.2e-16)
+#: Most breakpoints a target can have: 2 per circle (4 radii, 2 hip limits, 2 ankle limits) and the window's ends.
+MAX_BREAKPOINTS = 18
+
+
+class Planar3R(NamedTuple):
+    """The closed form's constants (module docstring): ``signs`` (3,), ``k1``, ``k2``, ``k3`` (rad), ``hx``, ``hy``
+    (m, the hip), ``l1``, ``l2``, ``l3`` (m), ``beta3``, ``tip_angle`` (rad), ``ll`` = l1^2 + l2^2, ``inv2`` =
+    1 / (2 l1 l2); ``lower``, ``upper``, ``mid``, ``centre`` (3,) rad and ``scale`` = 2 / (q_max - q_min); for the
+    breakpoints ``radii2`` (4,) m^2, ``hip_knees`` (2, 2) m (the knee relative to the hip at each hip limit),
+    ``ankle_w`` (2,) m and ``ankle_aw`` (2,) rad; the search's ``branches`` (B,) (the live ones), ``first_branch``
+    (the answer's branch where none fits), the window ``lo``, ``hi`` (rad; ``full``: the whole circle), ``grid``
+    samples per interval and ``max_evaluations`` per Brent run."""
+
+    signs: np.ndarray
+    k1: float
+    k2: float
+    k3: float
+    hx: float
+    hy: float
+    l1: float
+    l2: float
+    l3: float
+    beta3: float
+    tip_angle: float
+    ll: float
+    inv2: float
+    lower: np.ndarray
+    upper: np.ndarray
+    mid: np.ndarray
+    centre: np.ndarray
+    scale: np.ndarray
+    radii2: np.ndarray
+    hip_knees: np.ndarray
+    ankle_w: np.ndarray
+    ankle_aw: np.ndarray
+    branches: np.ndarray
+    first_branch: float
+    lo: float
+    hi: float
+    full: bool
+    grid: int
+    max_evaluations: int
+
+
+@njit(cache=True, error_model="numpy")
+def _wrap(q, mid):
+    """The 2 pi representative of q nearest ``mid`` (rad)."""
+    return q - TWO_PI * math.floor((q - mid + math.pi) / TWO_PI)
+
+
+@njit(cache=True, error_model="numpy")
+def closed_form_into(k, tx, ty, phi, branch, q):
+    """The closed-form posture (eqs. 8-15) for tip (tx, ty) m, foot angle phi and branch +-1 into ``q`` (3,) rad.
+    Returns whether the target is in reach (|C2| <= 1 + 1e-12); out of reach, C2 is clipped into [-1, 1] (the
+    arm straightened or folded towards the target)."""
+    a3 = phi - k.tip_angle
+    dx = (tx - k.hx) - k.l3 * math.cos(a3 + k.beta3)
+    dy = (ty - k.hy) - k.l3 * math.sin(a3 + k.beta3)
+    c2 = (dx * dx + dy * dy - k.ll) * k.inv2
+    reach = abs(c2) <= 1.0 + 1e-12
+    c2 = min(max(c2, -1.0), 1.0)
+    kappa = math.acos(c2)
+    psi = math.atan2(k.l2 * math.sqrt(1.0 - c2 * c2), k.l1 + k.l2 * c2)
+    theta = math.atan2(dy, dx)
+    s1, s2, s3 = k.signs[0], k.signs[1], k.signs[2]
+    sb = s2 * branch
+    q[0] = _wrap(s1 * theta - k.k1 - (s1 * sb) * psi, k.mid[0])
+    q[1] = _wrap(branch * kappa + k.k2, k.mid[1])
+    q[2] = _wrap(s3 * (a3 + k.k3) - s3 * theta + (s3 * sb) * (psi - kappa), k.mid[2])
+    return reach
+
+
+@njit(cache=True, error_model="numpy")
+def posture_cost(k, q):
+    """C(q) = -log prod_j (q_max,j - q_j)(q_j - q_min,j) + sum_j (2 (q_j - q_c,j) / (q_max,j - q_min,j))^2, or
+    +inf if a joint is at or beyond a limit."""
+    cost, prod = 0.0, 1.0
+    for j in range(3):
+        f = (k.upper[j] - q[j]) * (q[j] - k.lower[j])
+        if not f > 0.0:
+            return math.inf
+        t = (q[j] - k.centre[j]) * k.scale[j]
+        cost += t * t
+        prod *= f
+    return cost - math.log(prod)
+
+
+@njit(cache=True, error_model="numpy")
+def cost_at(k, tx, ty, phi, branch, q):
+    """The comfort cost of the closed-form posture at foot angle phi (its posture left in ``q``), +inf out of reach
+    or outside the limits."""
+    if not closed_form_into(k, tx, ty, phi, branch, q):
+        return math.inf
+    return posture_cost(k, q)
+
+
+@njit(cache=True, error_model="numpy")
+def _around(cx, cy, r2, l3, out, n):
+    """The foot directions alpha with |C - l3 u(alpha)| = r (circle-circle): cos(alpha - atan2(C)) =
+    (|C|^2 + l3^2 - r^2) / (2 l3 |C|); appended to ``out`` from index n, the new count returned."""
+    cc = (cx * cx + cy * cy + l3 * l3 - r2) / (2.0 * l3 * math.sqrt(cx * cx + cy * cy))
+    if abs(cc) <= 1.0:
+        ac, c0 = math.acos(cc), math.atan2(cy, cx)
+        out[n], out[n + 1] = c0 + ac, c0 - ac
+        return n + 2
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def breakpoints_into(k, tx, ty, out):
+    """The foot angles phi (rad) where a closed-form posture of either branch can enter or leave the limits, with the
+    search window's ends, sorted into ``out`` (>= MAX_BREAKPOINTS,); returns their count. Between two of them being in
+    the limits does not change. With P = E - H and alpha the foot link's direction, the ankle d = P - l3 u(alpha):
+    reach and knee limits are radii of |d| (:attr:`Planar3R.radii2`); the hip limits put the knee at
+    K = l1 u(gamma_lim), |P - K - l3 u(alpha)| = l2; the ankle limits make shank and foot a rigid pair w, |P - R(alpha)
+    w| = l1."""
+    px, py = tx - k.hx, ty - k.hy
+    alphas = np.empty(MAX_BREAKPOINTS - 2)
+    rp2 = px * px + py * py
+    rp, ap = math.sqrt(rp2), math.atan2(py, px)
+    n = 0
+    for r2 in k.radii2:                          # circles about P: |C| and atan2(C) shared
+        cc = (rp2 + k.l3 * k.l3 - r2) / (2.0 * k.l3 * rp)
+        if abs(cc) <= 1.0:
+            ac = math.acos(cc)
+            alphas[n], alphas[n + 1] = ap + ac, ap - ac
+            n += 2
+    for i in range(k.hip_knees.shape[0]):
+        n = _around(px - k.hip_knees[i, 0], py - k.hip_knees[i, 1], k.l2 * k.l2, k.l3, alphas, n)
+    for i in range(k.ankle_w.shape[0]):
+        w, aw = k.ankle_w[i], k.ankle_aw[i]
+        cc = (rp2 + w * w - k.l1 * k.l1) / (2.0 * rp * w)
+        if abs(cc) <= 1.0:
+            ac = math.acos(cc)
+            alphas[n], alphas[n + 1] = ap - aw + ac, ap - aw - ac
+            n += 2
+    base = -math.pi if k.full else k.lo
+    m = 0
+    out[m] = base
+    m += 1
+    for i in range(n):
+        phi = alphas[i] + (k.tip_angle - k.beta3)
+        phi = base + (phi - base) % TWO_PI
+        if k.full or phi <= k.hi:
+            out[m] = phi
+            m += 1
+    out[m] = base + TWO_PI if k.full else k.hi
+    m += 1
+    for i in range(1, m):                       # insertion sort: at most 18 values
+        v, j = out[i], i - 1
+        while j >= 0 and out[j] > v:
+            out[j + 1] = out[j]
+            j -= 1
+        out[j + 1] = v
+    return m
+
+
+@njit(cache=True, error_model="numpy")
+def _sign1(x):
+    """sign(x), with +1 for 0 (scipy's fminbound step direction)."""
+    return 1.0 if x >= 0.0 else -1.0
+
+
+@njit(cache=True, error_model="numpy")
+def brent(k, tx, ty, branch, a, b, x0, f0, q):
+    """Brent's method (parabolic interpolation safeguarded by golden sections, as scipy's ``fminbound``): the comfort
+    cost over phi in [a, b] from the sample x0 (cost f0), at most ``max_evaluations`` evaluations, tolerance
+    sqrt(eps) |x| + XATOL / 3. Returns (phi, cost, evaluations) of the best point seen."""
+    xf, fx = x0, f0
+    nfc, fnfc, fulc, ffulc = xf, fx, xf, fx
+    e, rat = 0.0, 0.0
+    count = 0
+    for _ in range(k.max_evaluations):
+        xm = 0.5 * (a + b)
+        tol1 = SQRT_EPS * abs(xf) + XATOL / 3.0
+        tol2 = 2.0 * tol1
+        if not abs(xf - xm) > tol2 - 0.5 * (b - a):
+            break
+        r = (xf - nfc) * (fx - ffulc)
+        qq = (xf - fulc) * (fx - fnfc)
+        p = (xf - fulc) * qq - (xf - nfc) * r
+        qq = 2.0 * (qq - r)
+        if qq > 0.0:
+            p = -p
+        qq = abs(qq)
+        parabola = abs(e) > tol1 and abs(p) < abs(0.5 * qq * e) and p > qq * (a - xf) and p < qq * (b - xf)
+        egold = a - xf if xf >= xm else b - xf
+        if parabola:
+            prat = p / qq
+            xp = xf + prat
+            if (xp - a) < tol2 or (b - xp) < tol2:
+                prat = tol1 * _sign1(xm - xf)
+            e, rat = rat, prat
+        else:
+            e, rat = egold, GOLDEN * egold
+        x = xf + _sign1(rat) * max(abs(rat), tol1)
+        fu = cost_at(k, tx, ty, x, branch, q)
+        if fu != fu:
+            fu = math.inf
+        count += 1
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc, nfc, fnfc, xf, fx = nfc, fnfc, xf, fx, x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if fu <= fnfc or nfc == xf:
+                fulc, ffulc, nfc, fnfc = nfc, fnfc, x, fu
+            elif fu <= ffulc or fulc == xf or fulc == nfc:
+                fulc, ffulc = x, fu
+    return xf, fx, count
+
+
+@njit(cache=True, error_model="numpy")
+def _valleys(cost, m):
+    """Indices of the lowest and second-lowest local minima of the samples cost[:m] (an end counts if it is below its
+    one neighbour); the second is -1 where there is none."""
+    first, second = -1, -1
+    for i in range(m):
+        left = cost[i - 1] if i > 0 else math.inf
+        right = cost[i + 1] if i < m - 1 else math.inf
+        if cost[i] <= left and cost[i] <= right and cost[i] < math.inf:
+            if first < 0 or cost[i] < cost[first]:
+                first, second = i, first
+            elif second < 0 or cost[i] < cost[second]:
+                second = i
+    return first, second
+
+
+@njit(cache=True, error_model="numpy")
+def _in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q):
+    """The in-limit intervals of phi for one branch from the breakpoints bp[:nb]: an interval between two of them
+    is in the limits where its midpoint is; neighbours both in the limits are merged (the breakpoint between them
+    belongs to the other branch, or to a circle this branch only touches there: the search handles a single
+    point at a limit, where the cost is +inf, as a high cost). The
+    intervals' ends go into ``ends`` (a0, b0, a1, b1, ...); returns their count."""
+    count = 0
+    for i in range(nb - 1):
+        a, b = bp[i], bp[i + 1]
+        if not b - a > 1e-12 or cost_at(k, tx, ty, 0.5 * (a + b), branch, q) == math.inf:
+            continue
+        if count > 0 and ends[2 * count - 1] == a:
+            ends[2 * count - 1] = b
+        else:
+            ends[2 * count], ends[2 * count + 1] = a, b
+            count += 1
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def comfort_search(k, tx, ty, q):
+    """The comfort-optimal closed form for tip (tx, ty) m over the foot angle and the live branches (module
+    docstring): (phi, branch, Brent evaluations, found) with the posture in ``q`` (3,); found False where no
+    closed form is inside the limits (q then undefined)."""
+    bp = np.empty(MAX_BREAKPOINTS)
+    nb = breakpoints_into(k, tx, ty, bp)
+    m = k.grid
+    nodes = np.empty(m)
+    for i in range(m):
+        nodes[i] = (1.0 - math.cos(math.pi * (i + 0.5) / m)) / 2.0    # Chebyshev: denser towards the ends
+    ph, cost = np.empty(m), np.empty(m)
+    best_f, best_x, best_b, best_n = math.inf, 0.0, k.first_branch, 0
+    ends = np.empty(MAX_BREAKPOINTS)
+    for branch in k.branches:
+        for i in range(_in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q)):
+            a, b = ends[2 * i], ends[2 * i + 1]
+            for g in range(m):
+                ph[g] = a + (b - a) * nodes[g]
+                cost[g] = cost_at(k, tx, ty, ph[g], branch, q)
+            first, second = _valleys(cost, m)
+            for v in (first, second):
+                if v < 0:
+                    continue
+                left = ph[v - 1] if v > 0 else a
+                right = ph[v + 1] if v < m - 1 else b
+                x, f, count = brent(k, tx, ty, branch, left, right, ph[v], cost[v], q)
+                if f < best_f:
+                    best_f, best_x, best_b, best_n = f, x, branch, count
+    if best_f < math.inf:
+        closed_form_into(k, tx, ty, best_x, best_b, q)
+        return best_x, best_b, best_n, True
+    return best_x, best_b, best_n, False
+
+
+@njit(cache=True, error_model="numpy")
+def analytical_batch(k, targets, q_out, phi_out, branch_out, evaluations, found):
+    """:func:`comfort_search` for targets (N, 2) m: postures q_out (N, 3) rad, foot angles phi_out (N,) rad, branches
+    (N,), Brent evaluations (N,), found (N,) (False: no closed form inside the limits)."""
+    for i in range(targets.shape[0]):
+        phi_out[i], branch_out[i], evaluations[i], found[i] = comfort_search(k, targets[i, 0], targets[i, 1],
+                                                                             q_out[i])
+
+
+@njit(cache=True, error_model="numpy")
+def analytical_given_foot_angle(k, targets, phi, q_out, branch_out, found):
+    """The closed form at given foot angles phi (N,) rad for targets (N, 2) m: per target the live branch of lower
+    comfort cost, its posture into q_out (N, 3) rad and branch_out (N,); found False where neither is in reach and
+    inside the limits (branch_out then ``first_branch``, q_out undefined)."""
+    q = np.empty(3)
+    for i in range(targets.shape[0]):
+        best = math.inf
+        branch_out[i] = k.first_branch
+        for b in k.branches:
+            c = cost_at(k, targets[i, 0], targets[i, 1], phi[i], b, q)
+            if c < best:
+                best = c
+                branch_out[i] = b
+                q_out[i] = q
+        found[i] = best < math.inf
+
+
+@njit(cache=True, error_model="numpy")
+def closed_form_batch(k, targets, phi, branch):
+    """The closed form (eqs. 8-15) for targets (N, 2) m, foot angles phi (N,) rad and branches (N,) (+-1, the sign
+    of S2): postures (N, 3) rad (not clipped: a posture can lie outside the limits) and the reach mask (N,)."""
+    n = targets.shape[0]
+    q = np.empty((n, 3))
+    reach = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        reach[i] = closed_form_into(k, targets[i, 0], targets[i, 1], phi[i], branch[i], q[i])
+    return q, reach
+
+
+def warmup(k: Planar3R) -> None:
+    """Compile (or load from numba's disk cache) the analytical kernels, outside any timed call."""
+    t = np.array([[0.5, 0.1]])
+    one = np.zeros(1)
+    q = np.empty((1, 3))
+    analytical_batch(k, t, q, np.empty(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_))
+    analytical_given_foot_angle(k, t, one, q, np.empty(1), np.empty(1, np.bool_))
+    closed_form_batch(k, t, one, np.ones(1))
+    breakpoints_into(k, 0.5, 0.1, np.empty(MAX_BREAKPOINTS))

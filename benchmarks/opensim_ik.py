@@ -86,6 +86,11 @@ def opensim_ik(ctx: Context) -> Section:
             "solver's is its per-frame `assemble`/`track` alone. max |dq|: the largest joint-angle difference "
             "between the two answers over all frames and joints.")
     converged = all(r["converged"] for r in rows.values())
-    goal = Goal("marker IK: pinleg converges on every frame of every trial", "yes" if converged else "no",
-                converged)
-    return Section("Marker IK against OpenSim", text, [table], [goal], {"trials": rows})
+    worst = max(r["diff_deg"] for r in rows.values())
+    slowest = min(r["solver_us"] / r["pinleg_us"] for r in rows.values())
+    goals = [Goal("marker IK: pinleg converges on every frame of every trial", "yes" if converged else "no",
+                  converged),
+             Goal("marker IK: pinleg's angles within 0.5 deg of OpenSim's", f"{worst:.3f} deg", worst < 0.5),
+             Goal("marker IK: pinleg faster per frame than OpenSim's solver on every trial",
+                  f"{slowest:.0f}x at the least", slowest > 1.0)]
+    return Section("Marker IK against OpenSim", text, [table], goals, {"trials": rows})

@@ -168,7 +168,8 @@ def test_q0_outside_the_limits_is_clipped_with_one_warning(leg, solvers, method)
     outside = leg.upper + 0.5
     for call in (lambda: s.solve(REACHABLE, outside),
                  lambda: pinleg.solve_many(leg, [REACHABLE, [0.7, 0.2]], q0=outside, solver=s),
-                 lambda: pinleg.solve_trajectory(leg, [REACHABLE, [0.7, 0.2]], q0=outside, solver=s)):
+                 lambda: pinleg.solve_trajectory(leg, [REACHABLE, [0.7, 0.2]] * (4 if method == "human" else 1),
+                                                 q0=outside, solver=s)):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             call()

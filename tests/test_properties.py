@@ -18,7 +18,9 @@ from hypothesis import strategies as st
 
 import pinleg
 from pinleg import METHODS
+from pinleg.errors import TargetError
 from pinleg.solvers import solver_class
+from pinleg.solvers.human import MIN_SAMPLES
 
 #: Examples per method: the slow ones get few.
 EXAMPLES = {"optimization": 6, "moga": 8}
@@ -110,11 +112,17 @@ def test_batch_paths(leg, networks, method):
         batch = np.array(batch)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            results = [pinleg.solve_many(leg, batch, q0=q0, solver=solver),
-                       pinleg.solve_trajectory(leg, batch, q0=q0, solver=solver)]
-        for res in results:
-            assert res.q.shape == (len(batch), leg.nq) and np.all(np.isfinite(res.q))
-            np.testing.assert_allclose(res.error, np.linalg.norm(leg.fk(res.q) - batch, axis=1), rtol=1e-9,
+            results = [pinleg.solve_many(leg, batch, q0=q0, solver=solver)]
+            if method == "human":  # its path features need MIN_SAMPLES: shorter is a TargetError naming it
+                with pytest.raises(TargetError, match=f"at least {MIN_SAMPLES} samples"):
+                    pinleg.solve_trajectory(leg, batch, q0=q0, solver=solver)
+                path = np.tile(batch, (-(-MIN_SAMPLES // len(batch)), 1))
+            else:
+                path = batch
+            results.append(pinleg.solve_trajectory(leg, path, q0=q0, solver=solver))
+        for res, asked in zip(results, (batch, path)):
+            assert res.q.shape == (len(asked), leg.nq) and np.all(np.isfinite(res.q))
+            np.testing.assert_allclose(res.error, np.linalg.norm(leg.fk(res.q) - asked, axis=1), rtol=1e-9,
                                        atol=1e-13)
             inside = leg.within_limits(res.q)
             if solver.respects_limits:

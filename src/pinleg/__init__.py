@@ -14,8 +14,8 @@ from .workspace import Workspace, is_reachable, sample_workspace
 
 __version__ = "0.1.0"
 
-#: The IK methods, in the paper's order, then pinleg's hybrid.
-METHODS = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn", "nn+lmdls")
+#: The IK methods, in the paper's order, then pinleg's hybrid and the posture learned from human gait.
+METHODS = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn", "nn+lmdls", "human")
 
 __all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
            "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",

@@ -21,8 +21,8 @@ def register(cls: type[Solver]) -> type[Solver]:
     return cls
 
 
-#: One module per method, in the paper's order; ``nn`` registers ``nn`` and ``nn+lmdls``.
-_MODULES = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn")
+#: One module per method, in the paper's order, then pinleg's own; ``nn`` registers ``nn`` and ``nn+lmdls``.
+_MODULES = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn", "human")
 
 
 _LOADED = False

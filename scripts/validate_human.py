@@ -1,0 +1,106 @@
+"""Leave-one-recording-out cross-validation of the ``human`` method, and every other method on the same cases.
+
+    python scripts/validate_human.py --data DIR [--methods human,lmdls,...] [--out results/human_cv.md]
+
+For each recording (each leg of each trial, and each group curve; scripts/fit_human_prior.py's conversion of
+DIR): the prior is fitted on all the other recordings (same seed, same recipe as the shipped prior), then each
+method solves that recording's toe path alone on the reference leg and on build_leg_urdf legs of 1.60 m / 55 kg
+and 1.90 m / 90 kg (pinleg.realism's protocol). Also: the held-out cycle resampled to 100 and 500 samples, its
+stance time-warped, and the path in the other frame of the hip angle (rotated by 10 deg about the hip).
+Prints markdown tables (RMS deviation over the joints, deg, per case and method) and writes them to --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from fit_human_prior import convert  # noqa: E402
+
+import pinleg  # noqa: E402
+from pinleg.gait import Recording, resample_cycle  # noqa: E402
+from pinleg.realism import FAST_OPTIONS, Case, run_case, table_markdown  # noqa: E402
+from pinleg.solvers.human import fit_prior, save_prior  # noqa: E402
+
+
+def legs() -> dict:
+    out = {"reference": pinleg.Leg.from_urdf()}
+    tmp = Path(tempfile.mkdtemp(prefix="pinleg-cv-"))
+    for h, m in ((1.60, 55.0), (1.90, 90.0)):
+        p = tmp / f"leg_{h:.2f}_{m:.0f}.urdf"
+        p.write_text(pinleg.build_leg_urdf(h, m))
+        out[f"{h:.2f} m/{m:.0f} kg"] = pinleg.Leg.from_urdf(p)
+    return out
+
+
+def variants(rec: Recording) -> dict:
+    """The held-out recording's speed and frame variants: its first cycle at 100 and 500 samples, stance
+    (the first 60 %) time-warped to 50 % of the samples, and the whole recording with the hip angle shifted by
+    +-10 deg (the other frame: pelvis <-> laboratory vertical)."""
+    first = rec.q[: int(np.flatnonzero(np.r_[np.diff(rec.cycle) < 0, True])[0]) + 1]
+    out = {"": rec}
+    for n in (100, 500):
+        out[f" @{n}"] = rec._replace(q=resample_cycle(first, n), cycle=np.arange(n) / n)
+    m = len(first)
+    src = np.arange(m) / m
+    warp = np.where(np.arange(200) / 200 < 0.5, np.arange(200) / 200 * 1.2, 0.6 + (np.arange(200) / 200 - 0.5) * 0.8)
+    warped = np.stack([np.interp(warp, src, first[:, j], period=1.0) for j in range(3)], axis=1)
+    out[" warp"] = rec._replace(q=warped, cycle=warp)
+    shift = -10.0 if rec.frame == "pelvis" else 10.0
+    out[f" hip{shift:+.0f}"] = rec._replace(q=rec.q + np.radians([shift, 0.0, 0.0]))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, required=True)
+    ap.add_argument("--methods", default="human")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--only", default=None, help="comma-separated recording names to hold out (default: all)")
+    args = ap.parse_args(argv)
+    methods = args.methods.split(",")
+    recs = convert(args.data)
+    all_legs = legs()
+    cases: list[Case] = []
+    extra: list[Case] = []
+    tmp = Path(tempfile.mkdtemp(prefix="pinleg-prior-"))
+    t0 = time.perf_counter()
+    for held in recs:
+        if args.only and held.name not in args.only.split(","):
+            continue
+        prior_path = tmp / f"prior-{held.name}.npz"
+        save_prior(fit_prior([r for r in recs if r is not held], seed=args.seed), prior_path)
+        for leg_name, leg in all_legs.items():
+            for method in methods:
+                opts = {"prior": str(prior_path)} if method == "human" else FAST_OPTIONS.get(method, {})
+                solver = pinleg.make_solver(leg, method, **opts)
+                for tag, rec in variants(held).items():
+                    c = run_case(rec, leg, leg_name, method, solver=solver)
+                    c = c._replace(recording=rec.name + tag)
+                    (cases if tag == "" else extra).append(c)
+                    if method == "human":
+                        print(f"{c.recording:40s} {leg_name:14s} {method:8s} {c.rms_all_deg:5.1f} deg "
+                              f"(hip {c.rms_deg[0]:.1f}, knee {c.rms_deg[1]:.1f}, ankle {c.rms_deg[2]:.1f}; "
+                              f"rmse {c.rmse_m:.1e} m)", flush=True)
+    text = ("## Leave-one-recording-out: RMS deviation over the joints (deg)\n\n" + table_markdown(cases)
+            + "\n## Speed (100 / 500 samples, time-warped stance) and frame (hip +-10 deg) variants\n\n"
+            + table_markdown(extra))
+    print(text)
+    print(f"{time.perf_counter() - t0:.0f} s")
+    if args.out:
+        from pinleg._io import write_atomic
+
+        write_atomic(args.out, text.encode())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

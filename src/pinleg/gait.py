@@ -1,0 +1,143 @@
+"""Recorded human gait as pinleg postures: sagittal angles from 3-D landmarks, cycles, and the shipped excerpt.
+
+Conventions (radians inside, degrees only in files):
+
+- pinleg's posture q = (hip, knee, ankle): the hip angle is the thigh's angle from the leg frame's down axis,
+  positive forward (flexion); the knee angle is flexion (0 straight); the ankle angle is 90 deg + dorsiflexion
+  (the foot at 90 deg to the shank in neutral, as pinleg's toe lies on a line through the ankle at 90 deg to the
+  shank). A clinical curve (hip flexion, knee flexion, ankle dorsiflexion) maps with :func:`clinical_to_q`.
+- The frame of the hip angle: a normative group curve measures hip flexion from the pelvis, a marker walk's
+  thigh angle is measured from the laboratory vertical. pinleg keeps each recording in its own frame (the leg
+  frame R0 is the pelvis for one, the laboratory for the other); the two toe paths differ by a rotation about
+  the hip of the pelvis tilt (about 10 deg forward in walking). The ``human`` method is trained on both.
+- From landmarks (:func:`sagittal_angles`): the vertical is the axis of largest mean hip height, the direction
+  of walking the horizontal axis along which the hips travel furthest (its sign, the direction of travel); each
+  segment is projected onto that sagittal plane. Thigh = hip -> knee, shank = knee -> ankle, foot = heel -> toe
+  (the foot's long axis, near horizontal when standing: dorsiflexion = foot angle - shank angle - 90 deg).
+- Cycles (:func:`heel_strikes`): initial contacts where the heel is furthest ahead of the hips (the kinematic
+  event of Zeni et al. 2008, Gait & Posture 27(4):710-714), at least 0.6 of the median stride apart.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import PinlegError
+
+#: The shipped excerpt of recorded gait (sagittal angles per recording), with its attribution beside it.
+CYCLES_FILE = "gait_cycles.json"
+
+
+class SagittalAngles(NamedTuple):
+    """One leg of one trial, frame by frame: ``q`` (N, 3) rad (hip from the laboratory vertical, knee flexion,
+    ankle 90 deg + dorsiflexion), ``heel_strikes`` frame indices, ``fps`` (Hz)."""
+
+    q: np.ndarray
+    heel_strikes: np.ndarray
+    fps: float
+
+
+class Recording(NamedTuple):
+    """A recorded gait cycle sequence in pinleg's convention: ``name``, ``q`` (N, 3) rad over whole cycles
+    (first to last initial contact), ``cycle`` (N,) position in the gait cycle in [0, 1) per sample (0 at initial
+    contact), ``frame`` ("pelvis" or "laboratory": what the hip angle is measured from), ``source``."""
+
+    name: str
+    q: np.ndarray
+    cycle: np.ndarray
+    frame: str
+    source: str
+
+
+def clinical_to_q(hip_flexion, knee_flexion, ankle_dorsiflexion) -> np.ndarray:
+    """pinleg postures (N, 3) rad from clinical angles (N,) rad: (hip, knee, pi/2 + dorsiflexion)."""
+    return np.stack([np.asarray(hip_flexion, float), np.asarray(knee_flexion, float),
+                     np.pi / 2 + np.asarray(ankle_dorsiflexion, float)], axis=-1)
+
+
+def _axes(hips: np.ndarray, ankles: np.ndarray) -> tuple[int, int, float]:
+    """(vertical axis, walking axis, sign of travel) from the hips' and ankles' positions (N, 3): the vertical is
+    the axis along which the hips sit highest above the ankles, the walking axis the other axis of largest travel
+    of the hips."""
+    vertical = int(np.argmax(np.mean(hips - ankles, axis=0)))
+    horizontal = [a for a in range(3) if a != vertical]
+    travel = hips[-1] - hips[0]
+    walk = horizontal[int(np.argmax(np.abs(travel[horizontal])))]
+    return vertical, walk, float(np.sign(travel[walk]) or 1.0)
+
+
+def _angle_from_down(v: np.ndarray) -> np.ndarray:
+    """Angle (rad) of sagittal vectors v (N, 2) = (forward, up) from straight down, positive forward."""
+    return np.arctan2(v[:, 0], -v[:, 1])
+
+
+def sagittal_angles(frames: list, side: str, fps: float) -> SagittalAngles:
+    """pinleg postures of one leg (``side`` "left"/"right") from landmark frames (dicts of 3-D points in mm)."""
+    names = ("hip", "knee", "ankle", "heel", "toe")
+    pts = {n: np.array([f["landmark_positions"][f"{side}_{n}"] for f in frames], dtype=float) for n in names}
+    pelvis = np.array([(np.array(f["landmark_positions"]["left_hip"]) + f["landmark_positions"]["right_hip"]) / 2
+                       for f in frames])
+    if not np.all(np.isfinite(pelvis)):
+        raise PinlegError(f"{side}: landmark positions have non-finite values")
+    vertical, walk, sign = _axes(pelvis, pts["ankle"])
+
+    def sag(p):  # (forward, up) in m
+        return np.stack([sign * p[:, walk], p[:, vertical]], axis=1) / 1000.0
+
+    hip, knee, ankle, heel, toe = (sag(pts[n]) for n in names)
+    thigh = _angle_from_down(knee - hip)
+    shank = _angle_from_down(ankle - knee)
+    foot = _angle_from_down(toe - heel)                 # about +90 deg when the foot is flat
+    q = np.stack([thigh, np.unwrap(thigh - shank), np.pi / 2 + np.unwrap(foot - shank - np.pi / 2)], axis=1)
+    return SagittalAngles(q=q, heel_strikes=heel_strikes(heel[:, 0] - sag(pelvis)[:, 0]), fps=float(fps))
+
+
+def heel_strikes(heel_ahead: np.ndarray) -> np.ndarray:
+    """Frames of initial contact: the local maxima of the heel's lead over the hips (m) that rise above the
+    series' middle, at least 0.6 of the median spacing apart (Zeni et al. 2008)."""
+    x = np.asarray(heel_ahead, dtype=float)
+    mid = 0.5 * (x.max() + x.min())
+    peaks = [i for i in range(1, len(x) - 1) if x[i] >= x[i - 1] and x[i] > x[i + 1] and x[i] > mid]
+    if len(peaks) < 2:
+        return np.asarray(peaks, dtype=int)
+    gap = np.median(np.diff(peaks))
+    keep = [peaks[0]]
+    for p in peaks[1:]:
+        if p - keep[-1] >= 0.6 * gap:
+            keep.append(p)
+        elif x[p] > x[keep[-1]]:
+            keep[-1] = p
+    return np.asarray(keep, dtype=int)
+
+
+def cycle_position(n: int, strikes: np.ndarray) -> np.ndarray:
+    """Position in the gait cycle in [0, 1) of frames strikes[0] .. strikes[-1] - 1, linear between strikes."""
+    s = np.asarray(strikes)
+    frames = np.arange(s[0], s[-1])
+    k = np.searchsorted(s, frames, side="right") - 1
+    return (frames - s[k]) / (s[k + 1] - s[k])
+
+
+def load_recordings() -> list[Recording]:
+    """The shipped excerpt (models/gait_cycles.json, attribution in models/gait_data.LICENSE.md): whole cycles
+    of each recording in pinleg's convention (angles stored in degrees, returned in rad)."""
+    text = resources.files("pinleg").joinpath("models", CYCLES_FILE).read_text()
+    data = json.loads(text)
+    out = []
+    for r in data["recordings"]:
+        out.append(Recording(name=r["name"], q=np.radians(np.array(r["q_deg"], dtype=float)),
+                             cycle=np.array(r["cycle"], dtype=float), frame=r["frame"], source=r["source"]))
+    return out
+
+
+def resample_cycle(q: np.ndarray, n: int) -> np.ndarray:
+    """One closed cycle q (M, 3) (sample M would equal sample 0) resampled to n samples, periodic linear."""
+    m = len(q)
+    x = np.arange(m + 1) / m
+    closed = np.vstack([q, q[:1]])
+    t = np.arange(n) / n
+    return np.stack([np.interp(t, x, closed[:, j]) for j in range(q.shape[1])], axis=1)

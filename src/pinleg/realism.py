@@ -1,0 +1,114 @@
+"""How human the IK methods' postures are: recorded gait -> toe path -> each method -> angle deviation.
+
+The protocol: a recording's postures q_rec (N, 3) (:mod:`pinleg.gait`, clipped 1e-3 rad inside the leg's limits:
+the leg cannot be outside them) give the toe path E = FK(q_rec) on a leg; each method solves the path alone
+(``solve_trajectory`` from its default start, no angles, no time stamps); the deviation of each joint j is the RMS
+over the samples of q_j - q_rec,j (deg), and a case's deviation is the RMS over the three joints and all samples.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .gait import Recording, load_recordings
+from .leg import Leg
+from .solvers import make_solver, solve_trajectory
+
+#: Options that keep the slow methods to seconds per case (documented in docs/human.md).
+FAST_OPTIONS = {"moga": {"pop_size": 40, "n_gen": 40}, "mppi": {}, "nn": {}, "nn+lmdls": {}}
+
+
+class Case(NamedTuple):
+    """One method on one recording and leg: RMS deviation per joint ``rms_deg`` (3,), ``rms_all_deg`` (over the
+    joints), the tip error ``rmse_m`` (m) and the recovered postures ``q`` (N, 3) rad."""
+
+    recording: str
+    leg: str
+    method: str
+    rms_deg: np.ndarray
+    rms_all_deg: float
+    rmse_m: float
+    q: np.ndarray
+
+
+def recorded_path(recording: Recording, leg: Leg) -> tuple[np.ndarray, np.ndarray]:
+    """(q_rec (N, 3) rad clipped 1e-3 rad inside the limits, toe path FK(q_rec) (N, 2) m) of a recording."""
+    q = np.clip(recording.q, leg.lower + 1e-3, leg.upper - 1e-3)
+    return q, leg.fk(q)
+
+
+def deviation(q: np.ndarray, q_rec: np.ndarray) -> tuple[np.ndarray, float]:
+    """RMS deviation per joint (3,) and over all joints (deg) of postures q from q_rec (N, 3) rad."""
+    d = np.degrees(np.asarray(q) - np.asarray(q_rec))
+    return np.sqrt(np.mean(d**2, axis=0)), float(np.sqrt(np.mean(d**2)))
+
+
+def run_case(recording: Recording, leg: Leg, leg_name: str, method: str, solver=None, **options) -> Case:
+    """One method on one recording (the protocol above)."""
+    q_rec, path = recorded_path(recording, leg)
+    if solver is None:
+        solver = make_solver(leg, method, **options)
+    res = solve_trajectory(leg, path, solver=solver)
+    per, total = deviation(res.q, q_rec)
+    return Case(recording.name, leg_name, method, per, total, res.rmse, res.q)
+
+
+def realism_table(legs: dict, methods, recordings=None, options=None) -> list[Case]:
+    """Every method on every recording (default: the shipped excerpt) and leg (name -> Leg)."""
+    recordings = load_recordings() if recordings is None else recordings
+    options = FAST_OPTIONS if options is None else options
+    out = []
+    for leg_name, leg in legs.items():
+        for method in methods:
+            solver = make_solver(leg, method, **options.get(method, {}))
+            out += [run_case(r, leg, leg_name, method, solver=solver) for r in recordings]
+    return out
+
+
+def table_markdown(cases: list[Case]) -> str:
+    """A markdown table: one row per recording and leg, one column per method (RMS deviation over the joints,
+    deg), then a row of the mean and of the worst case per method."""
+    methods = list(dict.fromkeys(c.method for c in cases))
+    rows = list(dict.fromkeys((c.recording, c.leg) for c in cases))
+    get = {(c.recording, c.leg, c.method): c.rms_all_deg for c in cases}
+    lines = ["| recording | leg | " + " | ".join(methods) + " |", "|---|---|" + "---:|" * len(methods)]
+    for rec, leg in rows:
+        lines.append(f"| {rec} | {leg} | " + " | ".join(f"{get[(rec, leg, m)]:.1f}" for m in methods) + " |")
+    for label, fn in (("mean", np.mean), ("worst", np.max)):
+        vals = [fn([get[(r, lg, m)] for r, lg in rows]) for m in methods]
+        lines.append(f"| **{label}** | | " + " | ".join(f"**{v:.1f}**" for v in vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_realism(cases: list[Case], recording: Recording, leg: Leg, path) -> None:
+    """One panel per joint over the gait cycle: the recording (black) and every method's recovered curve (deg),
+    for ``recording`` on ``leg``; written to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ._io import write_atomic
+
+    q_rec, _ = recorded_path(recording, leg)
+    x = np.arange(len(q_rec))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharex=True)
+    mine = [c for c in cases if c.recording == recording.name]
+    for j, (ax, title) in enumerate(zip(axes, ("hip", "knee", "ankle"))):
+        for c in mine:
+            lw = 2.2 if c.method == "human" else 1.0
+            ax.plot(x, np.degrees(c.q[:, j]), lw=lw, label=f"{c.method} ({c.rms_deg[j]:.1f})")
+        ax.plot(x, np.degrees(q_rec[:, j]), "k--", lw=2.0, label="recorded")
+        ax.set_title(f"{title} (deg)")
+        ax.set_xlabel("sample")
+        ax.legend(fontsize=6)
+    fig.suptitle(f"{recording.name}: recorded against recovered postures (RMS deviation in the legend, deg)")
+    fig.tight_layout()
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())

@@ -1,0 +1,416 @@
+"""The ``human`` method: among the exact postures reaching each target, the one closest to how people walk.
+
+The leg is redundant: a toe target E is reached by a one-parameter family of postures, the closed form
+q(phi, b) of the analytical method (eqs. 8-15) for foot angles phi and knee branches b = +-1. ``human`` picks
+from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
+
+1. features, all positions normalised by the leg length L = l1 + l2 (thigh + shank) relative to the hip, so they
+   do not depend on the subject's size, the sample rate or the walking speed's timing:
+
+   - ``solve`` / ``solve_many`` (independent targets): the position u = (E - H) / L alone;
+   - ``solve_trajectory``: u and the path around it in arc length: u(s + d) - u(s) for arc-length offsets
+     d in :data:`ARC_OFFSETS` (units of L; s the path's own arc length, linear interpolation between samples).
+     A path whose ends meet (closer than :data:`CLOSED_GAP` L) is a closed cycle and wraps around; an open
+     path is clamped at its ends. Nothing depends on the number of samples or on time stamps;
+2. the prior: an ensemble of small multilayer perceptrons (scikit-learn's ``MLPRegressor``, ReLU) mapping the
+   features to the whole posture q_hat = (hip, knee, ankle), its weights stored as plain arrays
+   (models/human_prior.npz, no pickle) and evaluated here with numpy;
+3. away from what it learned, the comfortable posture: with d the distance of the standardised features to the
+   nearest of the stored training features, the prediction is blended towards the analytical method's comfort
+   solution q_c (its solve with the foot angle chosen by comfort): q_ref = (1 - a) q_hat + a q_c with
+   a = clip((d - d_in) / (d_out - d_in), 0, 1);
+4. the exact answer: argmin over phi and b of sum_j w_j (q_j(phi, b) - q_ref,j)^2 (:data:`WEIGHTS`) among the
+   closed-form postures inside the joint limits, a 1-D minimisation by nested grids (each ``grid`` points, the
+   next around the best of the last, down to ~1e-6 rad). Every returned posture is a closed form: exact to
+   rounding (~1e-15 m). A target with no in-limit closed form gets the analytical method's answer (its closest
+   posture in the limits and ``success=False``).
+
+The training set (:func:`training_set`): each recorded cycle on the reference leg, with the hip angle shifted by
+the pelvis tilt range (:data:`HIP_SHIFTS_DEG`: both frames of the hip angle, pelvis and laboratory vertical, and
+between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDES`, a stand-in for slower and
+faster walking), as closed cycles and as open stretches of the cycle.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from importlib import resources
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import OptionError, TargetError
+from . import register
+from ._common import TWO_PI, BatchSolver
+from .analytical import AnalyticalSolver
+from .base import Task, TrajectoryResult
+
+#: Arc-length offsets of the path features (units of the leg length L).
+ARC_OFFSETS = (-0.6, -0.3, -0.15, -0.06, -0.02, 0.02, 0.06, 0.15, 0.3, 0.6)
+#: A path whose last sample is this close to its first (units of L) is a closed cycle.
+CLOSED_GAP = 0.06
+#: Samples a trajectory needs for its path features (fewer: solve or solve_many, from positions alone).
+MIN_SAMPLES = 8
+#: Weights of the angle metric of step 4 (hip, knee, ankle).
+WEIGHTS = (1.0, 1.0, 1.0)
+#: Hip-angle shifts of the training set (deg): rotations of the path about the hip by the pelvis tilt range.
+HIP_SHIFTS_DEG = (-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0)
+#: Scalings of each cycle's excursions about its mean (hip, knee, ankle together) in the training set.
+AMPLITUDES = (0.75, 1.0, 1.2)
+#: d_out / d_in of the comfort blend (d_in: the 99th percentile of training features' distance to the stored ones).
+NOVELTY_SPAN = 1.7
+#: The shipped prior.
+PRIOR_FILE = "human_prior.npz"
+
+
+# ---------------------------------------------------------------------------------------------- features
+def is_closed(u: np.ndarray) -> bool:
+    """Whether a normalised path u (N, 2) is a closed cycle: its ends closer than :data:`CLOSED_GAP`."""
+    return len(u) > 2 and float(np.linalg.norm(u[-1] - u[0])) <= CLOSED_GAP
+
+
+def path_features(u: np.ndarray, closed: bool | None = None) -> np.ndarray:
+    """Features (N, 2 + 2 K) of a normalised path u (N, 2) (positions over L from the hip): u and
+    u(s + d) - u(s) for the K arc-length offsets d of :data:`ARC_OFFSETS`, s the cumulative arc length. A closed
+    path wraps around (its closing segment counts), an open one is clamped at its ends."""
+    u = np.asarray(u, dtype=float)
+    closed = is_closed(u) if closed is None else closed
+    seg = np.linalg.norm(np.diff(u, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if closed:
+        total = s[-1] + float(np.linalg.norm(u[0] - u[-1]))
+        if total <= 0:
+            closed = False
+    if closed:
+        ss = np.concatenate([s - total, s, s + total, [2 * total]])
+        uu = np.concatenate([u, u, u, u[:1]])
+    else:
+        ss, uu = s, u
+    # strictly increasing abscissae for interp: repeated points get an infinitesimal spread
+    ss = ss + np.arange(len(ss)) * 1e-12
+    out = [u]
+    for d in ARC_OFFSETS:
+        q = s + d
+        if closed:
+            q = np.mod(q + total, 2 * total) - total
+        out.append(np.stack([np.interp(q, ss, uu[:, 0]), np.interp(q, ss, uu[:, 1])], axis=1) - u)
+    return np.concatenate(out, axis=1)
+
+
+# ---------------------------------------------------------------------------------------------- the prior
+class Network(NamedTuple):
+    """One fitted ensemble: ReLU layers ``weights``/``biases`` per member (lists of lists of arrays), the
+    standardisation of inputs (``x_mean``, ``x_scale``) and outputs (``y_mean``, ``y_scale``, rad), the stored
+    standardised training features ``reference`` (M, F) and the distance thresholds ``d_in`` < ``d_out``."""
+
+    weights: list
+    biases: list
+    x_mean: np.ndarray
+    x_scale: np.ndarray
+    y_mean: np.ndarray
+    y_scale: np.ndarray
+    reference: np.ndarray
+    d_in: float
+    d_out: float
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """q_hat (N, 3) rad: the members' mean of the forward passes for features x (N, F)."""
+        z0 = (x - self.x_mean) / self.x_scale
+        total = 0.0
+        for ws, bs in zip(self.weights, self.biases):
+            z = z0
+            for k, (w, b) in enumerate(zip(ws, bs)):
+                z = z @ w + b
+                if k < len(ws) - 1:
+                    z = np.maximum(z, 0.0)
+            total = total + z
+        return self.y_mean + self.y_scale * total / len(self.weights)
+
+    def novelty(self, x: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """a (N,) in [0, 1]: 0 near the training features, 1 beyond ``d_out`` (distance to the nearest stored
+        feature vector, standardised)."""
+        z = (x - self.x_mean) / self.x_scale
+        ref = self.reference
+        r2 = np.sum(ref * ref, axis=1)
+        d = np.empty(len(z))
+        for i in range(0, len(z), chunk):
+            zi = z[i:i + chunk]
+            d2 = np.sum(zi * zi, axis=1)[:, None] + r2[None, :] - 2.0 * zi @ ref.T
+            d[i:i + chunk] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+        return np.clip((d - self.d_in) / (self.d_out - self.d_in), 0.0, 1.0)
+
+
+class Prior(NamedTuple):
+    """The learned prior: ``path`` (features of :func:`path_features`) and ``point`` (the position alone)."""
+
+    path: Network
+    point: Network
+
+
+def save_prior(prior: Prior, path) -> None:
+    """Write ``prior`` as a .npz of plain arrays (no pickle), whole or not at all."""
+    import io
+
+    from .._io import write_atomic
+
+    arrays = {}
+    for name, net in zip(("path", "point"), prior):
+        arrays[f"{name}_members"] = np.array(len(net.weights))
+        arrays[f"{name}_layers"] = np.array(len(net.weights[0]))
+        for m, (ws, bs) in enumerate(zip(net.weights, net.biases)):
+            for k, (w, b) in enumerate(zip(ws, bs)):
+                arrays[f"{name}_w{m}_{k}"], arrays[f"{name}_b{m}_{k}"] = w, b
+        for key in ("x_mean", "x_scale", "y_mean", "y_scale", "reference"):
+            arrays[f"{name}_{key}"] = np.asarray(getattr(net, key), dtype=np.float32 if key == "reference"
+                                                 else float)
+        arrays[f"{name}_thresholds"] = np.array([net.d_in, net.d_out])
+    arrays["arc_offsets"] = np.array(ARC_OFFSETS)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    write_atomic(Path(path), buf.getvalue())
+
+
+def load_prior(path=None) -> Prior:
+    """The prior from a .npz written by :func:`save_prior` (None: the shipped models/human_prior.npz)."""
+    if path is None:
+        src = resources.files("pinleg").joinpath("models", PRIOR_FILE)
+        with resources.as_file(src) as p:
+            return load_prior(p)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if not np.allclose(z["arc_offsets"], ARC_OFFSETS):
+                raise OptionError(f"prior {path} was fitted with other path features: refit it")
+            nets = []
+            for name in ("path", "point"):
+                members, layers = int(z[f"{name}_members"]), int(z[f"{name}_layers"])
+                ws = [[z[f"{name}_w{m}_{k}"] for k in range(layers)] for m in range(members)]
+                bs = [[z[f"{name}_b{m}_{k}"] for k in range(layers)] for m in range(members)]
+                d_in, d_out = (float(v) for v in z[f"{name}_thresholds"])
+                nets.append(Network(ws, bs, z[f"{name}_x_mean"], z[f"{name}_x_scale"], z[f"{name}_y_mean"],
+                                    z[f"{name}_y_scale"], z[f"{name}_reference"].astype(float), d_in, d_out))
+    except (OSError, KeyError, ValueError) as exc:
+        if isinstance(exc, OptionError):
+            raise
+        raise OptionError(f"cannot read the human prior {path}: {exc}") from None
+    return Prior(*nets)
+
+
+# ---------------------------------------------------------------------------------------------- fitting
+class TrainingSet(NamedTuple):
+    """Features ``path`` (M, F) and ``point`` (M, 2), postures ``q`` (M, 3) rad."""
+
+    path: np.ndarray
+    point: np.ndarray
+    q: np.ndarray
+
+
+def _cycles(recording) -> list[np.ndarray]:
+    """The recording's cycles (a list of (n, 3) arrays), split where the cycle position wraps."""
+    starts = np.flatnonzero(np.diff(recording.cycle) < 0) + 1
+    return [c for c in np.split(recording.q, starts) if len(c) >= 10]
+
+
+def training_set(recordings, leg, seed: int = 0, samples: int = 100) -> TrainingSet:
+    """The training set on ``leg`` from gait recordings (:class:`pinleg.gait.Recording`): each cycle resampled
+    to ``samples`` per cycle, for every hip shift (:data:`HIP_SHIFTS_DEG`) and amplitude (:data:`AMPLITUDES`),
+    clipped 1e-3 rad inside the limits, as a closed cycle and as one open stretch (a seeded random 40-90 % of the
+    cycle)."""
+    from ..gait import resample_cycle
+
+    rng = np.random.default_rng(seed)
+    hip, length = _hip_and_length(leg)
+    lo, hi = leg.lower + 1e-3, leg.upper - 1e-3
+    xs, ps, qs = [], [], []
+    for rec in recordings:
+        for cyc in _cycles(rec):
+            base = resample_cycle(cyc, samples)
+            mean = base.mean(axis=0)
+            for amp in AMPLITUDES:
+                for shift in np.radians(HIP_SHIFTS_DEG):
+                    q = np.clip(mean + amp * (base - mean) + np.array([shift, 0.0, 0.0]), lo, hi)
+                    u = (leg.fk(q) - hip) / length
+                    xs.append(path_features(u, closed=True))
+                    ps.append(u)
+                    qs.append(q)
+                    start = int(rng.integers(samples))
+                    n = int(rng.integers(int(0.4 * samples), int(0.9 * samples)))
+                    idx = (start + np.arange(n)) % samples
+                    xs.append(path_features(u[idx], closed=False))
+                    ps.append(u[idx])
+                    qs.append(q[idx])
+    return TrainingSet(np.concatenate(xs), np.concatenate(ps), np.concatenate(qs))
+
+
+def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_reference: int) -> Network:
+    from sklearn.neural_network import MLPRegressor
+    from threadpoolctl import threadpool_limits
+
+    x_mean, x_scale = x.mean(axis=0), x.std(axis=0) + 1e-9
+    y_mean, y_scale = y.mean(axis=0), y.std(axis=0) + 1e-9
+    zx, zy = (x - x_mean) / x_scale, (y - y_mean) / y_scale
+    weights, biases = [], []
+    for m in range(members):
+        mlp = MLPRegressor(hidden_layer_sizes=hidden, alpha=1e-4, batch_size=256, learning_rate_init=2e-3,
+                           max_iter=max_iter, tol=1e-5, n_iter_no_change=8, random_state=seed + m)
+        with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
+            warnings.simplefilter("ignore")  # stopping at max_iter is the budget, not a failure
+            mlp.fit(zx, zy)
+        weights.append([w.copy() for w in mlp.coefs_])
+        biases.append([b.copy() for b in mlp.intercepts_])
+    rng = np.random.default_rng(seed)
+    ref = zx[rng.choice(len(zx), size=min(n_reference, len(zx)), replace=False)]
+    # the thresholds: d_in, the 99th percentile of the training features' distances to the stored ones
+    probe = zx[rng.choice(len(zx), size=min(2000, len(zx)), replace=False)]
+    r2 = np.sum(ref * ref, axis=1)
+    d = np.sqrt(np.maximum((np.sum(probe**2, axis=1)[:, None] + r2 - 2 * probe @ ref.T).min(axis=1), 0))
+    d_in = float(np.quantile(d, 0.99))
+    return Network(weights, biases, x_mean, x_scale, y_mean, y_scale, ref, d_in, NOVELTY_SPAN * d_in)
+
+
+def fit_prior(recordings, leg=None, seed: int = 0, members: int = 3, hidden: tuple = (64, 64),
+              max_iter: int = 60, n_reference: int = 2000) -> Prior:
+    """Fit the prior on gait recordings (:func:`pinleg.gait.load_recordings` or the script's conversion) on
+    ``leg`` (None: the reference leg): two ensembles of ``members`` MLPs (``hidden`` ReLU layers, Adam,
+    ``max_iter`` epochs, seeds seed .. seed + members - 1). Same seed, same prior."""
+    from ..leg import Leg
+
+    leg = Leg.from_urdf() if leg is None else leg
+    data = training_set(recordings, leg, seed)
+    path = _fit_network(data.path, data.q, seed, members, hidden, max_iter, n_reference)
+    point = _fit_network(data.point, data.q, seed + 100, members, hidden, max_iter, n_reference)
+    return Prior(path, point)
+
+
+def _hip_and_length(leg) -> tuple[np.ndarray, float]:
+    """The hip's position in the plane (m) and the leg length L = l1 + l2 (m) read from the model."""
+    p = leg.planar_parameters
+    if p is None or leg.nq != 3:
+        raise OptionError(f"the human method needs a planar 3R leg; {leg!r} has {leg.nq} joint(s)")
+    lengths = np.linalg.norm(p["offsets"][1:], axis=1)
+    return np.asarray(p["offsets"][0], dtype=float), float(lengths[0] + lengths[1])
+
+
+# ---------------------------------------------------------------------------------------------- the solver
+@register
+class HumanSolver(BatchSolver):
+    """Exact IK whose posture is learned from recorded human gait (module docstring).
+
+    Options: ``tol`` (m, success threshold, 1e-10; the answers are closed forms, exact to ~1e-15 m), ``max_iterations``
+    (levels of the nested grid search over the foot angle, 4), ``grid`` (points per level, 64), ``prior`` (None: the
+    shipped prior; or the path of a .npz from :func:`save_prior`, e.g. from scripts/fit_human_prior.py),
+    ``fallback`` (the comfort blend away from the training data, True; False uses the learned posture everywhere).
+    ``extra`` holds ``foot_angle``, ``branch`` and ``novelty`` (the blend weight a towards comfort).
+    """
+
+    name = "human"
+    respects_limits = True
+    defaults = {"tol": 1e-10, "max_iterations": 4, "grid": 64, "prior": None, "fallback": True}
+
+    def __init__(self, leg, **options):
+        super().__init__(leg, **options)
+        from ._common import count, positive
+
+        t0 = time.perf_counter()
+        o = self.options
+        positive(o, "tol")
+        self.grid = count(o, "grid", 8)
+        prior = o["prior"]
+        if prior is not None and not isinstance(prior, (str, Path)):
+            raise OptionError(f"option 'prior' of method 'human' must be None or a .npz path, got {prior!r}")
+        if prior is not None and not Path(prior).is_file():
+            raise OptionError(f"option 'prior' of method 'human': no file {prior}")
+        self.prior = load_prior(prior)
+        self.hip, self.length = _hip_and_length(leg)
+        self._analytical = AnalyticalSolver(leg)
+        self.weights = np.array(WEIGHTS)
+        self.setup_time_s = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ the exact projection
+    def project(self, targets: np.ndarray, q_ref: np.ndarray, chunk: int = 2048):
+        """The closed-form posture reaching each target (N, 2) closest to q_ref (N, 3) in the weighted angle metric,
+        inside the limits: (q (N, 3), phi (N,), branch (N,), feasible (N,) bool)."""
+        n = len(targets)
+        q, phi, branch = np.zeros((n, 3)), np.zeros(n), np.ones(n)
+        feasible = np.zeros(n, dtype=bool)
+        for i in range(0, n, chunk):
+            sl = slice(i, i + chunk)
+            q[sl], phi[sl], branch[sl], feasible[sl] = self._project_chunk(targets[sl], q_ref[sl])
+        return q, phi, branch, feasible
+
+    def _project_chunk(self, targets, q_ref):
+        lo, hi = self._analytical.foot_angle_range()
+        if hi - lo >= TWO_PI:
+            lo, hi = -np.pi, np.pi
+        n, g = len(targets), self.grid
+        branches = np.array([1.0, -1.0])
+        left, right = np.full(n, lo), np.full(n, hi)
+        best_cost = np.full(n, np.inf)
+        best_phi, best_b = np.full(n, lo), np.ones(n)
+        for _ in range(self.max_iterations):
+            phis = left[:, None] + (right - left)[:, None] * np.linspace(0.0, 1.0, g)[None, :]
+            qq, reach = self._analytical.closed_form(targets[:, None, None, :], phis[:, :, None],
+                                                     branches[None, None, :])
+            inside = self.leg.within_limits(qq.reshape(-1, 3)).reshape(qq.shape[:-1]) & reach
+            cost = np.where(inside, np.sum(self.weights * (qq - q_ref[:, None, None, :]) ** 2, axis=-1), np.inf)
+            flat = cost.reshape(n, -1)
+            k = np.argmin(flat, axis=1)
+            kg, kb = np.unravel_index(k, cost.shape[1:])
+            c = flat[np.arange(n), k]
+            better = c < best_cost
+            best_cost[better] = c[better]
+            best_phi[better] = phis[np.arange(n), kg][better]
+            best_b[better] = branches[kb][better]
+            step = (right - left) / (g - 1)
+            left, right = best_phi - step, best_phi + step
+        q, _ = self._analytical.closed_form(targets, best_phi, best_b)
+        return q, best_phi, best_b, np.isfinite(best_cost)
+
+    # ------------------------------------------------------------------ the prior's reference posture
+    def reference(self, targets: np.ndarray, as_path: bool) -> tuple[np.ndarray, np.ndarray]:
+        """q_ref (N, 3) (the learned posture blended towards comfort where the features are novel) and the blend
+        weight a (N,)."""
+        u = (targets - self.hip) / self.length
+        net = self.prior.path if as_path else self.prior.point
+        x = path_features(u) if as_path else u
+        q_hat = net.predict(x)
+        a = net.novelty(x) if self.options["fallback"] else np.zeros(len(u))
+        if np.any(a > 0):
+            comfort = self._analytical.solve_many(targets)
+            q_hat = q_hat + a[:, None] * (comfort.q - q_hat)
+        return q_hat, a
+
+    def _solve_targets(self, task: Task, targets: np.ndarray, as_path: bool):
+        if task.dim != 2:
+            raise TargetError("the human method needs 2-D sagittal targets")
+        q_ref, a = self.reference(targets, as_path)
+        q, phi, branch, feasible = self.project(targets, q_ref)
+        reasons = ["converged"] * len(targets)
+        iterations = np.full(len(targets), self.max_iterations)
+        if not np.all(feasible):  # no closed form inside the limits: the analytical method's closest posture
+            sub = np.flatnonzero(~feasible)
+            fb = self._analytical.solve_many(targets[sub])
+            q[sub] = fb.q
+            phi[sub] = self.leg.foot_angle(fb.q)
+            for j, i in enumerate(sub):
+                reasons[i] = fb.reasons[j]
+        extra = {"foot_angle": phi, "branch": branch.astype(int), "novelty": a}
+        return q, iterations, reasons, extra
+
+    def _solve_batch(self, task, targets, q0):
+        return self._solve_targets(task, targets, as_path=False)
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A path (N, 2), N >= :data:`MIN_SAMPLES`: each posture from the path's features (q0 is not used)."""
+        task, targets = self.batch_task(targets)
+        if len(targets) < MIN_SAMPLES:
+            raise TargetError(f"the human method needs a trajectory of at least {MIN_SAMPLES} samples for its path "
+                              f"features, got {len(targets)}; solve or solve_many take independent targets")
+        t0 = time.perf_counter()
+        q, iterations, reasons, _ = self._solve_targets(task, targets, as_path=True)
+        return self.finish_many(task, targets, q, iterations, reasons, time.perf_counter() - t0)
+
+
+__all__ = ["HumanSolver", "Prior", "Network", "TrainingSet", "fit_prior", "load_prior", "save_prior",
+           "path_features", "training_set", "ARC_OFFSETS", "MIN_SAMPLES"]

@@ -43,11 +43,12 @@ from ._io import umask, write_atomic
 from .comfort import comfort_index
 from .errors import OptionError
 from .leg import Leg
+from .reproduce_docs import share
 from .solvers import make_solver, solve_trajectory, solver_class
 from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
-#: Table 5 of the paper: computational time (s), RMSE (units not stated, NOTES.md) and I_c ("-" = infinite).
+#: Table 5 of the paper: computational time (s), RMSE (units not stated, docs/paper-errata.md) and I_c ("-" = infinite).
 PAPER_TABLE5 = {
     "ccd": {"time_s": 0.006101, "rmse": 0.0982, "comfort_index": "inf"},
     "mppi": {"time_s": 2.777852, "rmse": 0.0603, "comfort_index": 1.1530},
@@ -60,7 +61,7 @@ PAPER_TABLE5 = {
 PAPER_NAMES = {"ccd": "CCD", "mppi": "MPPI", "lmdls": "LMDLS", "optimization": "Optimization", "moga": "MOOGA",
                "nn": "NN"}
 #: Joint ranges reached (deg; hip, knee, ankle) quoted in the captions of the paper's joint figures. These are
-#: ranges reached by each method, not joint limits (NOTES.md).
+#: ranges reached by each method, not joint limits (docs/paper-errata.md).
 PAPER_RANGES_DEG = {
     "ccd": ((0, 120), (0, 117), (51, 126)),
     "mppi": ((42, 63), (79, 102), (61, 109)),
@@ -72,6 +73,9 @@ PAPER_RANGES_DEG = {
 #: The paper's figure labels: (joint angles, position error) per method; fig. 11 is the workspace/trajectory.
 PAPER_FIGURES = {"ccd": (52, 53), "mppi": (303, 28), "lmdls": (18, 41), "optimization": (20, 19), "moga": (21, 22),
                  "nn": (26, 25)}
+#: Extra rows of Table 5: a method run again under another name with other options. ``lmdls`` runs with its
+#: default null-space comfort motion; ``lmdls-plain`` is the paper's iteration without it (null_gain 0).
+VARIANTS = {"lmdls": {"lmdls-plain": {"null_gain": 0.0}}}
 #: Timed runs per method when ``repeats`` is None (see :func:`auto_repeats`).
 MAX_REPEATS, FAST_S, TIME_BUDGET_S = 5, 2.0, 10.0
 #: Stem of the animation holding every method (``animations/all_methods.html``).
@@ -320,6 +324,11 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
             results[name] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
                                        options=options.get(name))
             steps[name] = time.perf_counter() - t0
+            for label, extra in VARIANTS.get(name, {}).items():
+                t0 = time.perf_counter()
+                results[label] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
+                                            options={**(options.get(name) or {}), **extra})
+                steps[label] = time.perf_counter() - t0
         bar.close()
         t0 = time.perf_counter()
         doc = _document(leg, traj, results, seed, repeats, samples)
@@ -494,7 +503,7 @@ def table_markdown(doc: dict) -> str:
         f"Pinocchio {mach['pinocchio']}; {mach['date']}.",
         "",
         "Time: median wall time of the whole trajectory over the timed runs (after one warm-up run), set-up and "
-        "training excluded. The paper's RMSE has no stated unit (NOTES.md); ours is in m and mm. "
+        "training excluded. The paper's RMSE has no stated unit (docs/paper-errata.md); ours is in m and mm. "
         "∞: the comfort index is infinite (a joint touches a limit); —: not in the paper.",
         "",
         "| Method | time (ms) | paper time (ms) | runs | training (s) | RMSE (m) | RMSE (mm) | paper RMSE | "
@@ -508,8 +517,8 @@ def table_markdown(doc: dict) -> str:
             f"| {label} | {_fmt(r['time_s'], '.3f', 1e3)} | {_fmt(p.get('time_s'), '.3f', 1e3)} | {r['repeats']} | "
             f"{_fmt(r['training_time_s'], '.2f')} | {_fmt(r['rmse_m'], '.3e')} | {_fmt(r['rmse_m'], '.3g', 1e3)} | "
             f"{_fmt(p.get('rmse'), '.5g')} | {_fmt(r['max_error_m'], '.3g', 1e3)} | "
-            f"{100 * r['success_fraction']:.0f} % | {_fmt(r['comfort_index'], '.4f')} | "
-            f"{_fmt(p.get('comfort_index'), '.4f')} | {100 * r['within_limits_fraction']:.0f} % |")
+            f"{share(r['success_fraction'])} | {_fmt(r['comfort_index'], '.4f')} | "
+            f"{_fmt(p.get('comfort_index'), '.4f')} | {share(r['within_limits_fraction'])} |")
     names = s["joint_names"]
     lines += ["", "## Comfort index terms (eq. 55)", "",
               "| Method | I_c | energy (xi sum abs jerk) | mu D_CoM | beta barrier | samples in comfort zones |",
@@ -518,7 +527,7 @@ def table_markdown(doc: dict) -> str:
         c = r["comfort_terms"]
         lines.append(f"| {n} | {_fmt(r['comfort_index'], '.4f')} | {_fmt(c['energy'], '.4f')} | "
                      f"{_fmt(c['com'], '.4f')} | {_fmt(c['barrier'], '.4f')} | "
-                     f"{100 * r['in_comfort_fraction']:.0f} % |")
+                     f"{share(r['in_comfort_fraction'])} |")
     lines += ["", "## Joint ranges reached (deg)", "",
               "Ours beside the ranges quoted in the captions of the paper's joint figures (ranges reached, not "
               "limits). Limits: " + ", ".join(f"{j} {lo:g} to {hi:g}" for j, lo, hi in

@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from ._checks import is_count
 from .errors import ConfigurationError, ModelError
+from .kernels.planar import planar_chain, planar_fk_batch, planar_fk_jacobian_batch
 from .urdf import UrdfSource, build_models, comfort_elements, comfort_path, human_urdf_path, load_comfort, read_urdf
 
 __all__ = ["Leg", "check_leg", "comfort_path", "load_comfort", "MODELS_DIR", "REFERENCE_URDF", "COMFORT_SHARE",
@@ -34,17 +35,6 @@ HUMAN_TOE_OFFSET = (0.207, -0.077, 0.0)
 HUMAN_HEEL_OFFSET = (-0.064, -0.077, 0.0)
 #: A joint whose tip Jacobian column is below this norm (m/rad) at every sampled configuration does not move the tip.
 STILL_COLUMN = 1e-9
-
-
-def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos a, sin a) from one tangent of the half angle, t = tan(a / 2): cos a = (1 - t^2) / (1 + t^2),
-    sin a = 2 t / (1 + t^2). numpy's float64 tan is vectorised where its cos and sin are not: an order of magnitude
-    faster for both; within 2.3e-16 of np.cos / np.sin (measured over [-20, 20] rad; t stays finite, a / 2 is never
-    exactly an odd multiple of pi / 2 in floating point)."""
-    t = np.tan(0.5 * a)
-    t2 = t * t
-    d = 1.0 / (1.0 + t2)
-    return (1.0 - t2) * d, (t + t) * d
 
 
 class Leg:
@@ -87,6 +77,8 @@ class Leg:
         self.total_mass = float(pin.computeTotalMass(model))
         self.plane, self._planar = self._find_plane()
         self.planar = self._planar is not None
+        #: The compiled planar kinematics' constants (:mod:`pinleg.kernels.planar`), None for a chain not planar.
+        self.planar_chain = planar_chain(self) if self.planar else None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -228,24 +220,12 @@ class Leg:
             return None
         return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in self._planar.items()}
 
-    def _planar_kinematics(self, q):
-        """Joint positions, absolute angles and tip position in the plane for q of shape (N, nq)."""
-        p = self._planar
-        n = q.shape[0]
-        pos = np.zeros((self.model.njoints, n, 2))
-        ang = np.zeros((self.model.njoints, n))
-        for j in range(1, self.model.njoints):
-            par = p["parents"][j - 1]
-            c, s = cos_sin(ang[par])
-            ox, oy = p["offsets"][j - 1]
-            pos[j, :, 0] = pos[par, :, 0] + c * ox - s * oy
-            pos[j, :, 1] = pos[par, :, 1] + s * ox + c * oy
-            ang[j] = ang[par] + p["angles"][j - 1] + p["signs"][j - 1] * q[:, j - 1]
-        t = p["tip_joint"]
-        c, s = cos_sin(ang[t])
-        ox, oy = p["tip_offset"]
-        tip = np.stack([pos[t, :, 0] + c * ox - s * oy, pos[t, :, 1] + s * ox + c * oy], axis=-1)
-        return pos, ang, tip
+    def _planar_batch(self, q, jacobian: bool):
+        """The compiled planar kinematics (:mod:`pinleg.kernels.planar`) for q (nq,) or (N, nq): (tips (..., 2),
+        Jacobians (..., 2, nq)) with ``jacobian``, else (tips, tip angles (...))."""
+        rows = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        out = (planar_fk_jacobian_batch if jacobian else planar_fk_batch)(self.planar_chain, rows)
+        return out if q.ndim == 2 else (out[0][0], out[1][0])
 
     # ------------------------------------------------------------------ checks
     def check_q(self, q, name: str = "q") -> np.ndarray:
@@ -303,13 +283,13 @@ class Leg:
     def fk(self, q, fast: bool | None = None) -> np.ndarray:
         """Tip position in the sagittal plane (m), eq. 1: shape (2,), or (N, 2) for q of shape (N, nq).
 
-        ``fast`` None uses the vectorised planar path for batches where it applies, Pinocchio otherwise.
+        ``fast`` None uses the compiled planar path (:func:`pinleg.kernels.planar_fk_batch`) for batches where it
+        applies, Pinocchio otherwise; True or False forces one.
         """
         self._need_plane()
         q = self.check_q(q)
         if self._use_fast(q, fast):
-            tip = self._planar_kinematics(np.atleast_2d(q))[2]
-            return tip[0] if q.ndim == 1 else tip
+            return self._planar_batch(q, jacobian=False)[0]
         return self.position(q)[..., list(self.plane)]
 
     def jacobian(self, q, fast: bool | None = None) -> np.ndarray:
@@ -317,11 +297,7 @@ class Leg:
         self._need_plane()
         q = self.check_q(q)
         if self._use_fast(q, fast):
-            pos, _, tip = self._planar_kinematics(np.atleast_2d(q))
-            r = tip[None] - pos[1:]  # (nq, N, 2): from each joint to the tip
-            signs = self._planar["signs"][:, None]
-            jac = np.stack([-signs * r[..., 1], signs * r[..., 0]], axis=0).transpose(2, 0, 1)
-            return jac[0] if q.ndim == 1 else jac
+            return self._planar_batch(q, jacobian=True)[1]
         return self.jacobian3(q)[..., list(self.plane), :]
 
     def _use_fast(self, q, fast):
@@ -336,9 +312,7 @@ class Leg:
         self._need_plane()
         q = self.check_q(q)
         if self.planar:
-            _, ang, _ = self._planar_kinematics(np.atleast_2d(q))
-            phi = ang[self._planar["tip_joint"]] + self._planar["tip_angle"]
-            return phi[0] if q.ndim == 1 else phi
+            return self._planar_batch(q, jacobian=False)[1]
         raise ConfigurationError("foot_angle needs a planar chain")
 
     def com(self, q) -> np.ndarray:

@@ -54,7 +54,6 @@ import pinocchio as pin
 
 from ..errors import ConfigurationError, OptionError
 from ..kernels import lmdls as kernel
-from ..kernels.planar import planar_chain
 from . import register
 from ._common import BatchSolver, clip, comfort_grad, count, log_barrier_grad, normalised_offset, positive
 from .base import Task, TrajectoryResult, check_targets
@@ -118,7 +117,7 @@ class LMDLSSolver(BatchSolver):
         self.starts = leg.random_configurations(self.restarts, seed=self.seed)
         self._range = leg.upper - leg.lower
         self._a4 = 4.0 * self.a / self._range**2
-        self._chain = planar_chain(leg)
+        self._chain = leg.planar_chain
         self._settings = kernel.lmdls_settings(
             leg, self.starts, tol=self.tol, max_iterations=self.max_iterations, patience=self.patience, a=self.a,
             b=self.b, floor=self.floor, mu_min=self.mu_min, up=self.up, down=self.down, null_gain=self.null_gain)

@@ -10,9 +10,9 @@ from scipy.optimize import least_squares
 
 import pinleg
 from pinleg.errors import OptionError
-from pinleg.solvers._common import posture_cost
 from pinleg.solvers.analytical import AnalyticalSolver
 from pinleg.solvers.base import Task
+from pinleg.solvers.costs import posture_cost
 
 
 def _wrap(a):

@@ -259,3 +259,18 @@ def test_analytical_theta0_path_equals_the_candidates(leg):
     np.testing.assert_allclose(res.q[feasible], q[np.arange(len(k)), k][feasible], atol=1e-12)
     assert np.array_equal(res.success, feasible & (res.error <= s.tol))
     assert np.all(leg.within_limits(res.q))
+
+
+@pytest.mark.parametrize("theta0", [None, 0.2])
+def test_analytical_one_target_equals_the_batch(chain_leg, theta0):
+    """solve (the compiled search called directly) and solve_many give the same answers, fallbacks included."""
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    s = AnalyticalSolver(leg, theta0=theta0)
+    targets = np.vstack([leg.fk(leg.random_configurations(30, seed=4)), [[2.0, 0.0]]])
+    batch = s.solve_many(targets)
+    for i, t in enumerate(targets):
+        r = s.solve(t)
+        np.testing.assert_array_equal(r.q, batch.q[i])
+        assert (r.success, r.iterations, r.reason) == (batch.success[i], batch.iterations[i], batch.reasons[i])

@@ -1,7 +1,7 @@
-"""Pieces the IK methods share: clipping into the limits, the log barrier
-and comfort costs with their derivatives, planar 2-D rotations, option checks, bounded least squares, and
-:class:`BatchSolver`, the base of the methods that step N targets at once with numpy (one Python iteration per
-solver step, not per target)."""
+"""Pieces the IK methods share: clipping into the limits, the planar levers of a Jacobian, finite-difference task
+Hessians, bounded least squares, seeded restarts, option checks, and :class:`BatchSolver`, the base of the methods
+that step N targets at once (one call per batch, not per target). The comfort costs are in :mod:`.costs`, the
+planar kinematics in :mod:`pinleg.kernels.planar`, the damped least-squares step in :mod:`.lmdls`."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import warnings
 import numpy as np
 
 from .._checks import is_count
-from ..comfort import barrier
 from ..errors import ConfigurationError, OptionError
 from ..leg import Leg
 from .base import Solver, Task, TrajectoryResult, check_targets
@@ -23,61 +22,6 @@ TWO_PI = 2.0 * np.pi
 def clip(leg: Leg, q: np.ndarray) -> np.ndarray:
     """q projected into the box [lower, upper] (eq. 2's range of motion), any leading shape."""
     return np.clip(q, leg.lower, leg.upper)
-
-
-def normalised_offset(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """2 (q - q_c) / (q_max - q_min) per joint, with q_c the comfort centre (eq. 3): 0 at the centre, about
-    +-1 at the limits."""
-    return 2.0 * (q - leg.comfort_centre) / (leg.upper - leg.lower)
-
-
-def posture_cost(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """The analytical method's comfort objective, (...,) for q (..., nq):
-    C(q) = b(q) + sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2,
-    the log barrier b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) of comfort.py (+inf at or beyond a
-    limit) plus the squared distance to the comfort centre (eq. 3) normalised by each joint's range."""
-    q = np.asarray(q, dtype=float)
-    flat = q.reshape(-1, leg.nq)
-    cost = barrier(leg, flat) + np.sum(normalised_offset(leg, flat) ** 2, axis=-1)
-    return cost.reshape(q.shape[:-1])
-
-
-def interior(leg: Leg, q: np.ndarray, margin: float = 1e-6) -> np.ndarray:
-    """q clipped ``margin`` rad inside the limits, where the log barrier is finite."""
-    return np.clip(q, leg.lower + margin, leg.upper - margin)
-
-
-def log_barrier(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (the paper's eq. 28, docs/paper-errata.md)."""
-    return barrier(leg, q)
-
-
-def log_barrier_grad(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """Gradient of b: 1 / (q_max - q) - 1 / (q - q_min) per joint."""
-    q = np.asarray(q, dtype=float)
-    return 1.0 / (leg.upper - q) - 1.0 / (q - leg.lower)
-
-
-def log_barrier_hess(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """Hessian of b (diagonal): diag(1 / (q_max - q)^2 + 1 / (q - q_min)^2)."""
-    q = np.asarray(q, dtype=float)
-    return np.diag(1.0 / (leg.upper - q) ** 2 + 1.0 / (q - leg.lower) ** 2)
-
-
-def comfort_cost(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """Squared range-scaled distance to the comfort centre (eq. 3): sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2,
-    (...,) for q (..., nq). Smooth and bounded on the box."""
-    return np.sum(normalised_offset(leg, np.asarray(q, dtype=float)) ** 2, axis=-1)
-
-
-def comfort_grad(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """Gradient of :func:`comfort_cost`: 8 (q - q_c) / (q_max - q_min)^2."""
-    return 8.0 * (np.asarray(q, dtype=float) - leg.comfort_centre) / (leg.upper - leg.lower) ** 2
-
-
-def comfort_hess(leg: Leg, q: np.ndarray) -> np.ndarray:
-    """Hessian of :func:`comfort_cost` (constant, diagonal): diag(8 / (q_max - q_min)^2)."""
-    return np.diag(8.0 / (leg.upper - leg.lower) ** 2)
 
 
 def task_hessian_dot(task, q: np.ndarray, v: np.ndarray, h: float = 1e-6) -> np.ndarray:
@@ -104,21 +48,10 @@ def bounded_least_squares(task, target: np.ndarray, q0: np.ndarray) -> tuple[np.
     return clip(leg, fit.x), int(fit.nfev)
 
 
-def wrap_near(q: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """q + 2 pi k, the representative of each angle closest to ``centre`` (in [centre - pi, centre + pi))."""
-    return centre + np.mod(q - centre + np.pi, TWO_PI) - np.pi
-
-
 # ---------------------------------------------------------------------------------------------- the plane
 def perp(u: np.ndarray) -> np.ndarray:
     """u turned by +90 degrees in the plane: (-u_y, u_x); the derivative of R(theta) u."""
     return np.stack([-u[..., 1], u[..., 0]], axis=-1)
-
-
-def polar(angle: np.ndarray, length=1.0) -> np.ndarray:
-    """length (cos angle, sin angle): R(angle) applied to (length, 0), shape (..., 2)."""
-    angle = np.asarray(angle, dtype=float)
-    return np.stack([length * np.cos(angle), length * np.sin(angle)], axis=-1)
 
 
 def planar_levers(signs: np.ndarray, jac: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ Given the tip E and theta0 (so phi):
 Each angle is taken as its 2 pi representative nearest the middle of its range.
 
 When theta0 is not given, the foot angle and branch are chosen inside the limits by the comfort objective
-C(q) = b(q) + sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2 (:func:`~pinleg.solvers._common.posture_cost`: the
+C(q) = b(q) + sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2 (:func:`~pinleg.solvers.costs.posture_cost`: the
 log barrier of comfort.py plus the range-normalised squared distance to the comfort centre, eq. 3) by a 1-D
 search over phi:
 
@@ -55,8 +55,20 @@ import numpy as np
 from ..errors import OptionError
 from ..kernels import analytical as kernel
 from . import register
-from ._common import TWO_PI, BatchSolver, bounded_least_squares, clip, count, polar, positive, posture_cost, wrap_near
+from ._common import TWO_PI, BatchSolver, bounded_least_squares, clip, count, positive
 from .base import check_targets
+from .costs import posture_cost
+
+
+def polar(angle: np.ndarray, length=1.0) -> np.ndarray:
+    """length (cos angle, sin angle): R(angle) applied to (length, 0), shape (..., 2)."""
+    angle = np.asarray(angle, dtype=float)
+    return np.stack([length * np.cos(angle), length * np.sin(angle)], axis=-1)
+
+
+def wrap_near(q: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """q + 2 pi k, the representative of each angle closest to ``centre`` (in [centre - pi, centre + pi))."""
+    return centre + np.mod(q - centre + np.pi, TWO_PI) - np.pi
 
 
 class ClosedForm(NamedTuple):
@@ -235,6 +247,32 @@ class AnalyticalSolver(BatchSolver):
         return any(max(v0, k["lo"][1] + TWO_PI * m) < min(v1, k["hi"][1] + TWO_PI * m) for m in range(-3, 4))
 
     # ------------------------------------------------------------------ the solve
+    def _solve(self, task, target, q0):
+        """One target: the compiled search (or the closed form at the given theta0) called directly; a target with no
+        in-limit closed form takes the batch path (its fallback)."""
+        if task.dim == 2:
+            k, q = self.kernel_constants, np.empty(3)
+            tx, ty = float(target[0]), float(target[1])
+            if self.theta0 is None:
+                phi, branch, evaluations, found = kernel.comfort_search(k, tx, ty, q)
+            else:
+                phi, evaluations = np.pi / 2 - self.theta0, 0
+                branch, found = self._given_one(k, tx, ty, phi, q)
+            if found:
+                extra = {"theta0": np.pi / 2 - phi, "branch": int(branch), "foot_angle": phi, "q_closed_form": q.copy()}
+                return q, int(evaluations), "converged", extra
+        return super()._solve(task, target, q0)
+
+    @staticmethod
+    def _given_one(k, tx, ty, phi, q):
+        """The live branch of lower cost at foot angle phi (posture into q): (branch, found)."""
+        best, branch, qb = np.inf, k.first_branch, np.empty(3)
+        for b in k.branches:
+            c = kernel.cost_at(k, tx, ty, phi, b, qb)
+            if c < best:
+                best, branch, q[:] = c, b, qb
+        return branch, bool(best < np.inf)
+
     def _solve_batch(self, task, targets, q0):
         if task.dim != 2:
             raise OptionError("the analytical method solves 2-D sagittal targets only")

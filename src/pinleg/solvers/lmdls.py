@@ -55,8 +55,9 @@ import pinocchio as pin
 from ..errors import ConfigurationError, OptionError
 from ..kernels import lmdls as kernel
 from . import register
-from ._common import BatchSolver, clip, comfort_grad, count, log_barrier_grad, normalised_offset, positive
+from ._common import BatchSolver, clip, count, positive
 from .base import Task, TrajectoryResult, check_targets
+from .costs import comfort_grad, log_barrier_grad, normalised_offset
 
 #: Why a target stopped, by the kernels' stop code (0 is not used: every target ends with one of the others).
 _REASONS = ("max_iterations reached", "converged", "max_iterations reached",

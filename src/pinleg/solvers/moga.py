@@ -35,8 +35,9 @@ from pymoo.operators.mutation.pm import PM
 
 from ..comfort import barrier
 from . import register
-from ._common import bounded_least_squares, count, interior, positive
+from ._common import bounded_least_squares, count, positive
 from .base import Solver
+from .costs import interior
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = 5

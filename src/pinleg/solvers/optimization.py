@@ -40,9 +40,9 @@ from ..errors import OptionError
 from ..kernels import barrier as kernel
 from ..kernels.ccd import serial_chain
 from . import register
-from ._common import (
-    BatchSolver,
-    bounded_least_squares,
+from ._common import BatchSolver, bounded_least_squares, task_hessian_dot
+from .base import Task, TrajectoryResult, check_targets
+from .costs import (
     comfort_cost,
     comfort_grad,
     comfort_hess,
@@ -50,9 +50,7 @@ from ._common import (
     log_barrier,
     log_barrier_grad,
     log_barrier_hess,
-    task_hessian_dot,
 )
-from .base import Task, TrajectoryResult, check_targets
 
 _OBJECTIVES = ("barrier", "comfort")
 

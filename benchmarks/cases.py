@@ -14,7 +14,7 @@ from typing import Any, cast
 import numpy as np
 
 import pinleg
-from pinleg.reproduce import PAPER_TABLE5
+from pinleg.reproduce import PAPER_TABLE5, VARIANTS
 
 from . import peers
 from .registry import Context, Goal, Section, Table, case
@@ -79,8 +79,12 @@ def _row_quality(ctx: Context, t: Timing, targets: np.ndarray, tol: float) -> di
 # ---------------------------------------------------------------------------------------------- paper path
 def _path_calls(ctx: Context, tol: float) -> dict[str, Callable[[], Any]]:
     leg, path = ctx.leg, ctx.path
-    calls: dict[str, Callable[[], Any]] = {
-        m: partial(pinleg.solve_trajectory, leg, path, method=m) for m in pinleg.METHODS}
+    calls: dict[str, Callable[[], Any]] = {}
+    for m in pinleg.METHODS:
+        calls[m] = partial(pinleg.solve_trajectory, leg, path, method=m)
+        for label, options in VARIANTS.get(m, {}).items():  # Table 5's extra rows (lmdls-plain)
+            extra: dict[str, Any] = dict(options)
+            calls[label] = partial(pinleg.solve_trajectory, leg, path, method=m, **extra)
     calls[RTB] = lambda: peers.rtb_ik_lm(path, warm=True, tol=tol)
     calls[PINK] = lambda: peers.pink_ik(path, warm=True, tol=tol)
     return calls

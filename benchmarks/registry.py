@@ -7,13 +7,14 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 import pinleg
 
 #: Modules whose import registers cases, in report order.
-MODULES = ("benchmarks.cases",)
+MODULES = ("benchmarks.cases", "benchmarks.opensim_ik")
 
 
 @dataclass(frozen=True)
@@ -53,8 +54,10 @@ class Context:
 
 @dataclass(frozen=True)
 class Table:
+    """Column headers and rows of cells (any value; rendered with ``str``)."""
+
     headers: list[str]
-    rows: list[list[str]]
+    rows: list[list[Any]]
 
 
 @dataclass(frozen=True)

@@ -40,8 +40,9 @@ from ..comfort import barrier
 from ..kernels import nsga2 as kernel
 from ..kernels.ccd import serial_chain
 from . import register
-from ._common import BatchSolver, bounded_least_squares, count, interior, positive
+from ._common import BatchSolver, bounded_least_squares, count, positive
 from .base import Task, TrajectoryResult, check_targets
+from .costs import interior
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = kernel.MIN_GENERATIONS

@@ -15,6 +15,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SCRIPTS = sorted(EXAMPLES.glob("*.py"))
 #: Arguments of a script where its defaults would take longer than a test should.
 ARGS = {"many_targets.py": ["500"]}
+#: Further runs of a script with other arguments: label -> (script, arguments).
+MORE = {"own_subject_path.py --csv": ("own_subject_path.py", ["--csv", str(EXAMPLES / "data" /
+                                                                         "fukuchi2018_healthy_rtoe.csv")])}
 TIMEOUT_S = 120
 
 
@@ -24,13 +27,14 @@ def runs(tmp_path_factory):
     then waited for: name -> (returncode, stdout, stderr, cwd, out)."""
     before = sorted(p.name for p in EXAMPLES.rglob("*"))
     started = {}
-    for script in SCRIPTS:
-        cwd = tmp_path_factory.mktemp(script.stem)
+    todo = {s.name: (s.name, ARGS.get(s.name, [])) for s in SCRIPTS} | MORE
+    for label, (name, args) in todo.items():
+        cwd = tmp_path_factory.mktemp(Path(name).stem)
         out = cwd / "out"
         env = {**os.environ, "PINLEG_EXAMPLES_OUT": str(out), "MPLBACKEND": "Agg"}
-        proc = subprocess.Popen([sys.executable, str(script), *ARGS.get(script.name, [])], cwd=cwd, env=env,
+        proc = subprocess.Popen([sys.executable, str(EXAMPLES / name), *args], cwd=cwd, env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        started[script.name] = (proc, cwd, out)
+        started[label] = (proc, cwd, out)
     done = {}
     for name, (proc, cwd, out) in started.items():
         stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
@@ -79,6 +83,17 @@ def test_own_subject_writes_mot_files_that_opensim_reads(runs):
         knees[model] = values[:, 1]
     assert np.all(knees["gait2392"] < 0) and np.allclose(knees["rajagopal2016"], -knees["gait2392"])
     assert np.all((knees["rajagopal2016"] > 0) & (knees["rajagopal2016"] < 120))  # degrees, a knee's range
+
+
+def test_own_subject_takes_a_path_from_a_csv(runs):
+    from pinleg import jointfiles
+
+    code, stdout, stderr, _, out = runs["own_subject_path.py --csv"]
+    assert code == 0, stderr[-3000:]
+    assert "164 targets over 1.09 s" in stdout and "164/164 solved" in stdout
+    t, q, names = jointfiles.read_mot(out / "fukuchi2018_healthy_rtoe_gait2392.mot")
+    assert q.shape == (164, 3) and names == ["hip_flexion_r", "knee_angle_r", "ankle_angle_r"]
+    assert np.isclose(t[0], 0.0) and np.all(np.diff(t) > 0)
 
 
 def test_recorded_trial_writes_a_replay_and_credits_the_data(runs):

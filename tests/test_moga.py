@@ -48,7 +48,7 @@ def test_kernel_survival_is_nsga2s_rank_and_crowding():
         f = np.round(rng.standard_normal((n, 2)), 1)            # rounded: ties and duplicates happen
         cv = np.where(rng.random(n) < 0.2, rng.random(n), 0.0)
         keep, rank, crowd = np.empty(keep_n, dtype=np.int64), np.full(n, -1), np.zeros(n)
-        nsga2.survive(f[:, 0].copy(), f[:, 1].copy(), cv, n, keep_n, keep, rank, crowd)
+        nsga2.survive(f[:, 0].copy(), f[:, 1].copy(), cv, n, keep_n, keep, rank, crowd, nsga2.seeded(1))
         feasible = [i for i in range(n) if cv[i] <= 0]
         left, level, ref = list(feasible), 0, {}
         while left:                                             # reference fronts
@@ -74,18 +74,22 @@ def test_kernel_survival_is_nsga2s_rank_and_crowding():
 
 def test_kernel_operators_stay_in_the_box_and_are_seeded(leg):
     lower, upper = leg.lower.copy(), leg.upper.copy()
-    x = leg.random_configurations(2, seed=1)
-    c1, c2 = np.empty(3), np.empty(3)
+    x = np.vstack([leg.random_configurations(2, seed=1), np.empty((2, 3))])   # parents 0, 1; children 2, 3
+    rng = nsga2.seeded(5)
     for _ in range(200):
-        nsga2.sbx(x[0], x[1], lower, upper, 5.0, c1, c2)
-        assert leg.within_limits(c1) and leg.within_limits(c2)
-        nsga2.sbx(x[0], x[1], lower, upper, 1e4, c1, c2)      # a huge eta: the children are the parents' values
-        for child in (c1, c2):
+        nsga2.sbx(x, 0, 1, 2, 3, lower, upper, 5.0, rng)
+        assert leg.within_limits(x[2:]).all()
+        nsga2.sbx(x, 0, 1, 2, 3, lower, upper, 1e4, rng)          # a huge eta: the children are the parents' values
+        for child in x[2:]:
             near = np.minimum(np.abs(child - x[0]), np.abs(child - x[1]))
             assert np.all(near <= 1e-3 * np.abs(x[0] - x[1]))
-        m = x[0].copy()
-        nsga2.polynomial_mutation(m, lower, upper, 20.0)
-        assert leg.within_limits(m)
+        x[2] = x[0]
+        nsga2.polynomial_mutation(x, 2, lower, upper, 20.0, rng)
+        assert leg.within_limits(x[2])
+    draws = np.array([nsga2.uniform(rng) for _ in range(20000)])
+    assert draws.min() >= 0 and draws.max() < 1 and abs(draws.mean() - 0.5) < 0.01
+    again, other = nsga2.seeded(5), nsga2.seeded(6)
+    assert nsga2.uniform(again) == nsga2.uniform(nsga2.seeded(5)) != nsga2.uniform(other)
     assert nsga2.power(1.7, 6.0) == pytest.approx(1.7**6, rel=1e-15)
     assert nsga2.power(0.3, 2.5) == pytest.approx(0.3**2.5, rel=1e-15)
 

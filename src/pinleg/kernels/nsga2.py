@@ -16,8 +16,9 @@ NSGA-II (Deb, Pratap, Agarwal and Meyarivan 2002) with the operators pymoo's ``N
 - survival from parents + children: the feasible members by non-dominated fronts, the splitting front by crowding
   distance (largest first, ties at random), then the infeasible ones by increasing violation.
 
-Random numbers come from numba's generator seeded with ``seed`` at the start of each target's solve, so a target
-gets the same numbers alone or in a sequence (not the same stream as pymoo's: the same algorithm, other draws).
+Random numbers come from a xorshift128+ generator (:func:`uniform`) seeded with ``seed`` at the start of each
+target's solve, so a target gets the same numbers alone or in a sequence (not pymoo's stream: the same algorithm,
+other draws).
 """
 
 from __future__ import annotations
@@ -38,18 +39,51 @@ MARGIN = 1e-6
 
 
 @njit(cache=True)
-def tip_error(chain, x, target):
-    """||FK(x) - target|| (m) for a serial planar chain (joint j's parent j - 1, the tip on the last joint): the tip
-    alone, t = p_(nq-1) + R(A_(nq-1)) tip_offset with p_0 = offsets_0, p_j = p_(j-1) + R(A_(j-1)) offsets_j and
-    A_j = A_(j-1) + angles_j + s_j x_j, the recursion of :func:`~pinleg.kernels.planar.fk_jacobian_into` without
-    the Jacobian (the GA needs no derivative)."""
+def seeded(seed):
+    """The state (2,) uint64 of the xorshift128+ generator (Vigna 2014) for an integer seed >= 0, both words drawn
+    by splitmix64 from the seed (so that nearby seeds give unrelated streams)."""
+    state = np.empty(2, dtype=np.uint64)
+    z = np.uint64(seed)
+    for k in range(2):
+        z = z + np.uint64(0x9E3779B97F4A7C15)
+        w = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        w = (w ^ (w >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        state[k] = w ^ (w >> np.uint64(31))
+    if state[0] == 0 and state[1] == 0:
+        state[0] = np.uint64(1)
+    return state
+
+
+@njit(cache=True)
+def uniform(state):
+    """A uniform draw in [0, 1) from the xorshift128+ state (2,) uint64 (advanced in place): the top 53 bits."""
+    s1, s0 = state[0], state[1]
+    state[0] = s0
+    s1 ^= s1 << np.uint64(23)
+    state[1] = s1 ^ s0 ^ (s1 >> np.uint64(17)) ^ (s0 >> np.uint64(26))
+    return float((state[1] + s0) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def normal(state):
+    """A standard normal draw (Box-Muller) from the state (2,) uint64."""
+    u = 1.0 - uniform(state)                    # in (0, 1]: log(u) is finite
+    return math.sqrt(-2.0 * math.log(u)) * math.cos(2.0 * math.pi * uniform(state))
+
+
+@njit(cache=True)
+def tip_error(chain, x, i, target):
+    """||FK(x[i]) - target|| (m), x (n, nq) rad, for a serial planar chain (joint j's parent j - 1, the tip on the
+    last joint): the tip alone, t = p_(nq-1) + R(A_(nq-1)) tip_offset with p_0 = offsets_0,
+    p_j = p_(j-1) + R(A_(j-1)) offsets_j and A_j = A_(j-1) + angles_j + s_j x_j, the recursion of
+    :func:`~pinleg.kernels.planar.fk_jacobian_into` without the Jacobian (the GA needs no derivative)."""
     px, py = chain.offsets[0, 0], chain.offsets[0, 1]
-    a = chain.angles[0] + chain.signs[0] * x[0]
-    for j in range(1, x.shape[0]):
+    a = chain.angles[0] + chain.signs[0] * x[i, 0]
+    for j in range(1, x.shape[1]):
         c, s = math.cos(a), math.sin(a)
         px += c * chain.offsets[j, 0] - s * chain.offsets[j, 1]
         py += s * chain.offsets[j, 0] + c * chain.offsets[j, 1]
-        a += chain.angles[j] + chain.signs[j] * x[j]
+        a += chain.angles[j] + chain.signs[j] * x[i, j]
     c, s = math.cos(a), math.sin(a)
     px += c * chain.tip_offset[0] - s * chain.tip_offset[1]
     py += s * chain.tip_offset[0] + c * chain.tip_offset[1]
@@ -57,13 +91,13 @@ def tip_error(chain, x, target):
 
 
 @njit(cache=True)
-def evaluate(chain, lower, upper, target, cap, x):
-    """(tip error (m), F2 = barrier 1e-6 rad inside the box, constraint violation max(0, error - cap) (m)) of one
-    posture x (nq,) rad."""
-    error = tip_error(chain, x, target)
+def evaluate(chain, lower, upper, target, cap, x, i):
+    """(tip error (m), F2 = barrier 1e-6 rad inside the box, constraint violation max(0, error - cap) (m)) of the
+    posture x[i] (x (n, nq) rad)."""
+    error = tip_error(chain, x, i, target)
     prod = 1.0                                   # b = -log of the product of the distances: one logarithm
-    for j in range(x.shape[0]):
-        v = min(max(x[j], lower[j] + MARGIN), upper[j] - MARGIN)
+    for j in range(x.shape[1]):
+        v = min(max(x[i, j], lower[j] + MARGIN), upper[j] - MARGIN)
         prod *= (upper[j] - v) * (v - lower[j])
     return error, -math.log(prod), max(0.0, error - cap)
 
@@ -101,17 +135,17 @@ def crowding(f1, f2, members, count, out):
 
 
 @njit(cache=True)
-def shuffled(n, out):
-    """A random permutation of 0 .. n-1 into ``out[:n]`` (Fisher-Yates)."""
+def shuffled(n, out, rng):
+    """A random permutation of 0 .. n-1 into ``out[:n]`` (Fisher-Yates, draws from ``rng``)."""
     for i in range(n):
         out[i] = i
     for i in range(n - 1, 0, -1):
-        j = np.random.randint(0, i + 1)
+        j = int(uniform(rng) * (i + 1))
         out[i], out[j] = out[j], out[i]
 
 
 @njit(cache=True)
-def survive(f1, f2, cv, n, n_survive, keep, rank, crowd):
+def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
     """NSGA-II survival of the n members (objectives f1, f2, violation cv): the indices of the n_survive survivors
     into ``keep``; ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding distance
     within the front) for the members ranked. Non-dominated sorting of two objectives by one sweep: the feasible
@@ -158,7 +192,7 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd):
                 keep[kept] = members[k]
                 kept += 1
         else:                                   # the splitting front: largest crowding first, ties at random
-            shuffled(size, tie)
+            shuffled(size, tie, rng)
             for k in range(size):
                 key[k] = -crowd[members[tie[k]]]
             best = np.argsort(key[:size], kind="mergesort")
@@ -176,14 +210,14 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd):
 
 
 @njit(cache=True)
-def tournament(f1, f2, cv, rank, crowd, a, b):
+def tournament(f1, f2, cv, rank, crowd, a, b, rng):
     """The winner of a binary tournament between members a and b (see the module docstring)."""
     if cv[a] > 0.0 or cv[b] > 0.0:
         if cv[a] < cv[b]:
             return a
         if cv[b] < cv[a]:
             return b
-        return a if np.random.random() < 0.5 else b
+        return a if uniform(rng) < 0.5 else b
     if dominates(f1, f2, a, b):
         return a
     if dominates(f1, f2, b, a):
@@ -192,7 +226,7 @@ def tournament(f1, f2, cv, rank, crowd, a, b):
         return a
     if crowd[b] > crowd[a]:
         return b
-    return a if np.random.random() < 0.5 else b
+    return a if uniform(rng) < 0.5 else b
 
 
 @njit(cache=True)
@@ -220,39 +254,41 @@ def _sbx_beta(beta, u, eta):
 
 
 @njit(cache=True)
-def sbx(p1, p2, lower, upper, eta, c1, c2):
-    """Simulated binary crossover (bounded form, as pymoo's) of parents p1, p2 (nq,) into children c1, c2 (nq,)."""
-    for j in range(p1.shape[0]):
-        c1[j], c2[j] = p1[j], p2[j]
-        if np.random.random() >= P_CROSS_VAR or abs(p1[j] - p2[j]) <= 1e-14 or lower[j] == upper[j]:
+def sbx(x, p1, p2, c1, c2, lower, upper, eta, rng):
+    """Simulated binary crossover (bounded form, as pymoo's) of parents x[p1], x[p2] (rows of x (n, nq), rad) into
+    children x[c1], x[c2]; each variable crossed with probability 0.5, the children clamped into the box."""
+    for j in range(x.shape[1]):
+        a, b = x[p1, j], x[p2, j]
+        x[c1, j], x[c2, j] = a, b
+        if uniform(rng) >= P_CROSS_VAR or abs(a - b) <= 1e-14 or lower[j] == upper[j]:
             continue
-        y1, y2 = min(p1[j], p2[j]), max(p1[j], p2[j])
+        y1, y2 = min(a, b), max(a, b)
         delta = y2 - y1
-        u = np.random.random()
+        u = uniform(rng)
         lo_child = 0.5 * ((y1 + y2) - _sbx_beta(1.0 + 2.0 * (y1 - lower[j]) / delta, u, eta) * delta)
         hi_child = 0.5 * ((y1 + y2) + _sbx_beta(1.0 + 2.0 * (upper[j] - y2) / delta, u, eta) * delta)
-        if np.random.random() < 0.5:
+        if uniform(rng) < 0.5:
             lo_child, hi_child = hi_child, lo_child
-        c1[j] = min(max(lo_child, lower[j]), upper[j])
-        c2[j] = min(max(hi_child, lower[j]), upper[j])
+        x[c1, j] = min(max(lo_child, lower[j]), upper[j])
+        x[c2, j] = min(max(hi_child, lower[j]), upper[j])
 
 
 @njit(cache=True)
-def polynomial_mutation(x, lower, upper, eta):
-    """Polynomial mutation (as pymoo's) of x (nq,) in place, each variable with probability 1/nq."""
-    n = x.shape[0]
+def polynomial_mutation(x, i, lower, upper, eta, rng):
+    """Polynomial mutation (as pymoo's) of row i of x (n, nq) rad in place, each variable with probability 1/nq."""
+    n = x.shape[1]
     for j in range(n):
-        if np.random.random() >= 1.0 / n or lower[j] == upper[j]:
+        if uniform(rng) >= 1.0 / n or lower[j] == upper[j]:
             continue
         span = upper[j] - lower[j]
-        d1, d2 = (x[j] - lower[j]) / span, (upper[j] - x[j]) / span
-        u = np.random.random()
+        d1, d2 = (x[i, j] - lower[j]) / span, (upper[j] - x[i, j]) / span
+        u = uniform(rng)
         root = 1.0 / (eta + 1.0)
         if u <= 0.5:
             dq = (2.0 * u + (1.0 - 2.0 * u) * power(1.0 - d1, eta + 1.0)) ** root - 1.0
         else:
             dq = 1.0 - (2.0 * (1.0 - u) + 2.0 * (u - 0.5) * power(1.0 - d2, eta + 1.0)) ** root
-        x[j] = min(max(x[j] + dq * span, lower[j]), upper[j])
+        x[i, j] = min(max(x[i, j] + dq * span, lower[j]), upper[j])
 
 
 @njit(cache=True)
@@ -264,10 +300,10 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     (the first is the initial population). ``pop`` (pop_size, nq) receives the final population.
     Returns (index of the answer in pop, generations, converged, errors (pop_size,), barriers (pop_size,),
     ranks (pop_size,)): the answer is the least-barrier member within tol, else the least-error member."""
-    np.random.seed(seed)
+    rng = seeded(seed)
     nq = q0.shape[0]
     n2 = 2 * pop_size
-    x = np.empty((n2, nq))
+    x = np.empty((n2 + 1, nq))                  # the last row: scratch for an odd population's extra child
     error, f1, f2, cv = np.empty(n2), np.empty(n2), np.empty(n2), np.empty(n2)
     rank, crowd = np.empty(n2, dtype=np.int64), np.empty(n2)
     keep = np.empty(pop_size, dtype=np.int64)
@@ -278,14 +314,14 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     for i in range(pop_size):
         for j in range(nq):
             if warm:
-                v = q0[j] if i == 0 else q0[j] + sigma * (upper[j] - lower[j]) * np.random.standard_normal()
+                v = q0[j] if i == 0 else q0[j] + sigma * (upper[j] - lower[j]) * normal(rng)
             else:
-                v = lower[j] + np.random.random() * (upper[j] - lower[j])
+                v = lower[j] + uniform(rng) * (upper[j] - lower[j])
             x[i, j] = min(max(v, lower[j]), upper[j])
-        error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x[i])
+        error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x, i)
         f1[i] = math.log(error[i] + 1e-15)
     n = pop_size
-    survive(f1, f2, cv, n, pop_size, keep, rank, crowd)
+    survive(f1, f2, cv, n, pop_size, keep, rank, crowd, rng)
     generations = 1
     converged = False
     while True:
@@ -307,29 +343,29 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
         if generations >= max_generations:
             break
         # mating: two permutations give pop_size tournaments, whose winners pair up into pop_size / 2 matings
-        shuffled(pop_size, perm)
-        shuffled(pop_size, perm[pop_size:])
+        shuffled(pop_size, perm, rng)
+        shuffled(pop_size, perm[pop_size:], rng)
         for t in range(pop_size):
-            winners[t] = tournament(f1, f2, cv, rank, crowd, perm[2 * t], perm[2 * t + 1])
+            winners[t] = tournament(f1, f2, cv, rank, crowd, perm[2 * t], perm[2 * t + 1], rng)
         child = pop_size
         for mate in range(pop_size // 2):
             a, b = winners[2 * mate], winners[2 * mate + 1]
-            if np.random.random() < P_CROSS:
-                sbx(x[a], x[b], lower, upper, eta_c, x[child], x[child + 1])
+            if uniform(rng) < P_CROSS:
+                sbx(x, a, b, child, child + 1, lower, upper, eta_c, rng)
             else:
-                x[child], x[child + 1] = x[a], x[b]
+                for j in range(nq):
+                    x[child, j], x[child + 1, j] = x[a, j], x[b, j]
             child += 2
         if pop_size % 2:                        # an odd population: one more mating, its first child kept
             a, b = winners[0], winners[pop_size - 1]
-            scratch = np.empty(nq)
-            sbx(x[a], x[b], lower, upper, eta_c, x[child], scratch)
+            sbx(x, a, b, child, n2, lower, upper, eta_c, rng)        # row n2: scratch for the second child
             child += 1
         for i in range(pop_size, n2):
-            if np.random.random() < P_MUTATE:
-                polynomial_mutation(x[i], lower, upper, eta_m)
-            error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x[i])
+            if uniform(rng) < P_MUTATE:
+                polynomial_mutation(x, i, lower, upper, eta_m, rng)
+            error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x, i)
             f1[i] = math.log(error[i] + 1e-15)
-        survive(f1, f2, cv, n2, pop_size, keep, rank, crowd)
+        survive(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng)
         generations += 1
     pop[:] = x[:pop_size]
     best = -1

@@ -75,14 +75,14 @@ class MOGASolver(BatchSolver):
     """NSGA-II over (tip error, log barrier) in the joint box; see the module docstring.
 
     Options: ``tol`` (m, 1e-4: success threshold and the selection radius on the front), ``max_iterations``
-    (generations, 400), ``pop_size`` (40), ``sigma`` (0.02: spread of a warm-started population, as a share of
+    (generations, 400), ``pop_size`` (40), ``sigma`` (0.005: spread of a warm-started population, as a share of
     each joint's range), ``error_cap`` (m, 0.01), ``seed`` (0: the same seed gives the same numbers),
     ``return_front`` (False: True puts the final non-dominated set in ``extra["front"]``), ``polish`` (False).
     """
 
     name = "moga"
     respects_limits = True
-    defaults = {"tol": 1e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.02, "error_cap": 0.01, "seed": 0,
+    defaults = {"tol": 1e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.005, "error_cap": 0.01, "seed": 0,
                 "return_front": False, "polish": False}
 
     def __init__(self, leg, **options):

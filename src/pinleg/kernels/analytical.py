@@ -363,11 +363,10 @@ def closed_form_batch(k, targets, phi, branch):
 
 
 def warmup(k: Planar3R) -> None:
-    """Compile (or load from numba's disk cache) the analytical kernels, outside any timed call."""
+    """Compile (or load from numba's disk cache) the solver's analytical kernels (the search and the given foot
+    angle, with the functions they call), outside any timed call; :func:`closed_form_batch` compiles on first use."""
     t = np.array([[0.5, 0.1]])
     one = np.zeros(1)
     q = np.empty((1, 3))
     analytical_batch(k, t, q, np.empty(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_))
     analytical_given_foot_angle(k, t, one, q, np.empty(1), np.empty(1, np.bool_))
-    closed_form_batch(k, t, one, np.ones(1))
-    breakpoints_into(k, 0.5, 0.1, np.empty(MAX_BREAKPOINTS))

@@ -292,7 +292,8 @@ def lmdls_step(chain, s, target, q, mu):
 
 
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
-    """Compile (or load from numba's disk cache) the LMDLS kernels for these types, outside any timed call."""
+    """Compile (or load from numba's disk cache) the solver's LMDLS kernels (one target, sequence, batch) for these
+    types, outside any timed call; :func:`lmdls_step` compiles on its first use."""
     nq = len(s.lower)
     t = np.zeros((1, 2))
     q0 = np.ascontiguousarray(s.centre)[None]
@@ -301,4 +302,3 @@ def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     lmdls_solve(chain, s, t[0], q0[0])
     lmdls_sequence(chain, s, t, q0[0], out, *ints)
     lmdls_batch(chain, s, t, q0, out, *ints)
-    lmdls_step(chain, s, t[0], q0[0], 1.0)

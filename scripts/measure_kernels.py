@@ -1,0 +1,120 @@
+"""Measure the figures docs/methods.md quotes for the compiled LMDLS and analytical kernels, and (with ``--docs``)
+write them into its marked regions ``lmdls-null-gain`` and ``analytical-rates``.
+
+- LMDLS on the paper trajectory (501 samples, warm-started) for several ``null_gain``: RMSE, comfort index I_c and
+  its terms, the largest joint step between samples, and the median time of ``solve_trajectory`` over repeats;
+- random reachable targets through ``solve_many`` (LMDLS and the analytical comfort search, and analytical with a
+  given theta0): median time per target and targets/s;
+- the first-use compile time of the kernels, in a child process with an empty numba cache.
+
+Times are wall-clock medians from a warm process (compilation excluded); the load average is printed beside them.
+
+    python scripts/measure_kernels.py [--quick] [--docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import pinleg
+from pinleg._io import rewrite_regions
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "methods.md"
+GAINS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)
+
+
+def median_time(fn, repeats: int) -> float:
+    """Median wall time (s) of ``repeats`` calls of fn()."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def null_gain_rows(leg, repeats: int) -> list[str]:
+    """One Markdown row per null_gain on the paper trajectory."""
+    traj = pinleg.paper_trajectory()
+    rows = []
+    for k in GAINS:
+        solver = pinleg.make_solver(leg, "lmdls", null_gain=k)
+        res = pinleg.solve_trajectory(leg, traj.position, solver=solver)
+        ci = pinleg.comfort_index(leg, res.q, traj.t)
+        step = np.degrees(np.abs(np.diff(res.q, axis=0)).max())
+        t = median_time(lambda s=solver: pinleg.solve_trajectory(leg, traj.position, solver=s), repeats)
+        rows.append(f"| {k:g} | {res.rmse:.2g} | {ci.value:.4g} | {ci.energy:.4g} | {ci.barrier:.4g} | "
+                    f"{step:.2f} | {100 * res.success.mean():.0f} % | {t * 1e3:.3f} |")
+    return rows
+
+
+def rate_rows(leg, n: int, repeats: int) -> list[str]:
+    """Median time per target of solve_many on n random reachable targets, per method and option."""
+    targets = leg.fk(leg.random_configurations(n, seed=1))
+    rows = []
+    for label, method, options in (("lmdls (default, null_gain 0.01)", "lmdls", {}),
+                                   ("lmdls, null_gain 0", "lmdls", {"null_gain": 0.0}),
+                                   ("analytical, comfort search", "analytical", {}),
+                                   ("analytical, theta0 = 0.2 rad given", "analytical", {"theta0": 0.2})):
+        solver = pinleg.make_solver(leg, method, **options)
+        res = pinleg.solve_many(leg, targets, solver=solver)
+        t = median_time(lambda s=solver: pinleg.solve_many(leg, targets, solver=s), repeats)
+        rows.append(f"| {label} | {n:,} | {t / n * 1e6:.3g} | {n / t:.3g} | {100 * res.success.mean():.2f} % | "
+                    f"{res.iterations.mean():.2f} |")
+    return rows
+
+
+def compile_time() -> float:
+    """Seconds to make an lmdls and an analytical solver (which compile their kernels) in a fresh process with an
+    empty numba cache, minus the same in a process with a warm cache."""
+    code = ("import time, pinleg; leg = pinleg.Leg.from_urdf(); t = time.perf_counter(); "
+            "pinleg.make_solver(leg, 'lmdls'); pinleg.make_solver(leg, 'analytical'); "
+            "print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        cold = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                    check=True).stdout)
+        warm = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                    check=True).stdout)
+    return cold - warm
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer targets and repeats (a smoke run)")
+    ap.add_argument("--docs", action="store_true", help="write the tables into docs/methods.md")
+    args = ap.parse_args(argv)
+    leg = pinleg.Leg.from_urdf()
+    repeats, n = (3, 10_000) if args.quick else (15, 100_000)
+    load = os.getloadavg()[0]
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    gains = null_gain_rows(leg, repeats)
+    rates = rate_rows(leg, n, max(3, repeats // 3))
+    compile_s = compile_time()
+    note = (f"Measured by `python scripts/measure_kernels.py`{' --quick' if args.quick else ''} on {when}, "
+            f"{os.cpu_count()} CPUs, load average {load:.1f} at the start; times are medians from a warm process.")
+    gain_table = "\n".join([note, "", "| null_gain | RMSE (m) | I_c | jerk term | barrier term | largest step "
+                            "between samples (deg) | success | time (ms) |", "|---|---|---|---|---|---|---|---|",
+                            *gains])
+    rate_table = "\n".join([note, "", "| solver | targets | time per target (us) | targets/s | success | "
+                            "mean iterations |", "|---|---|---|---|---|---|", *rates, "",
+                            f"First-use compilation of the LMDLS and analytical kernels (a fresh process, empty "
+                            f"numba cache): {compile_s:.1f} s; later processes load them from the cache."])
+    print(gain_table, "", rate_table, sep="\n")
+    if args.docs:
+        rewrite_regions(DOCS, {"lmdls-null-gain": gain_table, "analytical-rates": rate_table})
+        print(f"wrote {DOCS}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

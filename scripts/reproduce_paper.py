@@ -2,6 +2,7 @@
 """Reproduce the paper's Table 5, figures and joint files: the same job as ``pinleg reproduce``.
 
     python scripts/reproduce_paper.py --out results/paper [--samples 501] [--seed 0] [--methods a,b] [--repeats N]
+    python scripts/reproduce_paper.py --out results/paper --docs docs   # also rewrite the docs' measured tables
 
 Every option of ``pinleg reproduce`` is accepted (``--help``); this script calls :func:`pinleg.reproduce.run`
 through the same command-line front end, so errors are one line on stderr with a non-zero exit status.

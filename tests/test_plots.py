@@ -91,8 +91,9 @@ def test_no_method_shares_the_colour_of_joint_limits_or_comfort_zones(leg, motio
     method_lines = [ln for ln in ax.lines if ln.get_label() in methods]
     assert len(method_lines) == len(methods)
     assert all(to_rgba(ln.get_color()) not in (limit, to_rgba(plots.COMFORT_COLOUR)) for ln in method_lines)
-    joints = plots.plot_joints(leg, t, q)
+    joints = plots.plot_joints(leg, t, q, label="lmdls")
     assert all(to_rgba(ln.get_color()) != limit for a in joints.axes for ln in a.lines)
+    assert [ln.get_label() for ln in joints.axes[0].lines] == ["lmdls"]
 
 
 def test_titles_come_from_the_caller(leg, motion):

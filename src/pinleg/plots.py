@@ -91,13 +91,13 @@ def workspace_figure(points: np.ndarray, targets: np.ndarray, path, title: str =
 
 
 def plot_joints(leg: Leg, t: np.ndarray, q: np.ndarray, title: str = "",
-                reached_paper_deg: Sequence[tuple[float, float]] | None = None) -> Figure:
+                reached_paper_deg: Sequence[tuple[float, float]] | None = None, label: str = "pinleg") -> Figure:
     """Joint angles [deg] against time [s], one panel per joint: outside the joint range shaded red, the comfort
     zone shaded green, the range reached printed in the corner, and the paper's reached range (dashed) where given.
 
     leg: the chain (its ``joint_names``, limits and comfort zones, rad). t: (N,) times [s]. q: (N, nq) joint
     angles [rad]. title: the figure's title (default "Joint angles"). reached_paper_deg: one (low, high) pair
-    per joint [deg], the range a reference reached, or None."""
+    per joint [deg], the range a reference reached, or None. label: the legend's name of the curve."""
     nq = leg.nq
     fig = _figure(7, 2.1 * nq + 0.6)
     axes = fig.subplots(nq, 1, sharex=True, squeeze=False)[:, 0]
@@ -111,7 +111,7 @@ def plot_joints(leg: Leg, t: np.ndarray, q: np.ndarray, title: str = "",
         ax.axhspan(ymin, lo[i], color=LIMIT_COLOUR, alpha=0.12, lw=0)
         ax.axhspan(hi[i], ymax, color=LIMIT_COLOUR, alpha=0.12, lw=0, label="outside the joint range")
         ax.axhspan(clo[i], chi[i], color=COMFORT_COLOUR, alpha=0.15, lw=0, label="comfort zone")
-        ax.plot(t, qd[:, i], c=method_colour(0), lw=1.8, label="pinleg")
+        ax.plot(t, qd[:, i], c=method_colour(0), lw=1.8, label=label)
         if reached_paper_deg is not None:
             a, b = reached_paper_deg[i]
             ax.axhline(a, ls="--", c="k", lw=0.9, label="paper: range reached")
@@ -129,10 +129,10 @@ def plot_joints(leg: Leg, t: np.ndarray, q: np.ndarray, title: str = "",
 
 
 def joints_figure(leg: Leg, t: np.ndarray, q: np.ndarray, path, title: str = "",
-                  reached_paper_deg: Sequence[tuple[float, float]] | None = None) -> Path:
+                  reached_paper_deg: Sequence[tuple[float, float]] | None = None, label: str = "pinleg") -> Path:
     """:func:`plot_joints` (``leg``, ``t`` (N,) [s], ``q`` (N, nq) [rad], ``title``, ``reached_paper_deg``
-    [deg]) written as a PNG at ``path``; returns the path."""
-    return save_png(plot_joints(leg, t, q, title, reached_paper_deg), path)
+    [deg], ``label``) written as a PNG at ``path``; returns the path."""
+    return save_png(plot_joints(leg, t, q, title, reached_paper_deg, label), path)
 
 
 def plot_error(t: np.ndarray, error: np.ndarray, title: str = "", tol: float | None = None) -> Figure:

@@ -165,7 +165,7 @@ def test_compiled_null_motion_equals_numpy(chain_leg):
         jac = leg.jacobian(q)
         e = rng.normal(0, 2e-3, 2)
         got = np.zeros(3)
-        null_motion_add(s._settings, q, jac, float(np.linalg.norm(e)), got)
+        null_motion_add(s._settings, q, jac, float(np.linalg.norm(e)), got, np.empty(3))
         np.testing.assert_allclose(got, s._null_motion(jac, q, e), rtol=0, atol=1e-13)
 
 

@@ -96,15 +96,16 @@ class _Work(NamedTuple):
     best: np.ndarray
     w: np.ndarray
     dq: np.ndarray
+    z: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
 def _work(nq):
     return _Work(np.empty((nq, 3)), np.empty(2), np.empty((2, nq)), np.empty(2), np.empty((2, nq)), np.empty(nq),
-                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq))
+                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def joint_weights_into(s, q, mu, w):
     """W_jj = 1 / D_jj = (1 / mu) / (a |2 (q_j - q_c,j) / (q_max,j - q_min,j)|^b + floor) into ``w`` (nq,);
     for b = 2 as (1 / mu) / (A_j (q_j - q_c,j)^2 + floor) with A_j = 4 a / (q_max,j - q_min,j)^2."""
@@ -118,7 +119,7 @@ def joint_weights_into(s, q, mu, w):
         w[j] = inv / d
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def damped_step_into(jac, w, ex, ey, dq):
     """dq = W J^T (J W J^T + I)^-1 e into ``dq`` (nq,) for J (2, nq), W = diag(w) and e = (ex, ey) m: the damped
     least-squares step (J^T J + W^-1)^-1 J^T e in its task-space form, the 2x2 system in closed form. A joint with
@@ -137,17 +138,17 @@ def damped_step_into(jac, w, ex, ey, dq):
         dq[j] = w[j] * (jac[0, j] * v1 + jac[1, j] * v2)
 
 
-@njit(cache=True, error_model="numpy")
-def null_motion_add(s, q, jac, err, dq):
+@njit(cache=True, error_model="numpy", inline="always")
+def null_motion_add(s, q, jac, err, dq, z):
     """Adds the null-space comfort motion k f N z / max(1, ||N z||) to ``dq`` (nq,) (module docstring). N = I - J^+ J
     is the projector onto the complement of J's row space, spanned by the orthonormal u = J_1 / |J_1| and
     v = (J_2 - (J_2 . u) u) / |...| (Gram-Schmidt; v dropped where J has rank 1, |...| <= 1e-15 |J_2|, as numpy's
-    pinv cuts singular values): N z = z - (z . u) u - (z . v) v. Written without scratch arrays: u and v are
-    rescaled rows of J, z is recomputed per joint."""
+    pinv cuts singular values): N z = z - (z . u) u - (z . v) v, u and v written as rescaled rows of J; ``z``
+    (nq,) is scratch."""
     n = q.shape[0]
     j1j1, j1j2, j2j2, zj1, zj2 = 0.0, 0.0, 0.0, 0.0, 0.0
     for j in range(n):
-        zj = _comfort_descent(s, q, j)
+        z[j] = zj = _comfort_descent(s, q, j)
         j1j1 += jac[0, j] * jac[0, j]
         j1j2 += jac[0, j] * jac[1, j]
         j2j2 += jac[1, j] * jac[1, j]
@@ -161,15 +162,14 @@ def null_motion_add(s, q, jac, err, dq):
     cv = (zj2 - c * zj1) / d2 if d2 > 1e-30 * j2j2 and d2 > 0.0 else 0.0   # (z . v) v = cv (J_2 - c J_1)
     length = 0.0
     for j in range(n):
-        nz = _comfort_descent(s, q, j) - cu * jac[0, j] - cv * (jac[1, j] - c * jac[0, j])
-        length += nz * nz
+        z[j] -= cu * jac[0, j] + cv * (jac[1, j] - c * jac[0, j])
+        length += z[j] * z[j]
     scale = s.null_gain * min(1.0, err / NULL_FADE_M) / max(1.0, math.sqrt(length))
     for j in range(n):
-        nz = _comfort_descent(s, q, j) - cu * jac[0, j] - cv * (jac[1, j] - c * jac[0, j])
-        dq[j] += scale * nz
+        dq[j] += scale * z[j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _comfort_descent(s, q, j):
     """z_j = -dC/dq_j: the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken 1e-9 rad inside the limits,
     plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2, negated."""
@@ -178,10 +178,11 @@ def _comfort_descent(s, q, j):
     return -(barrier_grad + s.grad_scale[j] * (q[j] - s.centre[j]))
 
 
-@njit(cache=True, error_model="numpy")
-def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n):
+@njit(cache=True, error_model="numpy", inline="always")
+def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n, z):
     """The next candidate q_n = clip(q + dq) (module docstring): the damped step with per-joint weights, joints at
-    a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on."""
+    a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on
+    (``z`` (nq,) its scratch)."""
     n = q.shape[0]
     joint_weights_into(s, q, mu, w)
     damped_step_into(jac, w, ex, ey, dq)
@@ -193,12 +194,12 @@ def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n):
     if blocked:
         damped_step_into(jac, w, ex, ey, dq)
     if s.null_gain > 0.0:
-        null_motion_add(s, q, jac, err, dq)
+        null_motion_add(s, q, jac, err, dq, z)
     for j in range(n):
         q_n[j] = min(max(q[j] + dq[j], s.lower[j]), s.upper[j])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _error(target, tip):
     ex, ey = target[0] - tip[0], target[1] - tip[1]
     return ex, ey, math.sqrt(ex * ex + ey * ey)
@@ -207,25 +208,26 @@ def _error(target, tip):
 @njit(cache=True, error_model="numpy")
 def solve_into(chain, s, target, q0, out, wk):
     """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into ``out`` (nq,); returns
-    (iterations over all starts, stop code, restarts used)."""
+    (iterations over all starts, stop code, restarts used). The current and candidate postures and Jacobians live
+    in two buffers each, swapped when a candidate is taken."""
     n = q0.shape[0]
-    q, q_n = wk.q, wk.q_n
+    q, q_n, jac, jac_n = wk.q, wk.q_n, wk.jac, wk.jac_n
     for j in range(n):
         q[j] = min(max(q0[j], s.lower[j]), s.upper[j])
-    fk_jacobian_into(chain, q, wk.frames, wk.tip, wk.jac)
+    fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
     ex, ey, err = _error(target, wk.tip)
     mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, CONVERGED
     best_err = math.inf
     while err > s.tol:
-        candidate_into(s, q, ex, ey, err, wk.jac, mu, wk.w, wk.dq, q_n)
-        fk_jacobian_into(chain, q_n, wk.frames, wk.tip_n, wk.jac_n)
+        candidate_into(s, q, ex, ey, err, jac, mu, wk.w, wk.dq, q_n, wk.z)
+        fk_jacobian_into(chain, q_n, wk.frames, wk.tip_n, jac_n)
         nex, ney, nerr = _error(target, wk.tip_n)
         it += 1
         local += 1
         if nerr < err:
             stall = stall + 1 if err - nerr < 1e-3 * err else 0
-            q[:] = q_n
-            wk.jac[:] = wk.jac_n
+            q, q_n = q_n, q
+            jac, jac_n = jac_n, jac
             ex, ey, err = nex, ney, nerr
             mu = max(mu * s.down, s.mu_min)
         else:
@@ -238,7 +240,7 @@ def solve_into(chain, s, target, q0, out, wk):
             if used < s.starts.shape[0]:
                 q[:] = s.starts[used]
                 used += 1
-                fk_jacobian_into(chain, q, wk.frames, wk.tip, wk.jac)
+                fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
                 ex, ey, err = _error(target, wk.tip)
                 mu, local, stall = 1.0, 0, 0
             else:
@@ -287,7 +289,7 @@ def lmdls_step(chain, s, target, q, mu):
     fk_jacobian_into(chain, q, wk.frames, wk.tip, wk.jac)
     ex, ey, err = _error(target, wk.tip)
     q_n = np.empty(n)
-    candidate_into(s, q, ex, ey, err, wk.jac, mu, wk.w, wk.dq, q_n)
+    candidate_into(s, q, ex, ey, err, wk.jac, mu, wk.w, wk.dq, q_n, wk.z)
     return q_n
 
 

@@ -19,7 +19,6 @@ import argparse
 import cProfile
 import datetime as dt
 import gc
-import importlib
 import json
 import os
 import platform
@@ -52,25 +51,17 @@ GIB = 2**30
 
 # ---------------------------------------------------------------------------------------------- helpers
 def available_methods() -> tuple[list[str], dict[str, str]]:
-    """The registered methods in pinleg.METHODS order, and {method: why missing} for the others. Modules that
-    do not import yet are skipped one by one (``pinleg.solvers.methods()`` needs them all)."""
+    """The registered methods in pinleg.METHODS order, and {method: why missing} for the others. A method whose
+    module does not import is reported, not fatal."""
     from pinleg import solvers
 
-    problems = {}
-    try:
-        solvers.methods()
-    except Exception:  # a module still being written: load the others one at a time
-        for mod in solvers._MODULES:
-            try:
-                importlib.import_module(f"pinleg.solvers.{mod}")
-            except Exception as exc:
-                problems[mod] = f"{type(exc).__name__}: {exc}".splitlines()[0]
-    registered = set(solvers._REGISTRY)
-    missing = {}
-    for m in pinleg.METHODS:
-        if m not in registered:
-            mod = "nn" if m.startswith("nn") else m
-            missing[m] = problems.get(mod, "not registered")
+    registered, missing = set(), {}
+    for m in pinleg.METHODS:  # each method's module is imported when it is asked for
+        try:
+            solvers.solver_class(m)
+            registered.add(m)
+        except Exception as exc:
+            missing[m] = f"{type(exc).__name__}: {exc}".splitlines()[0]
     return [m for m in pinleg.METHODS if m in registered], missing
 
 

@@ -254,7 +254,7 @@ def test_option_values_out_of_range(leg, method, nn_cache):
 @pytest.mark.parametrize("method, options, match", [
     ("analytical", dict(branch=0), "branch"), ("analytical", dict(theta0="x"), "theta0"),
     ("analytical", dict(grid=2), "grid"), ("ccd", dict(restarts=-1), "restarts"), ("ccd", dict(stall=-1.0), "stall"),
-    ("mppi", dict(max_step=0.0), "max_step"), ("lmdls", dict(up=0.5), "up must be > 1"),
+    ("mppi", dict(max_step=0.0), "max_step"), ("lmdls", dict(up=0.5), "'up' of method 'lmdls' must be > 1"),
     ("lmdls", dict(floor=0.0), "floor"), ("optimization", dict(objective="x"), "objective"),
     ("optimization", dict(restarts=-1), "restarts"), ("moga", dict(pop_size=2), "pop_size"),
     ("moga", dict(sigma=-0.1), "sigma"), ("nn", dict(training="x"), "training"), ("nn", dict(samples=1), "samples"),
@@ -388,7 +388,7 @@ def test_bad_network_cache_folder(leg, tmp_path):
     a_file.write_text("")
     with pytest.raises(OptionError, match="is not a folder"):
         pinleg.make_solver(leg, "nn", cache_dir=a_file, samples=300, max_iter=20)
-    with pytest.raises(OptionError, match="cache_dir must be a folder path"):
+    with pytest.raises(OptionError, match="'cache_dir' of method 'nn' must be a folder path"):
         pinleg.make_solver(leg, "nn", cache_dir=5, samples=300, max_iter=20)
     with pytest.raises(CacheError, match="cannot write the network cache"):
         pinleg.make_solver(leg, "nn", cache_dir=a_file / "sub", samples=300, max_iter=20)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.solvers import _sequence
+from pinleg.solvers import Solver
 from pinleg.solvers._common import PlanarChain, damping, dls_step, dls_step_1
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver
@@ -105,8 +105,8 @@ def test_kernel_equals_the_pinocchio_loop(leg):
     task = Task(leg, 2)
     targets = _targets(leg, 60, seed=3)
     for t in targets:
-        q_k, it_k, why_k, ex_k = s._solve(task, t, leg.comfort_centre)
-        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, leg.comfort_centre)
+        q_k, it_k, why_k = s._solve(task, t, leg.comfort_centre)[:3]
+        q_g, it_g, why_g = s._solve_generic(task, t, leg.comfort_centre)[:3]
         e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
         if e_k <= s.tol:       # reached: both reach it the same way
             assert e_g <= s.tol and it_k == it_g and why_k == why_g
@@ -133,16 +133,16 @@ def test_trajectory_keeps_the_warm_start(leg):
     s = LMDLSSolver(leg)
     path = pinleg.paper_trajectory().position[::5]
     fast = pinleg.solve_trajectory(leg, path, solver=s)
-    slow = _sequence(s, path, None)
-    np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
-    assert fast.iterations.tolist() == [r.iterations for r in slow]
+    slow = Solver.solve_sequence(s, path)   # the generic loop: one target after another
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12)
+    assert fast.iterations.tolist() == slow.iterations.tolist()
     assert fast.success.all() and fast.rmse <= 1e-9
     # unreachable samples in the middle: restarts, and the best start's answer carried to the next sample
     rough = np.vstack([path[:4], [[2.0, 0.0], [0.05, 0.02]], path[4:8]])
     fast = pinleg.solve_trajectory(leg, rough, solver=s)
-    slow = _sequence(s, rough, None)
-    np.testing.assert_allclose(fast.q, np.array([r.q for r in slow]), rtol=0, atol=1e-12)
-    assert fast.reasons == [r.reason for r in slow] and not fast.success[4]
+    slow = Solver.solve_sequence(s, rough)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12)
+    assert fast.reasons == slow.reasons and fast.messages == slow.messages and not fast.success[4]
     # a path whose first sample starts at a limit: q0 is honoured
     other = pinleg.solve_trajectory(leg, path[:5], solver=s, q0=leg.lower)
     first = s.solve(path[0], leg.lower)

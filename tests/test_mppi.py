@@ -53,6 +53,6 @@ def test_batch_core_stops_each_target_on_its_own(leg):
     targets = leg.fk(q)
     q0 = q.copy()
     q0[5:] += 0.3          # the first five start on their targets
-    out, iterations, reasons, _ = s._solve_batch(task, targets, q0)
+    out, iterations, reasons = s._solve_batch(task, targets, q0)[:3]
     assert np.all(iterations[:5] == 0) and np.all(iterations[5:] > 0)
     assert reasons.count("converged") == 10

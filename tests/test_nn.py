@@ -68,7 +68,7 @@ def test_answers_inside_the_limits_and_success_is_honest(net, leg):
 def test_analytical_training_gives_the_better_guess_on_the_paper_path(net, net_analytical, leg):
     """The uniform set averages the postures of a redundant leg; one answer per target fits better."""
     path = pinleg.paper_trajectory().position
-    rmse = {s.options["training"]: pinleg.solve_many(leg, path, solver=s).rmse for s in (net, net_analytical)}
+    rmse = {s.options.training: pinleg.solve_many(leg, path, solver=s).rmse for s in (net, net_analytical)}
     assert rmse["analytical"] < rmse["uniform"]
 
 

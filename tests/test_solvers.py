@@ -10,7 +10,7 @@ import pytest
 
 import pinleg
 from pinleg.errors import ConfigurationError, OptionError, TargetError
-from pinleg.solvers import _REGISTRY, solve_many, solve_trajectory
+from pinleg.solvers import solve_many, solve_trajectory, solver_class
 from pinleg.solvers.analytical import AnalyticalSolver
 from pinleg.solvers.base import TrajectoryResult
 from pinleg.solvers.ccd import CCDSolver
@@ -22,7 +22,7 @@ SOLVERS = [AnalyticalSolver, CCDSolver, MPPISolver, LMDLSSolver]
 
 @pytest.mark.parametrize("cls", SOLVERS)
 def test_registered_with_documented_defaults(cls):
-    assert _REGISTRY[cls.name] is cls
+    assert solver_class(cls.name) is cls
     assert {"tol", "max_iterations"} <= set(cls.defaults)
     assert cls.defaults["tol"] > 0 and cls.defaults["max_iterations"] >= 1
     assert cls.__doc__ and "tol" in cls.__doc__

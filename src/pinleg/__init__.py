@@ -8,16 +8,25 @@ from .anthropometry import build_leg_urdf
 from .comfort import barrier, comfort_index
 from .errors import CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError, TrajectoryError
 from .leg import Leg
-from .solvers import IKResult, TrajectoryResult, make_solver, methods, solve, solve_many, solve_trajectory
+from .solvers import (
+    IKResult,
+    StopReason,
+    TrajectoryResult,
+    make_solver,
+    methods,
+    solve,
+    solve_many,
+    solve_trajectory,
+)
 from .trajectory import Trajectory, min_jerk, paper_trajectory
 from .workspace import Workspace, is_reachable, sample_workspace
 
 __version__ = "0.1.0"
 
-#: The IK methods, in the paper's order, then pinleg's hybrid.
-METHODS = ("analytical", "ccd", "mppi", "lmdls", "optimization", "moga", "nn", "nn+lmdls")
+#: The IK methods, in the paper's order, then pinleg's own (``pinleg.solvers.METHOD_MODULES``).
+METHODS = tuple(methods())
 
 __all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
            "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",
-           "methods", "IKResult", "TrajectoryResult", "METHODS", "PinlegError", "ModelError", "TargetError",
-           "ConfigurationError", "TrajectoryError", "OptionError", "CacheError"]
+           "methods", "IKResult", "TrajectoryResult", "StopReason", "METHODS", "PinlegError", "ModelError",
+           "TargetError", "ConfigurationError", "TrajectoryError", "OptionError", "CacheError"]

@@ -140,7 +140,7 @@ def _solve(args):
     leg = Leg.from_urdf(args.urdf, tip=args.tip)
     if args.q0 is not None and len(args.q0) != leg.nq:
         raise OptionError(f"--q0 needs {leg.nq} angles ({', '.join(leg.joint_names)}), got {len(args.q0)}")
-    from .reproduce import _ticker
+    from ._progress import Ticker as _ticker
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

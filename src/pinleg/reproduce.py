@@ -29,7 +29,6 @@ import math
 import os
 import platform
 import shutil
-import sys
 import tempfile
 import time
 from collections import Counter
@@ -40,6 +39,8 @@ import numpy as np
 from . import jointfiles, plots
 from ._checks import is_count
 from ._io import umask, write_atomic
+from ._progress import Ticker as _ticker
+from ._progress import tqdm_bar as _tqdm
 from .comfort import comfort_index
 from .errors import OptionError
 from .leg import Leg
@@ -139,12 +140,6 @@ def _options_for(method: str, seed: int) -> dict:
     return {"seed": seed} if "seed" in solver_class(method).defaults else {}
 
 
-def _tqdm(iterable=None, **kw):
-    from tqdm.auto import tqdm
-
-    return tqdm(iterable, file=sys.stderr, dynamic_ncols=True, **kw)
-
-
 def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None = None, progress: bool = False,
                options: dict | None = None) -> dict:
     """Solve ``traj`` with one method and measure it; returns the metrics of results.json plus ``"_q"`` and
@@ -193,7 +188,7 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
         "joint_range_deg": ranges.tolist(),
         "reasons": _count(res.reasons),
         "options": {k: (v if isinstance(v, (int, float, str, bool)) or v is None else repr(v))
-                    for k, v in solver.options.items()},
+                    for k, v in solver.options.as_dict().items()},
         "network_report": _jsonable(getattr(solver, "report", None)),
         "paper": paper,
         "_q": q,
@@ -201,56 +196,9 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
     }
 
 
-class _ticker:
-    """A tqdm line with the elapsed time, refreshed from a thread while a long call without its own progress
-    (the network's training) runs in this one."""
-
-    def __init__(self, desc: str, enabled: bool):
-        self.desc, self.enabled = desc, enabled
-
-    def __enter__(self):
-        if not self.enabled:
-            return self
-        import threading
-
-        self.bar = _tqdm(total=None, desc=self.desc, bar_format="{desc}: {elapsed}", leave=False)
-        self.stop = threading.Event()
-
-        def tick():
-            while not self.stop.wait(0.5):
-                self.bar.refresh()
-
-        self.thread = threading.Thread(target=tick, daemon=True)
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self.stop.set()
-            self.thread.join()
-            self.bar.close()
-        return False
-
-
 def _warmup(leg, solver, traj, method, progress):
-    """The first solve of the trajectory; with ``progress``, a per-sample bar for the methods that solve sample
-    by sample through ``solver.solve`` (the slow ones: the GA, CCD), wrapped on this instance only."""
-    if not progress:
-        return solve_trajectory(leg, traj.position, solver=solver)
-    bar = _tqdm(total=len(traj), desc=f"{method}: solving", unit="sample", leave=False)
-    inner = solver.solve
-
-    def solve_and_count(target, q0=None):
-        result = inner(target, q0)
-        bar.update()
-        return result
-
-    solver.solve = solve_and_count
-    try:
-        return solve_trajectory(leg, traj.position, solver=solver)
-    finally:
-        del solver.solve
-        bar.close()
+    """The first solve of the trajectory; with ``progress``, its progress (a bar, or plain lines off a terminal)."""
+    return solve_trajectory(leg, traj.position, solver=solver, progress=progress)
 
 
 def _jsonable(obj):

@@ -45,18 +45,34 @@ closest clipped closed form on a 360-point grid) and ``success=False`` unless th
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import OptionError
 from ..leg import cos_sin
 from . import register
-from ._common import TWO_PI, BatchSolver, bounded_least_squares, clip, count, polar, positive, posture_cost, wrap_near
-from .base import check_targets
+from ._common import TWO_PI, bounded_least_squares, clip, polar, posture_cost, wrap_near
+from .base import RawBatch, StopReason, check_targets
+from .batch import BatchSolver
+from .options import SolverOptions, choice, flag, integer, real
 
 #: Targets per chunk of the comfort search (bounded memory for a million targets).
 _CHUNK = 8192
 #: Grid of the fallback for targets with no in-limit closed form (the start of the bounded least squares).
 _FALLBACK_GRID = 360
+
+
+@dataclass(frozen=True)
+class AnalyticalOptions(SolverOptions):
+    """Options of ``analytical`` (see :class:`AnalyticalSolver`)."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(60, minimum=1, doc="cost evaluations of each Brent refinement of theta0")
+    theta0: float | None = real(None, optional=True, unit="rad", doc="foot orientation (None: chosen by comfort)")
+    branch: str | int = choice("best", ("best", 1, -1), doc="the sign of S2 (eq. 11), or the best in-limit one")
+    grid: int = integer(12, minimum=3, doc="samples of theta0 in each in-limit interval")
+    fallback: bool = flag(True, doc="bounded least squares for targets with no in-limit closed form")
 
 
 @register
@@ -75,30 +91,14 @@ class AnalyticalSolver(BatchSolver):
 
     name = "analytical"
     respects_limits = True
-    defaults = {"tol": 1e-10, "max_iterations": 60, "theta0": None, "branch": "best", "grid": 12,
-                "fallback": True}
+    Options = AnalyticalOptions
+    options: AnalyticalOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         o = self.options
-        if o["theta0"] is not None:
-            try:
-                self.theta0 = float(o["theta0"])
-            except (TypeError, ValueError):
-                raise OptionError(f"theta0 must be an angle in rad or None, got {o['theta0']!r}") from None
-            if not np.isfinite(self.theta0):
-                raise OptionError(f"theta0 must be finite, got {self.theta0}")
-        else:
-            self.theta0 = None
-        branch = o["branch"]
-        if isinstance(branch, str) and branch == "best":
-            self.branches = np.array([1.0, -1.0])
-        elif not isinstance(branch, bool) and branch in (1, -1):
-            self.branches = np.array([float(branch)])
-        else:
-            raise OptionError(f"branch must be 'best', +1 or -1 (the sign of S2, eq. 11), got {branch!r}")
-        self.grid = count(o, "grid", 3)
-        positive(o, "tol")
+        self.theta0, self.grid = o.theta0, o.grid
+        self.branches = np.array([1.0, -1.0] if o.branch == "best" else [float(o.branch)])
         self._chain = self._read_chain(leg)
         self._k = self._constants()
         self._live = tuple(b for b in self.branches if self._branch_can_fit(b))
@@ -282,26 +282,23 @@ class AnalyticalSolver(BatchSolver):
                 q_closed[sub] = q[np.arange(len(sub)), kk]
                 best_q[sub] = clip(self.leg, q_closed[sub])
                 best_branch[sub] = self.branches[kk]
-            reasons = ["converged" if f else "no closed-form solution inside the limits for this theta0"
-                       for f in feasible]
+            reasons = [StopReason.CONVERGED if f else StopReason.NO_CLOSED_FORM_THETA0 for f in feasible]
         else:
             best_q, best_phi, best_branch, feasible, iterations = self._search(targets)
             q_closed = best_q.copy()
-            reasons = ["converged" if f else "" for f in feasible]
+            reasons = [StopReason.CONVERGED if f else StopReason.NO_CLOSED_FORM for f in feasible]
             for i in np.flatnonzero(~feasible):
-                reasons[i] = "no closed-form solution inside the limits"
-                if self.options["fallback"]:
+                if self.options.fallback:
                     q_ls, nfev = bounded_least_squares(task, targets[i], clip(self.leg, best_q[i]))
                     if task.error(q_ls, targets[i]) < task.error(clip(self.leg, best_q[i]), targets[i]):
                         best_q[i] = q_ls
-                        reasons[i] = "no closed-form solution inside the limits: closest posture by bounded " \
-                                     "least squares"
+                        reasons[i] = StopReason.CLOSEST_BY_LEAST_SQUARES
                         iterations[i] += nfev
                 best_q[i] = clip(self.leg, best_q[i])
                 best_phi[i] = self.leg.foot_angle(best_q[i])
         extra = {"theta0": np.pi / 2 - best_phi, "branch": best_branch.astype(int), "foot_angle": best_phi,
                  "q_closed_form": q_closed}
-        return best_q, iterations, reasons, extra
+        return RawBatch(best_q, iterations, reasons, extra)
 
     def _search(self, targets):
         """Comfort-optimal (phi, branch) per target, in chunks of at most ``_CHUNK`` targets

@@ -1,33 +1,107 @@
-"""What every IK method shares: the result types, the task (2-D sagittal or 3-D position), option checks,
-and the honest final verdict (``error`` is the distance from FK of the returned q to the target)."""
+"""What every IK method shares: the result types, the stop reasons, the task (2-D sagittal or 3-D position), and
+the honest final verdict (``error`` is the distance from FK of the returned q to the target).
+
+The contract between a method and this module:
+
+- a method's options are a frozen dataclass (:mod:`pinleg.solvers.options`), set as the class attribute
+  ``Options``; the solver reads them as ``self.options.tol``, ``self.options.max_iterations``, ...;
+- its core, ``_solve(task, target, q0) -> RawSolution``, answers one target (a :class:`RawSolution`: q, the
+  iterations, a :class:`StopReason`, method data in ``extra`` and an optional ``message``);
+- :meth:`Solver.finish` (one target) and :meth:`~pinleg.solvers.batch.BatchSolver.finish_many` (N targets) turn
+  raw answers into results: the error from FK of q, ``success`` only within ``tol`` (and inside the limits for a
+  method that claims to respect them), and the reason corrected where the answer says otherwise (non-finite q,
+  out of the limits, above tolerance, a target beyond the leg's reach);
+- :meth:`Solver.solve_many` and :meth:`Solver.solve_sequence` return a :class:`TrajectoryResult` for every method.
+
+A solver keeps no state from one call to the next (everything a call needs is made in ``__init__`` or local to the
+call): :func:`pinleg.solve` reuses solvers per leg, method and options.
+"""
 
 from __future__ import annotations
 
 import math
-import numbers
+import time
 import warnings
 from dataclasses import dataclass, field
+from enum import Enum
+from types import MappingProxyType
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ..errors import ConfigurationError, OptionError, TargetError
+from ..errors import ConfigurationError, TargetError
 from ..leg import Leg, check_leg
+from ..reach import chain_reach
 from ..workspace import MAX_TARGET_M, check_target
+from .options import SolverOptions, build_options
+
+
+class StopReason(str, Enum):
+    """Why a method stopped on a target. The values are the strings the results and files carry (a member
+    compares equal to its value: ``StopReason.CONVERGED == "converged"``); details such as an unreachable
+    target's distance go in the result's ``message``."""
+
+    CONVERGED = "converged"
+    OUT_OF_REACH = "out of reach"
+    MAX_ITERATIONS = "max_iterations reached"
+    STALLED = "stalled at a joint limit or a local minimum of the error"
+    STALLED_BLOCKED = "stalled (a joint limit or a singular point blocks the descent)"
+    STALLED_SINGULAR = "stalled: the error is outside the range of J (singular configuration)"
+    LEFT_LIMITS = "left the joint limits"
+    ABOVE_TOL = "stopped above tolerance"
+    DIVERGED = "diverged (non-finite step)"
+    NO_CLOSED_FORM = "no closed-form solution inside the limits"
+    NO_CLOSED_FORM_THETA0 = "no closed-form solution inside the limits for this theta0"
+    CLOSEST_BY_LEAST_SQUARES = "no closed-form solution inside the limits: closest posture by bounded least squares"
+    CONSTRAINTS_NOT_MET = "constraints not met: closest point by bounded least squares"
+    OPTIMIZER_ABOVE_TOL = "trust-constr stopped above tolerance"
+    GENERATION_CAP = "generation cap reached"
+    NETWORK_ABOVE_TOL = "network answer above tolerance"
+
+    def __str__(self) -> str:
+        return self.value
+
+    __format__ = str.__format__
+
+
+class RawSolution(NamedTuple):
+    """A method's answer for one target, before the verdict: ``q`` (nq,) rad, ``iterations``, ``reason``,
+    ``extra`` (method data, or None), ``message`` (details of the stop, or "")."""
+
+    q: Any
+    iterations: int
+    reason: StopReason
+    extra: dict | None = None
+    message: str = ""
+
+
+class RawBatch(NamedTuple):
+    """A method's answers for N targets, before the verdict: ``q`` (N, nq), ``iterations`` (N,), ``reasons``
+    (N StopReasons), ``extra`` (name -> (N,) arrays, or None), ``messages`` (N strings, or None: all "")."""
+
+    q: Any
+    iterations: Any
+    reasons: list
+    extra: dict | None = None
+    messages: list | None = None
 
 
 @dataclass
 class IKResult:
     """One IK answer. ``q`` (nq,) rad; ``success`` True when ``error`` <= the method's tolerance (and, for a
     method that claims to respect limits, q is inside them); ``iterations``; ``error``: tip distance to the
-    target (m) of FK(q); ``reason``: why it stopped; ``extra``: method-specific data (e.g. a Pareto front)."""
+    target (m) of FK(q); ``reason``: why it stopped (a :class:`StopReason`, equal to its string);
+    ``extra``: method-specific data (e.g. a Pareto front); ``message``: details of the stop (for a target out of
+    reach: its distance from the hip and the leg's reach), or ""."""
 
     q: np.ndarray
     success: bool
     iterations: int
     error: float
-    reason: str
+    reason: StopReason
     method: str = ""
     extra: dict = field(default_factory=dict)
+    message: str = ""
 
     def __bool__(self) -> bool:
         return bool(self.success)
@@ -36,8 +110,9 @@ class IKResult:
 @dataclass
 class TrajectoryResult:
     """IK over N targets. ``q`` (N, nq) rad, ``error`` (N,) m, ``success`` (N,), ``iterations`` (N,),
-    ``reasons`` (N,), ``time_s``: wall time of the solve loop (training and set-up excluded),
-    ``setup_time_s``: solver set-up (for ``nn``: training or loading the network)."""
+    ``reasons`` (N :class:`StopReason`), ``time_s``: wall time of the solve loop (training and set-up excluded),
+    ``setup_time_s``: solver set-up (for ``nn``: training or loading the network), ``messages`` (N strings:
+    details of each stop, "" where there are none)."""
 
     q: np.ndarray
     error: np.ndarray
@@ -47,10 +122,34 @@ class TrajectoryResult:
     time_s: float
     method: str = ""
     setup_time_s: float = 0.0
+    messages: list = field(default_factory=list)
 
     @property
     def rmse(self) -> float:
         return float(np.sqrt(np.mean(self.error**2)))
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+    @classmethod
+    def of(cls, results: list[IKResult], time_s: float = 0.0, method: str = "", setup_time_s: float = 0.0):
+        """The results of N one-target solves as one TrajectoryResult."""
+        return cls(q=np.array([r.q for r in results], dtype=float), error=np.array([r.error for r in results]),
+                   success=np.array([r.success for r in results], dtype=bool),
+                   iterations=np.array([r.iterations for r in results], dtype=int),
+                   reasons=[r.reason for r in results], time_s=time_s, method=method, setup_time_s=setup_time_s,
+                   messages=[r.message for r in results])
+
+    @classmethod
+    def concatenate(cls, parts: list[TrajectoryResult]) -> TrajectoryResult:
+        """Consecutive parts of one run as one result (times added)."""
+        first = parts[0]
+        return cls(q=np.concatenate([p.q for p in parts]), error=np.concatenate([p.error for p in parts]),
+                   success=np.concatenate([p.success for p in parts]),
+                   iterations=np.concatenate([p.iterations for p in parts]),
+                   reasons=[r for p in parts for r in p.reasons], time_s=sum(p.time_s for p in parts),
+                   method=first.method, setup_time_s=first.setup_time_s,
+                   messages=[m for p in parts for m in (p.messages or [""] * len(p.q))])
 
 
 class Task:
@@ -64,43 +163,52 @@ class Task:
             self.fk, self.jacobian = leg.fk, leg.jacobian
         else:
             self.fk, self.jacobian = leg.position, leg.jacobian3
+        self.reach = chain_reach(leg, dim)
 
     def error(self, q, target) -> np.ndarray:
         return np.linalg.norm(self.fk(q) - target, axis=-1)
 
 
 class Solver:
-    """Base of every method. Subclasses set ``name``, ``respects_limits`` and ``defaults`` (the documented
-    tolerance ``tol`` in m, iteration cap ``max_iterations`` and method options), and implement ``_solve``."""
+    """Base of every method. A subclass sets ``name``, ``respects_limits`` and ``Options`` (a frozen
+    :class:`~pinleg.solvers.options.SolverOptions` dataclass: the documented tolerance ``tol`` in m, iteration cap
+    ``max_iterations`` and the method's options), and implements ``_solve`` (returning a :class:`RawSolution`).
+    ``defaults`` (read-only, derived from ``Options``) maps each option to its default."""
 
-    name = ""
-    respects_limits = True
-    defaults: dict = {"tol": 1e-10, "max_iterations": 100}
+    name: ClassVar[str] = ""
+    respects_limits: ClassVar[bool] = True
+    Options: ClassVar[type[SolverOptions]] = SolverOptions
+    defaults: ClassVar[MappingProxyType] = MappingProxyType(SolverOptions.defaults())
+    #: Targets a progress report covers at most (``solve_many``/``solve_trajectory`` with ``progress``).
+    progress_chunk: ClassVar[int] = 1
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "defaults" in cls.__dict__:
+            raise TypeError(f"{cls.__name__}: declare options as an Options dataclass (pinleg.solvers.options), "
+                            "not a defaults dict")
+        cls.defaults = MappingProxyType(cls.Options.defaults())
 
     def __init__(self, leg: Leg, **options):
         check_leg(leg)
-        unknown = set(options) - set(self.defaults)
-        if unknown:
-            raise OptionError(f"unknown option(s) {sorted(unknown)} for method {self.name!r}; "
-                              f"options are: {sorted(self.defaults)}")
         self.leg = leg
-        self.options = {**self.defaults, **options}
-        for key, value in options.items():
-            check_option_type(self.name, key, value, self.defaults[key])
-        self.tol = float(self.options["tol"])
-        self.max_iterations = int(self.options["max_iterations"])
-        if not self.tol > 0:
-            raise OptionError(f"option 'tol' of method {self.name!r} must be > 0 (m), got {self.options['tol']!r}")
-        if self.max_iterations < 1:
-            raise OptionError(f"option 'max_iterations' of method {self.name!r} must be >= 1, "
-                              f"got {self.options['max_iterations']!r}")
-        if isinstance(self.options.get("seed"), numbers.Integral) and self.options["seed"] < 0:
-            raise OptionError(f"option 'seed' of method {self.name!r} must be an integer >= 0, "
-                              f"got {self.options['seed']!r}")
+        self.options = build_options(self.Options, self.name, options)
         self.setup_time_s = 0.0
+        self._tasks: dict[int, Task] = {}
+        self._lower, self._upper = (leg.lower - 1e-9).tolist(), (leg.upper + 1e-9).tolist()
 
-    # subclasses: return (q, iterations, reason, extra)
-    def _solve(self, task: Task, target: np.ndarray, q0: np.ndarray):
+    @property
+    def tol(self) -> float:
+        """The success threshold on the tip error (m): ``options.tol``."""
+        return self.options.tol
+
+    @property
+    def max_iterations(self) -> int:
+        """``options.max_iterations``."""
+        return self.options.max_iterations
+
+    # ------------------------------------------------------------------ for subclasses
+    def _solve(self, task: Task, target: np.ndarray, q0: np.ndarray) -> RawSolution:
         raise NotImplementedError
 
     def default_start(self) -> np.ndarray:
@@ -108,6 +216,8 @@ class Solver:
         return self.leg.comfort_centre.copy()
 
     def check_start(self, q0) -> np.ndarray:
+        """q0 as an (nq,) float array (None: :meth:`default_start`), clipped into the limits with a warning for a
+        method that respects them, or a :class:`ConfigurationError`."""
         if q0 is None:
             return self.default_start()
         q0 = self.leg.check_q(q0, "q0")
@@ -118,62 +228,97 @@ class Solver:
             q0 = np.clip(q0, self.leg.lower, self.leg.upper)
         return q0
 
+    def task(self, dim: int) -> Task:
+        """The task of ``dim``-D targets on this solver's leg (made once per dimension)."""
+        task = self._tasks.get(dim)
+        if task is None:
+            task = self._tasks[dim] = Task(self.leg, dim)
+        return task
+
     def task_for(self, target) -> tuple[Task, np.ndarray]:
         target = check_target(target)
-        return Task(self.leg, target.shape[0]), target
+        return self.task(target.shape[0]), target
 
+    # ------------------------------------------------------------------ the calls
     def solve(self, target, q0=None) -> IKResult:
+        """One target (d,) (m, in R0) from q0 (None: the method's default start)."""
         task, target = self.task_for(target)
         q0 = self.check_start(q0)
-        q, iterations, reason, extra = self._solve(task, target, q0)
-        return self.finish(task, target, q, iterations, reason, extra)
+        return self.finish(task, target, self._solve(task, target, q0))
 
-    def finish(self, task, target, q, iterations, reason, extra=None) -> IKResult:
-        """The verdict: error from FK of q; success only within tolerance (and limits where claimed)."""
-        q = np.asarray(q, dtype=float)
-        if not np.all(np.isfinite(q)):  # never hand back NaN: fall back to the start's clip
-            q = np.clip(np.nan_to_num(q, nan=0.0), self.leg.lower, self.leg.upper)
-            reason = "diverged (non-finite step)"
-        error = float(task.error(q, target))
-        ok = error <= self.tol
-        if ok and self.respects_limits and not self.leg.within_limits(q):
-            ok, reason = False, "left the joint limits"
-        if not ok and reason == "converged":
-            reason = "stopped above tolerance"
-        return IKResult(q=q, success=bool(ok), iterations=int(iterations), error=error, reason=reason,
-                        method=self.name, extra=extra or {})
-
-    def solve_many(self, targets, q0=None) -> list[IKResult]:
-        """Independent targets (N, d), each from q0 (None: the default start). Methods that step all targets at
-        once override this."""
+    def solve_many(self, targets, q0=None) -> TrajectoryResult:
+        """Independent targets (N, d), each from q0 (None: the default start), one by one. Methods that step all
+        targets at once override this (:class:`~pinleg.solvers.batch.BatchSolver`)."""
         targets = check_targets(targets)
-        if q0 is not None:  # checked (and clipped with one warning) once for all targets
-            q0 = self.check_start(q0)
-        return [self.solve(t, q0) for t in targets]
+        task = self.task(targets.shape[1])
+        start = self.check_start(q0)  # checked (and clipped with one warning) once for all targets
+        t0 = time.perf_counter()
+        results = [self.finish(task, t, self._solve(task, t, None if start is None else start.copy()))
+                   for t in targets]
+        return TrajectoryResult.of(results, time.perf_counter() - t0, self.name, self.setup_time_s)
 
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """Targets (N, d) in order, each from the previous answer (the first from q0, None: the default start).
+        Methods with a faster path override this."""
+        targets = check_targets(targets)
+        task = self.task(targets.shape[1])
+        t0 = time.perf_counter()
+        results, q = [], q0
+        for t in targets:
+            r = self.finish(task, t, self._solve(task, t, self.check_start(q)))
+            results.append(r)
+            q = r.q
+        return TrajectoryResult.of(results, time.perf_counter() - t0, self.name, self.setup_time_s)
 
-def check_option_type(method: str, key: str, value, default) -> None:
-    """An option given to a method has the type of its default, or an :class:`OptionError` naming it: True/False
-    where the default is a bool, an integer (not a bool) where it is an int, a finite real number where it is a
-    float. Options whose default is None or a string are checked by their method."""
-    where = f"option {key!r} of method {method!r}"
-    if isinstance(default, (bool, np.bool_)):
-        if not isinstance(value, (bool, np.bool_)):
-            raise OptionError(f"{where} must be True or False, got {value!r}")
-    elif isinstance(default, numbers.Integral):
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-            raise OptionError(f"{where} must be an integer, got {value!r}")
-    elif isinstance(default, numbers.Real):
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-            raise OptionError(f"{where} must be a finite number, got {value!r}")
+    # ------------------------------------------------------------------ the verdict
+    def finish(self, task: Task, target: np.ndarray, raw: RawSolution) -> IKResult:
+        """The verdict on one raw answer: error from FK of q; success only within tolerance (and inside the limits
+        where the method claims to respect them); the reason corrected where the answer contradicts it: a
+        non-finite q (replaced by the start's clip: never NaN) is DIVERGED, an answer outside the limits
+        LEFT_LIMITS, a "converged" above tolerance ABOVE_TOL, and any failure on a target beyond the leg's reach
+        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason)."""
+        q = np.asarray(raw.q, dtype=float)
+        values = q.tolist()
+        reason, message = StopReason(raw.reason), raw.message
+        if not all(map(math.isfinite, values)):
+            q = np.clip(np.nan_to_num(q, nan=0.0), self.leg.lower, self.leg.upper)
+            values, reason = q.tolist(), StopReason.DIVERGED
+        error = float(task.error(q, target))
+        ok = error <= self.options.tol
+        if ok and self.respects_limits and not self._inside(values):
+            ok, reason = False, StopReason.LEFT_LIMITS
+        if not ok:
+            reason, message = self._failure(task, target, reason, message)
+        return IKResult(q=q, success=ok, iterations=int(raw.iterations), error=error, reason=reason,
+                        method=self.name, extra=raw.extra or {}, message=message)
+
+    def _inside(self, values: list) -> bool:
+        """Whether the joint angles ``values`` are inside the limits (to 1e-9 rad, as ``Leg.within_limits``)."""
+        return all(lo <= v <= hi for lo, v, hi in zip(self._lower, values, self._upper))
+
+    @staticmethod
+    def _failure(task: Task, target, reason: StopReason, message: str) -> tuple[StopReason, str]:
+        """The reason and message of a failed target: OUT_OF_REACH beyond the reach, else ABOVE_TOL for a
+        "converged" that is not, else the method's own."""
+        distance = task.reach.distance(target)
+        if task.reach.outside(distance):
+            why = "; ".join(m for m in (str(reason) if reason != StopReason.CONVERGED else "", message) if m)
+            return StopReason.OUT_OF_REACH, task.reach.message(distance) + (f" (the method: {why})" if why else "")
+        if reason == StopReason.CONVERGED:
+            return StopReason.ABOVE_TOL, message
+        return reason, message
 
 
 def check_targets(targets) -> np.ndarray:
-    """Targets as a float array (N, 2) or (N, 3), N >= 1, all finite, or a :class:`TargetError`."""
+    """Targets as a float array (N, 2) or (N, 3), N >= 1, all finite, or a :class:`TargetError`; a (2, N) or
+    (3, N) array (one target per column) is refused with the advice to pass its transpose."""
     try:
         arr = np.asarray(targets, dtype=float)
     except (TypeError, ValueError):
         raise TargetError("targets must be an array of shape (N, 2) or (N, 3)") from None
+    if arr.ndim == 2 and arr.shape[0] in (2, 3) and arr.shape[1] not in (2, 3):
+        raise TargetError(f"targets must have shape (N, 2) or (N, 3), got {arr.shape}: one target per column? "
+                          f"give targets.T, of shape {arr.shape[::-1]}")
     if arr.ndim != 2 or arr.shape[1] not in (2, 3) or arr.shape[0] < 1:
         raise TargetError(f"targets must have shape (N, 2) or (N, 3) with N >= 1, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -183,3 +328,4 @@ def check_targets(targets) -> np.ndarray:
         bad = np.flatnonzero(np.max(np.abs(arr), axis=1) > MAX_TARGET_M)
         raise TargetError(f"targets at rows {bad[:10].tolist()} have a coordinate beyond +-{MAX_TARGET_M:g} m")
     return arr
+

@@ -22,14 +22,31 @@ every 25 sweeps) by the planar rotations, so a sweep costs no kinematics call.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 
 from . import register
-from ._common import BatchSolver, Restarts, count, planar_levers, positive
+from ._common import Restarts, planar_levers
+from .base import RawBatch, StopReason
+from .batch import BatchSolver
+from .options import SolverOptions, integer, real
 
 #: Sweeps between two fresh planar Jacobians (the levers are carried by exact rotations in between).
 _REFRESH = 25
+
+
+@dataclass(frozen=True)
+class CCDOptions(SolverOptions):
+    """Options of ``ccd`` (see :class:`CCDSolver`)."""
+
+    tol: float = real(1e-9, above=0.0, unit="m")
+    max_iterations: int = integer(2000, minimum=1, doc="sweeps over all joints per start")
+    stall: float = real(1e-15, at_least=0.0, unit="m", doc="a sweep improving the error by less ends the start")
+    restarts: int = integer(5, minimum=0)
+    seed: int = integer(0, minimum=0)
+    restart_above: float = real(1e-4, at_least=0.0, unit="m")
 
 
 @register
@@ -45,14 +62,11 @@ class CCDSolver(BatchSolver):
 
     name = "ccd"
     respects_limits = True
-    defaults = {"tol": 1e-9, "max_iterations": 2000, "stall": 1e-15, "restarts": 5, "seed": 0, "restart_above": 1e-4}
+    Options = CCDOptions
+    options: CCDOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        self.stall = positive(self.options, "stall", allow_zero=True)
-        self.restart_above = positive(self.options, "restart_above", allow_zero=True)
-        self.restarts = count(self.options, "restarts")
-        self.seed = count(self.options, "seed")
         p = leg.planar_parameters
         if p is not None:
             self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
@@ -115,9 +129,9 @@ class CCDSolver(BatchSolver):
         n = len(q)
         iterations = np.zeros(n, dtype=int)   # sweeps over all starts
         local = np.zeros(n, dtype=int)        # sweeps since the last (re)start
-        reasons = ["max_iterations reached"] * n
+        reasons = [StopReason.MAX_ITERATIONS] * n
         error = task.error(q, targets)
-        restarts = Restarts(leg, q, error, self.restarts, self.seed)
+        restarts = Restarts(leg, q, error, self.options.restarts, self.options.seed)
         planar = task.dim == 2
         if planar:
             levers, gap = self._levers(task, q, targets)
@@ -126,7 +140,7 @@ class CCDSolver(BatchSolver):
         while active.size:
             done = error[active] <= self.tol
             for i in active[done]:
-                reasons[i] = "converged"
+                reasons[i] = StopReason.CONVERGED
             active = active[~done]
             if not active.size:
                 break
@@ -140,7 +154,7 @@ class CCDSolver(BatchSolver):
             else:
                 new = self._sweep3(task, qa, targets[active])
             sweep += 1
-            stalled = (error[active] - new < self.stall) & (new > self.tol)
+            stalled = (error[active] - new < self.options.stall) & (new > self.tol)
             q[active], error[active] = qa, new
             iterations[active] += 1
             local[active] += 1
@@ -148,8 +162,8 @@ class CCDSolver(BatchSolver):
             out = (local[active] >= self.max_iterations) & (new > self.tol) & ~stalled
             # a start still descending when its sweeps run out restarts only if it is far off (> restart_above):
             # close to its target it keeps its posture (a restart would jump away on a warm-started trajectory)
-            capped = active[out & (new <= self.restart_above)]
-            stuck = active[stalled | (out & (new > self.restart_above))]
+            capped = active[out & (new <= self.options.restart_above)]
+            stuck = active[stalled | (out & (new > self.options.restart_above))]
             if capped.size or stuck.size:
                 again, starts = restarts.take(stuck)
                 if again.size:
@@ -158,10 +172,10 @@ class CCDSolver(BatchSolver):
                         levers[again], gap[again] = self._levers(task, starts, targets[again])
                 ended = np.union1d(np.setdiff1d(stuck, again), capped)
                 for i in ended:
-                    reasons[i] = ("max_iterations reached" if local[i] >= self.max_iterations else
-                                  "stalled (a joint limit or a singular point blocks the descent)")
+                    reasons[i] = (StopReason.MAX_ITERATIONS if local[i] >= self.max_iterations else
+                                  StopReason.STALLED_BLOCKED)
                 active = np.setdiff1d(active, ended)
         best = restarts.best_error < error
         q[best] = restarts.best_q[best]
         extra = {"restarts": restarts.used}
-        return q, iterations, reasons, extra
+        return RawBatch(q, iterations, reasons, extra)

@@ -48,24 +48,24 @@ batch core to the hybrid nn+lmdls method.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigurationError, OptionError
+from ..errors import ConfigurationError
 from . import register
 from ._common import (
-    BatchSolver,
     PlanarChain,
     clip,
     comfort_grad,
     compile_source,
-    count,
     dls_step,
     log_barrier_grad,
-    positive,
 )
-from .base import Task, TrajectoryResult, check_targets
+from .base import RawBatch, RawSolution, StopReason, Task, TrajectoryResult, check_targets
+from .batch import BatchSolver
+from .options import SolverOptions, integer, real
 
 #: Cap of the adaptive factor: keeps D finite whatever ``patience`` is.
 _MU_MAX = 1e12
@@ -74,8 +74,25 @@ _COMPACT = 0.7
 #: Targets per chunk of the batch path.
 _CHUNK = 32768
 #: Why a target stopped, by code (0 is not used: every target ends with one of the others).
-_REASONS = ("max_iterations reached", "converged", "max_iterations reached",
-            "stalled at a joint limit or a local minimum of the error")
+_REASONS = (StopReason.MAX_ITERATIONS, StopReason.CONVERGED, StopReason.MAX_ITERATIONS, StopReason.STALLED)
+
+
+@dataclass(frozen=True)
+class LMDLSOptions(SolverOptions):
+    """Options of ``lmdls`` (see :class:`LMDLSSolver`)."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(100, minimum=1, doc="steps per start")
+    a: float = real(1e-2, at_least=0.0, doc="scale of the per-joint damping")
+    b: float = real(2.0, at_least=0.0, doc="exponent of the per-joint damping")
+    floor: float = real(1e-4, above=0.0, doc="floor of the per-joint damping")
+    mu_min: float = real(1e-8, above=0.0, doc="least adaptive factor")
+    up: float = real(10.0, above=1.0, doc="factor of mu after a refused step")
+    down: float = real(0.3, above=0.0, below=1.0, doc="factor of mu after a taken step")
+    restarts: int = integer(10, minimum=0)
+    seed: int = integer(0, minimum=0)
+    patience: int = integer(10, minimum=1, doc="iterations without a 1e-3 relative decrease before a restart")
+    null_gain: float = real(0.0, at_least=0.0, unit="rad", doc="comfort motion in the null space of J (0: off)")
 
 
 @register
@@ -92,23 +109,14 @@ class LMDLSSolver(BatchSolver):
 
     name = "lmdls"
     respects_limits = True
-    defaults = {"tol": 1e-10, "max_iterations": 100, "a": 1e-2, "b": 2.0, "floor": 1e-4, "mu_min": 1e-8,
-                "up": 10.0, "down": 0.3, "restarts": 10, "seed": 0, "patience": 10, "null_gain": 0.0}
+    Options = LMDLSOptions
+    options: LMDLSOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        o = self.options
-        self.a = positive(o, "a", allow_zero=True)
-        self.b = positive(o, "b", allow_zero=True)
-        self.floor = positive(o, "floor")
-        self.mu_min = positive(o, "mu_min")
-        self.up, self.down = positive(o, "up"), positive(o, "down")
-        if not (self.up > 1 and self.down < 1):
-            raise OptionError(f"up must be > 1 and down < 1, got up={self.up}, down={self.down}")
-        self.restarts = count(o, "restarts")
-        self.seed = count(o, "seed")
-        self.patience = count(o, "patience", 1)
-        self.null_gain = positive(o, "null_gain", allow_zero=True)
+        o = self.options  # short names for the loops below (read-only copies of the frozen options)
+        self.a, self.b, self.floor, self.mu_min, self.up, self.down = o.a, o.b, o.floor, o.mu_min, o.up, o.down
+        self.restarts, self.seed, self.patience, self.null_gain = o.restarts, o.seed, o.patience, o.null_gain
         # the restart configurations, drawn once (eq. 2): the k-th restart of every target starts from starts[k]
         self.starts = leg.random_configurations(self.restarts, seed=self.seed)
         self._range = leg.upper - leg.lower
@@ -123,13 +131,13 @@ class LMDLSSolver(BatchSolver):
         Returns q (N, nq), iterations (N,), reasons (list of N str)."""
         targets = check_targets(targets)
         if task is None:
-            task = Task(self.leg, targets.shape[1])
+            task = self.task(targets.shape[1])
         q0 = self.leg.check_q(q0, "q0")
         q0 = clip(self.leg, np.tile(q0, (len(targets), 1)) if q0.ndim == 1 else q0)
         if q0.shape[0] != len(targets):
             raise ConfigurationError(f"q0 must have {len(targets)} rows, one per target, got {q0.shape[0]}")
-        q, iterations, reasons, _ = self._solve_batch(task, targets, q0)
-        return q, iterations, reasons
+        raw = self._solve_batch(task, targets, q0)
+        return raw.q, raw.iterations, raw.reasons
 
     # ------------------------------------------------------------------ the step
     def _weights(self, q: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -299,7 +307,7 @@ class LMDLSSolver(BatchSolver):
         if self._kernel is not None and task.dim == 2:
             q, it, code, used, _ = self._kernel(float(target[0]), float(target[1]), tuple(clip(self.leg, q0).tolist()),
                                                 None)
-            return np.array(q), it, _REASONS[code], {"restarts": used}
+            return RawSolution(np.array(q), it, _REASONS[code], {"restarts": used})
         if self.null_gain > 0:
             return super()._solve(task, target, q0)
         return self._solve_generic(task, target, q0)
@@ -343,14 +351,14 @@ class LMDLSSolver(BatchSolver):
                 else:
                     code = 2 if local >= self.max_iterations else 3
                     break
-        return (best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used}
+        return RawSolution((best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used})
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
         start), one-target solves without per-call checks (targets and q0 are checked once by the caller,
         :func:`pinleg.solve_trajectory`), the verdict for all samples at the end (:meth:`finish_many`)."""
         targets = check_targets(targets)
-        task = Task(self.leg, targets.shape[1])
+        task = self.task(targets.shape[1])
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         out_q, out_it, out_reason = [], [], []
         if self._kernel is not None and task.dim == 2:
@@ -358,11 +366,11 @@ class LMDLSSolver(BatchSolver):
             out_reason = [_REASONS[c] for c in codes]
         else:
             for target in targets:
-                q, it, reason, _ = self._solve(task, target, q)
+                q, it, reason, _, _ = self._solve(task, target, q)
                 out_q.append(q)
                 out_it.append(it)
                 out_reason.append(reason)
-        return self.finish_many(task, targets, np.array(out_q, dtype=float), out_it, out_reason)
+        return self.finish_many(task, targets, RawBatch(np.array(out_q, dtype=float), out_it, out_reason))
 
     # ------------------------------------------------------------------ the batch
     def _kinematics(self, task):
@@ -384,9 +392,9 @@ class LMDLSSolver(BatchSolver):
             return self._solve_chunk(task, targets, q0)
         parts = [self._solve_chunk(task, targets[i:i + _CHUNK], q0[i:i + _CHUNK])
                  for i in range(0, len(targets), _CHUNK)]
-        reasons = [r for part in parts for r in part[2]]
-        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), reasons,
-                {"restarts": np.concatenate([p[3]["restarts"] for p in parts])})
+        reasons = [r for part in parts for r in part.reasons]
+        return RawBatch(np.concatenate([p.q for p in parts]), np.concatenate([p.iterations for p in parts]), reasons,
+                        {"restarts": np.concatenate([p.extra["restarts"] for p in parts])})
 
     def _solve_chunk(self, task, targets, q0):
         """All targets stepped together, joint-major arrays (nq, N); finished targets are masked and the working
@@ -461,4 +469,4 @@ class LMDLSSolver(BatchSolver):
             better = best_err < out_err
             out_q[:, better] = best_q[:, better]
         reasons = np.array(_REASONS, dtype=object)[code].tolist()
-        return np.ascontiguousarray(out_q.T), out_it, reasons, {"restarts": out_used}
+        return RawBatch(np.ascontiguousarray(out_q.T), out_it, reasons, {"restarts": out_used})

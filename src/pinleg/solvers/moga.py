@@ -27,6 +27,8 @@ objective. b is evaluated 1e-6 rad inside the box so that it stays finite on it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
@@ -35,8 +37,9 @@ from pymoo.operators.mutation.pm import PM
 
 from ..comfort import barrier
 from . import register
-from ._common import bounded_least_squares, count, interior, positive
-from .base import Solver
+from ._common import bounded_least_squares, interior
+from .base import RawSolution, Solver, StopReason
+from .options import SolverOptions, flag, integer, real
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = 5
@@ -61,6 +64,20 @@ class _IKProblem(Problem):
         out["G"] = (error - self.cap)[:, None]
 
 
+@dataclass(frozen=True)
+class MOGAOptions(SolverOptions):
+    """Options of ``moga`` (see :class:`MOGASolver`)."""
+
+    tol: float = real(5e-4, above=0.0, unit="m", doc="success threshold and selection radius on the front")
+    max_iterations: int = integer(400, minimum=1, doc="generations")
+    pop_size: int = integer(40, minimum=4)
+    sigma: float = real(0.02, above=0.0, doc="spread of a warm-started population, share of each joint's range")
+    error_cap: float = real(0.01, above=0.0, unit="m")
+    seed: int = integer(0, minimum=0)
+    return_front: bool = flag(False)
+    polish: bool = flag(False)
+
+
 @register
 class MOGASolver(Solver):
     """NSGA-II over (tip error, log barrier) in the joint box; see the module docstring.
@@ -73,15 +90,8 @@ class MOGASolver(Solver):
 
     name = "moga"
     respects_limits = True
-    defaults = {"tol": 5e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.02, "error_cap": 0.01, "seed": 0,
-                "return_front": False, "polish": False}
-
-    def __init__(self, leg, **options):
-        super().__init__(leg, **options)
-        self.pop_size = count(self.options, "pop_size", 4)
-        self.sigma = positive(self.options, "sigma")
-        self.error_cap = positive(self.options, "error_cap")
-        self.seed = count(self.options, "seed", 0)
+    Options = MOGAOptions
+    options: MOGAOptions
 
     def check_start(self, q0):
         # q0 None keeps its meaning here: the GA's first population is then uniform in the box (eq. 2)
@@ -90,24 +100,25 @@ class MOGASolver(Solver):
     def _population(self, q0):
         leg = self.leg
         if q0 is None:
-            return leg.random_configurations(self.pop_size, seed=self.seed)
-        rng = np.random.default_rng(self.seed)
-        pop = q0 + self.sigma * (leg.upper - leg.lower) * rng.standard_normal((self.pop_size, leg.nq))
+            return leg.random_configurations(self.options.pop_size, seed=self.options.seed)
+        o = self.options
+        rng = np.random.default_rng(o.seed)
+        pop = q0 + o.sigma * (leg.upper - leg.lower) * rng.standard_normal((o.pop_size, leg.nq))
         pop[0] = q0
         return np.clip(pop, leg.lower, leg.upper)
 
     def _solve(self, task, target, q0):
         leg = self.leg
-        problem = _IKProblem(task, target, self.error_cap)
-        algorithm = NSGA2(pop_size=self.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
+        problem = _IKProblem(task, target, self.options.error_cap)
+        algorithm = NSGA2(pop_size=self.options.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
                           mutation=PM(eta=20), eliminate_duplicates=False)
-        algorithm.setup(problem, termination=("n_gen", self.max_iterations), seed=self.seed, verbose=False)
-        reason = f"generation cap ({self.max_iterations}) reached"
+        algorithm.setup(problem, termination=("n_gen", self.max_iterations), seed=self.options.seed, verbose=False)
+        reason = StopReason.GENERATION_CAP
         while algorithm.has_next():
             algorithm.next()
             error = np.exp(algorithm.opt.get("F")[:, 0]) - 1e-15
             if algorithm.n_gen >= MIN_GENERATIONS and error.min() <= self.tol:
-                reason = "converged"
+                reason = StopReason.CONVERGED
                 break
         X = np.clip(np.asarray(algorithm.opt.get("X"), dtype=float), leg.lower, leg.upper)
         error, bar = problem.objectives(X)
@@ -116,11 +127,12 @@ class MOGASolver(Solver):
         q = X[best]
         extra = {"generations": int(algorithm.n_gen), "evaluations": int(algorithm.evaluator.n_eval),
                  "barrier": float(bar[best]), "polished": False}
-        if self.options["return_front"]:
+        if self.options.return_front:
             extra["front"] = {"q": X, "error": error, "barrier": bar}
-        if self.options["polish"]:
+        if self.options.polish:
             q_ls, _ = bounded_least_squares(task, target, q)
             if task.error(q_ls, target) < error[best]:
                 q, extra["polished"] = q_ls, True
-                reason = "converged" if task.error(q, target) <= self.tol else reason
-        return q, int(algorithm.n_gen), reason, extra
+                reason = StopReason.CONVERGED if task.error(q, target) <= self.tol else reason
+        message = f"{self.max_iterations} generations" if reason == StopReason.GENERATION_CAP else ""
+        return RawSolution(q, int(algorithm.n_gen), reason, extra, message)

@@ -11,10 +11,25 @@ the leg far away. All targets of a batch are stepped together, each stopping whe
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from . import register
-from ._common import BatchSolver, positive
+from .base import RawBatch, StopReason
+from .batch import BatchSolver
+from .options import SolverOptions, integer, real
+
+
+@dataclass(frozen=True)
+class MPPIOptions(SolverOptions):
+    """Options of ``mppi``: ``tol`` (m, 1e-10), ``max_iterations`` (Newton steps, 100), ``max_step`` (rad, cap on
+    ||dq||, 0.5), ``rcond`` (relative cut-off of ``numpy.linalg.pinv``, 1e-10)."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(100, minimum=1)
+    max_step: float = real(0.5, above=0.0, unit="rad")
+    rcond: float = real(1e-10, above=0.0)
 
 
 @register
@@ -27,35 +42,32 @@ class MPPISolver(BatchSolver):
 
     name = "mppi"
     respects_limits = False
-    defaults = {"tol": 1e-10, "max_iterations": 100, "max_step": 0.5, "rcond": 1e-10}
-
-    def __init__(self, leg, **options):
-        super().__init__(leg, **options)
-        self.max_step = positive(self.options, "max_step")
-        self.rcond = positive(self.options, "rcond")
+    Options = MPPIOptions
+    options: MPPIOptions
 
     def _solve_batch(self, task, targets, q0):
         q = q0.copy()
         n = len(q)
         iterations = np.zeros(n, dtype=int)
-        reasons = ["max_iterations reached"] * n
+        reasons = [StopReason.MAX_ITERATIONS] * n
         active = np.arange(n)
         for _ in range(self.max_iterations + 1):
             e = targets[active] - task.fk(q[active])
             done = np.linalg.norm(e, axis=1) <= self.tol
             for i in active[done]:
-                reasons[i] = "converged"
+                reasons[i] = StopReason.CONVERGED
             keep = ~done
             active, e = active[keep], e[keep]
             if active.size == 0 or np.all(iterations[active] >= self.max_iterations):
                 break
-            dq = np.einsum("nij,nj->ni", np.linalg.pinv(task.jacobian(q[active]), rcond=self.rcond), e)  # eq. 50
+            pinv = np.linalg.pinv(task.jacobian(q[active]), rcond=self.options.rcond)
+            dq = np.einsum("nij,nj->ni", pinv, e)  # eq. 50
             norm = np.linalg.norm(dq, axis=1)
             stalled = norm < 1e-15  # e orthogonal to the range of J: a singular point (unreachable target)
             for i in active[stalled]:
-                reasons[i] = "stalled: the error is outside the range of J (singular configuration)"
+                reasons[i] = StopReason.STALLED_SINGULAR
             active, dq, norm = active[~stalled], dq[~stalled], norm[~stalled]
-            dq *= np.minimum(1.0, self.max_step / np.maximum(norm, 1e-300))[:, None]
+            dq *= np.minimum(1.0, self.options.max_step / np.maximum(norm, 1e-300))[:, None]
             q[active] += dq
             iterations[active] += 1
-        return q, iterations, reasons, {}
+        return RawBatch(q, iterations, reasons)

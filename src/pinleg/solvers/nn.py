@@ -43,6 +43,7 @@ import json
 import os
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -54,8 +55,10 @@ from .._io import write_atomic
 from ..errors import CacheError, OptionError, TargetError
 from ..workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 from . import register
-from ._common import BatchSolver, clip, count
-from .base import Task, TrajectoryResult
+from ._common import clip
+from .base import RawBatch, StopReason, Task, TrajectoryResult
+from .batch import BatchSolver
+from .options import SolverOptions, choice, flag, folder, integer, real
 
 #: Bump when the file layout or the training recipe changes: old files are then ignored (another key).
 #: 2: the analytical training set comes from the exact-interval comfort search (some targets get a better optimum).
@@ -114,6 +117,32 @@ class _Network:
         return buf.getvalue()
 
 
+@dataclass(frozen=True)
+class NNOptions(SolverOptions):
+    """Options of ``nn`` (see :class:`NNSolver`)."""
+
+    tol: float = real(1e-3, above=0.0, unit="m", doc="success threshold on the tip error of the network's answer")
+    max_iterations: int = integer(1, minimum=1, doc="one forward pass; kept for the common interface")
+    training: str = choice("uniform", TRAININGS)
+    samples: int = integer(PAPER_WORKSPACE_SAMPLES, minimum=20)
+    seed: int = integer(0, minimum=0)
+    hidden: int = integer(10, minimum=1)
+    max_iter: int = integer(500, minimum=1, doc="L-BFGS iterations")
+    cache_dir: Path | None = folder(None)
+    cache: bool = flag(True)
+
+
+@dataclass(frozen=True)
+class NNLMDLSOptions(NNOptions):
+    """Options of ``nn+lmdls``: those of ``nn`` (training "analytical" by default), with the refinement's
+    ``tol``, ``max_iterations`` (LMDLS steps per start) and ``restarts``."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(100, minimum=1)
+    training: str = choice("analytical", TRAININGS)
+    restarts: int = integer(10, minimum=0)
+
+
 @register
 class NNSolver(BatchSolver):
     """The paper's MLP (2 inputs, 10 logistic hidden units, 3 linear outputs) trained once per model and cached.
@@ -131,29 +160,22 @@ class NNSolver(BatchSolver):
 
     name = "nn"
     respects_limits = True
-    defaults = {"tol": 1e-3, "max_iterations": 1, "training": "uniform", "samples": PAPER_WORKSPACE_SAMPLES,
-                "seed": 0, "hidden": 10, "max_iter": 500, "cache_dir": None, "cache": True}
+    Options = NNOptions
+    options: NNOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         o = self.options
-        if o["training"] not in TRAININGS:
-            raise OptionError(f"training must be one of {TRAININGS}, got {o['training']!r}")
-        self.training = o["training"]
-        self.samples = count(o, "samples", 20)
-        self.seed = count(o, "seed")
-        self.hidden = count(o, "hidden", 1)
-        self.max_iter = count(o, "max_iter", 1)
+        self.training, self.samples, self.seed, self.hidden, self.max_iter = (o.training, o.samples, o.seed, o.hidden,
+                                                                              o.max_iter)
         self.dim = 2 if leg.plane is not None else 3
         if self.training == "analytical" and not leg.planar:
             raise OptionError("training='analytical' needs a planar 3R chain (the analytical method's)")
-        if o["cache_dir"] is not None and not isinstance(o["cache_dir"], (str, os.PathLike)):
-            raise OptionError(f"cache_dir must be a folder path or None, got {o['cache_dir']!r}")
-        self.cache_dir = Path(o["cache_dir"]).expanduser() if o["cache_dir"] is not None else default_cache_dir()
-        if o["cache"] and self.cache_dir.exists() and not self.cache_dir.is_dir():
+        self.cache_dir = o.cache_dir if o.cache_dir is not None else default_cache_dir()
+        if o.cache and self.cache_dir.exists() and not self.cache_dir.is_dir():
             raise OptionError(f"cache_dir {self.cache_dir} is not a folder")
         self.key = self._key()
-        self.cache_path = self.cache_dir / f"nn-{self.training}-{self.key[:16]}.npz" if o["cache"] else None
+        self.cache_path = self.cache_dir / f"nn-{self.training}-{self.key[:16]}.npz" if o.cache else None
         self.trained, self.training_time_s = False, 0.0
         t0 = time.perf_counter()
         if self.cache_path is not None and self.cache_path.exists():
@@ -259,8 +281,8 @@ class NNSolver(BatchSolver):
         self._check_dim(task)
         q = self.predict(targets)
         error = task.error(q, targets)
-        reasons = ["converged" if e <= self.tol else "network answer above tolerance" for e in error]
-        return q, np.ones(len(q), dtype=int), reasons, {}
+        reasons = [StopReason.CONVERGED if e <= self.tol else StopReason.NETWORK_ABOVE_TOL for e in error]
+        return RawBatch(q, np.ones(len(q), dtype=int), reasons)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory's samples are independent for the network: one batched pass (q0 is not used)."""
@@ -277,17 +299,17 @@ class NNLMDLSSolver(NNSolver):
     """
 
     name = "nn+lmdls"
-    defaults = {**NNSolver.defaults, "tol": 1e-10, "max_iterations": 100, "training": "analytical",
-                "restarts": 10}
+    Options = NNLMDLSOptions
+    options: NNLMDLSOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         from .lmdls import LMDLSSolver
 
         self.refiner = LMDLSSolver(leg, tol=self.tol, max_iterations=self.max_iterations,
-                                   restarts=count(self.options, "restarts"), seed=self.seed)
+                                   restarts=self.options.restarts, seed=self.seed)
 
     def _solve_batch(self, task, targets, q0):
         self._check_dim(task)
         q, iterations, reasons = self.refiner.refine_many(task, targets, self.predict(targets))
-        return q, np.asarray(iterations, dtype=int), list(reasons), {}
+        return RawBatch(q, np.asarray(iterations, dtype=int), list(reasons))

@@ -28,11 +28,11 @@ reachable posture, reported with ``success=False`` (``extra["fallback"]`` says s
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
-from ..errors import OptionError
 from . import register
 from ._common import (
     bounded_least_squares,
@@ -45,9 +45,23 @@ from ._common import (
     log_barrier_hess,
     task_hessian_dot,
 )
-from .base import Solver
+from .base import RawSolution, Solver, StopReason
+from .options import SolverOptions, choice, integer, real
 
 _OBJECTIVES = ("barrier", "comfort")
+
+
+@dataclass(frozen=True)
+class OptimizationOptions(SolverOptions):
+    """Options of ``optimization`` (see :class:`OptimizationSolver`)."""
+
+    tol: float = real(1e-9, above=0.0, unit="m")
+    max_iterations: int = integer(200, minimum=1, doc="trust-constr's maxiter")
+    objective: str = choice("barrier", _OBJECTIVES)
+    gtol: float = real(1e-10, above=0.0, doc="trust-constr's tolerance on the Lagrangian gradient")
+    xtol: float = real(1e-12, above=0.0, doc="trust-constr's tolerance on the trust radius")
+    restarts: int = integer(8, minimum=0)
+    seed: int = integer(0, minimum=0)
 
 
 @register
@@ -65,20 +79,13 @@ class OptimizationSolver(Solver):
 
     name = "optimization"
     respects_limits = True
-    defaults = {"tol": 1e-9, "max_iterations": 200, "objective": "barrier", "gtol": 1e-10, "xtol": 1e-12,
-                "restarts": 8, "seed": 0}
+    Options = OptimizationOptions
+    options: OptimizationOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        if self.options["objective"] not in _OBJECTIVES:
-            raise OptionError(f"objective must be one of {_OBJECTIVES}, got {self.options['objective']!r}")
-        if int(self.options["restarts"]) < 0:
-            raise OptionError(f"restarts must be >= 0, got {self.options['restarts']!r}")
-        for key in ("gtol", "xtol"):
-            if not float(self.options[key]) > 0:
-                raise OptionError(f"{key} must be > 0, got {self.options[key]!r}")
         leg = self.leg
-        if self.options["objective"] == "barrier":
+        if self.options.objective == "barrier":
             self._f = (lambda q: float(log_barrier(leg, q)), lambda q: log_barrier_grad(leg, q),
                        lambda q: log_barrier_hess(leg, q))
         else:
@@ -95,8 +102,8 @@ class OptimizationSolver(Solver):
             warnings.simplefilter("ignore")
             res = minimize(fun, start, method="trust-constr", jac=grad, hess=hess, constraints=[con],
                            bounds=Bounds(leg.lower, leg.upper, keep_feasible=True),
-                           options={"maxiter": self.max_iterations, "gtol": float(self.options["gtol"]),
-                                    "xtol": float(self.options["xtol"])})
+                           options={"maxiter": self.max_iterations, "gtol": self.options.gtol,
+                                    "xtol": self.options.xtol})
         q = np.clip(res.x, leg.lower, leg.upper) if np.all(np.isfinite(res.x)) else start
         return q, int(res.nit), str(res.message)
 
@@ -104,13 +111,12 @@ class OptimizationSolver(Solver):
         leg = self.leg
         q, iterations, message = self._minimize(task, target, q0)
         error = float(task.error(q, target))
-        extra = {"objective": self.options["objective"], "restarts": 0, "fallback": False, "message": message}
+        extra = {"objective": self.options.objective, "restarts": 0, "fallback": False, "message": message}
         if error > self.tol:
             # The start's basin may hold no feasible point (a joint limit in the way): find one by bounded least
             # squares from the answer and from seeded random starts, and run the interior point again from it.
             best_q, best_e = q, error
-            starts = [q] + list(leg.random_configurations(int(self.options["restarts"]),
-                                                          seed=int(self.options["seed"])))
+            starts = [q] + list(leg.random_configurations(self.options.restarts, seed=self.options.seed))
             for k, start in enumerate(starts):
                 q_ls, nfev = bounded_least_squares(task, target, start)
                 iterations += nfev
@@ -129,7 +135,7 @@ class OptimizationSolver(Solver):
             q, error = best_q, best_e
         extra["objective_value"] = float(self._f[0](q))
         if error <= self.tol:
-            return q, iterations, "converged", extra
-        reason = ("constraints not met: closest point by bounded least squares" if extra["fallback"]
-                  else f"trust-constr stopped above tolerance ({extra['message']})")
-        return q, iterations, reason, extra
+            return RawSolution(q, iterations, StopReason.CONVERGED, extra)
+        if extra["fallback"]:
+            return RawSolution(q, iterations, StopReason.CONSTRAINTS_NOT_MET, extra)
+        return RawSolution(q, iterations, StopReason.OPTIMIZER_ABOVE_TOL, extra, f"trust-constr: {extra['message']}")

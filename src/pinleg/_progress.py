@@ -1,0 +1,93 @@
+"""Progress of long work, for the Python API and the command line: a tqdm bar on a terminal, plain lines when
+stderr is not one (a log file, CI), or the caller's own callback ``(done, total)``."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+from .errors import OptionError
+
+#: A progress callback: called with (items done, items in all).
+ProgressCallback = Callable[[int, int], None]
+
+
+def tqdm_bar(iterable=None, **kw):
+    """A tqdm bar on stderr (tqdm imported only when one is shown)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(iterable, file=sys.stderr, dynamic_ncols=True, **kw)
+
+
+class Progress:
+    """``progress`` as an entry point takes it: False/None (nothing), True (a bar on a terminal, else a plain
+    line at most every 5 s and at the end) or a callable ``(done, total)``. Call :meth:`update` with the count
+    done so far, :meth:`close` at the end (also as a context manager)."""
+
+    def __init__(self, progress, total: int, desc: str):
+        if not (progress is None or isinstance(progress, bool) or callable(progress)):
+            raise OptionError(f"progress must be True, False or a callable (done, total), got {progress!r}")
+        self.total, self.desc, self.done = int(total), desc, 0
+        self.callback = progress if callable(progress) and not isinstance(progress, bool) else None
+        self.bar = None
+        self.plain = bool(progress is True and not sys.stderr.isatty())
+        if progress is True and not self.plain:
+            self.bar = tqdm_bar(total=self.total, desc=desc, unit="target", leave=False)
+        self._last = time.monotonic()
+
+    @property
+    def enabled(self) -> bool:
+        return self.callback is not None or self.bar is not None or self.plain
+
+    def update(self, done: int) -> None:
+        step, self.done = done - self.done, done
+        if self.callback is not None:
+            self.callback(done, self.total)
+        elif self.bar is not None:
+            self.bar.update(step)
+        elif self.plain and (time.monotonic() - self._last >= 5.0 or done >= self.total):
+            self._last = time.monotonic()
+            print(f"{self.desc}: {done}/{self.total} targets ({100.0 * done / max(self.total, 1):.0f} %)",
+                  file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Ticker:
+    """A tqdm line with the elapsed time, refreshed from a thread while a long call without its own progress
+    (the network's training) runs in this one."""
+
+    def __init__(self, desc: str, enabled: bool):
+        self.desc, self.enabled = desc, enabled
+
+    def __enter__(self):
+        if not self.enabled:
+            return self
+        import threading
+
+        self.bar = tqdm_bar(total=None, desc=self.desc, bar_format="{desc}: {elapsed}", leave=False)
+        self.stop = threading.Event()
+
+        def tick():
+            while not self.stop.wait(0.5):
+                self.bar.refresh()
+
+        self.thread = threading.Thread(target=tick, daemon=True)
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.stop.set()
+            self.thread.join()
+            self.bar.close()

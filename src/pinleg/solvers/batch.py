@@ -1,0 +1,90 @@
+""":class:`BatchSolver`, the base of the methods that step N targets at once (one Python iteration per solver
+step, not per target), and the batch form of the verdict, :meth:`BatchSolver.finish_many`."""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import ConfigurationError
+from .base import RawBatch, RawSolution, Solver, StopReason, Task, TrajectoryResult, check_targets
+
+
+def as_reasons(reasons) -> list:
+    """``reasons`` as a new list of :class:`StopReason` members (their values are accepted, any other string is
+    a ValueError); one conversion per distinct value, not per target."""
+    kinds = set(reasons)
+    if all(type(k) is StopReason for k in kinds):
+        return list(reasons)
+    member = {k: StopReason(k) for k in kinds}
+    return [member[r] for r in reasons]
+
+
+class BatchSolver(Solver):
+    """A solver whose core, ``_solve_batch(task, targets (N, d), q0 (N, nq)) -> RawBatch``, steps N targets at
+    once. One target is a batch of one, so the per-target and batch paths give the same answers."""
+
+    progress_chunk: ClassVar[int] = 4096
+
+    def _solve_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray) -> RawBatch:
+        raise NotImplementedError
+
+    def _solve(self, task, target, q0) -> RawSolution:
+        raw = self._solve_batch(task, target[None, :], q0[None, :])
+        return RawSolution(q=raw.q[0], iterations=int(raw.iterations[0]), reason=raw.reasons[0],
+                           extra={k: v[0] for k, v in (raw.extra or {}).items()},
+                           message=raw.messages[0] if raw.messages else "")
+
+    def batch_start(self, q0, n: int) -> np.ndarray:
+        """Starts (n, nq): q0 None -> the default start for every target; (nq,) -> the same for all; (n, nq)."""
+        if q0 is None:
+            return np.tile(self.default_start(), (n, 1))
+        q0 = self.leg.check_q(q0, "q0")
+        if q0.ndim == 1:
+            q0 = np.tile(q0, (n, 1))
+        elif q0.shape[0] != n:
+            raise ConfigurationError(f"q0 must have shape ({self.leg.nq},) or ({n}, {self.leg.nq}), got {q0.shape}")
+        if self.respects_limits and not np.all(self.leg.within_limits(q0)):
+            warnings.warn("q0 is outside the joint limits: pinleg clips it into them", stacklevel=3)
+            q0 = np.clip(q0, self.leg.lower, self.leg.upper)
+        return np.array(q0, dtype=float)
+
+    def batch_task(self, targets) -> tuple[Task, np.ndarray]:
+        targets = check_targets(targets)
+        return self.task(targets.shape[1]), targets
+
+    def solve_many(self, targets, q0=None) -> TrajectoryResult:
+        """Independent targets (N, d) stepped together, each from q0 ((nq,), (N, nq) or None: the default)."""
+        task, targets = self.batch_task(targets)
+        q0 = self.batch_start(q0, len(targets))
+        t0 = time.perf_counter()
+        raw = self._solve_batch(task, targets, q0)
+        return self.finish_many(task, targets, raw, time.perf_counter() - t0)
+
+    def finish_many(self, task: Task, targets: np.ndarray, raw: RawBatch, elapsed: float = 0.0) -> TrajectoryResult:
+        """The verdict of :meth:`Solver.finish` for a batch, target by target the same: error from FK of q,
+        success within tolerance (and inside the limits where the method claims to respect them), the reasons
+        corrected as there (DIVERGED, LEFT_LIMITS, ABOVE_TOL, OUT_OF_REACH with its message)."""
+        q = np.array(raw.q, dtype=float)
+        reasons = as_reasons(raw.reasons)
+        messages = list(raw.messages) if raw.messages is not None else [""] * len(q)
+        bad = ~np.all(np.isfinite(q), axis=1)
+        if np.any(bad):
+            q[bad] = np.clip(np.nan_to_num(q[bad], nan=0.0), self.leg.lower, self.leg.upper)
+            for i in np.flatnonzero(bad):
+                reasons[i] = StopReason.DIVERGED
+        error = task.error(q, targets)
+        ok = error <= self.options.tol
+        if self.respects_limits:
+            out = ok & ~self.leg.within_limits(q)
+            for i in np.flatnonzero(out):
+                reasons[i] = StopReason.LEFT_LIMITS
+            ok &= ~out
+        for i in np.flatnonzero(~ok):
+            reasons[i], messages[i] = self._failure(task, targets[i], reasons[i], messages[i])
+        return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(raw.iterations, dtype=int),
+                                reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s,
+                                messages=messages)

@@ -368,7 +368,7 @@ class Bench:
 import importlib, json, resource, time, tracemalloc, gc
 import numpy as np, pinleg
 from pinleg import solvers
-for mod in solvers._MODULES:  # load what imports (a method module may still be missing)
+for mod in sorted(set(solvers.METHOD_MODULES.values())):  # load what imports
     try:
         importlib.import_module("pinleg.solvers." + mod)
     except Exception:
@@ -601,7 +601,7 @@ def render(res: dict, argv: list[str]) -> str:
               + ", ".join(f"`{k}` {fmt_time(v)}" for k, v in res.get("setup_s", {}).items()), ""]
 
     # goals
-    lines += ["## Goals (issue 7)", "", table(["goal", "measured", "met"],
+    lines += ["## Goals", "", table(["goal", "measured", "met"],
                                               [[g["goal"], g["measured"], "yes" if g["met"] else "**no**"]
                                                for g in res.get("goals", [])]), ""]
 

@@ -8,6 +8,7 @@ from .anthropometry import build_leg_urdf
 from .comfort import barrier, comfort_index
 from .errors import CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError, TrajectoryError
 from .leg import Leg
+from .markers import MarkerResult, solve_markers
 from .solvers import (
     IKResult,
     StopReason,
@@ -28,5 +29,6 @@ METHODS = tuple(methods())
 
 __all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
            "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",
-           "methods", "IKResult", "TrajectoryResult", "StopReason", "METHODS", "PinlegError", "ModelError",
-           "TargetError", "ConfigurationError", "TrajectoryError", "OptionError", "CacheError"]
+           "methods", "IKResult", "TrajectoryResult", "StopReason", "solve_markers", "MarkerResult", "METHODS",
+           "PinlegError", "ModelError", "TargetError", "ConfigurationError", "TrajectoryError", "OptionError",
+           "CacheError"]

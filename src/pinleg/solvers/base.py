@@ -57,6 +57,9 @@ class StopReason(str, Enum):
     OPTIMIZER_ABOVE_TOL = "trust-constr stopped above tolerance"
     GENERATION_CAP = "generation cap reached"
     NETWORK_ABOVE_TOL = "network answer above tolerance"
+    FIT_CONVERGED_GRADIENT = "converged (gradient)"
+    FIT_CONVERGED_STEP = "converged (step)"
+    FIT_ITERATION_LIMIT = "iteration limit"
 
     def __str__(self) -> str:
         return self.value

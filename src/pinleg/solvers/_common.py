@@ -91,6 +91,7 @@ def bounded_least_squares(task, target: np.ndarray, q0: np.ndarray) -> tuple[np.
     from scipy.optimize import least_squares  # imported by the methods that use it, not with every solver
 
     leg = task.leg
+
     fit = least_squares(lambda q: task.fk(q) - target, clip(leg, q0), jac=lambda q: task.jacobian(q),
                         bounds=(leg.lower, leg.upper), xtol=1e-15, ftol=1e-15, gtol=1e-15, method="trf")
     return clip(leg, fit.x), int(fit.nfev)

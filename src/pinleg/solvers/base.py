@@ -54,7 +54,7 @@ class StopReason(str, Enum):
     NO_CLOSED_FORM_THETA0 = "no closed-form solution inside the limits for this theta0"
     CLOSEST_BY_LEAST_SQUARES = "no closed-form solution inside the limits: closest posture by bounded least squares"
     CONSTRAINTS_NOT_MET = "constraints not met: closest point by bounded least squares"
-    OPTIMIZER_ABOVE_TOL = "trust-constr stopped above tolerance"
+    OPTIMIZER_ABOVE_TOL = "the interior point stopped above tolerance"
     GENERATION_CAP = "generation cap reached"
     NETWORK_ABOVE_TOL = "network answer above tolerance"
     FIT_CONVERGED_GRADIENT = "converged (gradient)"

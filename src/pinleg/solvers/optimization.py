@@ -8,21 +8,25 @@ minimiser does not depend on k. pinleg therefore solves
 
     min_q  b(q)          subject to  FK(q) = target  (eq. 1; 2-D sagittal or 3-D),  q_min <= q <= q_max,
 
-with scipy's ``minimize(method="trust-constr")``, whose inequality/bound handling is itself an interior-point
-(barrier) method (Byrd, Hribar and Nocedal's trust-region interior point). The redundant leg has a one-dimensional
-self-motion manifold through every reachable target; b(q) picks the posture on it farthest from the limits in the
-barrier's sense. ``objective="comfort"`` uses instead the squared, range-scaled distance to the comfort centre
-(eq. 3), a smooth and bounded alternative.
+by Newton's method on its KKT conditions, an interior-point (barrier) method: every iterate stays strictly inside
+the joint box, where b is finite. The redundant leg has a one-dimensional self-motion manifold through every
+reachable target; b(q) picks the posture on it farthest from the limits in the barrier's sense.
+``objective="comfort"`` minimises instead the squared, range-scaled distance to the comfort centre C(q) (eq. 3)
+plus b(q)/k (eq. 27's barrier form, k = 10^2 ... 10^10), a smooth and bounded alternative.
 
-Derivatives: the constraint Jacobian is the Pinocchio frame Jacobian (``Leg.jacobian`` / ``jacobian3``), the
-objective's gradient and (diagonal) Hessian are exact, and the constraints' Hessian is a central difference of the
-analytic Jacobian (:func:`~pinleg.solvers._common.task_hessian_dot`), which cut the iterations from ~55 (BFGS
-updates) to ~13 per trajectory sample. Bounds are kept feasible throughout (``keep_feasible=True``) so the barrier
-stays finite; starts are moved 1e-6 rad inside the limits.
+2-D targets on a serial planar chain: the compiled kernel :mod:`pinleg.kernels.barrier` (Newton-KKT on the nq
+angles and the two multipliers with exact second derivatives of the planar tip, a fraction-to-the-boundary rule
+and a merit line search; see its docstring), one target, a warm-started trajectory or independent targets in one
+compiled call; tested equal to scipy's trust-constr on the same problem. Other chains and 3-D targets:
+``scipy.optimize.minimize(method="trust-constr")`` (Byrd, Hribar and Nocedal's trust-region interior point) with
+the Pinocchio Jacobian, the exact gradient and (diagonal) Hessian of the objective and a central-difference
+Hessian of the constraints (:func:`~pinleg.solvers._common.task_hessian_dot`); bounds kept feasible
+(``keep_feasible=True``); starts moved 1e-6 rad inside the limits.
 
-An unreachable target makes the equality constraints infeasible: when trust-constr ends above tolerance, a bounded
-least-squares fit (:func:`~pinleg.solvers._common.bounded_least_squares`) from its answer gives the closest
-reachable posture, reported with ``success=False`` (``extra["fallback"]`` says so).
+An unreachable target makes the equality constraints infeasible: when the solve ends above tolerance, a bounded
+least-squares fit (:func:`~pinleg.solvers._common.bounded_least_squares`) from its answer and from seeded random
+configurations looks for a feasible point to solve again from; the closest fit is the answer when none reaches the
+target, reported with ``success=False`` (``extra["fallback"]`` says so).
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
+from ..kernels import barrier as kernel
+from ..kernels.ccd import serial_chain
 from . import register
 from ._common import (
     bounded_least_squares,
@@ -45,10 +51,16 @@ from ._common import (
     log_barrier_hess,
     task_hessian_dot,
 )
-from .base import RawSolution, Solver, StopReason
+from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .batch import BatchSolver
 from .options import SolverOptions, choice, integer, real
 
 _OBJECTIVES = ("barrier", "comfort")
+
+#: The kernel's status codes as messages (the role of trust-constr's ``message``).
+_MESSAGES = {kernel.CONVERGED: "KKT conditions met within gtol", kernel.MAX_ITERATIONS: "max_iterations reached",
+             kernel.STALLED: "no decrease along the Newton step (a limit or an infeasible target)",
+             kernel.SINGULAR: "singular KKT system (the Jacobian lost rank)"}
 
 
 @dataclass(frozen=True)
@@ -56,22 +68,23 @@ class OptimizationOptions(SolverOptions):
     """Options of ``optimization`` (see :class:`OptimizationSolver`)."""
 
     tol: float = real(1e-9, above=0.0, unit="m")
-    max_iterations: int = integer(200, minimum=1, doc="trust-constr's maxiter")
+    max_iterations: int = integer(200, minimum=1, doc="Newton iterations, or trust-constr's maxiter")
     objective: str = choice("barrier", _OBJECTIVES)
-    gtol: float = real(1e-10, above=0.0, doc="trust-constr's tolerance on the Lagrangian gradient")
-    xtol: float = real(1e-12, above=0.0, doc="trust-constr's tolerance on the trust radius")
+    gtol: float = real(1e-10, above=0.0, doc="stop on the Lagrangian gradient's and the constraints' norms")
+    xtol: float = real(1e-12, above=0.0, unit="rad", doc="stop on the step (trust-constr: its trust radius)")
     restarts: int = integer(8, minimum=0)
     seed: int = integer(0, minimum=0)
 
 
 @register
-class OptimizationSolver(Solver):
+class OptimizationSolver(BatchSolver):
     """Interior-point optimisation (sec. 3.2.3): min b(q) (or the comfort distance) s.t. FK(q) = target and the
-    joint limits, by ``scipy.optimize.minimize(method="trust-constr")``.
+    joint limits, by the compiled Newton-KKT kernel (2-D, serial planar chains) or scipy's trust-constr.
 
-    Options: ``tol`` (m, success threshold on the tip error, default 1e-9), ``max_iterations`` (trust-constr's
-    ``maxiter``, 200), ``objective`` ("barrier" or "comfort"), ``gtol`` and ``xtol`` (trust-constr's stopping
-    tolerances on the Lagrangian gradient and the trust radius), ``restarts`` (8) and ``seed`` (0): when the first
+    Options: ``tol`` (m, success threshold on the tip error, default 1e-9), ``max_iterations`` (Newton iterations,
+    or trust-constr's ``maxiter``, 200), ``objective`` ("barrier" or "comfort"), ``gtol`` (the stop on the
+    Lagrangian gradient's and the constraints' infinity norms) and ``xtol`` (rad: the stop on the step, or
+    trust-constr's trust radius), ``restarts`` (8) and ``seed`` (0): when the first
     solve ends above tolerance, bounded least squares from the answer and from ``restarts`` seeded random
     configurations looks for a feasible point to restart from; the closest of these fits is the answer when none
     reaches the target.
@@ -84,15 +97,28 @@ class OptimizationSolver(Solver):
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        leg = self.leg
-        if self.options.objective == "barrier":
+        leg, o = self.leg, self.options
+        if o.objective == "barrier":
             self._f = (lambda q: float(log_barrier(leg, q)), lambda q: log_barrier_grad(leg, q),
                        lambda q: log_barrier_hess(leg, q))
         else:
             self._f = (lambda q: float(comfort_cost(leg, q)), lambda q: comfort_grad(leg, q),
                        lambda q: comfort_hess(leg, q))
+        self._chain = serial_chain(leg)           # the compiled kernel's chain, None where it does not apply
+        self._box = tuple(np.ascontiguousarray(v, dtype=float) for v in (leg.lower, leg.upper, leg.comfort_centre))
+        self._starts = leg.random_configurations(o.restarts, seed=o.seed)
+        self._scalars = (o.objective == "comfort", o.max_iterations, o.gtol, o.xtol)
+
+    def _kernel(self, task) -> bool:
+        return self._chain is not None and task.dim == 2
 
     def _minimize(self, task, target, start):
+        """One interior-point solve from start: (q, iterations, message)."""
+        if self._kernel(task):
+            q = np.array(start, dtype=float)
+            iterations, status = kernel.solve_one(self._chain, *self._box, np.ascontiguousarray(target, dtype=float),
+                                                  q, self._starts, *self._scalars)
+            return q, int(iterations), _MESSAGES[status]
         leg = self.leg
         fun, grad, hess = self._f
         con = NonlinearConstraint(task.fk, target, target, jac=task.jacobian,
@@ -138,4 +164,59 @@ class OptimizationSolver(Solver):
             return RawSolution(q, iterations, StopReason.CONVERGED, extra)
         if extra["fallback"]:
             return RawSolution(q, iterations, StopReason.CONSTRAINTS_NOT_MET, extra)
-        return RawSolution(q, iterations, StopReason.OPTIMIZER_ABOVE_TOL, extra, f"trust-constr: {extra['message']}")
+        return RawSolution(q, iterations, StopReason.OPTIMIZER_ABOVE_TOL, extra, extra["message"])
+
+    # ------------------------------------------------------------------ many targets
+    def _kernel_path(self, task, targets, q0, warm: bool):
+        """The kernel on targets (N, 2) (``warm``: a trajectory from q0 (1, nq); else target i from q0[i]); a target
+        the kernel leaves above tolerance goes through :meth:`_solve` (restarts, fallback) and, on a trajectory,
+        the next sample starts from that answer."""
+        n = len(targets)
+        q = np.empty((n, self.leg.nq))
+        iterations, status = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        reasons, messages = [StopReason.CONVERGED] * n, [""] * n
+        targets = np.ascontiguousarray(targets, dtype=float)
+        start, done = np.ascontiguousarray(q0, dtype=float), 0
+        while done < n:
+            part = slice(done, n)
+            kernel.solve_path(self._chain, *self._box, targets[part], start if warm else start[part], self._starts,
+                              *self._scalars, warm, q[part], iterations[part], status[part])
+            error = task.error(q[part], targets[part])
+            bad = np.flatnonzero(error > self.tol)
+            if not bad.size:
+                break
+            i = done + int(bad[0])
+            prev = (start[0] if i == 0 else q[i - 1]) if warm else start[i]
+            raw = self._solve(task, targets[i], prev)
+            q[i], iterations[i], reasons[i], messages[i] = raw.q, raw.iterations, raw.reason, raw.message
+            done = i + 1
+            if warm:
+                start = q[i][None, :].copy()
+        return RawBatch(q, iterations, reasons, None, messages)
+
+    def _solve_batch(self, task, targets, q0):
+        if self._kernel(task):
+            return self._kernel_path(task, targets, q0, warm=False)
+        return _stack([self._solve(task, t, s) for t, s in zip(targets, q0)])
+
+    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
+        start); with the kernel, one compiled call for the samples it solves."""
+        targets = check_targets(targets)
+        task = self.task(targets.shape[1])
+        start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
+        if self._kernel(task):
+            raw = self._kernel_path(task, targets, start[None, :], warm=True)
+        else:
+            out, qi = [], start
+            for target in targets:
+                out.append(self._solve(task, target, qi))
+                qi = out[-1].q
+            raw = _stack(out)
+        return self.finish_many(task, targets, raw)
+
+
+def _stack(raws: list[RawSolution]) -> RawBatch:
+    """One-target answers as a batch (their ``extra`` dropped: a batch carries per-target arrays only)."""
+    return RawBatch(np.array([r.q for r in raws]), np.array([r.iterations for r in raws]), [r.reason for r in raws],
+                    None, [r.message for r in raws])

@@ -41,6 +41,8 @@ class Progress:
         return self.callback is not None or self.bar is not None or self.plain
 
     def update(self, done: int) -> None:
+        if done == self.done:
+            return
         step, self.done = done - self.done, done
         if self.callback is not None:
             self.callback(done, self.total)

@@ -37,6 +37,7 @@ METHOD_MODULES: dict[str, str] = {
     "moga": "moga",
     "nn": "nn",
     "nn+lmdls": "nn",
+    "human": "human",
 }
 
 #: Solvers kept per leg by the front doors' cache.
@@ -107,8 +108,9 @@ def solve_trajectory(leg: Leg, targets, method: str = "lmdls", q0=None, solver: 
     """Targets (N, d) in order, each sample warm-started from the previous answer.
 
     ``progress``: True shows a bar (plain lines when stderr is not a terminal), a callable gets (done, total)
-    after each part (one sample for the methods that solve one target at a time, up to ``progress_chunk`` for
-    the others); the answers are those of one call without it."""
+    after each part (one sample for the methods that solve one target at a time, up to ``sequence_chunk`` for
+    the others; once at the end for a method whose answer depends on the whole path); the answers are those of
+    one call without it."""
     targets = check_targets(targets)
     t_setup = time.perf_counter()
     solver = _given_solver(leg, solver, options) or cached_solver(leg, method, options)
@@ -119,15 +121,17 @@ def solve_trajectory(leg: Leg, targets, method: str = "lmdls", q0=None, solver: 
         q0 = solver.check_start(q0)
     with Progress(progress, len(targets), f"{solver.name}: solving") as bar:
         t0 = time.perf_counter()
-        if not bar.enabled:
+        step = solver.sequence_chunk
+        if not bar.enabled or step is None:
             result = solver.solve_sequence(targets, q0)
-        else:
+        else:  # parts, each from the previous part's last answer: the answers of one call
             parts = []
-            for i in range(0, len(targets), solver.progress_chunk):
-                parts.append(solver.solve_sequence(targets[i:i + solver.progress_chunk], q0))
+            for i in range(0, len(targets), step):
+                parts.append(solver.solve_sequence(targets[i:i + step], q0))
                 q0 = parts[-1].q[-1]
-                bar.update(min(i + solver.progress_chunk, len(targets)))
+                bar.update(min(i + step, len(targets)))
             result = TrajectoryResult.concatenate(parts)
+        bar.update(len(targets))
         result.time_s = time.perf_counter() - t0
     result.setup_time_s = setup
     return result

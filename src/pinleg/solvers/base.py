@@ -182,8 +182,10 @@ class Solver:
     respects_limits: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = SolverOptions
     defaults: ClassVar[MappingProxyType] = MappingProxyType(SolverOptions.defaults())
-    #: Targets a progress report covers at most (``solve_many``/``solve_trajectory`` with ``progress``).
+    #: Targets a progress report covers at most (``solve_many`` with ``progress``), and samples of a trajectory
+    #: (``solve_trajectory``; None: a method whose answer depends on the whole path reports once, at the end).
     progress_chunk: ClassVar[int] = 1
+    sequence_chunk: ClassVar[int | None] = 1
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)

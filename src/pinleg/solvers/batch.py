@@ -28,6 +28,7 @@ class BatchSolver(Solver):
     once. One target is a batch of one, so the per-target and batch paths give the same answers."""
 
     progress_chunk: ClassVar[int] = 4096
+    sequence_chunk: ClassVar[int | None] = 4096
 
     def _solve_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray) -> RawBatch:
         raise NotImplementedError

@@ -37,12 +37,13 @@ from ..errors import OptionError
 
 
 class OptionValueError(OptionError):
-    """An option value that its field refuses; ``name`` is the option, ``need`` what it must be."""
+    """An option value that its field refuses; ``name`` is the option, ``need`` what it must be (or ``detail``
+    what is wrong with it, e.g. "no file x.npz")."""
 
-    def __init__(self, name: str, need: str, value: Any, method: str = ""):
+    def __init__(self, name: str, need: str, value: Any, method: str = "", detail: str = ""):
         where = f"option {name!r}" + (f" of method {method!r}" if method else "")
-        super().__init__(f"{where} must be {need}, got {value!r}")
-        self.name, self.need, self.value = name, need, value
+        super().__init__(f"{where}: {detail}" if detail else f"{where} must be {need}, got {value!r}")
+        self.name, self.need, self.value, self.detail = name, need, value, detail
 
 
 # ------------------------------------------------------------------------------------------- field checks
@@ -136,6 +137,26 @@ class Folder:
         return Path(value).expanduser()
 
 
+@dataclass(frozen=True)
+class File:
+    """An existing file (str or os.PathLike) whose name ends with ``suffix``, stored as an expanded Path;
+    ``optional``: None too."""
+
+    suffix: str = ""
+    optional: bool = True
+
+    def __call__(self, name, value):
+        if value is None and self.optional:
+            return None
+        kind = f"a {self.suffix} path" if self.suffix else "a file path"
+        if not isinstance(value, (str, os.PathLike)):
+            raise OptionValueError(name, ("None or " if self.optional else "") + kind, value)
+        path = Path(value).expanduser()
+        if not path.is_file():
+            raise OptionValueError(name, kind, value, detail=f"no file {path}")
+        return path
+
+
 def _option(default, check, doc: str):
     return field(default=default, metadata={"check": check, "doc": doc})
 
@@ -160,6 +181,11 @@ def flag(default: bool, *, doc: str = "") -> Any:
 def choice(default, values: tuple, *, doc: str = "") -> Any:
     """An option that takes one of ``values``."""
     return _option(default, Choice(tuple(values)), doc)
+
+
+def file(default=None, *, suffix: str = "", doc: str = "") -> Any:
+    """An existing-file path option (None allowed)."""
+    return _option(default, File(suffix), doc)
 
 
 def folder(default=None, *, doc: str = "") -> Any:
@@ -212,5 +238,5 @@ def build_options(cls: type[SolverOptions], method: str, given: dict) -> SolverO
     try:
         return cls(**given)
     except OptionValueError as exc:
-        raise OptionValueError(exc.name, exc.need, exc.value, method) from None
+        raise OptionValueError(exc.name, exc.need, exc.value, method, exc.detail) from None
 

@@ -37,8 +37,9 @@ from pymoo.operators.mutation.pm import PM
 
 from ..comfort import barrier
 from . import register
-from ._common import bounded_least_squares, interior
+from ._common import bounded_least_squares
 from .base import RawSolution, Solver, StopReason
+from .costs import interior
 from .options import SolverOptions, flag, integer, real
 
 #: Generations run at least before the stop on reaching the tolerance is checked.

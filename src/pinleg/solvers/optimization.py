@@ -40,8 +40,10 @@ from scipy.optimize import Bounds, NonlinearConstraint, minimize
 from ..kernels import barrier as kernel
 from ..kernels.ccd import serial_chain
 from . import register
-from ._common import (
-    bounded_least_squares,
+from ._common import bounded_least_squares, task_hessian_dot
+from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .batch import BatchSolver
+from .costs import (
     comfort_cost,
     comfort_grad,
     comfort_hess,
@@ -49,10 +51,7 @@ from ._common import (
     log_barrier,
     log_barrier_grad,
     log_barrier_hess,
-    task_hessian_dot,
 )
-from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
-from .batch import BatchSolver
 from .options import SolverOptions, choice, integer, real
 
 _OBJECTIVES = ("barrier", "comfort")

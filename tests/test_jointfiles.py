@@ -219,3 +219,23 @@ def test_mapping_refuses_unknown_models_and_joints():
         to_opensim(np.zeros((1, 3)), ["a", "b", "c"], "rajagopal2016")
     with pytest.raises(ConfigurationError, match=r"shape \(N, 3\)"):
         to_opensim(np.zeros((1, 2)), NAMES)
+
+
+def test_opensim_reads_the_mot_files_of_pinleg_solve(tmp_path, capsys):
+    from pathlib import Path
+
+    from pinleg.cli import main
+
+    data = Path(__file__).resolve().parents[1] / "examples" / "data"
+    runs = {"markers": ["--markers", str(data / "fukuchi2018_healthy.trc"),
+                        "--map", "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe"],
+            "path": ["--path", str(data / "fukuchi2018_healthy_rtoe.csv")]}
+    for name, argv in runs.items():
+        out = tmp_path / f"{name}.mot"
+        assert main(["solve", *argv, "--out", str(out), "--quiet"]) == 0
+        labels, flag, time, values = opensim_table(out)
+        t, q, names = read_mot(out)
+        assert labels == names == ["hip", "knee", "ankle"] and flag == "yes" and values.shape == (len(t), 3)
+        np.testing.assert_allclose(values, np.degrees(q), atol=1e-10)
+        np.testing.assert_allclose(time, t, atol=1e-12)
+    capsys.readouterr()

@@ -9,7 +9,7 @@ import pytest
 
 import pinleg
 from pinleg.kernels.lmdls import damped_step_into
-from pinleg.solvers import _sequence
+from pinleg.solvers import Solver
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver, damping, dls_step
 
@@ -89,8 +89,8 @@ def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
     task = Task(leg, 2)
     q0 = leg.comfort_centre if start == "default" else leg.upper
     for t in _targets(leg, 45, seed=3):
-        q_k, it_k, why_k, ex_k = s._solve(task, t, q0)
-        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, q0)
+        q_k, it_k, why_k, ex_k = s._solve(task, t, q0)[:4]
+        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, q0)[:4]
         e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
         if s.null_gain > 0:   # rounding apart can grow over a long null-space run: the same verdict
             assert (e_k <= s.tol) == (e_g <= s.tol)
@@ -138,16 +138,16 @@ def test_trajectory_keeps_the_warm_start(leg, options):
     s = LMDLSSolver(leg, **options)
     path = pinleg.paper_trajectory().position[::5]
     fast = pinleg.solve_trajectory(leg, path, solver=s)
-    slow = _sequence(s, path, None)
-    np.testing.assert_array_equal(fast.q, np.array([r.q for r in slow]))
-    assert fast.iterations.tolist() == [r.iterations for r in slow]
+    slow = Solver.solve_sequence(s, path)   # the generic loop: one target after another
+    np.testing.assert_array_equal(fast.q, slow.q)
+    assert fast.iterations.tolist() == slow.iterations.tolist()
     assert fast.success.all() and fast.rmse <= 1e-9
     # unreachable samples in the middle: restarts, and the best start's answer carried to the next sample
     rough = np.vstack([path[:4], [[2.0, 0.0], [0.05, 0.02]], path[4:8]])
     fast = pinleg.solve_trajectory(leg, rough, solver=s)
-    slow = _sequence(s, rough, None)
-    np.testing.assert_array_equal(fast.q, np.array([r.q for r in slow]))
-    assert fast.reasons == [r.reason for r in slow] and not fast.success[4]
+    slow = Solver.solve_sequence(s, rough)
+    np.testing.assert_array_equal(fast.q, slow.q)
+    assert fast.reasons == slow.reasons and fast.messages == slow.messages and not fast.success[4]
     # a path whose first sample starts at a limit: q0 is honoured
     other = pinleg.solve_trajectory(leg, path[:5], solver=s, q0=leg.lower)
     first = s.solve(path[0], leg.lower)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
@@ -43,9 +44,11 @@ import numpy as np
 
 from ..errors import OptionError, TargetError
 from . import register
-from ._common import TWO_PI, BatchSolver
+from ._common import TWO_PI
 from .analytical import AnalyticalSolver
-from .base import Task, TrajectoryResult
+from .base import RawBatch, StopReason, Task, TrajectoryResult
+from .batch import BatchSolver
+from .options import SolverOptions, file, flag, integer, real
 
 #: Arc-length offsets of the path features (units of the leg length L).
 ARC_OFFSETS = (-0.6, -0.3, -0.15, -0.06, -0.02, 0.02, 0.06, 0.15, 0.3, 0.6)
@@ -293,6 +296,17 @@ def _hip_and_length(leg) -> tuple[np.ndarray, float]:
 
 
 # ---------------------------------------------------------------------------------------------- the solver
+@dataclass(frozen=True)
+class HumanOptions(SolverOptions):
+    """Options of ``human`` (see :class:`HumanSolver`)."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(4, minimum=1, doc="levels of the nested grid search over the foot angle")
+    grid: int = integer(64, minimum=8, doc="points per level")
+    prior: Path | None = file(None, suffix=".npz", doc="None: the shipped prior; or a .npz from save_prior")
+    fallback: bool = flag(True, doc="the comfort blend away from the training data")
+
+
 @register
 class HumanSolver(BatchSolver):
     """Exact IK whose posture is learned from recorded human gait (module docstring).
@@ -306,22 +320,16 @@ class HumanSolver(BatchSolver):
 
     name = "human"
     respects_limits = True
-    defaults = {"tol": 1e-10, "max_iterations": 4, "grid": 64, "prior": None, "fallback": True}
+    Options = HumanOptions
+    options: HumanOptions
+    #: A path's features depend on the whole path: solve_trajectory's progress cannot cut it into parts.
+    sequence_chunk = None
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        from ._common import count, positive
-
         t0 = time.perf_counter()
-        o = self.options
-        positive(o, "tol")
-        self.grid = count(o, "grid", 8)
-        prior = o["prior"]
-        if prior is not None and not isinstance(prior, (str, Path)):
-            raise OptionError(f"option 'prior' of method 'human' must be None or a .npz path, got {prior!r}")
-        if prior is not None and not Path(prior).is_file():
-            raise OptionError(f"option 'prior' of method 'human': no file {prior}")
-        self.prior = load_prior(prior)
+        self.grid = self.options.grid
+        self.prior = load_prior(self.options.prior)
         self.hip, self.length = _hip_and_length(leg)
         self._analytical = AnalyticalSolver(leg)
         self.weights = np.array(WEIGHTS)
@@ -375,7 +383,7 @@ class HumanSolver(BatchSolver):
         net = self.prior.path if as_path else self.prior.point
         x = path_features(u) if as_path else u
         q_hat = net.predict(x)
-        a = net.novelty(x) if self.options["fallback"] else np.zeros(len(u))
+        a = net.novelty(x) if self.options.fallback else np.zeros(len(u))
         if np.any(a > 0):
             comfort = self._analytical.solve_many(targets)
             q_hat = q_hat + a[:, None] * (comfort.q - q_hat)
@@ -385,18 +393,20 @@ class HumanSolver(BatchSolver):
         if task.dim != 2:
             raise TargetError("the human method needs 2-D sagittal targets")
         q_ref, a = self.reference(targets, as_path)
+        fb_messages = None
         q, phi, branch, feasible = self.project(targets, q_ref)
-        reasons = ["converged"] * len(targets)
+        reasons = [StopReason.CONVERGED] * len(targets)
         iterations = np.full(len(targets), self.max_iterations)
         if not np.all(feasible):  # no closed form inside the limits: the analytical method's closest posture
             sub = np.flatnonzero(~feasible)
             fb = self._analytical.solve_many(targets[sub])
             q[sub] = fb.q
             phi[sub] = self.leg.foot_angle(fb.q)
+            fb_messages = [""] * len(targets)
             for j, i in enumerate(sub):
-                reasons[i] = fb.reasons[j]
+                reasons[i], fb_messages[i] = fb.reasons[j], fb.messages[j]
         extra = {"foot_angle": phi, "branch": branch.astype(int), "novelty": a}
-        return q, iterations, reasons, extra
+        return RawBatch(q, iterations, reasons, extra, fb_messages)
 
     def _solve_batch(self, task, targets, q0):
         return self._solve_targets(task, targets, as_path=False)
@@ -408,8 +418,8 @@ class HumanSolver(BatchSolver):
             raise TargetError(f"the human method needs a trajectory of at least {MIN_SAMPLES} samples for its path "
                               f"features, got {len(targets)}; solve or solve_many take independent targets")
         t0 = time.perf_counter()
-        q, iterations, reasons, _ = self._solve_targets(task, targets, as_path=True)
-        return self.finish_many(task, targets, q, iterations, reasons, time.perf_counter() - t0)
+        raw = self._solve_targets(task, targets, as_path=True)
+        return self.finish_many(task, targets, raw, time.perf_counter() - t0)
 
 
 __all__ = ["HumanSolver", "Prior", "Network", "TrainingSet", "fit_prior", "load_prior", "save_prior",

@@ -48,20 +48,40 @@ batch to the hybrid nn+lmdls method.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigurationError, OptionError
+from ..errors import ConfigurationError
 from ..kernels import lmdls as kernel
 from . import register
-from ._common import BatchSolver, clip, count, positive
-from .base import Task, TrajectoryResult, check_targets
+from ._common import clip
+from .base import RawBatch, RawSolution, StopReason, Task, TrajectoryResult, check_targets
+from .batch import BatchSolver
 from .costs import comfort_grad, log_barrier_grad, normalised_offset
+from .options import SolverOptions, integer, real
 
 #: Why a target stopped, by the kernels' stop code (0 is not used: every target ends with one of the others).
-_REASONS = ("max_iterations reached", "converged", "max_iterations reached",
-            "stalled at a joint limit or a local minimum of the error")
+_REASONS = (StopReason.MAX_ITERATIONS, StopReason.CONVERGED, StopReason.MAX_ITERATIONS, StopReason.STALLED)
+
+
+@dataclass(frozen=True)
+class LMDLSOptions(SolverOptions):
+    """Options of ``lmdls`` (see :class:`LMDLSSolver`)."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(100, minimum=1, doc="steps per start")
+    a: float = real(1e-2, at_least=0.0, doc="scale of the per-joint damping")
+    b: float = real(2.0, at_least=0.0, doc="exponent of the per-joint damping")
+    floor: float = real(1e-4, above=0.0, doc="floor of the per-joint damping")
+    mu_min: float = real(1e-8, above=0.0, doc="least adaptive factor")
+    up: float = real(10.0, above=1.0, doc="factor of mu after a refused step")
+    down: float = real(0.3, above=0.0, below=1.0, doc="factor of mu after a taken step")
+    restarts: int = integer(10, minimum=0)
+    seed: int = integer(0, minimum=0)
+    patience: int = integer(10, minimum=1, doc="iterations without a 1e-3 relative decrease before a restart")
+    null_gain: float = real(0.01, at_least=0.0, unit="rad", doc="comfort motion in the null space of J (0: off)")
 
 
 def damping(leg, q: np.ndarray, a: float, b: float, floor: float) -> np.ndarray:
@@ -97,23 +117,14 @@ class LMDLSSolver(BatchSolver):
 
     name = "lmdls"
     respects_limits = True
-    defaults = {"tol": 1e-10, "max_iterations": 100, "a": 1e-2, "b": 2.0, "floor": 1e-4, "mu_min": 1e-8,
-                "up": 10.0, "down": 0.3, "restarts": 10, "seed": 0, "patience": 10, "null_gain": 0.01}
+    Options = LMDLSOptions
+    options: LMDLSOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        o = self.options
-        self.a = positive(o, "a", allow_zero=True)
-        self.b = positive(o, "b", allow_zero=True)
-        self.floor = positive(o, "floor")
-        self.mu_min = positive(o, "mu_min")
-        self.up, self.down = positive(o, "up"), positive(o, "down")
-        if not (self.up > 1 and self.down < 1):
-            raise OptionError(f"up must be > 1 and down < 1, got up={self.up}, down={self.down}")
-        self.restarts = count(o, "restarts")
-        self.seed = count(o, "seed")
-        self.patience = count(o, "patience", 1)
-        self.null_gain = positive(o, "null_gain", allow_zero=True)
+        o = self.options  # short names for the loops below (copies of the frozen options)
+        self.a, self.b, self.floor, self.mu_min, self.up, self.down = o.a, o.b, o.floor, o.mu_min, o.up, o.down
+        self.restarts, self.seed, self.patience, self.null_gain = o.restarts, o.seed, o.patience, o.null_gain
         # the restart configurations, drawn once (eq. 2): the k-th restart of every target starts from starts[k]
         self.starts = leg.random_configurations(self.restarts, seed=self.seed)
         self._range = leg.upper - leg.lower
@@ -135,13 +146,13 @@ class LMDLSSolver(BatchSolver):
         Returns q (N, nq), iterations (N,), reasons (list of N str)."""
         targets = check_targets(targets)
         if task is None:
-            task = Task(self.leg, targets.shape[1])
+            task = self.task(targets.shape[1])
         q0 = self.leg.check_q(q0, "q0")
         q0 = clip(self.leg, q0[None] if q0.ndim == 1 else q0)
         if q0.shape[0] not in (1, len(targets)):
             raise ConfigurationError(f"q0 must have {len(targets)} rows, one per target, got {q0.shape[0]}")
-        q, iterations, reasons, _ = self._solve_batch(task, targets, q0)
-        return q, iterations, reasons
+        raw = self._solve_batch(task, targets, q0)
+        return raw.q, raw.iterations, raw.reasons
 
     # ------------------------------------------------------------------ the reference loop (numpy, Pinocchio)
     def _weights(self, q: np.ndarray, mu: float) -> np.ndarray:
@@ -220,7 +231,7 @@ class LMDLSSolver(BatchSolver):
                 else:
                     code = kernel.MAX_ITERATIONS if local >= self.max_iterations else kernel.STALLED
                     break
-        return (best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used}
+        return RawSolution((best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used})
 
     # ------------------------------------------------------------------ the three calls
     def _solve(self, task, target, q0):
@@ -228,14 +239,14 @@ class LMDLSSolver(BatchSolver):
         if self._compiled(task):
             q, it, code, used = kernel.lmdls_solve(self._chain, self._settings, np.ascontiguousarray(target, float),
                                                    np.ascontiguousarray(q0, float))
-            return q, it, _REASONS[code], {"restarts": used}
+            return RawSolution(q, it, _REASONS[code], {"restarts": used})
         return self._solve_generic(task, target, q0)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
         start), the verdict for all samples at the end (:meth:`finish_many`)."""
         targets = check_targets(targets)
-        task = Task(self.leg, targets.shape[1])
+        task = self.task(targets.shape[1])
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         if self._compiled(task):
             n = len(targets)
@@ -247,18 +258,18 @@ class LMDLSSolver(BatchSolver):
         else:
             q_out, iterations, reasons = [], [], []
             for target in targets:
-                q, it, reason, _ = self._solve_generic(task, target, q)
+                q, it, reason = self._solve_generic(task, target, q)[:3]
                 q_out.append(q)
                 iterations.append(it)
                 reasons.append(reason)
-        return self.finish_many(task, targets, np.array(q_out, dtype=float), iterations, reasons)
+        return self.finish_many(task, targets, RawBatch(np.array(q_out, dtype=float), iterations, reasons))
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for
         all when there is one row, so a shared start is not copied n times."""
         if q0 is None:
             return self.default_start()[None]
-        q0 = np.asarray(q0, dtype=float)
+        q0 = self.leg.check_q(q0, "q0")
         return super().batch_start(q0, n) if q0.ndim == 2 else super().batch_start(q0, 1)
 
     def _solve_batch(self, task, targets, q0):
@@ -271,7 +282,7 @@ class LMDLSSolver(BatchSolver):
             kernel.lmdls_batch(self._chain, self._settings, np.ascontiguousarray(targets, float),
                                np.ascontiguousarray(q0, float), q_out, it, codes, used)
             reasons = np.array(_REASONS, dtype=object)[codes].tolist()
-            return q_out, it, reasons, {"restarts": used}
+            return RawBatch(q_out, it, reasons, {"restarts": used})
         parts = [self._solve_generic(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
-        return (np.array([p[0] for p in parts]), np.array([p[1] for p in parts]), [p[2] for p in parts],
-                {"restarts": np.array([p[3]["restarts"] for p in parts])})
+        return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
+                        [p.reason for p in parts], {"restarts": np.array([p.extra["restarts"] for p in parts])})

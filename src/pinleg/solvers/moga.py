@@ -30,6 +30,8 @@ objective. b is evaluated 1e-6 rad inside the box so that it stays finite on it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
@@ -40,9 +42,11 @@ from ..comfort import barrier
 from ..kernels import nsga2 as kernel
 from ..kernels.ccd import serial_chain
 from . import register
-from ._common import BatchSolver, bounded_least_squares, count, positive
-from .base import Task, TrajectoryResult, check_targets
+from ._common import bounded_least_squares
+from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .batch import BatchSolver
 from .costs import interior
+from .options import SolverOptions, flag, integer, real
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = kernel.MIN_GENERATIONS
@@ -70,6 +74,20 @@ class _IKProblem(Problem):
         out["G"] = (error - self.cap)[:, None]
 
 
+@dataclass(frozen=True)
+class MOGAOptions(SolverOptions):
+    """Options of ``moga`` (see :class:`MOGASolver`)."""
+
+    tol: float = real(1e-4, above=0.0, unit="m", doc="success threshold and selection radius on the front")
+    max_iterations: int = integer(400, minimum=1, doc="generations")
+    pop_size: int = integer(40, minimum=4)
+    sigma: float = real(0.005, above=0.0, doc="spread of a warm-started population, share of each joint's range")
+    error_cap: float = real(0.01, above=0.0, unit="m")
+    seed: int = integer(0, minimum=0)
+    return_front: bool = flag(False)
+    polish: bool = flag(False)
+
+
 @register
 class MOGASolver(BatchSolver):
     """NSGA-II over (tip error, log barrier) in the joint box; see the module docstring.
@@ -82,15 +100,13 @@ class MOGASolver(BatchSolver):
 
     name = "moga"
     respects_limits = True
-    defaults = {"tol": 1e-4, "max_iterations": 400, "pop_size": 40, "sigma": 0.005, "error_cap": 0.01, "seed": 0,
-                "return_front": False, "polish": False}
+    Options = MOGAOptions
+    options: MOGAOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        self.pop_size = count(self.options, "pop_size", 4)
-        self.sigma = positive(self.options, "sigma")
-        self.error_cap = positive(self.options, "error_cap")
-        self.seed = count(self.options, "seed", 0)
+        o = self.options  # short names for the GA below (copies of the frozen options)
+        self.pop_size, self.sigma, self.error_cap, self.seed = o.pop_size, o.sigma, o.error_cap, o.seed
         self._chain = serial_chain(leg)       # the compiled kernel's chain, None where it does not apply
         self._box = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
         self._scalars = (self.pop_size, self.sigma, self.error_cap, self.tol, self.max_iterations, ETA_CROSSOVER,
@@ -99,8 +115,8 @@ class MOGASolver(BatchSolver):
     def _kernel(self, task) -> bool:
         return self._chain is not None and task.dim == 2
 
-    def _reason(self, converged) -> str:
-        return "converged" if converged else f"generation cap ({self.max_iterations}) reached"
+    def _reason(self, converged) -> StopReason:
+        return StopReason.CONVERGED if converged else StopReason.GENERATION_CAP
 
     def check_start(self, q0):
         # q0 None keeps its meaning here: the GA's first population is then uniform in the box (eq. 2)
@@ -123,12 +139,12 @@ class MOGASolver(BatchSolver):
         algorithm = NSGA2(pop_size=self.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
                           mutation=PM(eta=20), eliminate_duplicates=False)
         algorithm.setup(problem, termination=("n_gen", self.max_iterations), seed=self.seed, verbose=False)
-        reason = f"generation cap ({self.max_iterations}) reached"
+        reason = StopReason.GENERATION_CAP
         while algorithm.has_next():
             algorithm.next()
             error = np.exp(algorithm.opt.get("F")[:, 0]) - 1e-15
             if algorithm.n_gen >= MIN_GENERATIONS and error.min() <= self.tol:
-                reason = "converged"
+                reason = StopReason.CONVERGED
                 break
         X = np.clip(np.asarray(algorithm.opt.get("X"), dtype=float), leg.lower, leg.upper)
         error, bar = problem.objectives(X)
@@ -137,18 +153,18 @@ class MOGASolver(BatchSolver):
         q = X[best]
         extra = {"generations": int(algorithm.n_gen), "evaluations": int(algorithm.evaluator.n_eval),
                  "barrier": float(bar[best]), "polished": False}
-        if self.options["return_front"]:
+        if self.options.return_front:
             extra["front"] = {"q": X, "error": error, "barrier": bar}
         q, reason = self._polish(task, target, q, float(error[best]), reason, extra)
-        return q, int(algorithm.n_gen), reason, extra
+        return RawSolution(q, int(algorithm.n_gen), reason, extra)
 
     def _polish(self, task, target, q, error, reason, extra):
         """``polish=True``: bounded least squares from the GA's answer, kept when it is closer (not part of the GA)."""
-        if self.options["polish"]:
+        if self.options.polish:
             q_ls, _ = bounded_least_squares(task, target, q)
             if task.error(q_ls, target) < error:
                 q, extra["polished"] = q_ls, True
-                reason = "converged" if task.error(q, target) <= self.tol else reason
+                reason = StopReason.CONVERGED if task.error(q, target) <= self.tol else reason
         return q, reason
 
     # ------------------------------------------------------------------ the compiled NSGA-II (2-D, serial chain)
@@ -161,11 +177,11 @@ class MOGASolver(BatchSolver):
         q = pop[best].copy()
         extra = {"generations": int(generations), "evaluations": int(generations) * self.pop_size,
                  "barrier": float(bar[best]), "polished": False}
-        if self.options["return_front"]:
+        if self.options.return_front:
             front = rank == 0                  # the non-dominated feasible members of the final population
             extra["front"] = {"q": pop[front].copy(), "error": error[front], "barrier": bar[front]}
         q, reason = self._polish(task, target, q, float(error[best]), self._reason(converged), extra)
-        return q, int(generations), reason, extra
+        return RawSolution(q, int(generations), reason, extra)
 
     def _kernel_path(self, targets, q0, sequence: bool):
         """The kernel on targets (N, 2): a trajectory (``sequence``, from q0 (1, nq) or None) or independent targets
@@ -178,8 +194,8 @@ class MOGASolver(BatchSolver):
                           np.ascontiguousarray(start, dtype=float), q0 is not None, *self._scalars, sequence, q,
                           generations, converged, bars)
         reasons = [self._reason(c) for c in converged.tolist()]
-        if self.options["polish"]:
-            task = Task(self.leg, 2)
+        if self.options.polish:
+            task = self.task(2)
             for i in range(n):
                 q[i], reasons[i] = self._polish(task, targets[i], q[i], float(task.error(q[i], targets[i])),
                                                 reasons[i], {})
@@ -191,16 +207,15 @@ class MOGASolver(BatchSolver):
 
     def _solve_batch(self, task, targets, q0):
         if self._kernel(task):
-            q, generations, reasons = self._kernel_path(targets, q0, sequence=False)
-            return q, generations, reasons, {}
+            return RawBatch(*self._kernel_path(targets, q0, sequence=False))
         out = [self._solve(task, t, None if q0 is None else q0[i]) for i, t in enumerate(targets)]
-        return np.array([o[0] for o in out]), np.array([o[1] for o in out]), [o[2] for o in out], {}
+        return RawBatch(np.array([o.q for o in out]), np.array([o.iterations for o in out]), [o.reason for o in out])
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample's first population around the previous answer (the first sample's uniform in
         the box for q0 None, else around q0); with the kernel, one compiled call."""
         targets = check_targets(targets)
-        task = Task(self.leg, targets.shape[1])
+        task = self.task(targets.shape[1])
         start = None if q0 is None else self.leg.check_q(q0, "q0")
         if self._kernel(task):
             q, generations, reasons = self._kernel_path(targets, None if start is None else start[None, :],
@@ -208,7 +223,7 @@ class MOGASolver(BatchSolver):
         else:
             out, qi = [], start
             for target in targets:
-                qi, it, reason, _ = self._solve(task, target, qi)
+                qi, it, reason = self._solve(task, target, qi)[:3]
                 out.append((qi, it, reason))
             q, generations, reasons = np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out]
-        return self.finish_many(task, targets, q, generations, reasons)
+        return self.finish_many(task, targets, RawBatch(q, generations, reasons))

@@ -32,16 +32,17 @@ target, reported with ``success=False`` (``extra["fallback"]`` says so).
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
-from ..errors import OptionError
 from ..kernels import barrier as kernel
 from ..kernels.ccd import serial_chain
 from . import register
-from ._common import BatchSolver, bounded_least_squares, task_hessian_dot
-from .base import Task, TrajectoryResult, check_targets
+from ._common import bounded_least_squares, task_hessian_dot
+from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .batch import BatchSolver
 from .costs import (
     comfort_cost,
     comfort_grad,
@@ -51,6 +52,7 @@ from .costs import (
     log_barrier_grad,
     log_barrier_hess,
 )
+from .options import SolverOptions, choice, integer, real
 
 _OBJECTIVES = ("barrier", "comfort")
 
@@ -58,6 +60,19 @@ _OBJECTIVES = ("barrier", "comfort")
 _MESSAGES = {kernel.CONVERGED: "KKT conditions met within gtol", kernel.MAX_ITERATIONS: "max_iterations reached",
              kernel.STALLED: "no decrease along the Newton step (a limit or an infeasible target)",
              kernel.SINGULAR: "singular KKT system (the Jacobian lost rank)"}
+
+
+@dataclass(frozen=True)
+class OptimizationOptions(SolverOptions):
+    """Options of ``optimization`` (see :class:`OptimizationSolver`)."""
+
+    tol: float = real(1e-9, above=0.0, unit="m")
+    max_iterations: int = integer(200, minimum=1, doc="Newton iterations, or trust-constr's maxiter")
+    objective: str = choice("barrier", _OBJECTIVES)
+    gtol: float = real(1e-10, above=0.0, doc="stop on the Lagrangian gradient's and the constraints' norms")
+    xtol: float = real(1e-12, above=0.0, unit="rad", doc="stop on the step (trust-constr: its trust radius)")
+    restarts: int = integer(8, minimum=0)
+    seed: int = integer(0, minimum=0)
 
 
 @register
@@ -76,20 +91,13 @@ class OptimizationSolver(BatchSolver):
 
     name = "optimization"
     respects_limits = True
-    defaults = {"tol": 1e-9, "max_iterations": 200, "objective": "barrier", "gtol": 1e-10, "xtol": 1e-12,
-                "restarts": 8, "seed": 0}
+    Options = OptimizationOptions
+    options: OptimizationOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        if self.options["objective"] not in _OBJECTIVES:
-            raise OptionError(f"objective must be one of {_OBJECTIVES}, got {self.options['objective']!r}")
-        if int(self.options["restarts"]) < 0:
-            raise OptionError(f"restarts must be >= 0, got {self.options['restarts']!r}")
-        for key in ("gtol", "xtol"):
-            if not float(self.options[key]) > 0:
-                raise OptionError(f"{key} must be > 0, got {self.options[key]!r}")
-        leg = self.leg
-        if self.options["objective"] == "barrier":
+        leg, o = self.leg, self.options
+        if o.objective == "barrier":
             self._f = (lambda q: float(log_barrier(leg, q)), lambda q: log_barrier_grad(leg, q),
                        lambda q: log_barrier_hess(leg, q))
         else:
@@ -97,9 +105,8 @@ class OptimizationSolver(BatchSolver):
                        lambda q: comfort_hess(leg, q))
         self._chain = serial_chain(leg)           # the compiled kernel's chain, None where it does not apply
         self._box = tuple(np.ascontiguousarray(v, dtype=float) for v in (leg.lower, leg.upper, leg.comfort_centre))
-        self._starts = leg.random_configurations(int(self.options["restarts"]), seed=int(self.options["seed"]))
-        self._scalars = (self.options["objective"] == "comfort", self.max_iterations, float(self.options["gtol"]),
-                         float(self.options["xtol"]))
+        self._starts = leg.random_configurations(o.restarts, seed=o.seed)
+        self._scalars = (o.objective == "comfort", o.max_iterations, o.gtol, o.xtol)
 
     def _kernel(self, task) -> bool:
         return self._chain is not None and task.dim == 2
@@ -120,8 +127,8 @@ class OptimizationSolver(BatchSolver):
             warnings.simplefilter("ignore")
             res = minimize(fun, start, method="trust-constr", jac=grad, hess=hess, constraints=[con],
                            bounds=Bounds(leg.lower, leg.upper, keep_feasible=True),
-                           options={"maxiter": self.max_iterations, "gtol": float(self.options["gtol"]),
-                                    "xtol": float(self.options["xtol"])})
+                           options={"maxiter": self.max_iterations, "gtol": self.options.gtol,
+                                    "xtol": self.options.xtol})
         q = np.clip(res.x, leg.lower, leg.upper) if np.all(np.isfinite(res.x)) else start
         return q, int(res.nit), str(res.message)
 
@@ -129,13 +136,12 @@ class OptimizationSolver(BatchSolver):
         leg = self.leg
         q, iterations, message = self._minimize(task, target, q0)
         error = float(task.error(q, target))
-        extra = {"objective": self.options["objective"], "restarts": 0, "fallback": False, "message": message}
+        extra = {"objective": self.options.objective, "restarts": 0, "fallback": False, "message": message}
         if error > self.tol:
             # The start's basin may hold no feasible point (a joint limit in the way): find one by bounded least
             # squares from the answer and from seeded random starts, and run the interior point again from it.
             best_q, best_e = q, error
-            starts = [q] + list(leg.random_configurations(int(self.options["restarts"]),
-                                                          seed=int(self.options["seed"])))
+            starts = [q] + list(leg.random_configurations(self.options.restarts, seed=self.options.seed))
             for k, start in enumerate(starts):
                 q_ls, nfev = bounded_least_squares(task, target, start)
                 iterations += nfev
@@ -154,20 +160,20 @@ class OptimizationSolver(BatchSolver):
             q, error = best_q, best_e
         extra["objective_value"] = float(self._f[0](q))
         if error <= self.tol:
-            return q, iterations, "converged", extra
-        reason = ("constraints not met: closest point by bounded least squares" if extra["fallback"]
-                  else f"the interior point stopped above tolerance ({extra['message']})")
-        return q, iterations, reason, extra
+            return RawSolution(q, iterations, StopReason.CONVERGED, extra)
+        if extra["fallback"]:
+            return RawSolution(q, iterations, StopReason.CONSTRAINTS_NOT_MET, extra)
+        return RawSolution(q, iterations, StopReason.OPTIMIZER_ABOVE_TOL, extra, extra["message"])
 
     # ------------------------------------------------------------------ many targets
     def _kernel_path(self, task, targets, q0, warm: bool):
         """The kernel on targets (N, 2) (``warm``: a trajectory from q0 (1, nq); else target i from q0[i]); a target
         the kernel leaves above tolerance goes through :meth:`_solve` (restarts, fallback) and, on a trajectory,
-        the next sample starts from that answer. Returns (q (N, nq), iterations (N,), reasons)."""
+        the next sample starts from that answer."""
         n = len(targets)
         q = np.empty((n, self.leg.nq))
         iterations, status = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-        reasons = ["converged"] * n
+        reasons, messages = [StopReason.CONVERGED] * n, [""] * n
         targets = np.ascontiguousarray(targets, dtype=float)
         start, done = np.ascontiguousarray(q0, dtype=float), 0
         while done < n:
@@ -180,32 +186,36 @@ class OptimizationSolver(BatchSolver):
                 break
             i = done + int(bad[0])
             prev = (start[0] if i == 0 else q[i - 1]) if warm else start[i]
-            qi, it, reason, _ = self._solve(task, targets[i], prev)
-            q[i], iterations[i], reasons[i] = qi, it, reason
+            raw = self._solve(task, targets[i], prev)
+            q[i], iterations[i], reasons[i], messages[i] = raw.q, raw.iterations, raw.reason, raw.message
             done = i + 1
             if warm:
                 start = q[i][None, :].copy()
-        return q, iterations, reasons
+        return RawBatch(q, iterations, reasons, None, messages)
 
     def _solve_batch(self, task, targets, q0):
         if self._kernel(task):
-            q, iterations, reasons = self._kernel_path(task, targets, q0, warm=False)
-            return q, iterations, reasons, {}
-        out = [self._solve(task, t, s) for t, s in zip(targets, q0)]
-        return np.array([o[0] for o in out]), np.array([o[1] for o in out]), [o[2] for o in out], {}
+            return self._kernel_path(task, targets, q0, warm=False)
+        return _stack([self._solve(task, t, s) for t, s in zip(targets, q0)])
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
         start); with the kernel, one compiled call for the samples it solves."""
         targets = check_targets(targets)
-        task = Task(self.leg, targets.shape[1])
+        task = self.task(targets.shape[1])
         start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
         if self._kernel(task):
-            q, iterations, reasons = self._kernel_path(task, targets, start[None, :], warm=True)
+            raw = self._kernel_path(task, targets, start[None, :], warm=True)
         else:
             out, qi = [], start
             for target in targets:
-                qi, it, reason, _ = self._solve(task, target, qi)
-                out.append((qi, it, reason))
-            q, iterations, reasons = np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out]
-        return self.finish_many(task, targets, q, iterations, reasons)
+                out.append(self._solve(task, target, qi))
+                qi = out[-1].q
+            raw = _stack(out)
+        return self.finish_many(task, targets, raw)
+
+
+def _stack(raws: list[RawSolution]) -> RawBatch:
+    """One-target answers as a batch (their ``extra`` dropped: a batch carries per-target arrays only)."""
+    return RawBatch(np.array([r.q for r in raws]), np.array([r.iterations for r in raws]), [r.reason for r in raws],
+                    None, [r.message for r in raws])

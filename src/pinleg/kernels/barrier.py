@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import fk_jacobian_into
+from .planar import PlanarChain, fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
@@ -369,3 +369,14 @@ def solve_path(chain, lower, upper, centre, targets, q0, starts, comfort, max_it
         iterations[i], status[i] = solve_one(chain, lower, upper, centre, targets[i], q, starts, comfort,
                                              max_iterations, gtol, xtol)
         q_out[i] = q
+
+
+def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray, centre: np.ndarray,
+           starts: np.ndarray) -> None:
+    """Compile (or load from numba's disk cache) the optimisation kernels for these types, outside any timed call."""
+    nq = len(chain.signs)
+    t = np.zeros((1, 2))
+    solve_one(chain, lower, upper, centre, t[0], centre.copy(), starts, False, 1, 1e-10, 1e-12)
+    ints = [np.empty(1, dtype=np.int64) for _ in range(2)]
+    solve_path(chain, lower, upper, centre, t, centre[None].copy(), starts, False, 1, 1e-10, 1e-12, True,
+               np.empty((1, nq)), *ints)

@@ -152,3 +152,13 @@ def serial_chain(leg) -> PlanarChain | None:
     tip), else None."""
     chain = planar_chain(leg)
     return chain if chain is not None and chain.serial else None
+
+
+def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray, starts: np.ndarray) -> None:
+    """Compile (or load from numba's disk cache) the CCD kernels for these types, outside any timed call."""
+    nq = len(chain.signs)
+    q = np.ascontiguousarray(lower, dtype=float).copy()
+    t = np.zeros((1, 2))
+    solve_one(chain, lower, upper, t[0], q, starts, 1e-9, 1, 0.0, 0.0)
+    ints = [np.empty(1, dtype=np.int64) for _ in range(3)]
+    solve_path(chain, lower, upper, t, q[None].copy(), starts, 1e-9, 1, 0.0, 0.0, True, np.empty((1, nq)), *ints)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import fk_jacobian_into
+from .planar import PlanarChain, fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
@@ -120,3 +120,12 @@ def solve_path(chain, targets, q0, tol, max_iterations, max_step, rcond, warm, q
             q[:] = q0[i]
         iterations[i], status[i] = solve_one(chain, targets[i], q, tol, max_iterations, max_step, rcond)
         q_out[i] = q
+
+
+def warmup(chain: PlanarChain) -> None:
+    """Compile (or load from numba's disk cache) the MPPI kernels for these types, outside any timed call."""
+    nq = len(chain.signs)
+    t = np.zeros((1, 2))
+    solve_one(chain, t[0], np.zeros(nq), 1e-10, 1, 0.5, 1e-10)
+    ints = [np.empty(1, dtype=np.int64) for _ in range(2)]
+    solve_path(chain, t, np.zeros((1, nq)), 1e-10, 1, 0.5, 1e-10, True, np.empty((1, nq)), *ints)

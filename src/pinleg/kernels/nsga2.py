@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .planar import PlanarChain
+
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = 5
 
@@ -402,3 +404,13 @@ def solve_path(chain, lower, upper, targets, q0, warm, pop_size, sigma, cap, tol
                                                                   eta_m, seed, pop)
         q_out[i] = pop[best]
         barriers[i] = bar[best]
+
+
+def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Compile (or load from numba's disk cache) the NSGA-II kernels for these types, outside any timed call."""
+    nq = len(chain.signs)
+    t = np.zeros((1, 2))
+    q0 = np.ascontiguousarray(lower, dtype=float).copy()
+    solve_one(chain, lower, upper, t[0], q0, True, 4, 0.005, 0.01, 1e-4, 1, 5.0, 20.0, 0, np.empty((4, nq)))
+    solve_path(chain, lower, upper, t, q0[None].copy(), True, 4, 0.005, 0.01, 1e-4, 1, 5.0, 20.0, 0, True,
+               np.empty((1, nq)), np.empty(1, dtype=np.int64), np.empty(1, dtype=np.bool_), np.empty(1))

@@ -85,6 +85,8 @@ class CCDSolver(BatchSolver):
         self._starts = leg.random_configurations(o.restarts, seed=o.seed)   # the k-th restart of every target
         self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
         self._scalars = (o.tol, o.max_iterations, o.stall, o.restart_above)
+        if self._chain is not None:            # compile or load the kernels here, never in a timed call
+            kernel.warmup(self._chain, *self._limits, self._starts)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
     def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
@@ -102,8 +104,8 @@ class CCDSolver(BatchSolver):
         if self._chain is None or task.dim != 2:
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
-        iterations, status, used = kernel.solve_one(self._chain, *self._limits, target, q, self._starts,
-                                                    *self._scalars)
+        iterations, status, used = kernel.solve_one(self._chain, *self._limits, np.ascontiguousarray(target), q,
+                                                    self._starts, *self._scalars)
         return RawSolution(q, iterations, _REASONS[status], {"restarts": used})
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

@@ -111,6 +111,8 @@ class MOGASolver(BatchSolver):
         self._box = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
         self._scalars = (self.pop_size, self.sigma, self.error_cap, self.tol, self.max_iterations, ETA_CROSSOVER,
                          ETA_MUTATION, self.seed)
+        if self._chain is not None:            # compile or load the kernels here, never in a timed call
+            kernel.warmup(self._chain, *self._box)
 
     def _kernel(self, task) -> bool:
         return self._chain is not None and task.dim == 2

@@ -60,6 +60,8 @@ class MPPISolver(BatchSolver):
         super().__init__(leg, **options)
         self._chain = chain_kernel.serial_chain(leg)   # None where the kernel does not apply
         self._scalars = (self.tol, self.max_iterations, self.options.max_step, self.options.rcond)
+        if self._chain is not None:            # compile or load the kernels here, never in a timed call
+            kernel.warmup(self._chain)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
     def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
@@ -76,7 +78,7 @@ class MPPISolver(BatchSolver):
         if self._chain is None or task.dim != 2:
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
-        iterations, status = kernel.solve_one(self._chain, target, q, *self._scalars)
+        iterations, status = kernel.solve_one(self._chain, np.ascontiguousarray(target), q, *self._scalars)
         return RawSolution(q, iterations, _REASONS[status])
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

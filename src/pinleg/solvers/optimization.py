@@ -107,6 +107,8 @@ class OptimizationSolver(BatchSolver):
         self._box = tuple(np.ascontiguousarray(v, dtype=float) for v in (leg.lower, leg.upper, leg.comfort_centre))
         self._starts = leg.random_configurations(o.restarts, seed=o.seed)
         self._scalars = (o.objective == "comfort", o.max_iterations, o.gtol, o.xtol)
+        if self._chain is not None:            # compile or load the kernels here, never in a timed call
+            kernel.warmup(self._chain, *self._box, self._starts)
 
     def _kernel(self, task) -> bool:
         return self._chain is not None and task.dim == 2

@@ -71,8 +71,8 @@ def test_compiled_step_equals_the_numpy_step(chain_leg, options):
         sv = np.linalg.svd(leg.jacobian(qi), compute_uv=False)
         if sv[1] < 1e-3 * sv[0]:     # near a singular posture (a knee straight or folded) both are rounding
             continue
-        got = lmdls_step(chain, s._settings, t, qi, mu)
-        want = s._candidate(qi, t - leg.fk(qi, fast=False), leg.jacobian(qi, fast=False), mu)
+        got = lmdls_step(chain, s.kernel_settings, t, qi, mu)
+        want = s.reference_step(qi, t - leg.fk(qi, fast=False), leg.jacobian(qi, fast=False), mu)
         # at mu = 1e-8 the 2x2 system is stiff; on a limit the barrier's gradient is ~1e9 and N z loses digits
         inner = np.clip(qi, leg.lower + 1e-9, leg.upper - 1e-9)
         grad = np.abs(1 / (leg.upper - inner) - 1 / (inner - leg.lower)).max() if s.null_gain > 0 else 0.0
@@ -89,8 +89,9 @@ def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
     task = Task(leg, 2)
     q0 = leg.comfort_centre if start == "default" else leg.upper
     for t in _targets(leg, 45, seed=3):
-        q_k, it_k, why_k, ex_k = s._solve(task, t, q0)[:4]
-        q_g, it_g, why_g, ex_g = s._solve_generic(task, t, q0)[:4]
+        r = s.solve(t, q0)
+        q_k, it_k, why_k, ex_k = r.q, r.iterations, r.reason, r.extra
+        q_g, it_g, why_g, ex_g = s.solve_reference(task, t, q0)[:4]
         e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
         if s.null_gain > 0:   # rounding apart can grow over a long null-space run: the same verdict
             assert (e_k <= s.tol) == (e_g <= s.tol)
@@ -165,8 +166,8 @@ def test_compiled_null_motion_equals_numpy(chain_leg):
         jac = leg.jacobian(q)
         e = rng.normal(0, 2e-3, 2)
         got = np.zeros(3)
-        null_motion_add(s._settings, q, jac, float(np.linalg.norm(e)), got, np.empty(3))
-        np.testing.assert_allclose(got, s._null_motion(jac, q, e), rtol=0, atol=1e-13)
+        null_motion_add(s.kernel_settings, q, jac, float(np.linalg.norm(e)), got, np.empty(3))
+        np.testing.assert_allclose(got, s.null_motion(jac, q, e), rtol=0, atol=1e-13)
 
 
 # ------------------------------------------------------------------------------------------- analytical

@@ -57,7 +57,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
     assert np.abs(floor_only - want).max() > 1e-3
     one = np.array([s.solve(t, q).q for q, t in zip(q0, targets)])
     batch = s.solve_many(targets, q0).q
-    step = np.array([lmdls_step(chain, s._settings, t, q, 1.0) for q, t in zip(q0, targets)])
+    step = np.array([lmdls_step(chain, s.kernel_settings, t, q, 1.0) for q, t in zip(q0, targets)])
     for got in (one, batch, step):
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     # a trajectory of one sample from each start
@@ -133,7 +133,7 @@ def test_null_space_comfort_motion(leg):
     e = np.array([0.01, 0.01])
     for qi in q:
         jac = leg.jacobian(qi)
-        dn = s._null_motion(jac, qi, e)
+        dn = s.null_motion(jac, qi, e)
         np.testing.assert_allclose(jac @ dn, 0.0, atol=1e-12)
         assert np.linalg.norm(dn) <= 0.003 + 1e-15
     tr = pinleg.paper_trajectory()

@@ -39,7 +39,7 @@ and a frozen joint is W_jj = 0 (its column drops out). Two paths compute the sam
   trajectory, a batch; the same per-target loop in all three, with the null-space motion inside), on the planar
   kinematics of :mod:`pinleg.kernels.planar`;
 - any other chain or 3-D targets: the same loop in numpy on ``pin.computeFrameJacobian`` (tip and Jacobian in one
-  call), one target at a time (:meth:`LMDLSSolver._solve_generic`), the reference the kernels are tested against.
+  call), one target at a time (:meth:`LMDLSSolver.solve_reference`), the reference the kernels are tested against.
 
 The restart configurations are drawn once, when the solver is made. :meth:`LMDLSSolver.refine_many` exposes the
 batch to the hybrid nn+lmdls method.
@@ -111,7 +111,7 @@ class LMDLSSolver(BatchSolver):
     ``floor`` (1e-4) of the damping lambda_i, ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of the adaptive
     factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
     ``null_gain`` (0.01 rad: a comfort motion in the null space of J of at most that per iteration, see
-    :meth:`_null_motion`; 0: off, the paper's iteration).
+    :meth:`null_motion`; 0: off, the paper's iteration).
     ``iterations`` counts every step over all starts; ``extra["restarts"]`` the restarts used.
     """
 
@@ -130,11 +130,12 @@ class LMDLSSolver(BatchSolver):
         self._range = leg.upper - leg.lower
         self._a4 = 4.0 * self.a / self._range**2
         self._chain = leg.planar_chain
-        self._settings = kernel.lmdls_settings(
+        #: The compiled kernels' constants (:class:`pinleg.kernels.lmdls.LMDLSSettings`), for direct kernel calls.
+        self.kernel_settings = kernel.lmdls_settings(
             leg, self.starts, tol=self.tol, max_iterations=self.max_iterations, patience=self.patience, a=self.a,
             b=self.b, floor=self.floor, mu_min=self.mu_min, up=self.up, down=self.down, null_gain=self.null_gain)
         if self._chain is not None:
-            kernel.warmup(self._chain, self._settings)
+            kernel.warmup(self._chain, self.kernel_settings)
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -165,7 +166,7 @@ class LMDLSSolver(BatchSolver):
             d = self.a * np.abs(2.0 * u / self._range) ** self.b + self.floor
         return (1.0 / mu) / d
 
-    def _candidate(self, q, e, jac, mu):
+    def reference_step(self, q, e, jac, mu):
         """The next candidate clip(q + dq) (nq,): dq = W J^T (J W J^T + I)^-1 e (:func:`dls_step`, the same step as
         (J^T J + D)^-1 J^T e); joints at a limit that it pushes out of the box get W_jj = 0 and the step is solved
         again on the free joints; plus the null-space motion if on."""
@@ -176,10 +177,10 @@ class LMDLSSolver(BatchSolver):
         if blocked.any():
             dq = dls_step(jac, np.where(blocked, 0.0, w), e)
         if self.null_gain > 0:
-            dq = dq + self._null_motion(jac, q, e)
+            dq = dq + self.null_motion(jac, q, e)
         return np.clip(q + dq, leg.lower, leg.upper)
 
-    def _null_motion(self, jac, q, e):
+    def null_motion(self, jac, q, e):
         """The comfort motion in the null space of J (gradient projection, Liegeois 1977), (nq,):
         k f (I - J^+ J) z / max(1, ||(I - J^+ J) z||) with z = -grad C(q), C = b(q) + sum_i (2 (q_i - q_c,i) /
         (q_max,i - q_min,i))^2 (posture_cost), k = null_gain and f = min(1, ||e|| / 1 mm), which fades it as the
@@ -191,10 +192,11 @@ class LMDLSSolver(BatchSolver):
         fade = min(1.0, float(np.linalg.norm(e)) / kernel.NULL_FADE_M)
         return dn * (self.null_gain * fade / max(1.0, float(np.linalg.norm(dn))))
 
-    def _solve_generic(self, task, target, q0):
+    def solve_reference(self, task, target, q0):
         """One target on any chain, 2-D or 3-D: ``pin.computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) gives the tip and
         the Jacobian in one call; the loop of the compiled kernel (:func:`pinleg.kernels.lmdls.solve_into`) in
-        numpy, its reference."""
+        numpy: the path of chains the kernels do not cover, and the reference they are tested against. Returns a
+        RawSolution (q, iterations, reason, extra)."""
         leg = self.leg
         model, data, fid = leg.model, leg.data, leg.tip_id
         rows = list(leg.plane) if task.dim == 2 else [0, 1, 2]
@@ -210,7 +212,7 @@ class LMDLSSolver(BatchSolver):
         mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, kernel.CONVERGED
         best, best_err = q, math.inf
         while err > self.tol:
-            qn = self._candidate(q, e, jac, mu)
+            qn = self.reference_step(q, e, jac, mu)
             en, errn, jacn = kin(qn)
             it, local = it + 1, local + 1
             if errn < err:
@@ -235,12 +237,12 @@ class LMDLSSolver(BatchSolver):
 
     # ------------------------------------------------------------------ the three calls
     def _solve(self, task, target, q0):
-        """One target: the compiled kernel where it applies, else the reference loop (:meth:`_solve_generic`)."""
+        """One target: the compiled kernel where it applies, else the reference loop (:meth:`solve_reference`)."""
         if self._compiled(task):
-            q, it, code, used = kernel.lmdls_solve(self._chain, self._settings, np.ascontiguousarray(target, float),
-                                                   np.ascontiguousarray(q0, float))
+            q, it, code, used = kernel.lmdls_solve(self._chain, self.kernel_settings,
+                                                   np.ascontiguousarray(target, float), np.ascontiguousarray(q0, float))
             return RawSolution(q, it, _REASONS[code], {"restarts": used})
-        return self._solve_generic(task, target, q0)
+        return self.solve_reference(task, target, q0)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
@@ -252,13 +254,13 @@ class LMDLSSolver(BatchSolver):
             n = len(targets)
             q_out = np.empty((n, self.leg.nq))
             iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-            kernel.lmdls_sequence(self._chain, self._settings, np.ascontiguousarray(targets, float),
+            kernel.lmdls_sequence(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
                                   np.array(q, dtype=float), q_out, iterations, codes, used)
             reasons = np.array(_REASONS, dtype=object)[codes].tolist()
         else:
             q_out, iterations, reasons = [], [], []
             for target in targets:
-                q, it, reason = self._solve_generic(task, target, q)[:3]
+                q, it, reason = self.solve_reference(task, target, q)[:3]
                 q_out.append(q)
                 iterations.append(it)
                 reasons.append(reason)
@@ -279,10 +281,10 @@ class LMDLSSolver(BatchSolver):
         if self._compiled(task):
             q_out = np.empty((n, self.leg.nq))
             it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-            kernel.lmdls_batch(self._chain, self._settings, np.ascontiguousarray(targets, float),
+            kernel.lmdls_batch(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
                                np.ascontiguousarray(q0, float), q_out, it, codes, used)
             reasons = np.array(_REASONS, dtype=object)[codes].tolist()
             return RawBatch(q_out, it, reasons, {"restarts": used})
-        parts = [self._solve_generic(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
+        parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
                         [p.reason for p in parts], {"restarts": np.array([p.extra["restarts"] for p in parts])})

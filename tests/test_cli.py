@@ -49,7 +49,9 @@ def test_solve_unreachable_is_an_answer_with_status_1(capsys):
     out, err = capsys.readouterr()
     ans = json.loads(out)
     assert ans["success"] is False and ans["error_m"] > 1.0
-    assert err.startswith("pinleg solve: the target was not solved: ") and err.count("\n") == 1
+    assert err.startswith("pinleg solve: the target was not solved: out of reach: target is 4.243 m from the hip; "
+                          "this leg reaches ") and err.count("\n") == 1
+    assert ans["reason"] == "out of reach" and "4.243 m" in ans["message"]
 
 
 def test_solve_with_start_and_negative_numbers(capsys):
@@ -108,3 +110,18 @@ def _root():
     from pathlib import Path
 
     return Path(__file__).resolve().parents[1]
+
+
+def test_solve_imports_only_what_one_solve_needs():
+    """`pinleg solve X Y` from a cold process imports the one method asked for, not the plotting, learning,
+    viewer, optimisation or progress-bar libraries (the cold start stays short; timing itself is not tested)."""
+    code = ("import json, sys\nfrom pinleg.cli import main\nrc = main(['solve', '0.8', '0.1'])\n"
+            "print(json.dumps([rc, sorted(sys.modules)]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    rc, modules = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert rc == 0, proc.stderr
+    heavy = ("matplotlib", "sklearn", "meshcat", "scipy.optimize", "scipy.spatial", "pymoo", "tqdm", "opensim",
+             "ezc3d", "pinleg.reproduce", "pinleg.plots", "pinleg.viz", "pinleg.solvers.nn", "pinleg.solvers.moga")
+    loaded = [m for m in modules if m.startswith(heavy)]
+    assert loaded == [], loaded
+    assert "pinleg.solvers.lmdls" in modules

@@ -108,7 +108,8 @@ def test_unsolved_targets_give_status_1_and_the_file(capsys, tmp_path):
     out_text, err = capsys.readouterr()
     assert "2/3 solved" in out_text and out.exists()
     note, failed = err.splitlines()
-    assert failed.startswith("pinleg solve: 1 of 3 targets not solved (the first, row 2: ")
+    assert failed.startswith("pinleg solve: 1 of 3 targets not solved; the first, row 2: out of reach: target is "
+                             "2.500 m from the hip; this leg reaches ")
     assert "no t column" in note and "time is the sample number" in note
 
 
@@ -191,7 +192,7 @@ def test_progress_on_a_pipe_is_plain_lines(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.splitlines()
     assert "\r" not in proc.stderr and "\x1b" not in proc.stderr
-    assert 2 <= len(lines) <= 12 and lines[-1].startswith("pinleg solve: lmdls: 164/164 targets (100 %)")
+    assert 1 <= len(lines) <= 40 and lines[-1] == "lmdls: solving: 164/164 targets (100 %)"
     quiet = subprocess.run([sys.executable, "-m", "pinleg.cli", "solve", "--path", str(CSV), "--out", str(out),
                             "--quiet"], capture_output=True, text=True, timeout=120)
     assert quiet.returncode == 0 and quiet.stderr == ""

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -79,26 +78,23 @@ def _tip_offset(text: str | None):
     return offset
 
 
-def reach(leg) -> float:
-    """The farthest the tip can be from the origin of R0 [m]: the first joint's distance plus the lengths
-    between consecutive joints and the tip (configuration-independent for revolute chains)."""
-    p = leg.joint_positions(0.5 * (leg.lower + leg.upper))
-    return float(np.linalg.norm(p[0]) + np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
-
-
 def check_scale(targets: np.ndarray, leg, what: str) -> None:
-    """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip:
-    almost always millimetres (or centimetres) read as metres. The targets are checked first (finite, not
-    absurd: :func:`pinleg.solvers.base.check_targets`)."""
+    """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip
+    (:func:`pinleg.reach.chain_reach`): almost always millimetres (or centimetres) read as metres. The targets
+    are checked first (finite, not absurd: :func:`pinleg.solvers.base.check_targets`)."""
+    from .reach import chain_reach
     from .solvers.base import check_targets
 
-    dist = np.linalg.norm(check_targets(np.atleast_2d(targets)), axis=1)
+    targets = check_targets(np.atleast_2d(targets))
+    if targets.shape[1] == 2 and leg.plane is None:
+        return  # a 2-D target for a chain that is not planar: the solver says so
+    reach = chain_reach(leg, targets.shape[1])
+    dist = np.linalg.norm(targets - np.asarray(reach.origin), axis=1)
     k = int(np.argmax(dist))
-    r = reach(leg)
-    if dist[k] > UNIT_FACTOR * r:
+    if dist[k] > UNIT_FACTOR * reach.max_m:
         raise DataError(f"{what}{'' if len(dist) == 1 else f' (row {k + 1})'} is {dist[k]:.4g} m from the hip, "
-                        f"{dist[k] / r:.0f} times the leg's reach ({r:.3f} m): is it in millimetres? pinleg's "
-                        f"targets are in metres")
+                        f"{dist[k] / reach.max_m:.0f} times the leg's reach ({reach.max_m:.3f} m): is it in "
+                        f"millimetres? pinleg's targets are in metres")
 
 
 # ------------------------------------------------------------------------------------------------ options
@@ -153,10 +149,12 @@ def _one_target(args, leg) -> int:
     answer = {"method": args.method, "target_m": [float(v) for v in target], "joint_names": leg.joint_names,
               "q_rad": [float(v) for v in result.q], "q_deg": [float(v) for v in np.degrees(result.q)],
               "error_m": float(result.error), "success": bool(result.success), "iterations": int(result.iterations),
-              "reason": str(result.reason), "within_limits": bool(leg.within_limits(result.q))}
+              "reason": str(result.reason), "message": str(result.message),
+              "within_limits": bool(leg.within_limits(result.q))}
     print(json.dumps(answer, indent=1, allow_nan=False))
     if not result.success:
-        print(f"pinleg solve: the target was not solved: {result.reason} (error {result.error:.3g} m)",
+        detail = f": {result.message}" if result.message else ""
+        print(f"pinleg solve: the target was not solved: {result.reason}{detail}; error {result.error:.3g} m",
               file=sys.stderr)
         return 1
     return 0
@@ -260,9 +258,11 @@ def _marker_file(args, leg) -> int:
     r0 = markers_to_r0(data, hip=hip, names=list(mapping), vertical=args.vertical, forward=args.forward,
                        heel=heel, toe=toe)
     markers = {frame: r0.positions[name] for name, frame in mapping.items()}
-    bar = Progress(len(data.t), "pinleg solve: markers", enabled=not args.quiet, unit="frames")
-    result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
-    bar.update(len(data.t))
+    from ._progress import Progress
+
+    with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
+        result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
+        bar.update(len(data.t))
     errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
                        for f, e in result.marker_errors.items())
     return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
@@ -287,49 +287,12 @@ def marker_map(text: str | None) -> dict[str, str]:
 
 
 # ------------------------------------------------------------------------------------------------ solving
-class Progress:
-    """Progress on stderr: one line rewritten in place on a terminal; on a pipe or file, plain lines (every
-    10 % and at the end), with no carriage returns or cursor codes."""
+def solve_with_progress(leg, solver, targets, q0, quiet: bool = False):
+    """:func:`pinleg.solve_trajectory` with its progress on stderr unless ``quiet`` (a bar on a terminal, plain
+    lines on a pipe or file: :class:`pinleg._progress.Progress`)."""
+    from .solvers import solve_trajectory
 
-    def __init__(self, total: int, desc: str, enabled: bool = True, stream=None, unit: str = "targets"):
-        self.total, self.desc, self.enabled, self.unit, self.finished = total, desc, enabled, unit, False
-        self.stream = sys.stderr if stream is None else stream
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.t0, self.next_pct = time.perf_counter(), 10
-
-    def update(self, done: int) -> None:
-        if not self.enabled or self.finished:
-            return
-        self.finished = done >= self.total
-        pct = 100 * done // max(self.total, 1)
-        line = f"{self.desc}: {done}/{self.total} {self.unit} ({pct} %), {time.perf_counter() - self.t0:.1f} s"
-        if self.tty:
-            self.stream.write("\r" + line + ("\n" if done >= self.total else ""))
-        elif pct >= self.next_pct or done >= self.total:
-            self.stream.write(line + "\n")
-            self.next_pct = (pct // 10 + 1) * 10
-        self.stream.flush()
-
-
-def solve_with_progress(leg, solver, targets, q0, quiet: bool = False, chunks: int = 20):
-    """:func:`pinleg.solve_trajectory` over ``targets`` in about ``chunks`` pieces, each warm-started from the
-    previous piece's last answer as the whole trajectory would be, reporting :class:`Progress` in between."""
-    from .solvers import TrajectoryResult, solve_trajectory
-
-    n = len(targets)
-    step = max(1, math.ceil(n / chunks))
-    bar = Progress(n, f"pinleg solve: {solver.name}", enabled=not quiet)
-    parts, q = [], q0
-    for i in range(0, n, step):
-        part = solve_trajectory(leg, targets[i: i + step], q0=q, solver=solver)
-        parts.append(part)
-        q = part.q[-1]
-        bar.update(min(i + step, n))
-    return TrajectoryResult(q=np.concatenate([p.q for p in parts]), error=np.concatenate([p.error for p in parts]),
-                            success=np.concatenate([p.success for p in parts]),
-                            iterations=np.concatenate([p.iterations for p in parts]),
-                            reasons=[r for p in parts for r in p.reasons], time_s=sum(p.time_s for p in parts),
-                            method=solver.name, setup_time_s=solver.setup_time_s)
+    return solve_trajectory(leg, targets, q0=q0, solver=solver, progress=not quiet)
 
 
 def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
@@ -344,7 +307,9 @@ def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
           f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
-        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not {solved} (the first, row {k + 1}: "
-              f"{result.reasons[k]}, error {float(result.error[k]):.3g} m)", file=sys.stderr)
+        messages = getattr(result, "messages", None) or []
+        detail = f": {messages[k]}" if k < len(messages) and messages[k] else ""
+        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not {solved}; the first, row {k + 1}: "
+              f"{result.reasons[k]}{detail}; error {float(result.error[k]):.3g} m", file=sys.stderr)
         return 1
     return 0

@@ -5,8 +5,10 @@
 For each recording (each leg of each trial, and each group curve; scripts/fit_human_prior.py's conversion of
 DIR): the prior is fitted on all the other recordings (same seed, same recipe as the shipped prior), then each
 method solves that recording's toe path alone on the reference leg and on build_leg_urdf legs of 1.60 m / 55 kg
-and 1.90 m / 90 kg (pinleg.realism's protocol). Also: the held-out cycle resampled to 100 and 500 samples, its
-stance time-warped, and the path in the other frame of the hip angle (rotated by 10 deg about the hip).
+and 1.90 m / 90 kg (pinleg.realism's protocol). Also (``human`` only): the held-out cycle resampled to 100 and 500
+samples, its stance time-warped, and the path in the other frame of the hip angle (rotated by 10 deg about the
+hip). ``--group walker`` holds out every recording of a walker at once (both legs of a trial, both group curves).
+Slow methods run with pinleg.realism.FAST_OPTIONS.
 Prints markdown tables (RMS deviation over the joints, deg, per case and method) and writes them to --out.
 """
 
@@ -40,6 +42,11 @@ def legs() -> dict:
     return out
 
 
+def walker(rec: Recording) -> str:
+    """Who walked: the trial (both legs of it), or "group" for the normative curves."""
+    return "group" if rec.frame == "pelvis" else rec.name.rsplit("_", 1)[0]
+
+
 def variants(rec: Recording) -> dict:
     """The held-out recording's speed and frame variants: its first cycle at 100 and 500 samples, stance
     (the first 60 %) time-warped to 50 % of the samples, and the whole recording with the hip angle shifted by
@@ -65,10 +72,14 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--only", default=None, help="comma-separated recording names to hold out (default: all)")
+    ap.add_argument("--legs", choices=("all", "reference"), default="all")
+    ap.add_argument("--group", choices=("recording", "walker"), default="recording",
+                    help="hold out one recording, or every recording of its walker (both legs of a trial; "
+                         "both group curves)")
     args = ap.parse_args(argv)
     methods = args.methods.split(",")
     recs = convert(args.data)
-    all_legs = legs()
+    all_legs = {k: v for k, v in legs().items() if args.legs == "all" or k == "reference"}
     cases: list[Case] = []
     extra: list[Case] = []
     tmp = Path(tempfile.mkdtemp(prefix="pinleg-prior-"))
@@ -77,19 +88,20 @@ def main(argv=None) -> int:
         if args.only and held.name not in args.only.split(","):
             continue
         prior_path = tmp / f"prior-{held.name}.npz"
-        save_prior(fit_prior([r for r in recs if r is not held], seed=args.seed), prior_path)
+        if "human" in methods:
+            save_prior(fit_prior([r for r in recs if walker(r) != walker(held)] if args.group == "walker"
+                                 else [r for r in recs if r is not held], seed=args.seed), prior_path)
         for leg_name, leg in all_legs.items():
             for method in methods:
                 opts = {"prior": str(prior_path)} if method == "human" else FAST_OPTIONS.get(method, {})
                 solver = pinleg.make_solver(leg, method, **opts)
-                for tag, rec in variants(held).items():
+                for tag, rec in (variants(held) if method == "human" else {"": held}).items():
                     c = run_case(rec, leg, leg_name, method, solver=solver)
                     c = c._replace(recording=rec.name + tag)
                     (cases if tag == "" else extra).append(c)
-                    if method == "human":
-                        print(f"{c.recording:40s} {leg_name:14s} {method:8s} {c.rms_all_deg:5.1f} deg "
-                              f"(hip {c.rms_deg[0]:.1f}, knee {c.rms_deg[1]:.1f}, ankle {c.rms_deg[2]:.1f}; "
-                              f"rmse {c.rmse_m:.1e} m)", flush=True)
+                    print(f"{c.recording:40s} {leg_name:14s} {method:8s} {c.rms_all_deg:5.1f} deg "
+                          f"(hip {c.rms_deg[0]:.1f}, knee {c.rms_deg[1]:.1f}, ankle {c.rms_deg[2]:.1f}; "
+                          f"rmse {c.rmse_m:.1e} m)", flush=True)
     text = ("## Leave-one-recording-out: RMS deviation over the joints (deg)\n\n" + table_markdown(cases)
             + "\n## Speed (100 / 500 samples, time-warped stance) and frame (hip +-10 deg) variants\n\n"
             + table_markdown(extra))

@@ -214,3 +214,13 @@ def test_docs_needs_a_full_run_and_marked_files(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "reproduce-run" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+def test_realism_beside_table5(run_dir):
+    """The realism table (every method on recorded gait) is in table5.md and realism.md, its figure in figures/,
+    its numbers in results.json; human is the closest to the recordings."""
+    out, doc = run_dir
+    assert "## Realism" in (out / "table5.md").read_text() and (out / "realism.md").is_file()
+    assert (out / "figures" / "realism.png").read_bytes()[:4] == b"\x89PNG"
+    mean = {m: np.mean([v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith("/" + m)]) for m in METHODS}
+    assert min(mean, key=mean.get) == "human"

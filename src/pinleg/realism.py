@@ -8,6 +8,7 @@ over the samples of q_j - q_rec,j (deg), and a case's deviation is the RMS over 
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -16,8 +17,10 @@ from .gait import Recording, load_recordings
 from .leg import Leg
 from .solvers import make_solver, solve_trajectory
 
-#: Options that keep the slow methods to seconds per case (documented in docs/human.md).
-FAST_OPTIONS = {"moga": {"pop_size": 40, "n_gen": 40}, "mppi": {}, "nn": {}, "nn+lmdls": {}}
+#: Options of the cross-validation for the slow methods (documented in docs/human.md): moga with 60 generations.
+FAST_OPTIONS = {"moga": {"max_iterations": 60}}
+#: Samples per gait cycle in ``pinleg reproduce``'s realism table (the first cycle of each recording, resampled).
+REPRODUCE_SAMPLES = 50
 
 
 class Case(NamedTuple):
@@ -82,9 +85,46 @@ def table_markdown(cases: list[Case]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def first_cycle(recording: Recording, samples: int) -> Recording:
+    """The recording's first gait cycle resampled to ``samples`` (periodic linear interpolation)."""
+    from .gait import resample_cycle
+
+    end = int(np.flatnonzero(np.r_[np.diff(recording.cycle) < 0, True])[0]) + 1
+    return recording._replace(q=resample_cycle(recording.q[:end], samples), cycle=np.arange(samples) / samples)
+
+
+class RealismOutput(NamedTuple):
+    """What :func:`write_outputs` measured: ``numbers`` (JSON-able, deg and m) and ``markdown`` (the table)."""
+
+    numbers: dict
+    markdown: str
+
+
+def write_outputs(out, leg: Leg, methods, options: dict | None = None) -> RealismOutput:
+    """``pinleg reproduce``'s realism step: every method on the first cycle of each shipped group curve and of
+    the right leg of each trial (:data:`REPRODUCE_SAMPLES` samples) with the run's ``options`` ({method: {option: value}}); writes
+    ``realism.md`` and ``figures/realism.png`` (the marker walk of a healthy adult) in ``out``."""
+    from ._io import write_atomic
+
+    recs = [first_cycle(r, REPRODUCE_SAMPLES) for r in load_recordings() if not r.name.endswith("_left")]
+    cases = realism_table({"reference": leg}, methods, recs, options or {})
+    text = ("## Realism: recorded gait -> toe path -> each method -> RMS angle deviation\n\n"
+            f"The first gait cycle of each group curve and of each trial's right leg at {REPRODUCE_SAMPLES} "
+            "samples; RMS over the samples and the "
+            "three joints (deg) of each method's postures from the recorded ones (pinleg.realism).\n\n"
+            + table_markdown(cases))
+    write_atomic(Path(out) / "realism.md", text)
+    shown = next(r for r in recs if r.name.startswith("fukuchi")) if any(
+        r.name.startswith("fukuchi") for r in recs) else recs[0]
+    plot_realism(cases, shown, leg, Path(out) / "figures" / "realism.png")
+    numbers = {f"{c.recording}/{c.method}": {"rms_deg": c.rms_deg.tolist(), "rms_all_deg": c.rms_all_deg,
+                                             "rmse_m": c.rmse_m} for c in cases}
+    return RealismOutput(numbers, text)
+
+
 def plot_realism(cases: list[Case], recording: Recording, leg: Leg, path) -> None:
-    """One panel per joint over the gait cycle: the recording (black) and every method's recovered curve (deg),
-    for ``recording`` on ``leg``; written to ``path`` (PNG)."""
+    """One panel per joint over the gait cycle (%): the recording (black, dashed) and every method's recovered
+    curve (deg), for ``recording`` on ``leg``; written to ``path`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -93,7 +133,7 @@ def plot_realism(cases: list[Case], recording: Recording, leg: Leg, path) -> Non
     from ._io import write_atomic
 
     q_rec, _ = recorded_path(recording, leg)
-    x = np.arange(len(q_rec))
+    x = 100.0 * recording.cycle
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharex=True)
     mine = [c for c in cases if c.recording == recording.name]
     for j, (ax, title) in enumerate(zip(axes, ("hip", "knee", "ankle"))):
@@ -102,7 +142,7 @@ def plot_realism(cases: list[Case], recording: Recording, leg: Leg, path) -> Non
             ax.plot(x, np.degrees(c.q[:, j]), lw=lw, label=f"{c.method} ({c.rms_deg[j]:.1f})")
         ax.plot(x, np.degrees(q_rec[:, j]), "k--", lw=2.0, label="recorded")
         ax.set_title(f"{title} (deg)")
-        ax.set_xlabel("sample")
+        ax.set_xlabel("gait cycle (%)")
         ax.legend(fontsize=6)
     fig.suptitle(f"{recording.name}: recorded against recovered postures (RMS deviation in the legend, deg)")
     fig.tight_layout()

@@ -14,7 +14,8 @@ limits, and the range of each joint reached (deg). JSON has no Infinity or NaN: 
 string ``"inf"`` (the comfort index of a trajectory that touches a limit, as the paper's CCD row), an undefined one
 as ``null``.
 
-Output (``DIR``): ``results.json``, ``table5.md``, ``figures/`` (PNG, with ``figures/README.md`` naming the paper's
+Output (``DIR``): ``results.json``, ``table5.md`` (with the realism table of :mod:`pinleg.realism`, also in
+``realism.md``), ``figures/`` (PNG, with ``figures/README.md`` naming the paper's
 figure for each file), ``joints/NAME.csv`` (rad) and ``joints/NAME.mot`` (OpenSim, deg), ``animations/NAME.html``
 (meshcat). The run is built in a temporary sibling folder and swapped in by renames at the end, so ``DIR`` holds
 either the previous complete run or the new complete run, never a mixture; an interrupted run leaves ``DIR``
@@ -37,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import jointfiles, plots
+from . import jointfiles, plots, realism
 from ._checks import is_count
 from ._io import umask, write_atomic
 from .comfort import comfort_index
@@ -340,6 +341,12 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         t0 = time.perf_counter()
         _write_figures(tmp, leg, traj, results, seed, workspace_samples, progress)
         steps["_figures"] = time.perf_counter() - t0
+        t0 = time.perf_counter()  # realism: each method on recorded gait, beside Table 5 (pinleg.realism)
+        real = realism.write_outputs(tmp, leg, names, {n: {**_options_for(n, seed), **(options.get(n) or {})}
+                                                       for n in names})
+        doc["realism"] = real.numbers
+        write_atomic(tmp / "table5.md", table_markdown(doc) + "\n" + real.markdown)
+        steps["_realism"] = time.perf_counter() - t0
         if animations:
             t0 = time.perf_counter()
             _write_animations(tmp, leg, traj, results, progress)
@@ -583,7 +590,9 @@ def figures_readme(names) -> str:
         lines.append(f"| `{ef}` | {label}: tip position error against time (log scale) | "
                      f"{'fig. ' + str(figs[1]) if figs else '— (not in the paper)'} |")
     lines += ["| `comparison.png` | time, RMSE and comfort index of every method beside Table 5 | Table 5 |",
-              "| `joints_all_methods.png` | every method's joint angles overlaid | — |", ""]
+              "| `joints_all_methods.png` | every method's joint angles overlaid | — |",
+              "| `realism.png` | every method's hip, knee and ankle over a recorded gait cycle against the "
+              "recording | — |", ""]
     return "\n".join(lines)
 
 

@@ -18,7 +18,9 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
 3. away from what it learned, the comfortable posture: with d the distance of the standardised features to the
    nearest of the stored training features, the prediction is blended towards the analytical method's comfort
    solution q_c (its solve with the foot angle chosen by comfort): q_ref = (1 - a) q_hat + a q_c with
-   a = clip((d - d_in) / (d_out - d_in), 0, 1);
+   a = clip((D - d_in) / (d_out - d_in), 0, 1); D = d for independent targets, D = max(median of d over the
+   path, d / :data:`LOCAL_FACTOR`) for a path (a path is judged as a whole: a short unusual stretch of a walk
+   keeps the learned posture, a circle or the paper's swing path gets comfort);
 4. the exact answer: argmin over phi and b of sum_j w_j (q_j(phi, b) - q_ref,j)^2 (:data:`WEIGHTS`) among the
    closed-form postures inside the joint limits, a 1-D minimisation by nested grids (each ``grid`` points, the
    next around the best of the last, down to ~1e-6 rad). Every returned posture is a closed form: exact to
@@ -27,8 +29,8 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
 
 The training set (:func:`training_set`): each recorded cycle on the reference leg, with the hip angle shifted by
 the pelvis tilt range (:data:`HIP_SHIFTS_DEG`: both frames of the hip angle, pelvis and laboratory vertical, and
-between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDES`, a stand-in for slower and
-faster walking), as closed cycles and as open stretches of the cycle.
+between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDE_RANGES`, a stand-in for slower
+and faster walking, whose joint excursions shrink and grow), as closed cycles and as open stretches of the cycle.
 """
 
 from __future__ import annotations
@@ -57,10 +59,14 @@ MIN_SAMPLES = 8
 WEIGHTS = (1.0, 1.0, 1.0)
 #: Hip-angle shifts of the training set (deg): rotations of the path about the hip by the pelvis tilt range.
 HIP_SHIFTS_DEG = (-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0)
-#: Scalings of each cycle's excursions about its mean (hip, knee, ankle together) in the training set.
-AMPLITUDES = (0.75, 1.0, 1.2)
+#: Scalings of each cycle's excursions about its mean in the training set: per cycle and hip shift, the recorded
+#: excursions and AMPLITUDE_DRAWS seeded draws of (hip, knee / hip, ankle) factors, uniform in these ranges.
+AMPLITUDE_RANGES = ((0.6, 1.25), (0.85, 1.15), (0.7, 1.3))
+AMPLITUDE_DRAWS = 2
 #: d_out / d_in of the comfort blend (d_in: the 99th percentile of training features' distance to the stored ones).
 NOVELTY_SPAN = 1.7
+#: A sample of a path counts as novel on its own when its distance exceeds LOCAL_FACTOR times the thresholds.
+LOCAL_FACTOR = 2.0
 #: The shipped prior.
 PRIOR_FILE = "human_prior.npz"
 
@@ -128,9 +134,8 @@ class Network(NamedTuple):
             total = total + z
         return self.y_mean + self.y_scale * total / len(self.weights)
 
-    def novelty(self, x: np.ndarray, chunk: int = 4096) -> np.ndarray:
-        """a (N,) in [0, 1]: 0 near the training features, 1 beyond ``d_out`` (distance to the nearest stored
-        feature vector, standardised)."""
+    def distance(self, x: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """d (N,): the distance of the standardised features x (N, F) to the nearest stored training feature."""
         z = (x - self.x_mean) / self.x_scale
         ref = self.reference
         r2 = np.sum(ref * ref, axis=1)
@@ -139,6 +144,10 @@ class Network(NamedTuple):
             zi = z[i:i + chunk]
             d2 = np.sum(zi * zi, axis=1)[:, None] + r2[None, :] - 2.0 * zi @ ref.T
             d[i:i + chunk] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+        return d
+
+    def novelty(self, d: np.ndarray) -> np.ndarray:
+        """The blend weight a = clip((d - d_in) / (d_out - d_in), 0, 1) of distances d."""
         return np.clip((d - self.d_in) / (self.d_out - self.d_in), 0.0, 1.0)
 
 
@@ -212,9 +221,17 @@ def _cycles(recording) -> list[np.ndarray]:
     return [c for c in np.split(recording.q, starts) if len(c) >= 10]
 
 
-def training_set(recordings, leg, seed: int = 0, samples: int = 100) -> TrainingSet:
+def _amplitude(rng) -> np.ndarray:
+    """(hip, knee, ankle) excursion factors: hip a_h, knee a_h times a second draw, ankle its own
+    (:data:`AMPLITUDE_RANGES`)."""
+    (h0, h1), (k0, k1), (a0, a1) = AMPLITUDE_RANGES
+    hip = rng.uniform(h0, h1)
+    return np.array([hip, hip * rng.uniform(k0, k1), rng.uniform(a0, a1)])
+
+
+def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingSet:
     """The training set on ``leg`` from gait recordings (:class:`pinleg.gait.Recording`): each cycle resampled
-    to ``samples`` per cycle, for every hip shift (:data:`HIP_SHIFTS_DEG`) and amplitude (:data:`AMPLITUDES`),
+    to ``samples`` per cycle, for every hip shift (:data:`HIP_SHIFTS_DEG`) and amplitude (:func:`_amplitude`),
     clipped 1e-3 rad inside the limits, as a closed cycle and as one open stretch (a seeded random 40-90 % of the
     cycle)."""
     from ..gait import resample_cycle
@@ -227,8 +244,8 @@ def training_set(recordings, leg, seed: int = 0, samples: int = 100) -> Training
         for cyc in _cycles(rec):
             base = resample_cycle(cyc, samples)
             mean = base.mean(axis=0)
-            for amp in AMPLITUDES:
-                for shift in np.radians(HIP_SHIFTS_DEG):
+            for shift in np.radians(HIP_SHIFTS_DEG):
+                for amp in [np.ones(3)] + [_amplitude(rng) for _ in range(AMPLITUDE_DRAWS)]:
                     q = np.clip(mean + amp * (base - mean) + np.array([shift, 0.0, 0.0]), lo, hi)
                     u = (leg.fk(q) - hip) / length
                     xs.append(path_features(u, closed=True))
@@ -270,7 +287,7 @@ def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_
 
 
 def fit_prior(recordings, leg=None, seed: int = 0, members: int = 3, hidden: tuple = (64, 64),
-              max_iter: int = 60, n_reference: int = 2000) -> Prior:
+              max_iter: int = 50, n_reference: int = 2000) -> Prior:
     """Fit the prior on gait recordings (:func:`pinleg.gait.load_recordings` or the script's conversion) on
     ``leg`` (None: the reference leg): two ensembles of ``members`` MLPs (``hidden`` ReLU layers, Adam,
     ``max_iter`` epochs, seeds seed .. seed + members - 1). Same seed, same prior."""
@@ -375,7 +392,10 @@ class HumanSolver(BatchSolver):
         net = self.prior.path if as_path else self.prior.point
         x = path_features(u) if as_path else u
         q_hat = net.predict(x)
-        a = net.novelty(x) if self.options["fallback"] else np.zeros(len(u))
+        d = net.distance(x)
+        if as_path:  # a path is novel as a whole (its median), a sample alone only if far beyond (LOCAL_FACTOR)
+            d = np.maximum(np.median(d), d / LOCAL_FACTOR)
+        a = net.novelty(d) if self.options["fallback"] else np.zeros(len(u))
         if np.any(a > 0):
             comfort = self._analytical.solve_many(targets)
             q_hat = q_hat + a[:, None] * (comfort.q - q_hat)

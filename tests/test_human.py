@@ -134,7 +134,7 @@ def test_independent_targets_from_positions_alone(leg, solver, recordings):
 
 def test_unreachable_target_is_honest(leg, solver):
     r = solver.solve([2.0, 0.0])
-    assert not r.success and r.error > 0.5 and "no closed-form solution" in r.reason
+    assert not r.success and r.error > 0.5 and r.reason == "out of reach" and "no closed-form solution" in r.message
 
 
 def test_bad_input(leg, solver):

@@ -102,8 +102,9 @@ class RealismOutput(NamedTuple):
 
 def write_outputs(out, leg: Leg, methods, options: dict | None = None) -> RealismOutput:
     """``pinleg reproduce``'s realism step: every method on the first cycle of each shipped group curve and of
-    the right leg of each trial (:data:`REPRODUCE_SAMPLES` samples) with the run's ``options`` ({method: {option: value}}); writes
-    ``realism.md`` and ``figures/realism.png`` (the marker walk of a healthy adult) in ``out``."""
+    the right leg of each trial (:data:`REPRODUCE_SAMPLES` samples) with the run's ``options`` ({method:
+    {option: value}}); writes ``realism.md`` and ``figures/realism.png`` (the marker walk of a healthy adult) in
+    ``out``."""
     from ._io import write_atomic
 
     recs = [first_cycle(r, REPRODUCE_SAMPLES) for r in load_recordings() if not r.name.endswith("_left")]

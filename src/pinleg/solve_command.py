@@ -134,7 +134,7 @@ def _make_solver(leg, method, options, quiet):
     from .solvers import make_solver
 
     if method.startswith("nn") and sys.stderr.isatty() and not quiet:
-        from .reproduce import _ticker  # the network trains on its first use (minutes): show the elapsed time
+        from ._progress import Ticker as _ticker  # the network trains on its first use (minutes): show the elapsed time
 
         with _ticker(f"{method}: set-up", True):
             return make_solver(leg, method, **options)

@@ -26,20 +26,36 @@ targets of a batch together with numpy (2-D: the same lever updates on a planar 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 
 from ..kernels import ccd as kernel
 from . import register
-from ._common import BatchSolver, Restarts, count, planar_levers, positive
-from .base import Task, TrajectoryResult, check_targets
+from ._common import Restarts, planar_levers
+from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .batch import BatchSolver
+from .options import SolverOptions, integer, real
 
 #: Sweeps between two fresh planar Jacobians (the levers are carried by exact rotations in between).
 _REFRESH = kernel.REFRESH
 
 #: The kernel's status codes as reasons.
-_REASONS = {kernel.CONVERGED: "converged", kernel.MAX_ITERATIONS: "max_iterations reached",
-            kernel.STALLED: "stalled (a joint limit or a singular point blocks the descent)"}
+_REASONS = {kernel.CONVERGED: StopReason.CONVERGED, kernel.MAX_ITERATIONS: StopReason.MAX_ITERATIONS,
+            kernel.STALLED: StopReason.STALLED_BLOCKED}
+
+
+@dataclass(frozen=True)
+class CCDOptions(SolverOptions):
+    """Options of ``ccd`` (see :class:`CCDSolver`)."""
+
+    tol: float = real(1e-9, above=0.0, unit="m")
+    max_iterations: int = integer(5000, minimum=1, doc="sweeps over all joints per start")
+    stall: float = real(1e-15, at_least=0.0, unit="m", doc="a sweep improving the error by less ends the start")
+    restarts: int = integer(5, minimum=0)
+    seed: int = integer(0, minimum=0)
+    restart_above: float = real(1e-4, at_least=0.0, unit="m")
 
 
 @register
@@ -55,22 +71,20 @@ class CCDSolver(BatchSolver):
 
     name = "ccd"
     respects_limits = True
-    defaults = {"tol": 1e-9, "max_iterations": 5000, "stall": 1e-15, "restarts": 5, "seed": 0, "restart_above": 1e-4}
+    Options = CCDOptions
+    options: CCDOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        self.stall = positive(self.options, "stall", allow_zero=True)
-        self.restart_above = positive(self.options, "restart_above", allow_zero=True)
-        self.restarts = count(self.options, "restarts")
-        self.seed = count(self.options, "seed")
         p = leg.planar_parameters
         if p is not None:
             self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
             self._signs = p["signs"]
         self._chain = kernel.serial_chain(leg)   # the compiled kernel's chain, None where it does not apply
-        self._starts = leg.random_configurations(self.restarts, seed=self.seed)   # the k-th restart of every target
+        o = self.options
+        self._starts = leg.random_configurations(o.restarts, seed=o.seed)   # the k-th restart of every target
         self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
-        self._scalars = (self.tol, self.max_iterations, self.stall, self.restart_above)
+        self._scalars = (o.tol, o.max_iterations, o.stall, o.restart_above)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
     def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
@@ -90,23 +104,23 @@ class CCDSolver(BatchSolver):
         q = np.array(q0, dtype=float)
         iterations, status, used = kernel.solve_one(self._chain, *self._limits, target, q, self._starts,
                                                     *self._scalars)
-        return q, iterations, _REASONS[status], {"restarts": used}
+        return RawSolution(q, iterations, _REASONS[status], {"restarts": used})
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
         start); with the kernel, the whole sequence is one compiled call."""
         targets = check_targets(targets)
-        task = Task(self.leg, targets.shape[1])
+        task = self.task(targets.shape[1])
         start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
         if self._chain is None or task.dim != 2:
             out, q = [], start
             for target in targets:
-                q, it, reason, _ = self._solve(task, target, q)
+                q, it, reason = self._solve(task, target, q)[:3]
                 out.append((q, it, reason))
             q, iterations, reasons = (np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out])
         else:
             q, iterations, reasons, _ = self._kernel_path(targets, start[None, :], warm=True)
-        return self.finish_many(task, targets, q, iterations, reasons)
+        return self.finish_many(task, targets, RawBatch(q, iterations, reasons))
 
     def _levers(self, task, q, targets):
         """Planar levers r_j = tip - p_j (n, nq, 2) from one Jacobian, and d = target - tip (n, 2), the tip being
@@ -163,15 +177,15 @@ class CCDSolver(BatchSolver):
     def _solve_batch(self, task, targets, q0):
         if self._chain is not None and task.dim == 2:
             q, iterations, reasons, used = self._kernel_path(targets, q0, warm=False)
-            return q, iterations, reasons, {"restarts": used}
+            return RawBatch(q, iterations, reasons, {"restarts": used})
         leg = self.leg
         q = np.clip(q0, leg.lower, leg.upper)
         n = len(q)
         iterations = np.zeros(n, dtype=int)   # sweeps over all starts
         local = np.zeros(n, dtype=int)        # sweeps since the last (re)start
-        reasons = ["max_iterations reached"] * n
+        reasons = [StopReason.MAX_ITERATIONS] * n
         error = task.error(q, targets)
-        restarts = Restarts(leg, q, error, self.restarts, self.seed)
+        restarts = Restarts(leg, q, error, self.options.restarts, self.options.seed)
         planar = task.dim == 2
         if planar:
             levers, gap = self._levers(task, q, targets)
@@ -180,7 +194,7 @@ class CCDSolver(BatchSolver):
         while active.size:
             done = error[active] <= self.tol
             for i in active[done]:
-                reasons[i] = "converged"
+                reasons[i] = StopReason.CONVERGED
             active = active[~done]
             if not active.size:
                 break
@@ -194,7 +208,7 @@ class CCDSolver(BatchSolver):
             else:
                 new = self._sweep3(task, qa, targets[active])
             sweep += 1
-            stalled = (error[active] - new < self.stall) & (new > self.tol)
+            stalled = (error[active] - new < self.options.stall) & (new > self.tol)
             q[active], error[active] = qa, new
             iterations[active] += 1
             local[active] += 1
@@ -202,8 +216,8 @@ class CCDSolver(BatchSolver):
             out = (local[active] >= self.max_iterations) & (new > self.tol) & ~stalled
             # a start still descending when its sweeps run out restarts only if it is far off (> restart_above):
             # close to its target it keeps its posture (a restart would jump away on a warm-started trajectory)
-            capped = active[out & (new <= self.restart_above)]
-            stuck = active[stalled | (out & (new > self.restart_above))]
+            capped = active[out & (new <= self.options.restart_above)]
+            stuck = active[stalled | (out & (new > self.options.restart_above))]
             if capped.size or stuck.size:
                 again, starts = restarts.take(stuck)
                 if again.size:
@@ -212,10 +226,10 @@ class CCDSolver(BatchSolver):
                         levers[again], gap[again] = self._levers(task, starts, targets[again])
                 ended = np.union1d(np.setdiff1d(stuck, again), capped)
                 for i in ended:
-                    reasons[i] = ("max_iterations reached" if local[i] >= self.max_iterations else
-                                  "stalled (a joint limit or a singular point blocks the descent)")
+                    reasons[i] = (StopReason.MAX_ITERATIONS if local[i] >= self.max_iterations else
+                                  StopReason.STALLED_BLOCKED)
                 active = np.setdiff1d(active, ended)
         best = restarts.best_error < error
         q[best] = restarts.best_q[best]
         extra = {"restarts": restarts.used}
-        return q, iterations, reasons, extra
+        return RawBatch(q, iterations, reasons, extra)

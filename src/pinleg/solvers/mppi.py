@@ -16,17 +16,31 @@ of a batch are stepped together with numpy, each stopping when its tip error <= 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..kernels import ccd as chain_kernel
 from ..kernels import mppi as kernel
 from . import register
-from ._common import BatchSolver, positive
-from .base import Task, TrajectoryResult, check_targets
+from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .batch import BatchSolver
+from .options import SolverOptions, integer, real
 
 #: The kernel's status codes as reasons.
-_REASONS = {kernel.CONVERGED: "converged", kernel.MAX_ITERATIONS: "max_iterations reached",
-            kernel.STALLED: "stalled: the error is outside the range of J (singular configuration)"}
+_REASONS = {kernel.CONVERGED: StopReason.CONVERGED, kernel.MAX_ITERATIONS: StopReason.MAX_ITERATIONS,
+            kernel.STALLED: StopReason.STALLED_SINGULAR}
+
+
+@dataclass(frozen=True)
+class MPPIOptions(SolverOptions):
+    """Options of ``mppi``: ``tol`` (m, 1e-10), ``max_iterations`` (Newton steps, 100), ``max_step`` (rad, cap on
+    ||dq||, 0.5), ``rcond`` (relative cut-off of ``numpy.linalg.pinv``, 1e-10)."""
+
+    tol: float = real(1e-10, above=0.0, unit="m")
+    max_iterations: int = integer(100, minimum=1)
+    max_step: float = real(0.5, above=0.0, unit="rad")
+    rcond: float = real(1e-10, above=0.0)
 
 
 @register
@@ -39,14 +53,13 @@ class MPPISolver(BatchSolver):
 
     name = "mppi"
     respects_limits = False
-    defaults = {"tol": 1e-10, "max_iterations": 100, "max_step": 0.5, "rcond": 1e-10}
+    Options = MPPIOptions
+    options: MPPIOptions
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        self.max_step = positive(self.options, "max_step")
-        self.rcond = positive(self.options, "rcond")
         self._chain = chain_kernel.serial_chain(leg)   # None where the kernel does not apply
-        self._scalars = (self.tol, self.max_iterations, self.max_step, self.rcond)
+        self._scalars = (self.tol, self.max_iterations, self.options.max_step, self.options.rcond)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
     def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
@@ -64,49 +77,49 @@ class MPPISolver(BatchSolver):
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
         iterations, status = kernel.solve_one(self._chain, target, q, *self._scalars)
-        return q, iterations, _REASONS[status], {}
+        return RawSolution(q, iterations, _REASONS[status])
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
         start); with the kernel, the whole sequence is one compiled call."""
         targets = check_targets(targets)
-        task = Task(self.leg, targets.shape[1])
+        task = self.task(targets.shape[1])
         start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
         if self._chain is None or task.dim != 2:
             out, q = [], start
             for target in targets:
-                q, it, reason, _ = self._solve(task, target, q)
+                q, it, reason = self._solve(task, target, q)[:3]
                 out.append((q, it, reason))
             q, iterations, reasons = (np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out])
         else:
             q, iterations, reasons = self._kernel_path(targets, start[None, :], warm=True)
-        return self.finish_many(task, targets, q, iterations, reasons)
+        return self.finish_many(task, targets, RawBatch(q, iterations, reasons))
 
     def _solve_batch(self, task, targets, q0):
         if self._chain is not None and task.dim == 2:
-            q, iterations, reasons = self._kernel_path(targets, q0, warm=False)
-            return q, iterations, reasons, {}
+            return RawBatch(*self._kernel_path(targets, q0, warm=False))
         q = q0.copy()
         n = len(q)
         iterations = np.zeros(n, dtype=int)
-        reasons = ["max_iterations reached"] * n
+        reasons = [StopReason.MAX_ITERATIONS] * n
         active = np.arange(n)
         for _ in range(self.max_iterations + 1):
             e = targets[active] - task.fk(q[active])
             done = np.linalg.norm(e, axis=1) <= self.tol
             for i in active[done]:
-                reasons[i] = "converged"
+                reasons[i] = StopReason.CONVERGED
             keep = ~done
             active, e = active[keep], e[keep]
             if active.size == 0 or np.all(iterations[active] >= self.max_iterations):
                 break
-            dq = np.einsum("nij,nj->ni", np.linalg.pinv(task.jacobian(q[active]), rcond=self.rcond), e)  # eq. 50
+            pinv = np.linalg.pinv(task.jacobian(q[active]), rcond=self.options.rcond)
+            dq = np.einsum("nij,nj->ni", pinv, e)  # eq. 50
             norm = np.linalg.norm(dq, axis=1)
             stalled = norm < 1e-15  # e orthogonal to the range of J: a singular point (unreachable target)
             for i in active[stalled]:
-                reasons[i] = "stalled: the error is outside the range of J (singular configuration)"
+                reasons[i] = StopReason.STALLED_SINGULAR
             active, dq, norm = active[~stalled], dq[~stalled], norm[~stalled]
-            dq *= np.minimum(1.0, self.max_step / np.maximum(norm, 1e-300))[:, None]
+            dq *= np.minimum(1.0, self.options.max_step / np.maximum(norm, 1e-300))[:, None]
             q[active] += dq
             iterations[active] += 1
-        return q, iterations, reasons, {}
+        return RawBatch(q, iterations, reasons)

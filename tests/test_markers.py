@@ -214,3 +214,17 @@ def test_a_chain_that_is_not_planar_takes_3d_markers():
     assert res.success.all() and res.error.max() < 1e-8
     with pytest.raises(TargetError, match="not planar: give 3-D markers"):
         solve_markers(leg3, {n: pos[:, i, :2] for i, n in enumerate(leg3.frames)})
+
+
+def test_reasons_are_stop_reasons_and_the_iteration_limit_fails(leg):
+    from pinleg.solvers.base import StopReason
+
+    q = walk(leg, n=10, seed=12)
+    rng = np.random.default_rng(13)
+    markers = {n: v + rng.normal(0.0, 0.02, v.shape) for n, v in frames_of(leg, q).items()}
+    res = solve_markers(leg, markers)
+    assert all(r in (StopReason.FIT_CONVERGED_GRADIENT, StopReason.FIT_CONVERGED_STEP) for r in res.reasons)
+    assert res.messages == [""] * 10
+    short = solve_markers(leg, markers, max_iterations=1, q0=leg.lower)
+    assert not short.success[0] and short.reasons[0] == StopReason.FIT_ITERATION_LIMIT
+    assert "max_iterations=1" in short.messages[0] and leg.within_limits(short.q).all()

@@ -31,14 +31,14 @@ import pinocchio as pin
 from ._checks import is_count
 from .errors import ConfigurationError, OptionError, TargetError
 from .leg import Leg, check_leg
-from .solvers.base import TrajectoryResult
+from .solvers.base import StopReason, TrajectoryResult
 
 #: The method name results carry.
 METHOD = "markers"
-#: Reasons a frame's fit stopped.
-CONVERGED_GRADIENT = "converged (gradient)"
-CONVERGED_STEP = "converged (step)"
-ITERATION_LIMIT = "iteration limit"
+#: Reasons a frame's fit stopped (members of :class:`~pinleg.solvers.base.StopReason`).
+CONVERGED_GRADIENT = StopReason.FIT_CONVERGED_GRADIENT
+CONVERGED_STEP = StopReason.FIT_CONVERGED_STEP
+ITERATION_LIMIT = StopReason.FIT_ITERATION_LIMIT
 #: Frames fitted between two progress reports.
 PROGRESS_CHUNK = 50
 
@@ -186,7 +186,9 @@ def solve_markers(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping[
     max_iterations: per frame; progress: called as ``progress(done, total)`` after each frame.
 
     Returns a :class:`MarkerResult`: ``q`` (N, nq) rad inside the limits, ``marker_errors`` name -> (N,) m,
-    ``error`` (N,) m the RMS marker distance, ``success`` (N,) the fit converged, ``reasons``, ``iterations``.
+    ``error`` (N,) m the RMS marker distance, ``success`` (N,) the fit converged, ``reasons`` (N
+    :class:`~pinleg.solvers.base.StopReason`: ``FIT_CONVERGED_GRADIENT``, ``FIT_CONVERGED_STEP`` or
+    ``FIT_ITERATION_LIMIT``), ``messages`` (N strings, "" where converged), ``iterations`` (N,).
     """
     check_leg(leg)
     names, data = _check_markers(leg, markers)
@@ -206,8 +208,10 @@ def solve_markers(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping[
     dist = np.linalg.norm(model_x - data, axis=2)  # (M, N)
     rms = np.sqrt(np.mean(dist**2, axis=0))
     success = np.array([r != ITERATION_LIMIT for r in reasons])
+    messages = [f"not converged after max_iterations={max_iterations}" if r == ITERATION_LIMIT else ""
+                for r in reasons]
     return MarkerResult(q=out, error=rms, success=success, iterations=iterations, reasons=reasons, time_s=elapsed,
-                        method=METHOD, marker_errors={nm: dist[i] for i, nm in enumerate(names)},
+                        method=METHOD, messages=messages, marker_errors={nm: dist[i] for i, nm in enumerate(names)},
                         weights={nm: float(w[i]) for i, nm in enumerate(names)})
 
 

@@ -83,16 +83,11 @@ def _normal_equations(x, jac, target, sw, g, a):
 
 
 @njit(cache=True)
-def _damped_step(a, g, free, lam, dq, m):
-    """dq solving (A + lam diag(A)) dq = -g over the free joints (0 elsewhere), by Cholesky; False if singular."""
-    n = g.shape[0]
+def _cholesky_solve(m, b):
+    """Solve m x = b in place (x into b) for a symmetric m, by its Cholesky factor (into m's lower triangle);
+    False if m is not positive definite."""
+    n = b.shape[0]
     for j in range(n):
-        for k in range(n):
-            m[j, k] = a[j, k] if (free[j] and free[k]) else 0.0
-        d = max(a[j, j], 1e-12)
-        m[j, j] = a[j, j] + lam * d if free[j] else 1.0
-        dq[j] = -g[j] if free[j] else 0.0
-    for j in range(n):  # in place: m -> its Cholesky factor L (lower)
         s = m[j, j]
         for k in range(j):
             s -= m[j, k] * m[j, k]
@@ -105,16 +100,86 @@ def _damped_step(a, g, free, lam, dq, m):
                 s -= m[i, k] * m[j, k]
             m[i, j] = s / m[j, j]
     for j in range(n):
-        s = dq[j]
+        s = b[j]
         for k in range(j):
-            s -= m[j, k] * dq[k]
-        dq[j] = s / m[j, j]
+            s -= m[j, k] * b[k]
+        b[j] = s / m[j, j]
     for j in range(n - 1, -1, -1):
-        s = dq[j]
+        s = b[j]
         for k in range(j + 1, n):
-            s -= m[k, j] * dq[k]
-        dq[j] = s / m[j, j]
+            s -= m[k, j] * b[k]
+        b[j] = s / m[j, j]
     return True
+
+
+@njit(cache=True)
+def _damped_step(a, g, free, lam, dq, m):
+    """dq solving (A + lam diag(A)) dq = -g over the free joints (0 elsewhere); False if singular."""
+    n = g.shape[0]
+    for j in range(n):
+        for k in range(n):
+            m[j, k] = a[j, k] if (free[j] and free[k]) else 0.0
+        m[j, j] = a[j, j] + lam * max(a[j, j], 1e-12) if free[j] else 1.0
+        dq[j] = -g[j] if free[j] else 0.0
+    return _cholesky_solve(m, dq)
+
+
+@njit(cache=True)
+def _free_joints(q, g, lower, upper, free):
+    """Mark the joints not held at a limit by the gradient g; returns the largest |g| over them."""
+    gmax = 0.0
+    for j in range(q.shape[0]):
+        free[j] = not ((q[j] <= lower[j] and g[j] > 0) or (q[j] >= upper[j] and g[j] < 0))
+        if free[j]:
+            gmax = max(gmax, abs(g[j]))
+    return gmax
+
+
+@njit(cache=True)
+def _try_steps(c, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang, x_new, jac):
+    """Raise lam until a damped, clipped step does not raise the cost (or lam passes 1e12); returns
+    (cost of q_new, lam); the cost is inf when no step could be computed."""
+    parents, signs, offsets, angles, mjoint, moffset, levers = c
+    cost_new = math.inf
+    while True:
+        if _damped_step(a, g, free, lam, dq, m):
+            for j in range(q.shape[0]):
+                q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+            kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q_new, pos, ang, x_new, jac, False)
+            cost_new = _cost(x_new, target, sw)
+            if cost_new <= cost or lam > 1e12:
+                return cost_new, lam
+        elif lam > 1e12:
+            return cost_new, lam
+        lam *= 4.0
+
+
+@njit(cache=True)
+def _fit_frame(c, target, sw, lower, upper, q, gtol, xtol, max_iterations, work):
+    """Bounded LM for one frame from q (updated in place); returns (iterations, reason code)."""
+    parents, signs, offsets, angles, mjoint, moffset, levers = c
+    pos, ang, x, jac, x_new, g, a, m, dq, q_new, free = work
+    kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+    cost = _cost(x, target, sw)
+    lam = 1e-3
+    for it in range(1, max_iterations + 1):
+        _normal_equations(x, jac, target, sw, g, a)
+        if _free_joints(q, g, lower, upper, free) < gtol:
+            return it - 1, GRADIENT
+        cost_new, lam = _try_steps(c, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang,
+                                   x_new, jac)
+        if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
+            return it, STEP
+        step = 0.0
+        for j in range(q.shape[0]):
+            step = max(step, abs(q_new[j] - q[j]))
+            q[j] = q_new[j]
+        cost = cost_new
+        lam = max(lam / 3.0, 1e-12)
+        if step < xtol:
+            return it, STEP
+        kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+    return max_iterations, LIMIT
 
 
 @njit(cache=True)
@@ -122,57 +187,11 @@ def fit_sequence(parents, signs, offsets, angles, mjoint, moffset, levers, targe
                  xtol, max_iterations, q_out, it_out, code_out):
     """Fit every frame of targets (N, M, 2) m, frame k from frame k - 1's answer (frame 0 from q0); answers into
     q_out (N, nq), iteration counts into it_out (N,) and reason codes into code_out (N,)."""
-    n = q0.shape[0]
-    nm = mjoint.shape[0]
-    pos, ang = np.empty((n, 2)), np.empty(n)
-    x, jac = np.empty((nm, 2)), np.empty((nm, 2, n))
-    x_new = np.empty((nm, 2))
-    g, a, m = np.empty(n), np.empty((n, n)), np.empty((n, n))
-    dq, q_new = np.empty(n), np.empty(n)
-    free = np.empty(n, dtype=np.bool_)
+    n, nm = q0.shape[0], mjoint.shape[0]
+    c = (parents, signs, offsets, angles, mjoint, moffset, levers)
+    work = (np.empty((n, 2)), np.empty(n), np.empty((nm, 2)), np.empty((nm, 2, n)), np.empty((nm, 2)), np.empty(n),
+            np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_))
     q = q0.copy()
     for f in range(targets.shape[0]):
-        target = targets[f]
-        kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
-        cost = _cost(x, target, sw)
-        lam = 1e-3
-        code, its = LIMIT, max_iterations
-        for it in range(1, max_iterations + 1):
-            _normal_equations(x, jac, target, sw, g, a)
-            gmax = 0.0
-            for j in range(n):
-                free[j] = not ((q[j] <= lower[j] and g[j] > 0) or (q[j] >= upper[j] and g[j] < 0))
-                if free[j]:
-                    gmax = max(gmax, abs(g[j]))
-            if gmax < gtol:
-                code, its = GRADIENT, it - 1
-                break
-            cost_new = math.inf
-            while True:
-                if _damped_step(a, g, free, lam, dq, m):
-                    for j in range(n):
-                        q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
-                    kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q_new, pos, ang, x_new,
-                               jac, False)
-                    cost_new = _cost(x_new, target, sw)
-                    if cost_new <= cost or lam > 1e12:
-                        break
-                elif lam > 1e12:
-                    break
-                lam *= 4.0
-            if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
-                code, its = STEP, it
-                break
-            step = 0.0
-            for j in range(n):
-                step = max(step, abs(q_new[j] - q[j]))
-                q[j] = q_new[j]
-            cost = cost_new
-            lam = max(lam / 3.0, 1e-12)
-            if step < xtol:
-                code, its = STEP, it
-                break
-            kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+        it_out[f], code_out[f] = _fit_frame(c, targets[f], sw, lower, upper, q, gtol, xtol, max_iterations, work)
         q_out[f] = q
-        it_out[f] = its
-        code_out[f] = code

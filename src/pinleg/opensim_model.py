@@ -104,14 +104,58 @@ def _offset_frame(parent_el, name: str, parent_path: str, rot: np.ndarray, trans
     ET.SubElement(el, "orientation").text = _fmt(xyz_body_fixed(rot))
 
 
+def _body(body_set, model: pin.Model, j: int, name: str) -> None:
+    """The Body of joint j: the Pinocchio inertia (mass, centre of mass, inertia about it in the body frame)."""
+    inertia = model.inertias[j]
+    body = ET.SubElement(body_set, "Body", name=name)
+    ET.SubElement(body, "mass").text = repr(float(inertia.mass))
+    ET.SubElement(body, "mass_center").text = _fmt(inertia.lever)
+    i3 = np.asarray(inertia.inertia)
+    ET.SubElement(body, "inertia").text = _fmt([i3[0, 0], i3[1, 1], i3[2, 2], i3[0, 1], i3[0, 2], i3[1, 2]])
+
+
+def _pin_joint(joint_set, leg: Leg, j: int, bodies: dict) -> None:
+    """The PinJoint of joint j: its frames turned so that Z is the joint axis; its coordinate is pinleg's angle."""
+    model = leg.model
+    axis_rot = _axis_frame(_joint_axis(model, j))
+    placement, parent = model.jointPlacements[j], model.parents[j]
+    if parent == 0:
+        parent_name, parent_path = "ground", "/ground"
+        rot, trans = R0_TO_GROUND @ placement.rotation, R0_TO_GROUND @ placement.translation
+    else:
+        parent_name, parent_path = bodies[parent], f"/bodyset/{bodies[parent]}"
+        rot, trans = placement.rotation, placement.translation
+    joint = ET.SubElement(joint_set, "PinJoint", name=model.names[j])
+    ET.SubElement(joint, "socket_parent_frame").text = f"{parent_name}_offset"
+    ET.SubElement(joint, "socket_child_frame").text = f"{bodies[j]}_offset"
+    coord = ET.SubElement(ET.SubElement(joint, "coordinates"), "Coordinate", name=model.names[j])
+    k = model.joints[j].idx_q
+    ET.SubElement(coord, "default_value").text = repr(float(leg.comfort_centre[k]))
+    ET.SubElement(coord, "range").text = _fmt([leg.lower[k], leg.upper[k]])
+    ET.SubElement(coord, "clamped").text = "true"
+    frames = ET.SubElement(joint, "frames")
+    _offset_frame(frames, f"{parent_name}_offset", parent_path, rot @ axis_rot, trans)
+    _offset_frame(frames, f"{bodies[j]}_offset", f"/bodyset/{bodies[j]}", axis_rot, np.zeros(3))
+
+
+def _marker(marker_set, model: pin.Model, name: str, bodies: dict) -> None:
+    """A Marker at frame ``name``: on the body of its joint, or on the ground for a frame fixed to the world."""
+    f = model.frames[model.getFrameId(name)]
+    if f.parentJoint == 0:
+        parent_path, loc = "/ground", R0_TO_GROUND @ f.placement.translation
+    else:
+        parent_path, loc = f"/bodyset/{bodies[f.parentJoint]}", f.placement.translation
+    mk = ET.SubElement(marker_set, "Marker", name=name)
+    ET.SubElement(mk, "socket_parent_frame").text = parent_path
+    ET.SubElement(mk, "location").text = _fmt(loc)
+
+
 def osim_xml(leg: Leg, markers=None, name: str | None = None) -> str:
     """The OpenSim 4 model of ``leg`` as XML text (module docstring); ``markers``: frames that carry a marker
     (default: those of :data:`DEFAULT_MARKERS` the leg has)."""
     check_leg(leg)
     model = leg.model
-    if markers is None:
-        markers = [m for m in DEFAULT_MARKERS if model.existFrame(m)]
-    markers = list(markers)
+    markers = [m for m in DEFAULT_MARKERS if model.existFrame(m)] if markers is None else list(markers)
     unknown = [m for m in markers if not isinstance(m, str) or not model.existFrame(m)]
     if unknown:
         raise ModelError(f"marker frame(s) {unknown} are not in the leg; its frames are: {', '.join(leg.frames)}")
@@ -122,42 +166,11 @@ def osim_xml(leg: Leg, markers=None, name: str | None = None) -> str:
     body_set = ET.SubElement(ET.SubElement(root, "BodySet", name="bodyset"), "objects")
     joint_set = ET.SubElement(ET.SubElement(root, "JointSet", name="jointset"), "objects")
     for j in range(1, model.njoints):
-        inertia = model.inertias[j]
-        body = ET.SubElement(body_set, "Body", name=bodies[j])
-        ET.SubElement(body, "mass").text = repr(float(inertia.mass))
-        ET.SubElement(body, "mass_center").text = _fmt(inertia.lever)
-        i3 = np.asarray(inertia.inertia)
-        ET.SubElement(body, "inertia").text = _fmt([i3[0, 0], i3[1, 1], i3[2, 2], i3[0, 1], i3[0, 2], i3[1, 2]])
-        axis_rot = _axis_frame(_joint_axis(model, j))
-        placement = model.jointPlacements[j]
-        parent = model.parents[j]
-        if parent == 0:
-            parent_name, parent_path = "ground", "/ground"
-            rot, trans = R0_TO_GROUND @ placement.rotation, R0_TO_GROUND @ placement.translation
-        else:
-            parent_name, parent_path = bodies[parent], f"/bodyset/{bodies[parent]}"
-            rot, trans = placement.rotation, placement.translation
-        joint = ET.SubElement(joint_set, "PinJoint", name=model.names[j])
-        ET.SubElement(joint, "socket_parent_frame").text = f"{parent_name}_offset"
-        ET.SubElement(joint, "socket_child_frame").text = f"{bodies[j]}_offset"
-        coord = ET.SubElement(ET.SubElement(joint, "coordinates"), "Coordinate", name=model.names[j])
-        k = model.joints[j].idx_q
-        ET.SubElement(coord, "default_value").text = repr(float(leg.comfort_centre[k]))
-        ET.SubElement(coord, "range").text = _fmt([leg.lower[k], leg.upper[k]])
-        ET.SubElement(coord, "clamped").text = "true"
-        frames = ET.SubElement(joint, "frames")
-        _offset_frame(frames, f"{parent_name}_offset", parent_path, rot @ axis_rot, trans)
-        _offset_frame(frames, f"{bodies[j]}_offset", f"/bodyset/{bodies[j]}", axis_rot, np.zeros(3))
+        _body(body_set, model, j, bodies[j])
+        _pin_joint(joint_set, leg, j, bodies)
     marker_set = ET.SubElement(ET.SubElement(root, "MarkerSet", name="markerset"), "objects")
     for m in markers:
-        f = model.frames[model.getFrameId(m)]
-        if f.parentJoint == 0:
-            parent_path, loc = "/ground", R0_TO_GROUND @ f.placement.translation
-        else:
-            parent_path, loc = f"/bodyset/{bodies[f.parentJoint]}", f.placement.translation
-        mk = ET.SubElement(marker_set, "Marker", name=m)
-        ET.SubElement(mk, "socket_parent_frame").text = parent_path
-        ET.SubElement(mk, "location").text = _fmt(loc)
+        _marker(marker_set, model, m, bodies)
     ET.indent(doc, space="\t")
     return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode") + "\n"
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,7 @@ from .leg import Leg, check_leg
 
 #: The paper's Monte Carlo sample count.
 PAPER_WORKSPACE_SAMPLES = 127_282
+_FLOAT64 = np.dtype(np.float64)
 #: Largest target coordinate accepted (m): far beyond any chain, small enough that squared errors stay finite.
 MAX_TARGET_M = 1e9
 
@@ -48,16 +50,20 @@ def sample_workspace(leg: Leg, n: int = PAPER_WORKSPACE_SAMPLES, seed: int = 0) 
 
 def check_target(target, dim: int | None = None) -> np.ndarray:
     """A target as a float array of shape (dim,), or a :class:`TargetError` that says what is wrong."""
-    try:
-        arr = np.asarray(target, dtype=float)
-    except (TypeError, ValueError):
-        raise TargetError(f"target must be a vector of numbers, got {target!r}") from None
+    if type(target) is np.ndarray and target.dtype is _FLOAT64:   # the fast path of a loop of solves
+        arr = target
+    else:
+        try:
+            arr = np.asarray(target, dtype=float)
+        except (TypeError, ValueError):
+            raise TargetError(f"target must be a vector of numbers, got {target!r}") from None
     if arr.ndim != 1 or (dim is not None and arr.shape[0] != dim) or arr.shape[0] not in (2, 3):
         want = f"({dim},)" if dim else "(2,) or (3,)"
         raise TargetError(f"target must have shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    values = arr.tolist()
+    if not all(map(math.isfinite, values)):
         raise TargetError(f"target has NaN or infinite values: {arr}")
-    if np.max(np.abs(arr)) > MAX_TARGET_M:
+    if max(map(abs, values)) > MAX_TARGET_M:
         raise TargetError(f"target {arr} m has a coordinate beyond +-{MAX_TARGET_M:g} m: not a position a leg "
                           "can approach (its error would overflow)")
     return arr

@@ -30,6 +30,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
+from ..kernels.planar import planar_fk
 from ..leg import Leg, check_leg
 from ..reach import chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -167,9 +168,20 @@ class Task:
         else:
             self.fk, self.jacobian = leg.position, leg.jacobian3
         self.reach = chain_reach(leg, dim)
+        self._planar = leg.planar_chain if dim == 2 else None
 
     def error(self, q, target) -> np.ndarray:
+        """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one."""
         return np.linalg.norm(self.fk(q) - target, axis=-1)
+
+    def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
+        """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
+        FK (:func:`pinleg.kernels.planar.planar_fk`, tested equal to Pinocchio to 1e-12 m), else :meth:`error`."""
+        if self._planar is not None:
+            x, y = planar_fk(self._planar, q).tolist()
+            tx, ty = target.tolist()
+            return math.hypot(x - tx, y - ty)
+        return float(self.error(q, target))
 
 
 class Solver:
@@ -282,13 +294,13 @@ class Solver:
         non-finite q (replaced by the start's clip: never NaN) is DIVERGED, an answer outside the limits
         LEFT_LIMITS, a "converged" above tolerance ABOVE_TOL, and any failure on a target beyond the leg's reach
         OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason)."""
-        q = np.asarray(raw.q, dtype=float)
+        q = np.ascontiguousarray(raw.q, dtype=float)
         values = q.tolist()
         reason, message = StopReason(raw.reason), raw.message
         if not all(map(math.isfinite, values)):
             q = np.clip(np.nan_to_num(q, nan=0.0), self.leg.lower, self.leg.upper)
             values, reason = q.tolist(), StopReason.DIVERGED
-        error = float(task.error(q, target))
+        error = task.error_one(q, target)
         ok = error <= self.options.tol
         if ok and self.respects_limits and not self._inside(values):
             ok, reason = False, StopReason.LEFT_LIMITS

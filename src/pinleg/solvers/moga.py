@@ -81,7 +81,7 @@ class MOGAOptions(SolverOptions):
     tol: float = real(1e-4, above=0.0, unit="m", doc="success threshold and selection radius on the front")
     max_iterations: int = integer(400, minimum=1, doc="generations")
     pop_size: int = integer(40, minimum=4)
-    sigma: float = real(0.02, above=0.0, doc="spread of a warm-started population, share of each joint's range")
+    sigma: float = real(0.005, above=0.0, doc="spread of a warm-started population, share of each joint's range")
     error_cap: float = real(0.01, above=0.0, unit="m")
     seed: int = integer(0, minimum=0)
     return_front: bool = flag(False)
@@ -93,7 +93,7 @@ class MOGASolver(BatchSolver):
     """NSGA-II over (tip error, log barrier) in the joint box; see the module docstring.
 
     Options: ``tol`` (m, 1e-4: success threshold and the selection radius on the front), ``max_iterations``
-    (generations, 400), ``pop_size`` (40), ``sigma`` (0.02: spread of a warm-started population, as a share of
+    (generations, 400), ``pop_size`` (40), ``sigma`` (0.005: spread of a warm-started population, as a share of
     each joint's range), ``error_cap`` (m, 0.01), ``seed`` (0: the same seed gives the same numbers),
     ``return_front`` (False: True puts the final non-dominated set in ``extra["front"]``), ``polish`` (False).
     """

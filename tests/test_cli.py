@@ -125,3 +125,17 @@ def test_solve_imports_only_what_one_solve_needs():
     loaded = [m for m in modules if m.startswith(heavy)]
     assert loaded == [], loaded
     assert "pinleg.solvers.lmdls" in modules
+
+
+def test_reproduce_progress_on_a_pipe_is_plain_lines(tmp_path):
+    """Off a terminal (a log file, CI) the progress of `pinleg reproduce` is plain lines, not tqdm's carriage
+    returns and cursor codes; each bar ends with one line."""
+    proc = subprocess.run([sys.executable, "-m", "pinleg.cli", "reproduce", "--out", str(tmp_path / "r"),
+                           "--methods", "analytical", "--samples", "12", "--repeats", "1", "--workspace-samples",
+                           "100", "--no-animations"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "\r" not in proc.stderr and "\x1b" not in proc.stderr
+    lines = proc.stderr.splitlines()
+    assert "pinleg reproduce: 1/1 method (100 %) [analytical]" in lines
+    assert "analytical: solving: 12/12 targets (100 %)" in lines
+    assert len(lines) == len(set(lines))  # no line twice

@@ -14,10 +14,63 @@ ProgressCallback = Callable[[int, int], None]
 
 
 def tqdm_bar(iterable=None, **kw):
-    """A tqdm bar on stderr (tqdm imported only when one is shown)."""
+    """A tqdm bar on stderr when it is a terminal (tqdm imported only then); otherwise a :class:`PlainBar`,
+    which writes plain lines (no carriage returns or cursor codes) to a log file or a pipe."""
+    if not sys.stderr.isatty():
+        return PlainBar(iterable, desc=kw.get("desc", ""), total=kw.get("total"), unit=kw.get("unit", "it"),
+                        disable=kw.get("disable", False))
     from tqdm.auto import tqdm
 
     return tqdm(iterable, file=sys.stderr, dynamic_ncols=True, **kw)
+
+
+class PlainBar:
+    """What a tqdm bar does, as plain lines on stderr: ``desc: done/total unit (p %)`` at most every
+    ``interval`` s and once at the end (or ``desc: 12 s`` for a bar without a total). Iterate over it, or
+    call ``update(n)``; ``set_postfix_str``, ``refresh`` and ``close`` as tqdm's."""
+
+    def __init__(self, iterable=None, desc: str = "", total=None, unit: str = "it", disable: bool = False,
+                 interval: float = 5.0):
+        self.iterable, self.desc, self.unit, self.disable, self.interval = iterable, desc, unit, disable, interval
+        if total is None and iterable is not None and hasattr(iterable, "__len__"):
+            total = len(iterable)
+        self.total, self.n, self.postfix, self.closed, self._shown = total, 0, "", False, None
+        self.t0 = self._last = time.monotonic()
+
+    def __iter__(self):
+        for item in self.iterable:
+            yield item
+            self.update(1)
+        self.close()
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        if time.monotonic() - self._last >= self.interval:
+            self._print()
+
+    def refresh(self) -> None:
+        if time.monotonic() - self._last >= self.interval:
+            self._print()
+
+    def set_postfix_str(self, text: str = "", refresh: bool = True) -> None:
+        self.postfix = str(text)
+
+    def close(self) -> None:
+        """The last line, unless it is already shown (or, without a total, unless a line was shown at all:
+        a short wait needs none)."""
+        if not self.closed and self._shown != self.n and (self.n if self.total is not None else self._shown):
+            self._print()
+        self.closed = True
+
+    def _print(self) -> None:
+        self._last, self._shown = time.monotonic(), self.n
+        if self.disable:
+            return
+        if self.total is None:
+            line = f"{self.desc}: {self._last - self.t0:.0f} s"
+        else:
+            line = f"{self.desc}: {self.n}/{self.total} {self.unit} ({100.0 * self.n / max(self.total, 1):.0f} %)"
+        print(line + (f" [{self.postfix}]" if self.postfix else ""), file=sys.stderr, flush=True)
 
 
 class Progress:

@@ -280,8 +280,8 @@ class NNSolver(BatchSolver):
     def _solve_batch(self, task, targets, q0):
         self._check_dim(task)
         q = self.predict(targets)
-        error = task.error(q, targets)
-        reasons = [StopReason.CONVERGED if e <= self.tol else StopReason.NETWORK_ABOVE_TOL for e in error]
+        ok = (task.error(q, targets) <= self.tol).tolist()
+        reasons = [StopReason.CONVERGED if e else StopReason.NETWORK_ABOVE_TOL for e in ok]
         return RawBatch(q, np.ones(len(q), dtype=int), reasons)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

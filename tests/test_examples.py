@@ -18,27 +18,36 @@ ARGS = {"many_targets.py": ["500"]}
 #: Further runs of a script with other arguments: label -> (script, arguments).
 MORE = {"own_subject_path.py --csv": ("own_subject_path.py", ["--csv", str(EXAMPLES / "data" /
                                                                          "fukuchi2018_healthy_rtoe.csv")])}
-TIMEOUT_S = 120
+#: Run alone before the others: it uses the most methods, so it compiles their kernels into numba's cache once
+#: (on a fresh install) instead of every script compiling them at the same time.
+FIRST = "one_target.py"
+#: A guard against a hung script, not a speed limit (a fresh install's first run compiles the kernels).
+TIMEOUT_S = 600
+
+
+def _start(name: str, args: list[str], cwd: Path) -> subprocess.Popen:
+    env = {**os.environ, "PINLEG_EXAMPLES_OUT": str(cwd / "out"), "MPLBACKEND": "Agg"}
+    return subprocess.Popen([sys.executable, str(EXAMPLES / name), *args], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """All scripts started at once (each from its own empty working directory, outputs to $PINLEG_EXAMPLES_OUT),
-    then waited for: name -> (returncode, stdout, stderr, cwd, out)."""
+    """Every script (each from its own empty working directory, outputs to $PINLEG_EXAMPLES_OUT): FIRST alone, then
+    the others at once; name -> (returncode, stdout, stderr, cwd, out)."""
     before = sorted(p.name for p in EXAMPLES.rglob("*"))
-    started = {}
     todo = {s.name: (s.name, ARGS.get(s.name, [])) for s in SCRIPTS} | MORE
-    for label, (name, args) in todo.items():
-        cwd = tmp_path_factory.mktemp(Path(name).stem)
-        out = cwd / "out"
-        env = {**os.environ, "PINLEG_EXAMPLES_OUT": str(out), "MPLBACKEND": "Agg"}
-        proc = subprocess.Popen([sys.executable, str(EXAMPLES / name), *args], cwd=cwd, env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        started[label] = (proc, cwd, out)
+    order = sorted(todo, key=lambda label: label != FIRST)
     done = {}
-    for name, (proc, cwd, out) in started.items():
-        stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
-        done[name] = (proc.returncode, stdout, stderr, cwd, out)
+    for batch in (order[:1], order[1:]):
+        started = {}
+        for label in batch:
+            name, args = todo[label]
+            cwd = tmp_path_factory.mktemp(Path(name).stem)
+            started[label] = (_start(name, args, cwd), cwd)
+        for label, (proc, cwd) in started.items():
+            stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
+            done[label] = (proc.returncode, stdout, stderr, cwd, cwd / "out")
     assert sorted(p.name for p in EXAMPLES.rglob("*")) == before, "an example wrote into examples/"
     return done
 

@@ -30,6 +30,7 @@ import pinocchio as pin
 
 from ._checks import is_count
 from .errors import ConfigurationError, OptionError, TargetError
+from .kernels import markers as kernel
 from .leg import Leg, check_leg
 from .solvers.base import StopReason, TrajectoryResult
 
@@ -196,7 +197,7 @@ def solve_markers(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping[
     _check_options(gtol, xtol, max_iterations, progress)
     q = _start(leg, q0)
     kin = _Kinematics(leg, names, data.shape[2])
-    planar = _planar_constants(leg, names) if data.shape[2] == 2 else None
+    planar = _planar_frames(leg, names) if data.shape[2] == 2 else None
     start = time.perf_counter()
     if planar is not None:
         out, iterations, reasons = _fit_planar(planar, data, np.sqrt(w), q, leg, gtol, xtol, max_iterations,
@@ -204,7 +205,7 @@ def solve_markers(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping[
     else:
         out, iterations, reasons = _fit_frames(kin, data, np.sqrt(w), q, leg, gtol, xtol, max_iterations, progress)
     elapsed = time.perf_counter() - start
-    model_x = _positions_planar(planar, out) if planar is not None else _positions(kin, out)
+    model_x = _positions_planar(leg, planar, out) if planar is not None else _positions(kin, out)
     dist = np.linalg.norm(model_x - data, axis=2)  # (M, N)
     rms = np.sqrt(np.mean(dist**2, axis=0))
     success = np.array([r != ITERATION_LIMIT for r in reasons])
@@ -251,34 +252,24 @@ def _fit_frames(kin, data, sw, q, leg, gtol, xtol, max_iterations, progress):
     return out, iterations, reasons
 
 
-def _planar_constants(leg: Leg, names: list[str]) -> dict | None:
-    """The planar chain and its marker frames as arrays for the compiled loop (:mod:`pinleg._marker_kernel`),
-    or None where the chain has no planar form."""
-    p = leg.planar_parameters
-    if p is None:
+def _planar_frames(leg: Leg, names: list[str]):
+    """The marker frames of a planar chain for the compiled loop (:mod:`pinleg.kernels.markers`), compiled (or
+    loaded from numba's cache) here, outside the timed solve; None where the chain has no planar form."""
+    chain = leg.planar_chain
+    if chain is None:
         return None
-    parents = np.asarray(p["parents"], dtype=np.int64) - 1
     e1, e2 = np.eye(3)[leg.plane[0]], np.eye(3)[leg.plane[1]]
-    mjoint = np.empty(len(names), dtype=np.int64)
-    moffset = np.empty((len(names), 2))
-    levers = np.zeros((len(names), leg.nq))
-    for i, name in enumerate(names):
-        frame = leg.model.frames[leg.model.getFrameId(name)]
-        mjoint[i] = frame.parentJoint - 1
-        moffset[i] = frame.placement.translation @ e1, frame.placement.translation @ e2
-        j = mjoint[i]
-        while j >= 0:
-            levers[i, j] = p["signs"][j]
-            j = parents[j]
-    return dict(parents=parents, signs=np.asarray(p["signs"], dtype=float), offsets=np.asarray(p["offsets"]),
-                angles=np.asarray(p["angles"]), mjoint=mjoint, moffset=moffset, levers=levers)
+    frames = [leg.model.frames[leg.model.getFrameId(n)] for n in names]
+    joint = np.array([f.parentJoint - 1 for f in frames], dtype=np.int64)
+    offset = np.array([[f.placement.translation @ e1, f.placement.translation @ e2] for f in frames])
+    marker = kernel.marker_frames(chain, joint, offset)
+    kernel.warmup(chain, marker, leg.lower, leg.upper)
+    return marker
 
 
-def _fit_planar(c: dict, data, sw, q, leg, gtol, xtol, max_iterations, progress):
+def _fit_planar(frames, data, sw, q, leg, gtol, xtol, max_iterations, progress):
     """The frames in compiled calls (the algorithm of :func:`_fit_frame`): all at once, or in chunks of
     :data:`PROGRESS_CHUNK` frames when ``progress`` reports."""
-    from . import _marker_kernel as kernel
-
     n = data.shape[1]
     out = np.empty((n, leg.nq))
     iterations = np.empty(n, dtype=np.int64)
@@ -287,9 +278,8 @@ def _fit_planar(c: dict, data, sw, q, leg, gtol, xtol, max_iterations, progress)
     step = n if progress is None else PROGRESS_CHUNK
     for a in range(0, n, step):
         b = min(a + step, n)
-        kernel.fit_sequence(c["parents"], c["signs"], c["offsets"], c["angles"], c["mjoint"], c["moffset"],
-                            c["levers"], targets[a:b], sw, leg.lower, leg.upper, q.copy(), float(gtol), float(xtol),
-                            int(max_iterations), out[a:b], iterations[a:b], codes[a:b])
+        kernel.fit_sequence(leg.planar_chain, frames, targets[a:b], sw, leg.lower, leg.upper, q.copy(), float(gtol),
+                            float(xtol), int(max_iterations), out[a:b], iterations[a:b], codes[a:b])
         q = out[b - 1]
         if progress is not None:
             progress(b, n)
@@ -297,13 +287,10 @@ def _fit_planar(c: dict, data, sw, q, leg, gtol, xtol, max_iterations, progress)
     return out, iterations.astype(int), [names[int(code)] for code in codes]
 
 
-def _positions_planar(c: dict, q: np.ndarray) -> np.ndarray:
+def _positions_planar(leg: Leg, frames, q: np.ndarray) -> np.ndarray:
     """Marker-frame positions (M, N, 2) for q (N, nq), by the compiled planar kinematics."""
-    from . import _marker_kernel as kernel
-
-    out = np.empty((q.shape[0], len(c["mjoint"]), 2))
-    kernel.positions(c["parents"], c["signs"], c["offsets"], c["angles"], c["mjoint"], c["moffset"], c["levers"],
-                     np.ascontiguousarray(q), out)
+    out = np.empty((q.shape[0], len(frames.joint), 2))
+    kernel.positions(leg.planar_chain, frames, np.ascontiguousarray(q), out)
     return out.transpose(1, 0, 2)
 
 

@@ -1,28 +1,43 @@
 """The compiled marker-IK loop of a planar chain (numba): the bounded Levenberg-Marquardt of
-:mod:`pinleg.markers`, frame after frame, with the chain's FK and Jacobian written out.
+:mod:`pinleg.markers`, frame after frame, with the kinematics of several frames written out.
 
-Planar chain (:attr:`pinleg.Leg.planar_parameters`, joints 0-based, parent -1 the world): absolute angles
+The chain is a :class:`~pinleg.kernels.planar.PlanarChain` (joints 0-based, parent -1 the world): absolute angles
 A_j = A_p(j) + alpha_j + s_j q_j and positions P_j = P_p(j) + R(A_p(j)) o_j. Marker i sits on joint t_i at the
-offset u_i in that joint's frame: x_i = P_t + R(A_t) u_i (t_i = -1: fixed in the world at u_i). Column j of its
-Jacobian is l_ij perp(x_i - P_j), perp(v) = (-v_y, v_x), with l_ij = s_j if joint j moves marker i, else 0.
-Imported only when a planar marker fit runs, so that ``import pinleg`` does not pay for numba.
+offset u_i in that joint's frame (:class:`MarkerFrames`): x_i = P_t + R(A_t) u_i (t_i = -1: fixed in the world at
+u_i). Column j of its Jacobian is l_ij perp(x_i - P_j), perp(v) = (-v_y, v_x), with l_ij = s_j if joint j moves
+marker i, else 0.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+from .planar import PlanarChain
 
 #: reason codes of :func:`fit_sequence`
 GRADIENT, STEP, LIMIT = 0, 1, 2
 
 
+class MarkerFrames(NamedTuple):
+    """The marker frames of a planar chain: ``joint`` (M,) int, the joint each sits on (-1: the world);
+    ``offset`` (M, 2) m, its position in that joint's frame (in the world for -1); ``levers`` (M, nq): s_j where
+    joint j moves the frame, 0 where not."""
+
+    joint: np.ndarray
+    offset: np.ndarray
+    levers: np.ndarray
+
+
 @njit(cache=True)
-def kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, with_jac):
+def kinematics(chain, frames, q, pos, ang, x, jac, with_jac):
     """Marker positions into x (M, 2) m and, if ``with_jac``, Jacobians into jac (M, 2, nq) m/rad;
     pos (nq, 2) and ang (nq,) are scratch left holding P_j and A_j."""
+    parents, signs, offsets, angles = chain.parents, chain.signs, chain.offsets, chain.angles
+    mjoint, moffset, levers = frames.joint, frames.offset, frames.levers
     n = q.shape[0]
     for j in range(n):
         p = parents[j]
@@ -48,13 +63,13 @@ def kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos,
 
 
 @njit(cache=True)
-def positions(parents, signs, offsets, angles, mjoint, moffset, levers, q, out):
+def positions(chain, frames, q, out):
     """Marker positions into out (N, M, 2) m for configurations q (N, nq) rad."""
     n = q.shape[1]
     pos, ang = np.empty((n, 2)), np.empty(n)
-    jac = np.empty((mjoint.shape[0], 2, n))
+    jac = np.empty((frames.joint.shape[0], 2, n))
     for f in range(q.shape[0]):
-        kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q[f], pos, ang, out[f], jac, False)
+        kinematics(chain, frames, q[f], pos, ang, out[f], jac, False)
 
 
 @njit(cache=True)
@@ -136,16 +151,15 @@ def _free_joints(q, g, lower, upper, free):
 
 
 @njit(cache=True)
-def _try_steps(c, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang, x_new, jac):
+def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang, x_new, jac):
     """Raise lam until a damped, clipped step does not raise the cost (or lam passes 1e12); returns
     (cost of q_new, lam); the cost is inf when no step could be computed."""
-    parents, signs, offsets, angles, mjoint, moffset, levers = c
     cost_new = math.inf
     while True:
         if _damped_step(a, g, free, lam, dq, m):
             for j in range(q.shape[0]):
                 q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
-            kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q_new, pos, ang, x_new, jac, False)
+            kinematics(chain, frames, q_new, pos, ang, x_new, jac, False)
             cost_new = _cost(x_new, target, sw)
             if cost_new <= cost or lam > 1e12:
                 return cost_new, lam
@@ -155,19 +169,18 @@ def _try_steps(c, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_n
 
 
 @njit(cache=True)
-def _fit_frame(c, target, sw, lower, upper, q, gtol, xtol, max_iterations, work):
+def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_iterations, work):
     """Bounded LM for one frame from q (updated in place); returns (iterations, reason code)."""
-    parents, signs, offsets, angles, mjoint, moffset, levers = c
     pos, ang, x, jac, x_new, g, a, m, dq, q_new, free = work
-    kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+    kinematics(chain, frames, q, pos, ang, x, jac, True)
     cost = _cost(x, target, sw)
     lam = 1e-3
     for it in range(1, max_iterations + 1):
         _normal_equations(x, jac, target, sw, g, a)
         if _free_joints(q, g, lower, upper, free) < gtol:
             return it - 1, GRADIENT
-        cost_new, lam = _try_steps(c, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang,
-                                   x_new, jac)
+        cost_new, lam = _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new,
+                                   pos, ang, x_new, jac)
         if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
             return it, STEP
         step = 0.0
@@ -178,20 +191,39 @@ def _fit_frame(c, target, sw, lower, upper, q, gtol, xtol, max_iterations, work)
         lam = max(lam / 3.0, 1e-12)
         if step < xtol:
             return it, STEP
-        kinematics(parents, signs, offsets, angles, mjoint, moffset, levers, q, pos, ang, x, jac, True)
+        kinematics(chain, frames, q, pos, ang, x, jac, True)
     return max_iterations, LIMIT
 
 
 @njit(cache=True)
-def fit_sequence(parents, signs, offsets, angles, mjoint, moffset, levers, targets, sw, lower, upper, q0, gtol,
-                 xtol, max_iterations, q_out, it_out, code_out):
+def fit_sequence(chain, frames, targets, sw, lower, upper, q0, gtol, xtol, max_iterations, q_out, it_out, code_out):
     """Fit every frame of targets (N, M, 2) m, frame k from frame k - 1's answer (frame 0 from q0); answers into
     q_out (N, nq), iteration counts into it_out (N,) and reason codes into code_out (N,)."""
-    n, nm = q0.shape[0], mjoint.shape[0]
-    c = (parents, signs, offsets, angles, mjoint, moffset, levers)
+    n, nm = q0.shape[0], frames.joint.shape[0]
     work = (np.empty((n, 2)), np.empty(n), np.empty((nm, 2)), np.empty((nm, 2, n)), np.empty((nm, 2)), np.empty(n),
             np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_))
     q = q0.copy()
     for f in range(targets.shape[0]):
-        it_out[f], code_out[f] = _fit_frame(c, targets[f], sw, lower, upper, q, gtol, xtol, max_iterations, work)
+        it_out[f], code_out[f] = _fit_frame(chain, frames, targets[f], sw, lower, upper, q, gtol, xtol,
+                                            max_iterations, work)
         q_out[f] = q
+
+
+def marker_frames(chain: PlanarChain, joint: np.ndarray, offset: np.ndarray) -> MarkerFrames:
+    """The :class:`MarkerFrames` of frames on joints ``joint`` (M,) (-1: the world) at ``offset`` (M, 2) m."""
+    levers = np.zeros((len(joint), len(chain.signs)))
+    for i, j in enumerate(joint):
+        while j >= 0:
+            levers[i, j] = chain.signs[j]
+            j = chain.parents[j]
+    return MarkerFrames(np.ascontiguousarray(joint, dtype=np.int64), np.ascontiguousarray(offset, dtype=np.float64),
+                        levers)
+
+
+def warmup(chain: PlanarChain, frames: MarkerFrames, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Compile (or load from numba's disk cache) the kernels for these types, outside any timed call."""
+    nq, nm = len(chain.signs), len(frames.joint)
+    q0 = np.ascontiguousarray((lower + upper) / 2, dtype=np.float64)
+    fit_sequence(chain, frames, np.zeros((1, nm, 2)), np.ones(nm), lower, upper, q0, 1e-10, 1e-10, 1,
+                 np.empty((1, nq)), np.empty(1, np.int64), np.empty(1, np.int64))
+    positions(chain, frames, q0[None], np.empty((1, nm, 2)))

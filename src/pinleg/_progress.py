@@ -34,7 +34,8 @@ class PlainBar:
         self.iterable, self.desc, self.unit, self.disable, self.interval = iterable, desc, unit, disable, interval
         if total is None and iterable is not None and hasattr(iterable, "__len__"):
             total = len(iterable)
-        self.total, self.n, self.postfix, self.closed, self._shown = total, 0, "", False, None
+        self.total, self.n, self.postfix, self.closed = total, 0, "", False
+        self._shown: int | None = None
         self.t0 = self._last = time.monotonic()
 
     def __iter__(self):

@@ -177,27 +177,33 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
     path = Path(args.path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        if args.marker is not None:
-            raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
-        from .readers import read_path_csv
-
-        data = read_path_csv(path)
-        n = len(data.position)
-        if data.t is not None:
-            t = data.t
-        else:
-            t = np.arange(n) / (args.rate or 1.0)
-            if args.rate is None:
-                print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the "
-                      f"sample number", file=sys.stderr)
-        return t, data.position, f"{n} targets of {path.name}"
+        return _csv_targets(args, path)
     if suffix not in (".trc", ".c3d"):
         raise DataError(f"{path.name}: a path is a .csv, .trc or .c3d file")
-    if args.marker is None:
-        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
+    return _marker_targets(args, path)
+
+
+def _csv_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
+    from .readers import read_path_csv
+
+    if args.marker is not None:
+        raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
+    data = read_path_csv(path)
+    n = len(data.position)
+    if data.t is not None:
+        return data.t, data.position, f"{n} targets of {path.name}"
+    if args.rate is None:
+        print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the sample "
+              f"number", file=sys.stderr)
+    return np.arange(n) / (args.rate or 1.0), data.position, f"{n} targets of {path.name}"
+
+
+def _marker_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
     from .lab import markers_to_r0
     from .readers import read_markers
 
+    if args.marker is None:
+        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
     data = read_markers(path)
     data.marker(args.marker)  # a missing name lists the markers
     hip = args.hip or guess_marker(data.names, args.marker, ("hip", "hjc", "gtro", "troch"), "hip")
@@ -208,29 +214,31 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
                                                f"(R0: hip {hip!r}, forward from {r0.frame.forward_from})")
 
 
-def guess_marker(names, like: str, keys: tuple[str, ...], what: str, required: bool = True) -> str | None:
+def guess_marker(names, like: str, keys: tuple[str, ...], what: str) -> str:
     """The one marker whose name contains one of ``keys`` on the side of marker ``like`` (its first letter R/L),
-    or an :class:`OptionError` (``required``) / None."""
-    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
-    found = [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+    or an :class:`OptionError` that lists the markers."""
+    found = _named_like(names, like, keys)
     if len(found) == 1:
         return found[0]
-    if not required:
-        return None
-    flag = {"hip": "--hip NAME", "heel": "--foot HEEL,TOE", "toe": "--foot HEEL,TOE"}[what]
+    flag = "--hip NAME" if what == "hip" else "--foot HEEL,TOE"
     raise OptionError(f"cannot tell which marker is the {what} ({'none' if not found else ', '.join(found)} "
                       f"found by name): give {flag}; markers are: {', '.join(names)}")
 
 
+def _named_like(names, like: str, keys: tuple[str, ...]) -> list[str]:
+    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
+    return [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+
+
 def _foot(args, names) -> tuple[str | None, str | None]:
+    """``--foot HEEL,TOE``, or the markers named like a heel and a toe on ``--marker``'s side (None if not one)."""
     if args.foot is not None:
         parts = [p.strip() for p in args.foot.split(",")]
         if len(parts) != 2 or not all(parts):
             raise OptionError(f"--foot takes two marker names HEEL,TOE, got {args.foot!r}")
         return parts[0], parts[1]
-    like = args.marker or ""
-    return (guess_marker(names, like, ("heel", "hee"), "heel", required=False),
-            guess_marker(names, like, ("toe",), "toe", required=False))
+    heels, toes = (_named_like(names, args.marker or "", keys) for keys in (("heel", "hee"), ("toe",)))
+    return (heels[0] if len(heels) == 1 else None), (toes[0] if len(toes) == 1 else None)
 
 
 def _marker_file(args, leg) -> int:

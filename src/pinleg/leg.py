@@ -19,6 +19,7 @@ import pinocchio as pin
 from ._checks import is_count
 from .errors import ConfigurationError, ModelError
 from .kernels.planar import planar_chain, planar_fk_batch, planar_fk_jacobian_batch
+from .kernels.planar import warmup as planar_warmup
 from .urdf import UrdfSource, build_models, comfort_elements, comfort_path, human_urdf_path, load_comfort, read_urdf
 
 __all__ = ["Leg", "check_leg", "comfort_path", "load_comfort", "MODELS_DIR", "REFERENCE_URDF", "COMFORT_SHARE",
@@ -79,6 +80,8 @@ class Leg:
         self.planar = self._planar is not None
         #: The compiled planar kinematics' constants (:mod:`pinleg.kernels.planar`), None for a chain not planar.
         self.planar_chain = planar_chain(self) if self.planar else None
+        if self.planar_chain is not None:   # compiled (or loaded from numba's cache) here, never in a timed call
+            planar_warmup(self.planar_chain)
 
     # ------------------------------------------------------------------ construction
     @classmethod

@@ -1,0 +1,229 @@
+"""The compiled marker-IK loop of a planar chain (numba): the bounded Levenberg-Marquardt of
+:mod:`pinleg.markers`, frame after frame, with the kinematics of several frames written out.
+
+The chain is a :class:`~pinleg.kernels.planar.PlanarChain` (joints 0-based, parent -1 the world): absolute angles
+A_j = A_p(j) + alpha_j + s_j q_j and positions P_j = P_p(j) + R(A_p(j)) o_j. Marker i sits on joint t_i at the
+offset u_i in that joint's frame (:class:`MarkerFrames`): x_i = P_t + R(A_t) u_i (t_i = -1: fixed in the world at
+u_i). Column j of its Jacobian is l_ij perp(x_i - P_j), perp(v) = (-v_y, v_x), with l_ij = s_j if joint j moves
+marker i, else 0.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .planar import PlanarChain
+
+#: reason codes of :func:`fit_sequence`
+GRADIENT, STEP, LIMIT = 0, 1, 2
+
+
+class MarkerFrames(NamedTuple):
+    """The marker frames of a planar chain: ``joint`` (M,) int, the joint each sits on (-1: the world);
+    ``offset`` (M, 2) m, its position in that joint's frame (in the world for -1); ``levers`` (M, nq): s_j where
+    joint j moves the frame, 0 where not."""
+
+    joint: np.ndarray
+    offset: np.ndarray
+    levers: np.ndarray
+
+
+@njit(cache=True)
+def kinematics(chain, frames, q, pos, ang, x, jac, with_jac):
+    """Marker positions into x (M, 2) m and, if ``with_jac``, Jacobians into jac (M, 2, nq) m/rad;
+    pos (nq, 2) and ang (nq,) are scratch left holding P_j and A_j."""
+    parents, signs, offsets, angles = chain.parents, chain.signs, chain.offsets, chain.angles
+    mjoint, moffset, levers = frames.joint, frames.offset, frames.levers
+    n = q.shape[0]
+    for j in range(n):
+        p = parents[j]
+        bx, by, ba = 0.0, 0.0, 0.0
+        if p >= 0:
+            bx, by, ba = pos[p, 0], pos[p, 1], ang[p]
+        c, s = math.cos(ba), math.sin(ba)
+        pos[j, 0] = bx + c * offsets[j, 0] - s * offsets[j, 1]
+        pos[j, 1] = by + s * offsets[j, 0] + c * offsets[j, 1]
+        ang[j] = ba + angles[j] + signs[j] * q[j]
+    for i in range(mjoint.shape[0]):
+        t = mjoint[i]
+        if t < 0:
+            x[i, 0], x[i, 1] = moffset[i, 0], moffset[i, 1]
+        else:
+            c, s = math.cos(ang[t]), math.sin(ang[t])
+            x[i, 0] = pos[t, 0] + c * moffset[i, 0] - s * moffset[i, 1]
+            x[i, 1] = pos[t, 1] + s * moffset[i, 0] + c * moffset[i, 1]
+        if with_jac:
+            for j in range(n):
+                jac[i, 0, j] = -levers[i, j] * (x[i, 1] - pos[j, 1])
+                jac[i, 1, j] = levers[i, j] * (x[i, 0] - pos[j, 0])
+
+
+@njit(cache=True)
+def positions(chain, frames, q, out):
+    """Marker positions into out (N, M, 2) m for configurations q (N, nq) rad."""
+    n = q.shape[1]
+    pos, ang = np.empty((n, 2)), np.empty(n)
+    jac = np.empty((frames.joint.shape[0], 2, n))
+    for f in range(q.shape[0]):
+        kinematics(chain, frames, q[f], pos, ang, out[f], jac, False)
+
+
+@njit(cache=True)
+def _cost(x, target, sw):
+    c = 0.0
+    for i in range(x.shape[0]):
+        dx, dy = x[i, 0] - target[i, 0], x[i, 1] - target[i, 1]
+        c += sw[i] * sw[i] * (dx * dx + dy * dy)
+    return c
+
+
+@njit(cache=True)
+def _normal_equations(x, jac, target, sw, g, a):
+    """g = J_w^T r_w (nq,) and a = J_w^T J_w (nq, nq) of the weighted residual."""
+    n = g.shape[0]
+    g[:] = 0.0
+    a[:, :] = 0.0
+    for i in range(x.shape[0]):
+        w2 = sw[i] * sw[i]
+        for d in range(2):
+            r = x[i, d] - target[i, d]
+            for j in range(n):
+                g[j] += w2 * jac[i, d, j] * r
+                for k in range(n):
+                    a[j, k] += w2 * jac[i, d, j] * jac[i, d, k]
+
+
+@njit(cache=True)
+def _cholesky_solve(m, b):
+    """Solve m x = b in place (x into b) for a symmetric m, by its Cholesky factor (into m's lower triangle);
+    False if m is not positive definite."""
+    n = b.shape[0]
+    for j in range(n):
+        s = m[j, j]
+        for k in range(j):
+            s -= m[j, k] * m[j, k]
+        if s <= 0.0:
+            return False
+        m[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = m[i, j]
+            for k in range(j):
+                s -= m[i, k] * m[j, k]
+            m[i, j] = s / m[j, j]
+    for j in range(n):
+        s = b[j]
+        for k in range(j):
+            s -= m[j, k] * b[k]
+        b[j] = s / m[j, j]
+    for j in range(n - 1, -1, -1):
+        s = b[j]
+        for k in range(j + 1, n):
+            s -= m[k, j] * b[k]
+        b[j] = s / m[j, j]
+    return True
+
+
+@njit(cache=True)
+def _damped_step(a, g, free, lam, dq, m):
+    """dq solving (A + lam diag(A)) dq = -g over the free joints (0 elsewhere); False if singular."""
+    n = g.shape[0]
+    for j in range(n):
+        for k in range(n):
+            m[j, k] = a[j, k] if (free[j] and free[k]) else 0.0
+        m[j, j] = a[j, j] + lam * max(a[j, j], 1e-12) if free[j] else 1.0
+        dq[j] = -g[j] if free[j] else 0.0
+    return _cholesky_solve(m, dq)
+
+
+@njit(cache=True)
+def _free_joints(q, g, lower, upper, free):
+    """Mark the joints not held at a limit by the gradient g; returns the largest |g| over them."""
+    gmax = 0.0
+    for j in range(q.shape[0]):
+        free[j] = not ((q[j] <= lower[j] and g[j] > 0) or (q[j] >= upper[j] and g[j] < 0))
+        if free[j]:
+            gmax = max(gmax, abs(g[j]))
+    return gmax
+
+
+@njit(cache=True)
+def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang, x_new, jac):
+    """Raise lam until a damped, clipped step does not raise the cost (or lam passes 1e12); returns
+    (cost of q_new, lam); the cost is inf when no step could be computed."""
+    cost_new = math.inf
+    while True:
+        if _damped_step(a, g, free, lam, dq, m):
+            for j in range(q.shape[0]):
+                q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+            kinematics(chain, frames, q_new, pos, ang, x_new, jac, False)
+            cost_new = _cost(x_new, target, sw)
+            if cost_new <= cost or lam > 1e12:
+                return cost_new, lam
+        elif lam > 1e12:
+            return cost_new, lam
+        lam *= 4.0
+
+
+@njit(cache=True)
+def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_iterations, work):
+    """Bounded LM for one frame from q (updated in place); returns (iterations, reason code)."""
+    pos, ang, x, jac, x_new, g, a, m, dq, q_new, free = work
+    kinematics(chain, frames, q, pos, ang, x, jac, True)
+    cost = _cost(x, target, sw)
+    lam = 1e-3
+    for it in range(1, max_iterations + 1):
+        _normal_equations(x, jac, target, sw, g, a)
+        if _free_joints(q, g, lower, upper, free) < gtol:
+            return it - 1, GRADIENT
+        cost_new, lam = _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new,
+                                   pos, ang, x_new, jac)
+        if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
+            return it, STEP
+        step = 0.0
+        for j in range(q.shape[0]):
+            step = max(step, abs(q_new[j] - q[j]))
+            q[j] = q_new[j]
+        cost = cost_new
+        lam = max(lam / 3.0, 1e-12)
+        if step < xtol:
+            return it, STEP
+        kinematics(chain, frames, q, pos, ang, x, jac, True)
+    return max_iterations, LIMIT
+
+
+@njit(cache=True)
+def fit_sequence(chain, frames, targets, sw, lower, upper, q0, gtol, xtol, max_iterations, q_out, it_out, code_out):
+    """Fit every frame of targets (N, M, 2) m, frame k from frame k - 1's answer (frame 0 from q0); answers into
+    q_out (N, nq), iteration counts into it_out (N,) and reason codes into code_out (N,)."""
+    n, nm = q0.shape[0], frames.joint.shape[0]
+    work = (np.empty((n, 2)), np.empty(n), np.empty((nm, 2)), np.empty((nm, 2, n)), np.empty((nm, 2)), np.empty(n),
+            np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_))
+    q = q0.copy()
+    for f in range(targets.shape[0]):
+        it_out[f], code_out[f] = _fit_frame(chain, frames, targets[f], sw, lower, upper, q, gtol, xtol,
+                                            max_iterations, work)
+        q_out[f] = q
+
+
+def marker_frames(chain: PlanarChain, joint: np.ndarray, offset: np.ndarray) -> MarkerFrames:
+    """The :class:`MarkerFrames` of frames on joints ``joint`` (M,) (-1: the world) at ``offset`` (M, 2) m."""
+    levers = np.zeros((len(joint), len(chain.signs)))
+    for i, j in enumerate(joint):
+        while j >= 0:
+            levers[i, j] = chain.signs[j]
+            j = chain.parents[j]
+    return MarkerFrames(np.ascontiguousarray(joint, dtype=np.int64), np.ascontiguousarray(offset, dtype=np.float64),
+                        levers)
+
+
+def warmup(chain: PlanarChain, frames: MarkerFrames, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Compile (or load from numba's disk cache) the kernels for these types, outside any timed call."""
+    nq, nm = len(chain.signs), len(frames.joint)
+    q0 = np.ascontiguousarray((lower + upper) / 2, dtype=np.float64)
+    fit_sequence(chain, frames, np.zeros((1, nm, 2)), np.ones(nm), lower, upper, q0, 1e-10, 1e-10, 1,
+                 np.empty((1, nq)), np.empty(1, np.int64), np.empty(1, np.int64))
+    positions(chain, frames, q0[None], np.empty((1, nm, 2)))

@@ -165,6 +165,14 @@ def test_marker_ik_from_a_trc(capsys, tmp_path):
     assert main(["solve", "--markers", str(TRC), "--map", "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe",
                  "--out", str(out), "--height", "1.75", "--quiet"]) == 0
     assert "RHeel->heel" in capsys.readouterr().out
+    # a heavier toe: the toe fits closer, the others farther (weighted least squares)
+    rms = {}
+    for weights in ("RToe=1", "RToe=20"):
+        assert main(["solve", "--markers", str(TRC), "--map", "RHip=hip,RKnee=knee,RAnkle=ankle,RToe=toe",
+                     "--weights", weights, "--out", str(out), "--quiet"]) == 0
+        text = capsys.readouterr().out
+        rms[weights] = float(text.split("RToe->toe ")[1].split(" mm")[0])
+    assert rms["RToe=20"] < rms["RToe=1"]
 
 
 @pytest.mark.parametrize("argv, match", [
@@ -175,6 +183,8 @@ def test_marker_ik_from_a_trc(capsys, tmp_path):
     (["--map", "RHip=hip,RKnee=nose"], "marker frame.*'nose'.* not in the leg"),
     (["--map", "RHip=hip,RToe=toe", "--method", "ccd"], "--method does not apply to --markers"),
     ([], "--markers needs --map"),
+    (["--map", "RHip=hip,RToe=toe", "--weights", "RKnee=2"], "--weights names 'RKnee', which --map does not map"),
+    (["--map", "RHip=hip,RToe=toe", "--weights", "RToe=-1"], "finite w >= 0"),
 ])
 def test_marker_ik_bad_arguments(capsys, tmp_path, argv, match):
     import re

@@ -154,6 +154,8 @@ def _add_solve(sub):
     src.add_argument("--markers", default=None, metavar="FILE", help="marker IK: a .trc/.c3d file (with --map)")
     src.add_argument("--map", default=None, metavar="A=frame,...",
                      help="marker IK: file markers to leg frames, e.g. RGTRO=hip,RLEK=knee,RLMAL=ankle,RTOE=toe")
+    src.add_argument("--weights", default=None, metavar="A=w,...",
+                     help="marker IK: weights of file markers (default 1 each), e.g. RTOE=2,RGTRO=0.5")
     src.add_argument("--rate", type=_animate_positive, default=None, metavar="HZ",
                      help="sample rate of a CSV path without a t column (default: t is the sample number)")
     src.add_argument("--out", default=None, metavar="FILE",

@@ -269,12 +269,32 @@ def _marker_file(args, leg) -> int:
     from ._progress import Progress
 
     with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
-        result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
+        result = solve_markers(leg, markers, weights=marker_weights(args.weights, mapping), q0=start(args, leg),
+                               progress=lambda done, total: bar.update(done))
         bar.update(len(data.t))
     errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
                        for f, e in result.marker_errors.items())
     return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
                    solved="converged")
+
+
+def marker_weights(text: str | None, mapping: dict[str, str]) -> dict[str, float] | None:
+    """``--weights A=w,...`` (file marker names) as {leg frame: weight}, or None (every weight 1)."""
+    if text is None:
+        return None
+    weights: dict[str, float] = {}
+    for item in text.split(","):
+        name, sep, value = (s.strip() for s in item.partition("="))
+        if name not in mapping:
+            raise OptionError(f"--weights names {name!r}, which --map does not map; mapped: {', '.join(mapping)}")
+        try:
+            w = float(value) if sep else math.nan
+        except ValueError:
+            w = math.nan
+        if not (math.isfinite(w) and w >= 0):
+            raise OptionError(f"--weights item {item!r} is not MARKER=w with a finite w >= 0")
+        weights[mapping[name]] = w
+    return weights
 
 
 def marker_map(text: str | None) -> dict[str, str]:

@@ -87,8 +87,8 @@ def main(argv=None) -> int:
     for held in recs:
         if args.only and held.name not in args.only.split(","):
             continue
-        prior_path = tmp / f"prior-{held.name}.npz"
-        if "human" in methods:
+        prior_path = tmp / f"prior-{walker(held) if args.group == 'walker' else held.name}.npz"
+        if "human" in methods and not prior_path.exists():
             save_prior(fit_prior([r for r in recs if walker(r) != walker(held)] if args.group == "walker"
                                  else [r for r in recs if r is not held], seed=args.seed), prior_path)
         for leg_name, leg in all_legs.items():

@@ -22,8 +22,9 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
    path, d / :data:`LOCAL_FACTOR`) for a path (a path is judged as a whole: a short unusual stretch of a walk
    keeps the learned posture, a circle or the paper's swing path gets comfort);
 4. the exact answer: argmin over phi and b of sum_j w_j (q_j(phi, b) - q_ref,j)^2 (:data:`WEIGHTS`) among the
-   closed-form postures inside the joint limits, a 1-D minimisation by nested grids (each ``grid`` points, the
-   next around the best of the last, down to ~1e-6 rad). Every returned posture is a closed form: exact to
+   closed-form postures inside the joint limits, a 1-D minimisation by nested grids (``grid`` foot angles over
+   the limits' range for both branches, then :data:`REFINE_POINTS` around the best of the last level, on its
+   branch, ``max_iterations`` levels in all: ~2e-6 rad). Every returned posture is a closed form: exact to
    rounding (~1e-15 m). A target with no in-limit closed form gets the analytical method's answer (its closest
    posture in the limits and ``success=False``).
 
@@ -58,6 +59,8 @@ ARC_OFFSETS = (-0.6, -0.3, -0.15, -0.06, -0.02, 0.02, 0.06, 0.15, 0.3, 0.6)
 CLOSED_GAP = 0.06
 #: Samples a trajectory needs for its path features (fewer: solve or solve_many, from positions alone).
 MIN_SAMPLES = 8
+#: Points of each refining level of the projection's nested grid (the first level has ``grid``).
+REFINE_POINTS = 16
 #: Weights of the angle metric of step 4 (hip, knee, ankle).
 WEIGHTS = (1.0, 1.0, 1.0)
 #: Hip-angle shifts of the training set (deg): rotations of the path about the hip by the pelvis tilt range.
@@ -318,8 +321,8 @@ class HumanOptions(SolverOptions):
     """Options of ``human`` (see :class:`HumanSolver`)."""
 
     tol: float = real(1e-10, above=0.0, unit="m")
-    max_iterations: int = integer(4, minimum=1, doc="levels of the nested grid search over the foot angle")
-    grid: int = integer(64, minimum=8, doc="points per level")
+    max_iterations: int = integer(6, minimum=1, doc="levels of the nested grid search over the foot angle")
+    grid: int = integer(64, minimum=8, doc="points of the first level of the nested grid")
     prior: Path | None = file(None, suffix=".npz", doc="None: the shipped prior; or a .npz from save_prior")
     fallback: bool = flag(True, doc="the comfort blend away from the training data")
 
@@ -328,9 +331,10 @@ class HumanOptions(SolverOptions):
 class HumanSolver(BatchSolver):
     """Exact IK whose posture is learned from recorded human gait (module docstring).
 
-    Options: ``tol`` (m, success threshold, 1e-10; the answers are closed forms, exact to ~1e-15 m), ``max_iterations``
-    (levels of the nested grid search over the foot angle, 4), ``grid`` (points per level, 64), ``prior`` (None: the
-    shipped prior; or the path of a .npz from :func:`save_prior`, e.g. from scripts/fit_human_prior.py),
+    Options: ``tol`` (m, success threshold, 1e-10; the answers are closed forms, exact to ~1e-15 m),
+    ``max_iterations`` (levels of the nested grid search over the foot angle, 6), ``grid`` (points of its first
+    level, 64), ``prior`` (None: the shipped prior; or the path of a .npz from :func:`save_prior`, e.g. from
+    scripts/fit_human_prior.py),
     ``fallback`` (the comfort blend away from the training data, True; False uses the learned posture everywhere).
     ``extra`` holds ``foot_angle``, ``branch`` and ``novelty`` (the blend weight a towards comfort).
     """
@@ -365,28 +369,30 @@ class HumanSolver(BatchSolver):
         return q, phi, branch, feasible
 
     def _project_chunk(self, targets, q_ref):
+        """Level 1: ``grid`` foot angles over the limits' range, both branches; each next level:
+        :data:`REFINE_POINTS` around the best so far (+-1 step of the last level), its branch only."""
         lo, hi = self._analytical.foot_angle_range()
         if hi - lo >= TWO_PI:
             lo, hi = -np.pi, np.pi
-        n, g = len(targets), self.grid
-        branches = np.array([1.0, -1.0])
+        n, rows = len(targets), np.arange(len(targets))
+        branches = np.array([[1.0, -1.0]])
         left, right = np.full(n, lo), np.full(n, hi)
-        best_cost = np.full(n, np.inf)
-        best_phi, best_b = np.full(n, lo), np.ones(n)
-        for _ in range(self.max_iterations):
+        best_cost, best_phi, best_b = np.full(n, np.inf), np.full(n, lo), np.ones(n)
+        for level in range(self.max_iterations):
+            g = self.grid if level == 0 else REFINE_POINTS
             phis = left[:, None] + (right - left)[:, None] * np.linspace(0.0, 1.0, g)[None, :]
-            qq, reach = self._analytical.closed_form(targets[:, None, None, :], phis[:, :, None],
-                                                     branches[None, None, :])
+            b = branches if level == 0 else best_b[:, None]
+            qq, reach = self._analytical.closed_form(targets[:, None, None, :], phis[:, :, None], b[:, None, :])
             inside = self.leg.within_limits(qq.reshape(-1, 3)).reshape(qq.shape[:-1]) & reach
             cost = np.where(inside, np.sum(self.weights * (qq - q_ref[:, None, None, :]) ** 2, axis=-1), np.inf)
             flat = cost.reshape(n, -1)
             k = np.argmin(flat, axis=1)
             kg, kb = np.unravel_index(k, cost.shape[1:])
-            c = flat[np.arange(n), k]
+            c = flat[rows, k]
             better = c < best_cost
             best_cost[better] = c[better]
-            best_phi[better] = phis[np.arange(n), kg][better]
-            best_b[better] = branches[kb][better]
+            best_phi[better] = phis[rows, kg][better]
+            best_b[better] = np.broadcast_to(b, (n, b.shape[1]))[rows, kb][better]
             step = (right - left) / (g - 1)
             left, right = best_phi - step, best_phi + step
         q, _ = self._analytical.closed_form(targets, best_phi, best_b)

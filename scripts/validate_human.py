@@ -102,7 +102,8 @@ def main(argv=None) -> int:
                     print(f"{c.recording:40s} {leg_name:14s} {method:8s} {c.rms_all_deg:5.1f} deg "
                           f"(hip {c.rms_deg[0]:.1f}, knee {c.rms_deg[1]:.1f}, ankle {c.rms_deg[2]:.1f}; "
                           f"rmse {c.rmse_m:.1e} m)", flush=True)
-    text = ("## Leave-one-recording-out: RMS deviation over the joints (deg)\n\n" + table_markdown(cases)
+    text = ("## Leave-one-recording-out: RMS deviation over the joints (hip/knee/ankle), deg\n\n"
+            + table_markdown(cases, per_joint=True)
             + "\n## Speed (100 / 500 samples, time-warped stance) and frame (hip +-10 deg) variants\n\n"
             + table_markdown(extra))
     print(text)

@@ -70,17 +70,21 @@ def realism_table(legs: dict, methods, recordings=None, options=None) -> list[Ca
     return out
 
 
-def table_markdown(cases: list[Case]) -> str:
+def table_markdown(cases: list[Case], per_joint: bool = False) -> str:
     """A markdown table: one row per recording and leg, one column per method (RMS deviation over the joints,
-    deg), then a row of the mean and of the worst case per method."""
+    deg; with ``per_joint`` also hip/knee/ankle), then a row of the mean and of the worst case per method."""
     methods = list(dict.fromkeys(c.method for c in cases))
     rows = list(dict.fromkeys((c.recording, c.leg) for c in cases))
-    get = {(c.recording, c.leg, c.method): c.rms_all_deg for c in cases}
+    get = {(c.recording, c.leg, c.method): c for c in cases}
+
+    def cell(c):
+        return f"{c.rms_all_deg:.1f}" + (" ({:.1f}/{:.1f}/{:.1f})".format(*c.rms_deg) if per_joint else "")
+
     lines = ["| recording | leg | " + " | ".join(methods) + " |", "|---|---|" + "---:|" * len(methods)]
     for rec, leg in rows:
-        lines.append(f"| {rec} | {leg} | " + " | ".join(f"{get[(rec, leg, m)]:.1f}" for m in methods) + " |")
+        lines.append(f"| {rec} | {leg} | " + " | ".join(cell(get[(rec, leg, m)]) for m in methods) + " |")
     for label, fn in (("mean", np.mean), ("worst", np.max)):
-        vals = [fn([get[(r, lg, m)] for r, lg in rows]) for m in methods]
+        vals = [fn([get[(r, lg, m)].rms_all_deg for r, lg in rows]) for m in methods]
         lines.append(f"| **{label}** | | " + " | ".join(f"**{v:.1f}**" for v in vals) + " |")
     return "\n".join(lines) + "\n"
 

@@ -20,7 +20,7 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
    solution q_c (its solve with the foot angle chosen by comfort): q_ref = (1 - a) q_hat + a q_c with
    a = clip((D - d_in) / (d_out - d_in), 0, 1); D = d for independent targets, D = max(median of d over the
    path, d / :data:`LOCAL_FACTOR`) for a path (a path is judged as a whole: a short unusual stretch of a walk
-   keeps the learned posture, a circle or the paper's swing path gets comfort);
+   keeps the learned posture, a circle gets comfort);
 4. the exact answer: argmin over phi and b of sum_j w_j (q_j(phi, b) - q_ref,j)^2 (:data:`WEIGHTS`) among the
    closed-form postures inside the joint limits, a 1-D minimisation by nested grids (``grid`` foot angles over
    the limits' range for both branches, then :data:`REFINE_POINTS` around the best of the last level, on its

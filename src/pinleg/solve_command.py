@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -79,26 +78,23 @@ def _tip_offset(text: str | None):
     return offset
 
 
-def reach(leg) -> float:
-    """The farthest the tip can be from the origin of R0 [m]: the first joint's distance plus the lengths
-    between consecutive joints and the tip (configuration-independent for revolute chains)."""
-    p = leg.joint_positions(0.5 * (leg.lower + leg.upper))
-    return float(np.linalg.norm(p[0]) + np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
-
-
 def check_scale(targets: np.ndarray, leg, what: str) -> None:
-    """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip:
-    almost always millimetres (or centimetres) read as metres. The targets are checked first (finite, not
-    absurd: :func:`pinleg.solvers.base.check_targets`)."""
+    """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip
+    (:func:`pinleg.reach.chain_reach`): almost always millimetres (or centimetres) read as metres. The targets
+    are checked first (finite, not absurd: :func:`pinleg.solvers.base.check_targets`)."""
+    from .reach import chain_reach
     from .solvers.base import check_targets
 
-    dist = np.linalg.norm(check_targets(np.atleast_2d(targets)), axis=1)
+    targets = check_targets(np.atleast_2d(targets))
+    if targets.shape[1] == 2 and leg.plane is None:
+        return  # a 2-D target for a chain that is not planar: the solver says so
+    reach = chain_reach(leg, targets.shape[1])
+    dist = np.linalg.norm(targets - np.asarray(reach.origin), axis=1)
     k = int(np.argmax(dist))
-    r = reach(leg)
-    if dist[k] > UNIT_FACTOR * r:
+    if dist[k] > UNIT_FACTOR * reach.max_m:
         raise DataError(f"{what}{'' if len(dist) == 1 else f' (row {k + 1})'} is {dist[k]:.4g} m from the hip, "
-                        f"{dist[k] / r:.0f} times the leg's reach ({r:.3f} m): is it in millimetres? pinleg's "
-                        f"targets are in metres")
+                        f"{dist[k] / reach.max_m:.0f} times the leg's reach ({reach.max_m:.3f} m): is it in "
+                        f"millimetres? pinleg's targets are in metres")
 
 
 # ------------------------------------------------------------------------------------------------ options
@@ -153,10 +149,12 @@ def _one_target(args, leg) -> int:
     answer = {"method": args.method, "target_m": [float(v) for v in target], "joint_names": leg.joint_names,
               "q_rad": [float(v) for v in result.q], "q_deg": [float(v) for v in np.degrees(result.q)],
               "error_m": float(result.error), "success": bool(result.success), "iterations": int(result.iterations),
-              "reason": str(result.reason), "within_limits": bool(leg.within_limits(result.q))}
+              "reason": str(result.reason), "message": str(result.message),
+              "within_limits": bool(leg.within_limits(result.q))}
     print(json.dumps(answer, indent=1, allow_nan=False))
     if not result.success:
-        print(f"pinleg solve: the target was not solved: {result.reason} (error {result.error:.3g} m)",
+        detail = f": {result.message}" if result.message else ""
+        print(f"pinleg solve: the target was not solved: {result.reason}{detail}; error {result.error:.3g} m",
               file=sys.stderr)
         return 1
     return 0
@@ -179,27 +177,33 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
     path = Path(args.path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        if args.marker is not None:
-            raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
-        from .readers import read_path_csv
-
-        data = read_path_csv(path)
-        n = len(data.position)
-        if data.t is not None:
-            t = data.t
-        else:
-            t = np.arange(n) / (args.rate or 1.0)
-            if args.rate is None:
-                print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the "
-                      f"sample number", file=sys.stderr)
-        return t, data.position, f"{n} targets of {path.name}"
+        return _csv_targets(args, path)
     if suffix not in (".trc", ".c3d"):
         raise DataError(f"{path.name}: a path is a .csv, .trc or .c3d file")
-    if args.marker is None:
-        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
+    return _marker_targets(args, path)
+
+
+def _csv_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
+    from .readers import read_path_csv
+
+    if args.marker is not None:
+        raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
+    data = read_path_csv(path)
+    n = len(data.position)
+    if data.t is not None:
+        return data.t, data.position, f"{n} targets of {path.name}"
+    if args.rate is None:
+        print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the sample "
+              f"number", file=sys.stderr)
+    return np.arange(n) / (args.rate or 1.0), data.position, f"{n} targets of {path.name}"
+
+
+def _marker_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
     from .lab import markers_to_r0
     from .readers import read_markers
 
+    if args.marker is None:
+        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
     data = read_markers(path)
     data.marker(args.marker)  # a missing name lists the markers
     hip = args.hip or guess_marker(data.names, args.marker, ("hip", "hjc", "gtro", "troch"), "hip")
@@ -210,29 +214,31 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
                                                f"(R0: hip {hip!r}, forward from {r0.frame.forward_from})")
 
 
-def guess_marker(names, like: str, keys: tuple[str, ...], what: str, required: bool = True) -> str | None:
+def guess_marker(names, like: str, keys: tuple[str, ...], what: str) -> str:
     """The one marker whose name contains one of ``keys`` on the side of marker ``like`` (its first letter R/L),
-    or an :class:`OptionError` (``required``) / None."""
-    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
-    found = [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+    or an :class:`OptionError` that lists the markers."""
+    found = _named_like(names, like, keys)
     if len(found) == 1:
         return found[0]
-    if not required:
-        return None
-    flag = {"hip": "--hip NAME", "heel": "--foot HEEL,TOE", "toe": "--foot HEEL,TOE"}[what]
+    flag = "--hip NAME" if what == "hip" else "--foot HEEL,TOE"
     raise OptionError(f"cannot tell which marker is the {what} ({'none' if not found else ', '.join(found)} "
                       f"found by name): give {flag}; markers are: {', '.join(names)}")
 
 
+def _named_like(names, like: str, keys: tuple[str, ...]) -> list[str]:
+    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
+    return [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+
+
 def _foot(args, names) -> tuple[str | None, str | None]:
+    """``--foot HEEL,TOE``, or the markers named like a heel and a toe on ``--marker``'s side (None if not one)."""
     if args.foot is not None:
         parts = [p.strip() for p in args.foot.split(",")]
         if len(parts) != 2 or not all(parts):
             raise OptionError(f"--foot takes two marker names HEEL,TOE, got {args.foot!r}")
         return parts[0], parts[1]
-    like = args.marker or ""
-    return (guess_marker(names, like, ("heel", "hee"), "heel", required=False),
-            guess_marker(names, like, ("toe",), "toe", required=False))
+    heels, toes = (_named_like(names, args.marker or "", keys) for keys in (("heel", "hee"), ("toe",)))
+    return (heels[0] if len(heels) == 1 else None), (toes[0] if len(toes) == 1 else None)
 
 
 def _marker_file(args, leg) -> int:
@@ -260,9 +266,11 @@ def _marker_file(args, leg) -> int:
     r0 = markers_to_r0(data, hip=hip, names=list(mapping), vertical=args.vertical, forward=args.forward,
                        heel=heel, toe=toe)
     markers = {frame: r0.positions[name] for name, frame in mapping.items()}
-    bar = Progress(len(data.t), "pinleg solve: markers", enabled=not args.quiet, unit="frames")
-    result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
-    bar.update(len(data.t))
+    from ._progress import Progress
+
+    with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
+        result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
+        bar.update(len(data.t))
     errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
                        for f, e in result.marker_errors.items())
     return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
@@ -287,49 +295,12 @@ def marker_map(text: str | None) -> dict[str, str]:
 
 
 # ------------------------------------------------------------------------------------------------ solving
-class Progress:
-    """Progress on stderr: one line rewritten in place on a terminal; on a pipe or file, plain lines (every
-    10 % and at the end), with no carriage returns or cursor codes."""
+def solve_with_progress(leg, solver, targets, q0, quiet: bool = False):
+    """:func:`pinleg.solve_trajectory` with its progress on stderr unless ``quiet`` (a bar on a terminal, plain
+    lines on a pipe or file: :class:`pinleg._progress.Progress`)."""
+    from .solvers import solve_trajectory
 
-    def __init__(self, total: int, desc: str, enabled: bool = True, stream=None, unit: str = "targets"):
-        self.total, self.desc, self.enabled, self.unit, self.finished = total, desc, enabled, unit, False
-        self.stream = sys.stderr if stream is None else stream
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.t0, self.next_pct = time.perf_counter(), 10
-
-    def update(self, done: int) -> None:
-        if not self.enabled or self.finished:
-            return
-        self.finished = done >= self.total
-        pct = 100 * done // max(self.total, 1)
-        line = f"{self.desc}: {done}/{self.total} {self.unit} ({pct} %), {time.perf_counter() - self.t0:.1f} s"
-        if self.tty:
-            self.stream.write("\r" + line + ("\n" if done >= self.total else ""))
-        elif pct >= self.next_pct or done >= self.total:
-            self.stream.write(line + "\n")
-            self.next_pct = (pct // 10 + 1) * 10
-        self.stream.flush()
-
-
-def solve_with_progress(leg, solver, targets, q0, quiet: bool = False, chunks: int = 20):
-    """:func:`pinleg.solve_trajectory` over ``targets`` in about ``chunks`` pieces, each warm-started from the
-    previous piece's last answer as the whole trajectory would be, reporting :class:`Progress` in between."""
-    from .solvers import TrajectoryResult, solve_trajectory
-
-    n = len(targets)
-    step = max(1, math.ceil(n / chunks))
-    bar = Progress(n, f"pinleg solve: {solver.name}", enabled=not quiet)
-    parts, q = [], q0
-    for i in range(0, n, step):
-        part = solve_trajectory(leg, targets[i: i + step], q0=q, solver=solver)
-        parts.append(part)
-        q = part.q[-1]
-        bar.update(min(i + step, n))
-    return TrajectoryResult(q=np.concatenate([p.q for p in parts]), error=np.concatenate([p.error for p in parts]),
-                            success=np.concatenate([p.success for p in parts]),
-                            iterations=np.concatenate([p.iterations for p in parts]),
-                            reasons=[r for p in parts for r in p.reasons], time_s=sum(p.time_s for p in parts),
-                            method=solver.name, setup_time_s=solver.setup_time_s)
+    return solve_trajectory(leg, targets, q0=q0, solver=solver, progress=not quiet)
 
 
 def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
@@ -344,7 +315,9 @@ def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
           f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
-        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not {solved} (the first, row {k + 1}: "
-              f"{result.reasons[k]}, error {float(result.error[k]):.3g} m)", file=sys.stderr)
+        messages = getattr(result, "messages", None) or []
+        detail = f": {messages[k]}" if k < len(messages) and messages[k] else ""
+        print(f"pinleg solve: {int((~ok).sum())} of {len(ok)} targets not {solved}; the first, row {k + 1}: "
+              f"{result.reasons[k]}{detail}; error {float(result.error[k]):.3g} m", file=sys.stderr)
         return 1
     return 0

@@ -40,8 +40,8 @@ CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
 #: Fraction of the distance to the box a step may cover.
 TAU = 0.995
 
-#: Phase 1 (restoration): the fraction of the distance to the box a step may cover, and its largest norm (rad).
-TAU_RESTORE, MAX_RESTORE_STEP = 0.5, 0.5
+#: Phase 1 (restoration): the margin (rad) inside the limits it keeps, and the largest norm of its steps (rad).
+RESTORE_MARGIN, MAX_RESTORE_STEP = 1e-6, 0.5
 
 #: Phase 1 steps per start.
 RESTORE_STEPS = 50
@@ -170,45 +170,55 @@ def _multipliers(jac, grad, lam):
 
 @njit(cache=True)
 def restore(chain, lower, upper, target, q, max_steps, ctol, xtol):
-    """Phase 1, feasibility: moves q (in place, strictly inside the box) onto c(q) = 0 by scaled minimum-norm
-    Newton steps dq = -D J^T (J D J^T)^-1 c with D = diag(1 / (1/(q_max - q)^2 + 1/(q - q_min)^2)), the inverse
-    Hessian of the barrier (a joint near a limit moves less: the step that minimises dq^T hess b dq / 2 subject to
-    J dq = -c), at most 0.995 of the way to the box and halved until ||c|| decreases. Returns (steps, reached):
-    reached when ||c|| <= ctol (m)."""
+    """Phase 1, feasibility: moves q (in place) onto c(q) = 0 inside the box shrunk by ``RESTORE_MARGIN`` rad by
+    bounded minimum-norm Newton steps: dq = -W J^T (J W J^T)^-1 c with W = diag(w), w_j = 1 for a free joint and 0
+    for one the step would push past its (shrunk) limit (frozen, the step recomputed with the others, at most nq
+    times), the result clipped into the shrunk box and the step halved until ||c|| decreases. Returns
+    (steps, reached): reached when ||c|| <= ctol (m)."""
     n = q.shape[0]
     frames, tip, jac = np.empty((n, 3)), np.empty(2), np.empty((2, n))
     w, step, trial = np.empty(n), np.empty(n), np.empty(n)
     c = np.empty(2)
+    for j in range(n):
+        q[j] = min(max(q[j], lower[j] + RESTORE_MARGIN), upper[j] - RESTORE_MARGIN)
     fk_jacobian_into(chain, q, frames, tip, jac)
     c[0], c[1] = tip[0] - target[0], tip[1] - target[1]
     cnorm = math.hypot(c[0], c[1])
     for k in range(max_steps):
         if cnorm <= ctol:
             return k, True
-        a, b, d = 0.0, 0.0, 0.0
-        for j in range(n):
-            w[j] = 1.0
-            a += w[j] * jac[0, j] * jac[0, j]
-            b += w[j] * jac[0, j] * jac[1, j]
-            d += w[j] * jac[1, j] * jac[1, j]
-        det = a * d - b * b
-        if not det > 1e-14 * (a + d) * (a + d):
+        w[:] = 1.0
+        ok = False
+        for _ in range(n):
+            a, b, d = 0.0, 0.0, 0.0
+            for j in range(n):
+                a += w[j] * jac[0, j] * jac[0, j]
+                b += w[j] * jac[0, j] * jac[1, j]
+                d += w[j] * jac[1, j] * jac[1, j]
+            det = a * d - b * b
+            if not det > 1e-14 * (a + d) * (a + d):
+                break
+            y0 = (d * c[0] - b * c[1]) / det
+            y1 = (a * c[1] - b * c[0]) / det
+            ok, blocked = True, False
+            for j in range(n):
+                step[j] = -w[j] * (jac[0, j] * y0 + jac[1, j] * y1)
+                v = q[j] + step[j]
+                if w[j] > 0.0 and (v > upper[j] - RESTORE_MARGIN or v < lower[j] + RESTORE_MARGIN):
+                    w[j] = 0.0
+                    blocked = True
+            if not blocked:
+                break
+        if not ok:
             return k, False
-        y0 = (d * c[0] - b * c[1]) / det
-        y1 = (a * c[1] - b * c[0]) / det
-        alpha, dnorm = 1.0, 0.0
+        dnorm = 0.0
         for j in range(n):
-            step[j] = -w[j] * (jac[0, j] * y0 + jac[1, j] * y1)
             dnorm += step[j] * step[j]
-            if step[j] > 0.0:
-                alpha = min(alpha, TAU_RESTORE * (upper[j] - q[j]) / step[j])
-            elif step[j] < 0.0:
-                alpha = min(alpha, TAU_RESTORE * (lower[j] - q[j]) / step[j])
         dnorm = math.sqrt(dnorm)
-        alpha = min(alpha, MAX_RESTORE_STEP / dnorm)
+        alpha = min(1.0, MAX_RESTORE_STEP / dnorm) if dnorm > 0.0 else 0.0
         while alpha * dnorm > xtol:
             for j in range(n):
-                trial[j] = q[j] + alpha * step[j]
+                trial[j] = min(max(q[j] + alpha * step[j], lower[j] + RESTORE_MARGIN), upper[j] - RESTORE_MARGIN)
             fk_jacobian_into(chain, trial, frames, tip, jac)
             tx, ty = tip[0] - target[0], tip[1] - target[1]
             if math.hypot(tx, ty) < (1.0 - 1e-4 * alpha) * cnorm:

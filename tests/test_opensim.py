@@ -133,3 +133,43 @@ def test_run_opensim_ik_keeps_its_files_when_asked(leg, tmp_path):
     assert {"leg.osim", "markers.trc", "ik_setup.xml", "ik.mot"} <= {p.name for p in (tmp_path / "ik").iterdir()}
     assert out.q.shape == (5, 3) and out.coordinates == leg.joint_names and out.time_s > 0
     assert not (tmp_path / "opensim.log").exists()
+
+
+@pytest.mark.parametrize("model", ["pinleg", "gait2392", "rajagopal2016"])
+def test_one_command_from_a_trc_to_opensim_ready_angles(tmp_path, capsys, model):
+    from pinleg.cli import main
+    from pinleg.jointfiles import OPENSIM_MODELS
+
+    out, osim = tmp_path / "walk.mot", tmp_path / "leg.osim"
+    argv = ["solve", "--markers", str(DATA / "fukuchi2018_healthy.trc"), "--map",
+            "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe", "--out", str(out), "--opensim", model, "--quiet"]
+    assert main(argv + ["--osim", str(osim)]) == 0
+    table = opensim.TimeSeriesTable(str(out))
+    labels = list(table.getColumnLabels())
+    values = np.radians(table.getMatrix().to_numpy())
+    if model == "pinleg":  # the angles drive the .osim written beside them, coordinate for coordinate
+        assert labels == ["hip", "knee", "ankle"]
+        osim_model = opensim.Model(str(osim))
+        state = osim_model.initSystem()
+        for name, value in zip(labels, values[40]):
+            osim_model.getCoordinateSet().get(name).setValue(state, float(value))
+        osim_model.realizePosition(state)
+        toe = osim_model.getMarkerSet().get("toe").getLocationInGround(state).to_numpy()
+        np.testing.assert_allclose(toe, r0_to_ground(pinleg.Leg.from_urdf().frame_position("toe", values[40])),
+                                   atol=1e-9)
+    else:
+        coords = OPENSIM_MODELS[model]
+        assert labels == [coords[j].name for j in ("hip", "knee", "ankle")]
+        knee = values[:, 1]
+        assert np.all(knee <= 0) if model == "gait2392" else np.all(knee >= 0)
+    capsys.readouterr()
+
+
+def test_opensim_options_need_a_file_out(capsys):
+    from pinleg.cli import main
+
+    assert main(["solve", "0.8", "0.1", "--opensim", "gait2392"]) != 0
+    assert "--opensim and --osim are for a --path or --markers file" in capsys.readouterr().err
+    assert main(["solve", "--markers", str(DATA / "fukuchi2018_healthy.trc"), "--map", "RHip=hip,RToe=toe",
+                 "--out", "x.mot", "--osim", "leg.xml"]) != 0
+    assert "must end in .osim" in capsys.readouterr().err

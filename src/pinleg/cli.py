@@ -158,6 +158,11 @@ def _add_solve(sub):
                      help="sample rate of a CSV path without a t column (default: t is the sample number)")
     src.add_argument("--out", default=None, metavar="FILE",
                      help="joint angles of a path: .mot (OpenSim, degrees) or .csv (radians)")
+    src.add_argument("--opensim", choices=("pinleg", "gait2392", "rajagopal2016"), default="pinleg",
+                     help="--out columns: pinleg's joints (default; drive the --osim model) or the coordinates of "
+                          "OpenSim's gait2392 or Rajagopal 2016 model, with their signs")
+    src.add_argument("--osim", default=None, metavar="FILE",
+                     help="also write the leg as an OpenSim model (.osim) whose coordinates are pinleg's joints")
     src.add_argument("--quiet", action="store_true", help="no progress on stderr")
     leg = p.add_argument_group("leg")
     leg.add_argument("--height", type=_finite_float, default=None, metavar="M", help="subject height (m)")
@@ -190,6 +195,10 @@ def _solve(args):
         raise OptionError(f"a target needs 2 or 3 numbers (X Y [Z], m), got {len(args.target)}")
     if args.target and args.out is not None:
         raise OptionError("--out is for a --path or --markers file; one target answers as JSON on stdout")
+    if args.target and (args.osim or args.opensim != "pinleg"):
+        raise OptionError("--opensim and --osim are for a --path or --markers file written with --out")
+    if args.osim is not None and not str(args.osim).lower().endswith(".osim"):
+        raise OptionError(f"--osim {args.osim}: the file must end in .osim")
     if not args.target:
         _check_out(args.out)
     if not args.markers and args.method is None:

@@ -303,13 +303,33 @@ def solve_with_progress(leg, solver, targets, q0, quiet: bool = False):
     return solve_trajectory(leg, targets, q0=q0, solver=solver, progress=not quiet)
 
 
+def _opensim_columns(args, leg, q: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The --out columns: pinleg's joints, or (--opensim MODEL) that OpenSim model's coordinates; frames outside
+    the model's ranges are named on stderr (the file is still written: OpenSim clamps or reports them)."""
+    model = getattr(args, "opensim", "pinleg") or "pinleg"
+    if model == "pinleg":
+        return q, leg.joint_names
+    from .jointfiles import to_opensim
+
+    mapped = to_opensim(q, leg.joint_names, model)
+    for name, rows in mapped.outside.items():
+        print(f"pinleg solve: {name} is outside {model}'s range on {len(rows)} frame(s), the first row "
+              f"{int(rows[0]) + 1}", file=sys.stderr)
+    return mapped.values, mapped.names
+
+
 def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
     """Write ``--out`` and report; 1 when some target was not solved."""
     from . import jointfiles
 
     out = Path(args.out).expanduser()
     write = jointfiles.write_mot if out.suffix.lower() == ".mot" else jointfiles.write_csv
-    write(out, t, result.q, leg.joint_names)
+    q, names = _opensim_columns(args, leg, result.q)
+    write(out, t, q, names)
+    if getattr(args, "osim", None):
+        from .opensim_model import write_osim
+
+        print(f"wrote {write_osim(leg, Path(args.osim).expanduser())}: the leg as an OpenSim model")
     ok = np.asarray(result.success, dtype=bool)
     print(f"wrote {out}: {what}, {int(ok.sum())}/{len(ok)} {solved}, RMSE {result.rmse:.3e} m, "
           f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")

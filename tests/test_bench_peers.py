@@ -128,3 +128,8 @@ def test_docs_writes_only_the_marked_region(tmp_path):
     doc.write_text("no markers\n")
     with pytest.raises(pinleg.errors.OptionError, match="BEGIN benchmarks"):
         report.write_docs("x", doc)
+
+
+def test_the_benchmarks_doc_holds_its_region_once():
+    text = report.DOCS.read_text()
+    assert text.count(f"<!-- BEGIN {report.REGION}") == 1 and text.count(f"<!-- END {report.REGION} -->") == 1

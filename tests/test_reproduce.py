@@ -224,3 +224,11 @@ def test_realism_beside_table5(run_dir):
     assert (out / "figures" / "realism.png").read_bytes()[:4] == b"\x89PNG"
     mean = {m: np.mean([v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith("/" + m)]) for m in METHODS}
     assert min(mean, key=mean.get) == "human"
+
+
+def test_the_repository_docs_hold_every_region_once():
+    from pathlib import Path
+
+    from pinleg.reproduce_docs import check_docs
+
+    check_docs(Path(__file__).resolve().parents[1] / "docs")  # an OptionError names a region lost in an edit

@@ -7,7 +7,9 @@ write them into its marked regions ``lmdls-null-gain`` and ``analytical-rates``.
   given theta0): median time per target and targets/s;
 - the first-use compile time of the kernels, in a child process with an empty numba cache.
 
-Times are wall-clock medians from a warm process (compilation excluded); the load average is printed beside them.
+Times are wall-clock medians from a warm process (compilation excluded). With ``--docs`` they are written only if the
+machine was quiet (1-minute load average below ``QUIET_LOAD`` at the start and the end); otherwise the tables keep
+the accuracy and comfort columns and say that the times wait for a quiet run.
 
     python scripts/measure_kernels.py [--quick] [--docs]
 """
@@ -30,6 +32,8 @@ from pinleg._io import rewrite_regions
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "methods.md"
 GAINS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)
+#: The 1-minute load average below which a run counts as quiet (times published).
+QUIET_LOAD = 1.0
 
 
 def median_time(fn, repeats: int) -> float:
@@ -42,8 +46,8 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def null_gain_rows(leg, repeats: int) -> list[str]:
-    """One Markdown row per null_gain on the paper trajectory."""
+def null_gain_rows(leg, repeats: int) -> list[list[str]]:
+    """The cells of one row per null_gain on the paper trajectory (the time last)."""
     traj = pinleg.paper_trajectory()
     rows = []
     for k in GAINS:
@@ -52,13 +56,13 @@ def null_gain_rows(leg, repeats: int) -> list[str]:
         ci = pinleg.comfort_index(leg, res.q, traj.t)
         step = np.degrees(np.abs(np.diff(res.q, axis=0)).max())
         t = median_time(lambda s=solver: pinleg.solve_trajectory(leg, traj.position, solver=s), repeats)
-        rows.append(f"| {k:g} | {res.rmse:.2g} | {ci.value:.4g} | {ci.energy:.4g} | {ci.barrier:.4g} | "
-                    f"{step:.2f} | {100 * res.success.mean():.0f} % | {t * 1e3:.3f} |")
+        rows.append([f"{k:g}", f"{res.rmse:.2g}", f"{ci.value:.4g}", f"{ci.energy:.4g}", f"{ci.barrier:.4g}",
+                     f"{step:.2f}", f"{100 * res.success.mean():.0f} %", f"{t * 1e3:.3f}"])
     return rows
 
 
-def rate_rows(leg, n: int, repeats: int) -> list[str]:
-    """Median time per target of solve_many on n random reachable targets, per method and option."""
+def rate_rows(leg, n: int, repeats: int) -> list[list[str]]:
+    """The cells of one row per method and option: solve_many on n random reachable targets (times last)."""
     targets = leg.fk(leg.random_configurations(n, seed=1))
     rows = []
     for label, method, options in (("lmdls (default, null_gain 0.01)", "lmdls", {}),
@@ -68,8 +72,8 @@ def rate_rows(leg, n: int, repeats: int) -> list[str]:
         solver = pinleg.make_solver(leg, method, **options)
         res = pinleg.solve_many(leg, targets, solver=solver)
         t = median_time(lambda s=solver: pinleg.solve_many(leg, targets, solver=s), repeats)
-        rows.append(f"| {label} | {n:,} | {t / n * 1e6:.3g} | {n / t:.3g} | {100 * res.success.mean():.2f} % | "
-                    f"{res.iterations.mean():.2f} |")
+        rows.append([label, f"{n:,}", f"{100 * res.success.mean():.2f} %", f"{res.iterations.mean():.2f}",
+                     f"{t / n * 1e6:.3g}", f"{n / t:.3g}"])
     return rows
 
 
@@ -100,15 +104,25 @@ def main(argv=None) -> int:
     gains = null_gain_rows(leg, repeats)
     rates = rate_rows(leg, n, max(3, repeats // 3))
     compile_s = compile_time()
-    note = (f"Measured by `python scripts/measure_kernels.py`{' --quick' if args.quick else ''} on {when}, "
-            f"{os.cpu_count()} CPUs, load average {load:.1f} at the start; times are medians from a warm process.")
-    gain_table = "\n".join([note, "", "| null_gain | RMSE (m) | I_c | jerk term | barrier term | largest step "
-                            "between samples (deg) | success | time (ms) |", "|---|---|---|---|---|---|---|---|",
-                            *gains])
-    rate_table = "\n".join([note, "", "| solver | targets | time per target (us) | targets/s | success | "
-                            "mean iterations |", "|---|---|---|---|---|---|", *rates, "",
-                            f"First-use compilation of the LMDLS and analytical kernels (a fresh process, empty "
-                            f"numba cache): {compile_s:.1f} s; later processes load them from the cache."])
+    load = max(load, os.getloadavg()[0])
+    quiet = load < QUIET_LOAD or not args.docs
+    note = (f"Measured by `python scripts/measure_kernels.py{' --quick' if args.quick else ''}` on {when}, "
+            f"{os.cpu_count()} CPUs, load average up to {load:.1f}; times are medians from a warm process"
+            + ("." if quiet else f": not published (the machine was not quiet, load >= {QUIET_LOAD:g})."))
+
+    def table(header, rows, timed):
+        cols = header if quiet else header[:-timed]
+        body = [r if quiet else r[:-timed] for r in rows]
+        return ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols), *("| " + " | ".join(r) + " |" for r in body)]
+
+    gain_table = "\n".join([note, "", *table(["null_gain", "RMSE (m)", "I_c", "jerk term", "barrier term",
+                                               "largest step between samples (deg)", "success", "time (ms)"],
+                                              gains, 1)])
+    rate_table = "\n".join([note, "", *table(["solver", "targets", "success", "mean iterations",
+                                               "time per target (us)", "targets/s"], rates, 2)]
+                           + (["", f"First-use compilation of the LMDLS and analytical kernels (a fresh process, "
+                               f"empty numba cache): {compile_s:.1f} s; later processes load them from the cache."]
+                              if quiet else []))
     print(gain_table, "", rate_table, sep="\n")
     if args.docs:
         rewrite_regions(DOCS, {"lmdls-null-gain": gain_table, "analytical-rates": rate_table})

@@ -177,27 +177,33 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
     path = Path(args.path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        if args.marker is not None:
-            raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
-        from .readers import read_path_csv
-
-        data = read_path_csv(path)
-        n = len(data.position)
-        if data.t is not None:
-            t = data.t
-        else:
-            t = np.arange(n) / (args.rate or 1.0)
-            if args.rate is None:
-                print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the "
-                      f"sample number", file=sys.stderr)
-        return t, data.position, f"{n} targets of {path.name}"
+        return _csv_targets(args, path)
     if suffix not in (".trc", ".c3d"):
         raise DataError(f"{path.name}: a path is a .csv, .trc or .c3d file")
-    if args.marker is None:
-        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
+    return _marker_targets(args, path)
+
+
+def _csv_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
+    from .readers import read_path_csv
+
+    if args.marker is not None:
+        raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
+    data = read_path_csv(path)
+    n = len(data.position)
+    if data.t is not None:
+        return data.t, data.position, f"{n} targets of {path.name}"
+    if args.rate is None:
+        print(f"pinleg solve: note: {path.name} has no t column and no --rate was given: time is the sample "
+              f"number", file=sys.stderr)
+    return np.arange(n) / (args.rate or 1.0), data.position, f"{n} targets of {path.name}"
+
+
+def _marker_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
     from .lab import markers_to_r0
     from .readers import read_markers
 
+    if args.marker is None:
+        raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
     data = read_markers(path)
     data.marker(args.marker)  # a missing name lists the markers
     hip = args.hip or guess_marker(data.names, args.marker, ("hip", "hjc", "gtro", "troch"), "hip")
@@ -208,29 +214,31 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
                                                f"(R0: hip {hip!r}, forward from {r0.frame.forward_from})")
 
 
-def guess_marker(names, like: str, keys: tuple[str, ...], what: str, required: bool = True) -> str | None:
+def guess_marker(names, like: str, keys: tuple[str, ...], what: str) -> str:
     """The one marker whose name contains one of ``keys`` on the side of marker ``like`` (its first letter R/L),
-    or an :class:`OptionError` (``required``) / None."""
-    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
-    found = [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+    or an :class:`OptionError` that lists the markers."""
+    found = _named_like(names, like, keys)
     if len(found) == 1:
         return found[0]
-    if not required:
-        return None
-    flag = {"hip": "--hip NAME", "heel": "--foot HEEL,TOE", "toe": "--foot HEEL,TOE"}[what]
+    flag = "--hip NAME" if what == "hip" else "--foot HEEL,TOE"
     raise OptionError(f"cannot tell which marker is the {what} ({'none' if not found else ', '.join(found)} "
                       f"found by name): give {flag}; markers are: {', '.join(names)}")
 
 
+def _named_like(names, like: str, keys: tuple[str, ...]) -> list[str]:
+    side = like[0].lower() if like[:1].lower() in ("r", "l") else None
+    return [n for n in names if any(k in n.lower() for k in keys) and (side is None or n[:1].lower() == side)]
+
+
 def _foot(args, names) -> tuple[str | None, str | None]:
+    """``--foot HEEL,TOE``, or the markers named like a heel and a toe on ``--marker``'s side (None if not one)."""
     if args.foot is not None:
         parts = [p.strip() for p in args.foot.split(",")]
         if len(parts) != 2 or not all(parts):
             raise OptionError(f"--foot takes two marker names HEEL,TOE, got {args.foot!r}")
         return parts[0], parts[1]
-    like = args.marker or ""
-    return (guess_marker(names, like, ("heel", "hee"), "heel", required=False),
-            guess_marker(names, like, ("toe",), "toe", required=False))
+    heels, toes = (_named_like(names, args.marker or "", keys) for keys in (("heel", "hee"), ("toe",)))
+    return (heels[0] if len(heels) == 1 else None), (toes[0] if len(toes) == 1 else None)
 
 
 def _marker_file(args, leg) -> int:
@@ -261,12 +269,32 @@ def _marker_file(args, leg) -> int:
     from ._progress import Progress
 
     with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
-        result = solve_markers(leg, markers, q0=start(args, leg), progress=lambda done, total: bar.update(done))
+        result = solve_markers(leg, markers, weights=marker_weights(args.weights, mapping), q0=start(args, leg),
+                               progress=lambda done, total: bar.update(done))
         bar.update(len(data.t))
     errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
                        for f, e in result.marker_errors.items())
     return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
                    solved="converged")
+
+
+def marker_weights(text: str | None, mapping: dict[str, str]) -> dict[str, float] | None:
+    """``--weights A=w,...`` (file marker names) as {leg frame: weight}, or None (every weight 1)."""
+    if text is None:
+        return None
+    weights: dict[str, float] = {}
+    for item in text.split(","):
+        name, sep, value = (s.strip() for s in item.partition("="))
+        if name not in mapping:
+            raise OptionError(f"--weights names {name!r}, which --map does not map; mapped: {', '.join(mapping)}")
+        try:
+            w = float(value) if sep else math.nan
+        except ValueError:
+            w = math.nan
+        if not (math.isfinite(w) and w >= 0):
+            raise OptionError(f"--weights item {item!r} is not MARKER=w with a finite w >= 0")
+        weights[mapping[name]] = w
+    return weights
 
 
 def marker_map(text: str | None) -> dict[str, str]:
@@ -295,13 +323,33 @@ def solve_with_progress(leg, solver, targets, q0, quiet: bool = False):
     return solve_trajectory(leg, targets, q0=q0, solver=solver, progress=not quiet)
 
 
+def _opensim_columns(args, leg, q: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The --out columns: pinleg's joints, or (--opensim MODEL) that OpenSim model's coordinates; frames outside
+    the model's ranges are named on stderr (the file is still written: OpenSim clamps or reports them)."""
+    model = getattr(args, "opensim", "pinleg") or "pinleg"
+    if model == "pinleg":
+        return q, leg.joint_names
+    from .jointfiles import to_opensim
+
+    mapped = to_opensim(q, leg.joint_names, model)
+    for name, rows in mapped.outside.items():
+        print(f"pinleg solve: {name} is outside {model}'s range on {len(rows)} frame(s), the first row "
+              f"{int(rows[0]) + 1}", file=sys.stderr)
+    return mapped.values, mapped.names
+
+
 def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
     """Write ``--out`` and report; 1 when some target was not solved."""
     from . import jointfiles
 
     out = Path(args.out).expanduser()
     write = jointfiles.write_mot if out.suffix.lower() == ".mot" else jointfiles.write_csv
-    write(out, t, result.q, leg.joint_names)
+    q, names = _opensim_columns(args, leg, result.q)
+    write(out, t, q, names)
+    if getattr(args, "osim", None):
+        from .opensim_model import write_osim
+
+        print(f"wrote {write_osim(leg, Path(args.osim).expanduser())}: the leg as an OpenSim model")
     ok = np.asarray(result.success, dtype=bool)
     print(f"wrote {out}: {what}, {int(ok.sum())}/{len(ok)} {solved}, RMSE {result.rmse:.3e} m, "
           f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")

@@ -6,10 +6,13 @@ lengths l1, l2, l3 (m), joint signs s_j, the foot link's direction beta3 and the
 
     a3 = phi - tip_angle,  D = E - H - l3 (cos(a3 + beta3), sin(a3 + beta3))                    (eq. 8)
     C2 = (|D|^2 - l1^2 - l2^2) / (2 l1 l2),  kappa = acos(C2),  S = sqrt(1 - C2^2)             (eqs. 10-12)
-    psi = atan2(l2 S, l1 + l2 C2),  theta = atan2(D_y, D_x),  sb = s2 b
-    q1 = s1 (theta - sb psi) - K1,  q2 = b kappa + K2,  q3 = s3 (a3 + K3) - s3 theta + s3 sb (psi - kappa)   (14-15)
+    psi = atan2(l2 S, l1 + l2 C2),  theta = atan2(D_y, D_x),  sb = s2 b,  gamma1 = theta - sb psi
+    q1 = s1 gamma1 - K1,  q2 = b kappa + K2,  q3 = s3 (a3 + K3) - s3 gamma1 - s3 sb kappa                  (14-15)
 
-each angle taken as its 2 pi representative nearest the middle of its range (K1, K2, K3 from the placements;
+with gamma1 computed as one atan2 of D turned by -sb psi (cos psi and sin psi are proportional to l1 + l2 C2 and
+l2 S, so no angle psi is needed),
+
+and each angle taken as its 2 pi representative nearest the middle of its range (K1, K2, K3 from the placements;
 :meth:`pinleg.solvers.analytical.AnalyticalSolver.closed_form` is the numpy form of the same maths). The comfort
 cost of a posture is C(q) = -log prod_j (q_max,j - q_j)(q_j - q_min,j) + sum_j (2 (q_j - q_c,j) / (q_max,j -
 q_min,j))^2, +inf where the target is out of reach (|C2| > 1) or a joint is at or beyond a limit.
@@ -96,13 +99,14 @@ def closed_form_into(k, tx, ty, phi, branch, q):
     reach = abs(c2) <= 1.0 + 1e-12
     c2 = min(max(c2, -1.0), 1.0)
     kappa = math.acos(c2)
-    psi = math.atan2(k.l2 * math.sqrt(1.0 - c2 * c2), k.l1 + k.l2 * c2)
-    theta = math.atan2(dy, dx)
     s1, s2, s3 = k.signs[0], k.signs[1], k.signs[2]
     sb = s2 * branch
-    q[0] = _wrap(s1 * theta - k.k1 - (s1 * sb) * psi, k.mid[0])
+    # gamma1 = theta - sb psi in one atan2: D turned by -sb psi, with (cos psi, sin psi) ~ (l1 + l2 C2, l2 S)
+    pc, ps = k.l1 + k.l2 * c2, sb * (k.l2 * math.sqrt(1.0 - c2 * c2))
+    gamma1 = math.atan2(dy * pc - dx * ps, dx * pc + dy * ps)
+    q[0] = _wrap(s1 * gamma1 - k.k1, k.mid[0])
     q[1] = _wrap(branch * kappa + k.k2, k.mid[1])
-    q[2] = _wrap(s3 * (a3 + k.k3) - s3 * theta + (s3 * sb) * (psi - kappa), k.mid[2])
+    q[2] = _wrap(s3 * (a3 + k.k3) - s3 * gamma1 - (s3 * sb) * kappa, k.mid[2])
     return reach
 
 

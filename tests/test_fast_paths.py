@@ -8,10 +8,22 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.kernels.lmdls import damped_step_into
+from pinleg.kernels.lmdls import candidate_into, damped_step_into
+from pinleg.kernels.planar import planar_fk_jacobian
 from pinleg.solvers import Solver
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver, damping, dls_step
+
+
+def compiled_step(chain, settings, target, q, mu):
+    """One candidate of the compiled iteration (kernels.lmdls.candidate_into) from q at adaptive factor mu."""
+    tip, jac = planar_fk_jacobian(chain, q)
+    e = target - tip
+    n = len(q)
+    q_n = np.empty(n)
+    candidate_into(settings, q, e[0], e[1], float(np.linalg.norm(e)), jac, mu, np.empty(n), np.empty(n), q_n,
+                   np.empty(n))
+    return q_n
 
 
 @pytest.fixture(scope="module", params=["reference", "human"])
@@ -57,7 +69,6 @@ def _targets(leg, n=120, seed=9):
 def test_compiled_step_equals_the_numpy_step(chain_leg, options):
     """One candidate of the iteration, at random postures (some on a limit: the freeze branch), errors and mu."""
     from pinleg.kernels import planar_chain
-    from pinleg.kernels.lmdls import lmdls_step
 
     leg = chain_leg
     s = LMDLSSolver(leg, **options)
@@ -71,7 +82,7 @@ def test_compiled_step_equals_the_numpy_step(chain_leg, options):
         sv = np.linalg.svd(leg.jacobian(qi), compute_uv=False)
         if sv[1] < 1e-3 * sv[0]:     # near a singular posture (a knee straight or folded) both are rounding
             continue
-        got = lmdls_step(chain, s.kernel_settings, t, qi, mu)
+        got = compiled_step(chain, s.kernel_settings, t, qi, mu)
         want = s.reference_step(qi, t - leg.fk(qi, fast=False), leg.jacobian(qi, fast=False), mu)
         # at mu = 1e-8 the 2x2 system is stiff; on a limit the barrier's gradient is ~1e9 and N z loses digits
         inner = np.clip(qi, leg.lower + 1e-9, leg.upper - 1e-9)
@@ -184,7 +195,7 @@ def _numpy_costs(leg, s, targets, phis, branch):
 
 
 def test_analytical_kernel_equals_closed_form_and_posture_cost(chain_leg):
-    from pinleg.kernels.analytical import closed_form_batch, cost_at
+    from pinleg.kernels.analytical import closed_form_into, cost_at
     from pinleg.solvers.analytical import AnalyticalSolver
 
     leg = chain_leg
@@ -199,10 +210,11 @@ def test_analytical_kernel_equals_closed_form_and_posture_cost(chain_leg):
         assert np.array_equal(np.isfinite(got), np.isfinite(want))
         fin = np.isfinite(want)
         np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12, atol=1e-12)
-        tt = np.repeat(targets, len(phis), axis=0)
-        qb, reach = closed_form_batch(k, tt, np.tile(phis, len(targets)), np.full(len(tt), b))
-        np.testing.assert_allclose(qb, q_ref.reshape(-1, 3), rtol=0, atol=1e-12)
-        assert np.array_equal(reach, s.closed_form(tt, np.tile(phis, len(targets)), np.full(len(tt), b))[1])
+        qb = np.empty((len(targets), len(phis), 3))
+        reach = np.array([[closed_form_into(k, t[0], t[1], p, b, qb[i, g]) for g, p in enumerate(phis)]
+                          for i, t in enumerate(targets)])
+        np.testing.assert_allclose(qb, q_ref, rtol=0, atol=1e-12)
+        assert np.array_equal(reach, s.closed_form(targets[:, None, :], phis[None, :], b).reachable)
 
 
 def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):

@@ -8,9 +8,21 @@ import pytest
 import pinleg
 from pinleg.errors import ConfigurationError, OptionError
 from pinleg.kernels import planar_chain
-from pinleg.kernels.lmdls import lmdls_step
+from pinleg.kernels.lmdls import candidate_into
+from pinleg.kernels.planar import planar_fk_jacobian
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver, damping
+
+
+def compiled_step(chain, settings, target, q, mu):
+    """One candidate of the compiled iteration (kernels.lmdls.candidate_into) from q at adaptive factor mu."""
+    tip, jac = planar_fk_jacobian(chain, q)
+    e = target - tip
+    n = len(q)
+    q_n = np.empty(n)
+    candidate_into(settings, q, e[0], e[1], float(np.linalg.norm(e)), jac, mu, np.empty(n), np.empty(n), q_n,
+                   np.empty(n))
+    return q_n
 
 
 def test_damping_is_positive_for_any_exponent(leg):
@@ -57,7 +69,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
     assert np.abs(floor_only - want).max() > 1e-3
     one = np.array([s.solve(t, q).q for q, t in zip(q0, targets)])
     batch = s.solve_many(targets, q0).q
-    step = np.array([lmdls_step(chain, s.kernel_settings, t, q, 1.0) for q, t in zip(q0, targets)])
+    step = np.array([compiled_step(chain, s.kernel_settings, t, q, 1.0) for q, t in zip(q0, targets)])
     for got in (one, batch, step):
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     # a trajectory of one sample from each start

@@ -354,21 +354,9 @@ def analytical_given_foot_angle(k, targets, phi, q_out, branch_out, found):
         found[i] = best < math.inf
 
 
-@njit(cache=True, error_model="numpy")
-def closed_form_batch(k, targets, phi, branch):
-    """The closed form (eqs. 8-15) for targets (N, 2) m, foot angles phi (N,) rad and branches (N,) (+-1, the sign
-    of S2): postures (N, 3) rad (not clipped: a posture can lie outside the limits) and the reach mask (N,)."""
-    n = targets.shape[0]
-    q = np.empty((n, 3))
-    reach = np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        reach[i] = closed_form_into(k, targets[i, 0], targets[i, 1], phi[i], branch[i], q[i])
-    return q, reach
-
-
 def warmup(k: Planar3R) -> None:
     """Compile (or load from numba's disk cache) the solver's analytical kernels (the search and the given foot
-    angle, with the functions they call), outside any timed call; :func:`closed_form_batch` compiles on first use."""
+    angle, with the functions they call), outside any timed call."""
     t = np.array([[0.5, 0.1]])
     one = np.zeros(1)
     q = np.empty((1, 3))

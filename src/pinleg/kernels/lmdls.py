@@ -280,22 +280,9 @@ def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
                                                           q_out[i], wk)
 
 
-@njit(cache=True, error_model="numpy")
-def lmdls_step(chain, s, target, q, mu):
-    """One candidate of the iteration (module docstring) from q (nq,) rad with adaptive factor mu: q_n (nq,) rad
-    (before the acceptance test)."""
-    n = q.shape[0]
-    wk = _work(n)
-    fk_jacobian_into(chain, q, wk.frames, wk.tip, wk.jac)
-    ex, ey, err = _error(target, wk.tip)
-    q_n = np.empty(n)
-    candidate_into(s, q, ex, ey, err, wk.jac, mu, wk.w, wk.dq, q_n, wk.z)
-    return q_n
-
-
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     """Compile (or load from numba's disk cache) the solver's LMDLS kernels (one target, sequence, batch) for these
-    types, outside any timed call; :func:`lmdls_step` compiles on its first use."""
+    types, outside any timed call."""
     nq = len(s.lower)
     t = np.zeros((1, 2))
     q0 = np.ascontiguousarray(s.centre)[None]

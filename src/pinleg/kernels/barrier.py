@@ -6,8 +6,9 @@ The problem (sec. 3.2.3 with the target as equality constraints) is
 
 with the log barrier b(q) = -sum_i (log(q_max,i - q_i) + log(q_i - q_min,i)) (eq. 28) and the comfort distance
 C(q) = sum_i (2 (q_i - q_c,i) / (q_max,i - q_min,i))^2 (eq. 3). It is solved by Newton's method on the KKT
-conditions grad phi(q) + J(q)^T lambda = 0, c(q) = 0 (n + 2 unknowns q (rad) and lambda, n = nq), from a
-start first moved onto c = 0 inside the box (:func:`restore`). Each iteration then solves
+conditions grad phi(q) + J(q)^T lambda = 0, c(q) = 0 (n + 2 unknowns q (rad) and lambda, n = nq) from the
+start; when that does not converge, from a feasible point found by :func:`restore` (from the start, then from
+seeded configurations; :func:`newton_kkt`). Each Newton iteration (:func:`newton`) solves
 
     [ W   J^T ] [ dq       ]     [ -grad phi ]
     [ J   0   ] [ lambda+  ]  =  [ -c        ],     W = hess phi + sum_k lambda_k hess c_k (+ delta I),

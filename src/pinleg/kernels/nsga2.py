@@ -10,7 +10,8 @@ NSGA-II (Deb, Pratap, Agarwal and Meyarivan 2002) with the operators pymoo's ``N
 
 - constrained binary tournament: a feasible member (G <= 0) beats an infeasible one, of two infeasible members the
   smaller violation wins; of two feasible ones the dominating one, else the larger crowding distance; ties at
-  random. Two random permutations of the population give the pairs; 2 x pop_size / 2 parents;
+  random. Two random permutations of the population give pop_size pairs, whose pop_size winners pair up
+  into pop_size / 2 matings of two children each;
 - SBX crossover (probability 0.9 per mating, 0.5 per variable, distribution index eta_c), children clamped into
   the box; polynomial mutation (probability 0.9 per child, 1/nq per variable, eta_m);
 - survival from parents + children: the feasible members by non-dominated fronts, the splitting front by crowding

@@ -287,5 +287,6 @@ def test_progress_true_off_a_terminal_prints_plain_lines(leg, capsys):
     pinleg.solve_trajectory(leg, pinleg.paper_trajectory(30).position, "mppi", progress=True)
     err = capsys.readouterr().err
     assert "mppi: solving: 30/30 targets (100 %)" in err and "\r" not in err and "\x1b" not in err
+    assert err.count("30/30") == 1
     with pytest.raises(OptionError, match="progress must be"):
         pinleg.solve_many(leg, [[0.8, 0.1]], progress="yes")

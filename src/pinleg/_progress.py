@@ -34,7 +34,8 @@ class PlainBar:
         self.iterable, self.desc, self.unit, self.disable, self.interval = iterable, desc, unit, disable, interval
         if total is None and iterable is not None and hasattr(iterable, "__len__"):
             total = len(iterable)
-        self.total, self.n, self.postfix, self.closed, self._shown = total, 0, "", False, None
+        self.total, self.n, self.postfix, self.closed = total, 0, "", False
+        self._shown: int | None = None
         self.t0 = self._last = time.monotonic()
 
     def __iter__(self):
@@ -81,17 +82,13 @@ class Progress:
     def __init__(self, progress, total: int, desc: str):
         if not (progress is None or isinstance(progress, bool) or callable(progress)):
             raise OptionError(f"progress must be True, False or a callable (done, total), got {progress!r}")
-        self.total, self.desc, self.done = int(total), desc, 0
+        self.total, self.done = int(total), 0
         self.callback = progress if callable(progress) and not isinstance(progress, bool) else None
-        self.bar = None
-        self.plain = bool(progress is True and not sys.stderr.isatty())
-        if progress is True and not self.plain:
-            self.bar = tqdm_bar(total=self.total, desc=desc, unit="target", leave=False)
-        self._last = time.monotonic()
+        self.bar = tqdm_bar(total=self.total, desc=desc, unit="targets", leave=False) if progress is True else None
 
     @property
     def enabled(self) -> bool:
-        return self.callback is not None or self.bar is not None or self.plain
+        return self.callback is not None or self.bar is not None
 
     def update(self, done: int) -> None:
         if done == self.done:
@@ -101,10 +98,6 @@ class Progress:
             self.callback(done, self.total)
         elif self.bar is not None:
             self.bar.update(step)
-        elif self.plain and (time.monotonic() - self._last >= 5.0 or done >= self.total):
-            self._last = time.monotonic()
-            print(f"{self.desc}: {done}/{self.total} targets ({100.0 * done / max(self.total, 1):.0f} %)",
-                  file=sys.stderr, flush=True)
 
     def close(self) -> None:
         if self.bar is not None:

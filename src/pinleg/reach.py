@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .errors import TargetError
 from .leg import Leg
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -70,6 +71,8 @@ def _bounds(origin, segments, extra: float) -> Reach:
 
 def _planar_reach(leg: Leg) -> Reach:
     p = leg.planar_parameters
+    if p is None:  # a 2-D task exists only for a planar chain (Task refuses the others first)
+        raise TargetError("this chain is not planar: give 3-D targets")
     segments = [np.hypot(*p["tip_offset"])]
     j = int(p["tip_joint"])                 # joint ids count from 1; parents[j - 1] is joint j's parent
     while int(p["parents"][j - 1]) != 0:

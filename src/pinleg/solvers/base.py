@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
 from types import MappingProxyType
@@ -65,7 +66,8 @@ class StopReason(str, Enum):
     def __str__(self) -> str:
         return self.value
 
-    __format__ = str.__format__
+    def __format__(self, spec: str) -> str:
+        return self.value.__format__(spec)
 
 
 class RawSolution(NamedTuple):
@@ -163,6 +165,8 @@ class Task:
         if dim == 2 and leg.plane is None:
             raise TargetError("this chain is not planar: give 3-D targets")
         self.leg, self.dim = leg, dim
+        self.fk: Callable[..., np.ndarray]
+        self.jacobian: Callable[..., np.ndarray]
         if dim == 2:
             self.fk, self.jacobian = leg.fk, leg.jacobian
         else:

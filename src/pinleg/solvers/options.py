@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -220,8 +220,7 @@ class SolverOptions:
     @classmethod
     def defaults(cls) -> dict:
         """Option name -> default value."""
-        return {f.name: (f.default if f.default is not MISSING else f.default_factory())  # type: ignore[misc]
-                for f in fields(cls)}
+        return {f.name: f.default for f in fields(cls)}   # every option has a default (the field helpers)
 
     def as_dict(self) -> dict:
         """Option name -> value (a plain dict, e.g. for a results file)."""

@@ -75,7 +75,7 @@ def test_compiled_step_equals_the_numpy_step(chain_leg, options):
         want = s.reference_step(qi, t - leg.fk(qi, fast=False), leg.jacobian(qi, fast=False), mu)
         # at mu = 1e-8 the 2x2 system is stiff; on a limit the barrier's gradient is ~1e9 and N z loses digits
         inner = np.clip(qi, leg.lower + 1e-9, leg.upper - 1e-9)
-        grad = np.abs(1 / (leg.upper - inner) - 1 / (inner - leg.lower)).max() if s.null_gain > 0 else 0.0
+        grad = np.abs(1 / (leg.upper - inner) - 1 / (inner - leg.lower)).max() if s.options.null_gain > 0 else 0.0
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12 + 1e-15 * grad)
 
 
@@ -93,7 +93,7 @@ def test_kernel_equals_the_pinocchio_loop(chain_leg, options, start):
         q_k, it_k, why_k, ex_k = r.q, r.iterations, r.reason, r.extra
         q_g, it_g, why_g, ex_g = s.solve_reference(task, t, q0)[:4]
         e_k, e_g = np.linalg.norm(leg.fk(q_k) - t), np.linalg.norm(leg.fk(q_g) - t)
-        if s.null_gain > 0:   # rounding apart can grow over a long null-space run: the same verdict
+        if s.options.null_gain > 0:   # rounding apart can grow over a long null-space run: the same verdict
             assert (e_k <= s.tol) == (e_g <= s.tol)
         elif e_k <= s.tol:     # reached: both reach it the same way
             assert e_g <= s.tol and it_k == it_g and why_k == why_g and ex_k == ex_g

@@ -35,7 +35,7 @@ def _first_step_cases(leg):
 def _expected_first_step(leg, s, q0, target, jac, tip):
     """q0 + (J^T J + D(lambda))^-1 J^T e, the corrected eq. 52 of docs/paper-errata.md, with
     D = diag(a |2 (q - q_c) / range|^b + floor) at mu = 1 (the first iteration)."""
-    d = np.diag(damping(leg, q0, s.a, s.b, s.floor))
+    d = np.diag(damping(leg, q0, s.options.a, s.options.b, s.options.floor))
     e = target - tip
     return q0 + np.linalg.solve(jac.T @ jac + d, jac.T @ e)
 
@@ -47,12 +47,12 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
     zero there (dropping it changes the step by more than the tolerance)."""
     s = LMDLSSolver(leg, max_iterations=1, restarts=0, b=b, a=0.5, null_gain=0.0)
     q0, targets = _first_step_cases(leg)
-    lam = damping(leg, q0, s.a, s.b, s.floor)
-    assert np.all(lam.max(axis=1) > 20 * s.floor)                             # the term matters at these starts
+    lam = damping(leg, q0, s.options.a, s.options.b, s.options.floor)
+    assert np.all(lam.max(axis=1) > 20 * s.options.floor)                             # the term matters at these starts
     chain = planar_chain(leg)
     want = np.array([_expected_first_step(leg, s, q, t, leg.jacobian(q), leg.fk(q)) for q, t in zip(q0, targets)])
     assert np.all(leg.within_limits(want, tol=0.0))                           # no projection involved
-    floor_only = np.array([q + np.linalg.solve(leg.jacobian(q).T @ leg.jacobian(q) + s.floor * np.eye(3),
+    floor_only = np.array([q + np.linalg.solve(leg.jacobian(q).T @ leg.jacobian(q) + s.options.floor * np.eye(3),
                                                leg.jacobian(q).T @ (t - leg.fk(q))) for q, t in zip(q0, targets)])
     assert np.abs(floor_only - want).max() > 1e-3
     one = np.array([s.solve(t, q).q for q, t in zip(q0, targets)])

@@ -119,7 +119,6 @@ class AnalyticalSolver(BatchSolver):
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         o = self.options
-        self.theta0, self.grid = o.theta0, o.grid
         self.branches = np.array([1.0, -1.0] if o.branch == "best" else [float(o.branch)])
         self._chain = self._read_chain(leg)
         self._k = self._constants()
@@ -234,8 +233,8 @@ class AnalyticalSolver(BatchSolver):
             hip_knees=arr([[l1 * np.cos(g), l1 * np.sin(g)] for g in hip_dirs]), ankle_w=arr(ankle_w),
             ankle_aw=arr(ankle_aw),
             branches=arr(self._live, dtype=float), first_branch=float(self.branches[0]),
-            lo=-np.pi if full else float(lo), hi=np.pi if full else float(hi), full=bool(full), grid=int(self.grid),
-            max_evaluations=int(self.max_iterations))
+            lo=-np.pi if full else float(lo), hi=np.pi if full else float(hi), full=bool(full),
+            grid=int(self.options.grid), max_evaluations=int(self.max_iterations))
 
     def _branch_can_fit(self, b: float) -> bool:
         """Whether branch b can be strictly inside the knee's limits for some target: q2 = b kappa + K2 with kappa in
@@ -252,10 +251,10 @@ class AnalyticalSolver(BatchSolver):
         if task.dim == 2:
             k, q = self.kernel_constants, np.empty(3)
             tx, ty = float(target[0]), float(target[1])
-            if self.theta0 is None:
+            if self.options.theta0 is None:
                 phi, branch, evaluations, found = kernel.comfort_search(k, tx, ty, q)
             else:
-                phi, evaluations = np.pi / 2 - self.theta0, 0
+                phi, evaluations = np.pi / 2 - self.options.theta0, 0
                 branch, found = self._given_one(k, tx, ty, phi, q)
             if found:
                 extra = {"theta0": np.pi / 2 - phi, "branch": int(branch), "foot_angle": phi, "q_closed_form": q.copy()}
@@ -276,7 +275,7 @@ class AnalyticalSolver(BatchSolver):
         if task.dim != 2:
             raise OptionError("the analytical method solves 2-D sagittal targets only")
         targets = np.ascontiguousarray(targets, dtype=float)
-        if self.theta0 is not None:
+        if self.options.theta0 is not None:
             best_q, q_closed, best_phi, best_branch, feasible = self._given_theta0(targets)
             iterations = np.zeros(len(targets), dtype=int)
             reasons = [StopReason.CONVERGED if f else StopReason.NO_CLOSED_FORM_THETA0 for f in feasible]
@@ -302,7 +301,7 @@ class AnalyticalSolver(BatchSolver):
         where no live branch is in the limits, the branch whose clipped posture comes closest, clipped. Returns q,
         the closed-form q before clipping, phi, branch, feasible mask."""
         n = len(targets)
-        phi = np.full(n, np.pi / 2 - self.theta0)
+        phi = np.full(n, np.pi / 2 - self.options.theta0)
         q, branch, feasible = np.empty((n, 3)), np.empty(n), np.empty(n, dtype=bool)
         kernel.analytical_given_foot_angle(self.kernel_constants, targets, phi, q, branch, feasible)
         if not np.all(feasible):  # neither branch in limits: the one whose clipped posture is closest

@@ -345,7 +345,6 @@ class HumanSolver(BatchSolver):
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         t0 = time.perf_counter()
-        self.grid = self.options.grid
         self.prior = load_prior(self.options.prior)
         self.hip, self.length = _hip_and_length(leg)
         self._analytical = AnalyticalSolver(leg)
@@ -368,7 +367,7 @@ class HumanSolver(BatchSolver):
         lo, hi = self._analytical.foot_angle_range()
         if hi - lo >= TWO_PI:
             lo, hi = -np.pi, np.pi
-        n, g = len(targets), self.grid
+        n, g = len(targets), self.options.grid
         branches = np.array([1.0, -1.0])
         left, right = np.full(n, lo), np.full(n, hi)
         best_cost = np.full(n, np.inf)

@@ -122,18 +122,16 @@ class LMDLSSolver(BatchSolver):
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        o = self.options  # short names for the loops below (copies of the frozen options)
-        self.a, self.b, self.floor, self.mu_min, self.up, self.down = o.a, o.b, o.floor, o.mu_min, o.up, o.down
-        self.restarts, self.seed, self.patience, self.null_gain = o.restarts, o.seed, o.patience, o.null_gain
         # the restart configurations, drawn once (eq. 2): the k-th restart of every target starts from starts[k]
-        self.starts = leg.random_configurations(self.restarts, seed=self.seed)
+        self.starts = leg.random_configurations(self.options.restarts, seed=self.options.seed)
         self._range = leg.upper - leg.lower
-        self._a4 = 4.0 * self.a / self._range**2
+        self._a4 = 4.0 * self.options.a / self._range**2
         self._chain = leg.planar_chain
         #: The compiled kernels' constants (:class:`pinleg.kernels.lmdls.LMDLSSettings`), for direct kernel calls.
+        o = self.options
         self.kernel_settings = kernel.lmdls_settings(
-            leg, self.starts, tol=self.tol, max_iterations=self.max_iterations, patience=self.patience, a=self.a,
-            b=self.b, floor=self.floor, mu_min=self.mu_min, up=self.up, down=self.down, null_gain=self.null_gain)
+            leg, self.starts, tol=o.tol, max_iterations=o.max_iterations, patience=o.patience, a=o.a, b=o.b,
+            floor=o.floor, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
         if self._chain is not None:
             kernel.warmup(self._chain, self.kernel_settings)
 
@@ -160,10 +158,10 @@ class LMDLSSolver(BatchSolver):
         """W = D(lambda)^-1 per joint (nq,): (1 / mu) / (a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor), for
         b = 2 as (1 / mu) / (A_i (q_i - q_c,i)^2 + floor) with A_i = 4 a / (q_max,i - q_min,i)^2."""
         u = q - self.leg.comfort_centre
-        if self.b == 2.0:
-            d = self._a4 * (u * u) + self.floor
+        if self.options.b == 2.0:
+            d = self._a4 * (u * u) + self.options.floor
         else:
-            d = self.a * np.abs(2.0 * u / self._range) ** self.b + self.floor
+            d = self.options.a * np.abs(2.0 * u / self._range) ** self.options.b + self.options.floor
         return (1.0 / mu) / d
 
     def reference_step(self, q, e, jac, mu):
@@ -176,7 +174,7 @@ class LMDLSSolver(BatchSolver):
         blocked = ((q <= leg.lower) & (dq < 0)) | ((q >= leg.upper) & (dq > 0))
         if blocked.any():
             dq = dls_step(jac, np.where(blocked, 0.0, w), e)
-        if self.null_gain > 0:
+        if self.options.null_gain > 0:
             dq = dq + self.null_motion(jac, q, e)
         return np.clip(q + dq, leg.lower, leg.upper)
 
@@ -190,7 +188,7 @@ class LMDLSSolver(BatchSolver):
         z = -(log_barrier_grad(leg, inner) + comfort_grad(leg, q))
         dn = z - np.linalg.pinv(jac) @ (jac @ z)
         fade = min(1.0, float(np.linalg.norm(e)) / kernel.NULL_FADE_M)
-        return dn * (self.null_gain * fade / max(1.0, float(np.linalg.norm(dn))))
+        return dn * (self.options.null_gain * fade / max(1.0, float(np.linalg.norm(dn))))
 
     def solve_reference(self, task, target, q0):
         """One target on any chain, 2-D or 3-D: ``pin.computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) gives the tip and
@@ -218,11 +216,11 @@ class LMDLSSolver(BatchSolver):
             if errn < err:
                 stall = stall + 1 if err - errn < 1e-3 * err else 0
                 q, e, err, jac = qn, en, errn, jacn
-                mu = max(mu * self.down, self.mu_min)
+                mu = max(mu * self.options.down, self.options.mu_min)
             else:
                 stall += 1
-                mu = min(mu * self.up, kernel.MU_MAX)
-            if (stall >= self.patience or local >= self.max_iterations) and err > self.tol:
+                mu = min(mu * self.options.up, kernel.MU_MAX)
+            if (stall >= self.options.patience or local >= self.max_iterations) and err > self.tol:
                 if err < best_err:
                     best, best_err = q, err
                 if used < len(self.starts):

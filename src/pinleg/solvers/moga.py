@@ -105,12 +105,11 @@ class MOGASolver(BatchSolver):
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
-        o = self.options  # short names for the GA below (copies of the frozen options)
-        self.pop_size, self.sigma, self.error_cap, self.seed = o.pop_size, o.sigma, o.error_cap, o.seed
         self._chain = serial_chain(leg)       # the compiled kernel's chain, None where it does not apply
         self._box = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
-        self._scalars = (self.pop_size, self.sigma, self.error_cap, self.tol, self.max_iterations, ETA_CROSSOVER,
-                         ETA_MUTATION, self.seed)
+        o = self.options
+        self._scalars = (o.pop_size, o.sigma, o.error_cap, o.tol, o.max_iterations, ETA_CROSSOVER, ETA_MUTATION,
+                         o.seed)
         if self._chain is not None:            # compile or load the kernels here, never in a timed call
             kernel.warmup(self._chain, *self._box)
 
@@ -127,9 +126,9 @@ class MOGASolver(BatchSolver):
     def _population(self, q0):
         leg = self.leg
         if q0 is None:
-            return leg.random_configurations(self.pop_size, seed=self.seed)
-        rng = np.random.default_rng(self.seed)
-        pop = q0 + self.sigma * (leg.upper - leg.lower) * rng.standard_normal((self.pop_size, leg.nq))
+            return leg.random_configurations(self.options.pop_size, seed=self.options.seed)
+        rng = np.random.default_rng(self.options.seed)
+        pop = q0 + self.options.sigma * (leg.upper - leg.lower) * rng.standard_normal((self.options.pop_size, leg.nq))
         pop[0] = q0
         return np.clip(pop, leg.lower, leg.upper)
 
@@ -137,10 +136,10 @@ class MOGASolver(BatchSolver):
         if self._kernel(task):
             return self._solve_kernel(task, target, q0)
         leg = self.leg
-        problem = _IKProblem(task, target, self.error_cap)
-        algorithm = NSGA2(pop_size=self.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
+        problem = _IKProblem(task, target, self.options.error_cap)
+        algorithm = NSGA2(pop_size=self.options.pop_size, sampling=self._population(q0), crossover=SBX(prob=0.9, eta=5),
                           mutation=PM(eta=20), eliminate_duplicates=False)
-        algorithm.setup(problem, termination=("n_gen", self.max_iterations), seed=self.seed, verbose=False)
+        algorithm.setup(problem, termination=("n_gen", self.max_iterations), seed=self.options.seed, verbose=False)
         reason = StopReason.GENERATION_CAP
         while algorithm.has_next():
             algorithm.next()
@@ -171,13 +170,13 @@ class MOGASolver(BatchSolver):
 
     # ------------------------------------------------------------------ the compiled NSGA-II (2-D, serial chain)
     def _solve_kernel(self, task, target, q0):
-        pop = np.empty((self.pop_size, self.leg.nq))
+        pop = np.empty((self.options.pop_size, self.leg.nq))
         start = self.leg.comfort_centre if q0 is None else np.asarray(q0, dtype=float)
         best, generations, converged, error, bar, rank = kernel.solve_one(
             self._chain, *self._box, np.ascontiguousarray(target, dtype=float), np.ascontiguousarray(start),
             q0 is not None, *self._scalars, pop)
         q = pop[best].copy()
-        extra = {"generations": int(generations), "evaluations": int(generations) * self.pop_size,
+        extra = {"generations": int(generations), "evaluations": int(generations) * self.options.pop_size,
                  "barrier": float(bar[best]), "polished": False}
         if self.options.return_front:
             front = rank == 0                  # the non-dominated feasible members of the final population

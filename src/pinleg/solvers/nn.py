@@ -166,16 +166,14 @@ class NNSolver(BatchSolver):
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         o = self.options
-        self.training, self.samples, self.seed, self.hidden, self.max_iter = (o.training, o.samples, o.seed, o.hidden,
-                                                                              o.max_iter)
         self.dim = 2 if leg.plane is not None else 3
-        if self.training == "analytical" and not leg.planar:
+        if self.options.training == "analytical" and not leg.planar:
             raise OptionError("training='analytical' needs a planar 3R chain (the analytical method's)")
         self.cache_dir = o.cache_dir if o.cache_dir is not None else default_cache_dir()
         if o.cache and self.cache_dir.exists() and not self.cache_dir.is_dir():
             raise OptionError(f"cache_dir {self.cache_dir} is not a folder")
         self.key = self._key()
-        self.cache_path = self.cache_dir / f"nn-{self.training}-{self.key[:16]}.npz" if o.cache else None
+        self.cache_path = self.cache_dir / f"nn-{self.options.training}-{self.key[:16]}.npz" if o.cache else None
         self.trained, self.training_time_s = False, 0.0
         t0 = time.perf_counter()
         if self.cache_path is not None and self.cache_path.exists():
@@ -196,8 +194,9 @@ class NNSolver(BatchSolver):
 
     # ------------------------------------------------------------------ training and cache
     def _key(self) -> str:
-        spec = {"format": CACHE_FORMAT, "model": model_fingerprint(self.leg), "training": self.training,
-                "samples": self.samples, "seed": self.seed, "hidden": self.hidden, "max_iter": self.max_iter,
+        o = self.options
+        spec = {"format": CACHE_FORMAT, "model": model_fingerprint(self.leg), "training": o.training,
+                "samples": o.samples, "seed": o.seed, "hidden": o.hidden, "max_iter": o.max_iter,
                 "dim": self.dim, "solver": "lbfgs", "activation": "logistic", "split": SPLIT,
                 "sklearn": sklearn.__version__}
         return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
@@ -207,12 +206,12 @@ class NNSolver(BatchSolver):
         comfort-resolved analytical solution of each drawn target (failed rows dropped)."""
         leg = self.leg
         if self.dim == 2:
-            ws = sample_workspace(leg, self.samples, self.seed)  # eq. 2
+            ws = sample_workspace(leg, self.options.samples, self.options.seed)  # eq. 2
             q, x = ws.q, ws.points
         else:  # a chain that is not planar: the same draw, 3-D tip positions
-            q = leg.random_configurations(self.samples, seed=self.seed)
+            q = leg.random_configurations(self.options.samples, seed=self.options.seed)
             x = leg.position(q)
-        if self.training == "analytical":
+        if self.options.training == "analytical":
             from . import make_solver
 
             res = make_solver(leg, "analytical").solve_many(x)
@@ -227,10 +226,10 @@ class NNSolver(BatchSolver):
         t0 = time.perf_counter()
         x, q = self._data()
         data_s = time.perf_counter() - t0
-        train, val, test = split_indices(len(x), self.seed)
+        train, val, test = split_indices(len(x), self.options.seed)
         xs, ys = StandardScaler().fit(x[train]), StandardScaler().fit(q[train])
-        mlp = MLPRegressor(hidden_layer_sizes=(self.hidden,), activation="logistic", solver="lbfgs",
-                           max_iter=self.max_iter, random_state=self.seed)
+        mlp = MLPRegressor(hidden_layer_sizes=(self.options.hidden,), activation="logistic", solver="lbfgs",
+                           max_iter=self.options.max_iter, random_state=self.options.seed)
         t0 = time.perf_counter()
         # L-BFGS stopping at max_iter is the documented budget, not a failure. One BLAS thread: the products of
         # this small network are too thin to share out (two threads fit ~2x slower on 2 cores; same weights)
@@ -263,7 +262,7 @@ class NNSolver(BatchSolver):
             raise CacheError(f"cached network {path} belongs to another model or other training options "
                              f"(its key does not match); {fix}")
         net = _Network(**arrays)
-        if net.w1.shape != (self.dim, self.hidden) or net.w2.shape != (self.hidden, self.leg.nq):
+        if net.w1.shape != (self.dim, self.options.hidden) or net.w2.shape != (self.options.hidden, self.leg.nq):
             raise CacheError(f"cached network {path} has the wrong layer shapes {net.w1.shape}, {net.w2.shape}; "
                              f"{fix}")
         return net, dict(meta.get("report", {}))
@@ -307,7 +306,7 @@ class NNLMDLSSolver(NNSolver):
         from .lmdls import LMDLSSolver
 
         self.refiner = LMDLSSolver(leg, tol=self.tol, max_iterations=self.max_iterations,
-                                   restarts=self.options.restarts, seed=self.seed)
+                                   restarts=self.options.restarts, seed=self.options.seed)
 
     def _solve_batch(self, task, targets, q0):
         self._check_dim(task)

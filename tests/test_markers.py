@@ -153,6 +153,7 @@ def test_is_exported():
     ({"toe": np.zeros((3, 2)), "ankle": np.zeros((4, 2))}, "same shape"),
     ({"toe": np.array([[0.8, 0.1], [np.nan, 0.2], [0.8, 0.3]])}, r"NaN .*toe at frames \[1\]"),
     ({"toe": "abc"}, "array of numbers"),
+    ({"toe": np.full((3, 2), [824.6, 66.9])}, "toe' at frame 0 is 827.3 m from the hip.*are these millimetres"),
 ])
 def test_bad_markers_are_refused(leg, markers, match):
     with pytest.raises(TargetError, match=match):

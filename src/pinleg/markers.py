@@ -32,6 +32,7 @@ from ._checks import is_count
 from .errors import ConfigurationError, OptionError, TargetError
 from .kernels import markers as kernel
 from .leg import Leg, check_leg
+from .reach import chain_reach
 from .solvers.base import StopReason, TrajectoryResult
 
 #: The method name results carry.
@@ -40,6 +41,8 @@ METHOD = "markers"
 CONVERGED_GRADIENT = StopReason.FIT_CONVERGED_GRADIENT
 CONVERGED_STEP = StopReason.FIT_CONVERGED_STEP
 ITERATION_LIMIT = StopReason.FIT_ITERATION_LIMIT
+#: A marker farther from the hip than this many times the leg's reach is refused as a unit mistake.
+UNIT_FACTOR = 10.0
 #: Frames fitted between two progress reports.
 PROGRESS_CHUNK = 50
 
@@ -84,7 +87,20 @@ def _check_markers(leg: Leg, markers) -> tuple[list[str], np.ndarray]:
         raise TargetError(f"markers have NaN or infinite values ({detail}): fill or cut the gaps first")
     if data.shape[2] == 2 and leg.plane is None:
         raise TargetError("this chain is not planar: give 3-D markers, (N, 3) in the world frame (m)")
+    _check_scale(leg, names, data)
     return names, data
+
+
+def _check_scale(leg: Leg, names: list[str], data: np.ndarray) -> None:
+    """A :class:`TargetError` for a marker more than :data:`UNIT_FACTOR` times the leg's reach from the hip:
+    almost always millimetres read as metres."""
+    reach = chain_reach(leg, data.shape[2])
+    dist = np.linalg.norm(data - np.asarray(reach.origin), axis=2)  # (M, N)
+    i, k = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    if dist[i, k] > UNIT_FACTOR * reach.max_m:
+        raise TargetError(f"marker {names[i]!r} at frame {k} is {dist[i, k]:.4g} m from the hip, "
+                          f"{dist[i, k] / reach.max_m:.0f} times the leg's reach ({reach.max_m:.3f} m): markers are "
+                          f"in metres; are these millimetres?")
 
 
 def _check_weights(names: list[str], weights) -> np.ndarray:

@@ -349,7 +349,6 @@ class HumanSolver(BatchSolver):
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         t0 = time.perf_counter()
-        self.grid = self.options.grid
         self.prior = load_prior(self.options.prior)
         self.hip, self.length = _hip_and_length(leg)
         self._analytical = AnalyticalSolver(leg)
@@ -379,7 +378,7 @@ class HumanSolver(BatchSolver):
         left, right = np.full(n, lo), np.full(n, hi)
         best_cost, best_phi, best_b = np.full(n, np.inf), np.full(n, lo), np.ones(n)
         for level in range(self.max_iterations):
-            g = self.grid if level == 0 else REFINE_POINTS
+            g = self.options.grid if level == 0 else REFINE_POINTS
             phis = left[:, None] + (right - left)[:, None] * np.linspace(0.0, 1.0, g)[None, :]
             b = branches if level == 0 else best_b[:, None]
             qq, reach = self._analytical.closed_form(targets[:, None, None, :], phis[:, :, None], b[:, None, :])

@@ -10,8 +10,9 @@ Conventions (radians inside, degrees only in files):
   thigh angle is measured from the laboratory vertical. pinleg keeps each recording in its own frame (the leg
   frame R0 is the pelvis for one, the laboratory for the other); the two toe paths differ by a rotation about
   the hip of the pelvis tilt (about 10 deg forward in walking). The ``human`` method is trained on both.
-- From landmarks (:func:`sagittal_angles`): the vertical is the axis of largest mean hip height, the direction
-  of walking the horizontal axis along which the hips travel furthest (its sign, the direction of travel); each
+- From landmarks (:func:`sagittal_angles`): the vertical is the axis along which the hips sit highest above the
+  ankles, the direction of walking the horizontal axis along which the hips travel furthest (its sign, the
+  direction of travel); each
   segment is projected onto that sagittal plane. Thigh = hip -> knee, shank = knee -> ankle, foot = heel -> toe
   (the foot's long axis, near horizontal when standing: dorsiflexion = foot angle - shank angle - 90 deg).
 - Cycles (:func:`heel_strikes`): initial contacts where the heel is furthest ahead of the hips (the kinematic

@@ -267,6 +267,10 @@ def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingS
 
 
 def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_reference: int) -> Network:
+    """One ensemble on features x (M, F) and postures y (M, 3) rad, both standardised (z = (v - mean) / std):
+    ``members`` MLPRegressors (Adam, minibatches of 256, L2 penalty 1e-4, one BLAS thread, seeds seed + m), the
+    stored reference features (``n_reference`` seeded rows of z) and the thresholds d_in (the 99th percentile of
+    2000 seeded rows' distances to the reference) and d_out = :data:`NOVELTY_SPAN` d_in."""
     from sklearn.neural_network import MLPRegressor
     from threadpoolctl import threadpool_limits
 
@@ -337,6 +341,10 @@ class HumanSolver(BatchSolver):
     scripts/fit_human_prior.py),
     ``fallback`` (the comfort blend away from the training data, True; False uses the learned posture everywhere).
     ``extra`` holds ``foot_angle``, ``branch`` and ``novelty`` (the blend weight a towards comfort).
+
+    The shipped prior speaks the reference leg's convention (R0 x down, y forward; hip flexion, knee flexion,
+    ankle 90 deg + dorsiflexion), which :func:`pinleg.build_leg_urdf` subjects share; on a chain with other axes
+    its features are novel and the method gives the comfort posture.
     """
 
     name = "human"

@@ -126,7 +126,7 @@ def cycle_position(n: int, strikes: np.ndarray) -> np.ndarray:
 def load_recordings() -> list[Recording]:
     """The shipped excerpt (models/gait_cycles.json, attribution in models/gait_data.LICENSE.md): whole cycles
     of each recording in pinleg's convention (angles stored in degrees, returned in rad)."""
-    text = resources.files("pinleg").joinpath("models", CYCLES_FILE).read_text()
+    text = resources.files("pinleg").joinpath("models").joinpath(CYCLES_FILE).read_text()
     data = json.loads(text)
     out = []
     for r in data["recordings"]:

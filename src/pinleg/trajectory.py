@@ -121,7 +121,7 @@ def jerk_cost(coefficients: np.ndarray, duration: float) -> float:
     total = 0.0
     for c in np.atleast_2d(coefficients):
         p3 = np.polynomial.polynomial.polyder(c, 3)
-        sq = np.polynomial.polynomial.polymul(p3, p3)
+        sq: np.ndarray = np.polynomial.polynomial.polymul(p3, p3)
         integral = np.polynomial.polynomial.polyint(sq)
         total += 0.5 * np.polynomial.polynomial.polyval(duration, integral)
     return float(total)

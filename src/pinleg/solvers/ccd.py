@@ -73,6 +73,8 @@ class CCDSolver(BatchSolver):
     respects_limits = True
     Options = CCDOptions
     options: CCDOptions
+    _limits: tuple[np.ndarray, np.ndarray]               # (nq,) lower and upper joint limits [rad]
+    _scalars: tuple[float, int, float, float]            # tol [m], max sweeps, stall [m], restart_above [m]
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)

@@ -102,6 +102,9 @@ class MOGASolver(BatchSolver):
     respects_limits = True
     Options = MOGAOptions
     options: MOGAOptions
+    _box: tuple[np.ndarray, np.ndarray]                  # (nq,) lower and upper joint limits [rad]
+    # pop_size, sigma, error_cap [m], tol [m], generations, crossover eta, mutation eta, seed
+    _scalars: tuple[int, float, float, float, int, float, float, int]
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)

@@ -55,6 +55,7 @@ class MPPISolver(BatchSolver):
     respects_limits = False
     Options = MPPIOptions
     options: MPPIOptions
+    _scalars: tuple[float, int, float, float]            # tol [m], max steps, max_step [rad], rcond
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)

@@ -101,6 +101,14 @@ class _Network:
     """A trained 2-10-3 (or d-h-nq) perceptron as plain arrays, evaluated with numpy (one batched pass)."""
 
     ARRAYS = ("w1", "b1", "w2", "b2", "x_mean", "x_scale", "y_mean", "y_scale")
+    w1: np.ndarray        # (d, h) input weights
+    b1: np.ndarray        # (h,) hidden biases
+    w2: np.ndarray        # (h, nq) output weights
+    b2: np.ndarray        # (nq,) output biases
+    x_mean: np.ndarray    # (d,) target standardisation [m]
+    x_scale: np.ndarray   # (d,) [m]
+    y_mean: np.ndarray    # (nq,) joint-angle standardisation [rad]
+    y_scale: np.ndarray   # (nq,) [rad]
 
     def __init__(self, **arrays):
         for k in self.ARRAYS:

@@ -93,6 +93,8 @@ class OptimizationSolver(BatchSolver):
     respects_limits = True
     Options = OptimizationOptions
     options: OptimizationOptions
+    _box: tuple[np.ndarray, np.ndarray, np.ndarray]      # (nq,) lower and upper limits, comfort centre [rad]
+    _scalars: tuple[bool, int, float, float]             # comfort objective?, max iterations, gtol, xtol [rad]
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)

@@ -42,9 +42,12 @@ class Viewer:
     """
 
     def __init__(self, zmq_url: str | None = None, timeout_s: float = 5.0, start_timeout_s: float = 20.0):
-        self.server = MeshcatServer(timeout_s=start_timeout_s) if zmq_url is None else None
+        self.server: MeshcatServer | None = None
+        if zmq_url is None:
+            self.server = MeshcatServer(timeout_s=start_timeout_s)
+            zmq_url = self.server.zmq_url
         try:
-            self.window = ZmqWindow(self.server.zmq_url if self.server else zmq_url, timeout_s=timeout_s)
+            self.window = ZmqWindow(zmq_url, timeout_s=timeout_s)
         except BaseException:
             if self.server:
                 self.server.close()
@@ -69,46 +72,34 @@ class Viewer:
 
     def display(self, k: int) -> None:
         """Show sample k of the current scene."""
-        self._need_scene()
-        self.scene.send_frame(self.vis, int(k))
+        self._need_scene().send_frame(self.vis, int(k))
 
-    def _need_scene(self):
+    def _need_scene(self) -> LegScene:
+        """The current scene; a ViewerError before :meth:`show`."""
         if self.scene is None:
             raise ViewerError("nothing to stream: call show() first")
+        return self.scene
 
     def stream(self, speed: float = 1.0, max_fps: float = 60.0, sleep=time.sleep) -> StreamStats:
         """Play the current scene's trajectory in real time (``speed`` 2: twice as fast; ``math.inf``: every
         sample, no waiting). Returns what was sent."""
-        self._need_scene()
-        try:
-            speed, max_fps = float(speed), float(max_fps)
-        except (TypeError, ValueError):
-            raise OptionError("speed and max_fps must be numbers") from None
-        if not speed > 0 or math.isnan(speed):
-            raise OptionError(f"speed must be positive, got {speed}")
-        if not max_fps > 0:
-            raise OptionError(f"max_fps must be positive, got {max_fps}")
-        scene = self.scene
-        times = (scene.t - scene.t[0]) / speed
+        scene = self._need_scene()
+        speed, max_fps = _playback_rates(speed, max_fps)
+        times = (scene.t - scene.t[0]) / speed     # when sample k is due, s after the start
+        realtime = math.isfinite(speed)
         n = len(scene)
         sent = skipped = commands = 0
         late = 0.0
         last_shown = -math.inf
         start = time.monotonic()
         for k in range(n):
-            final = k == n - 1
-            if math.isfinite(speed) and not final:
+            if realtime:
                 now = time.monotonic() - start
-                if times[k + 1] <= now or times[k] - last_shown < 1.0 / max_fps:
-                    skipped += 1
+                if k < n - 1 and (times[k + 1] <= now or times[k] - last_shown < 1.0 / max_fps):
+                    skipped += 1                    # the next sample is already due, or this one comes too soon
                     continue
                 if times[k] > now:
                     sleep(times[k] - now)
-            elif math.isfinite(speed):
-                now = time.monotonic() - start
-                if times[k] > now:
-                    sleep(times[k] - now)
-            if math.isfinite(speed):
                 late = max(late, time.monotonic() - start - times[k])
             commands += scene.send_frame(self.vis, k)
             last_shown = times[k]
@@ -148,3 +139,16 @@ def stream_trajectory(leg, t, q_by_name: dict, targets=None, zmq_url: str | None
 
 
 __all__ = ["Viewer", "StreamStats", "stream_trajectory"]
+
+
+def _playback_rates(speed, max_fps) -> tuple[float, float]:
+    """``speed`` (> 0, may be inf) and ``max_fps`` (> 0) as floats; an OptionError naming a bad one."""
+    try:
+        speed, max_fps = float(speed), float(max_fps)
+    except (TypeError, ValueError):
+        raise OptionError("speed and max_fps must be numbers") from None
+    if not speed > 0 or math.isnan(speed):
+        raise OptionError(f"speed must be positive, got {speed}")
+    if not max_fps > 0:
+        raise OptionError(f"max_fps must be positive, got {max_fps}")
+    return speed, max_fps

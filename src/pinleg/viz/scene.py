@@ -110,6 +110,15 @@ def display_rotation(leg: Leg) -> np.ndarray:
 def check_inputs(leg: Leg, t, q_by_name, targets=None):
     """Validated copies: t (N,) s, {name: q (N, nq) rad}, targets (N, 3) m in the leg's world or None."""
     check_leg(leg)
+    t = _check_times(t)
+    qs = _check_postures(leg, t.size, q_by_name)
+    if targets is not None:
+        targets = _check_targets(leg, t.size, targets, first_q=next(iter(qs.values()))[0])
+    return t, qs, targets
+
+
+def _check_times(t) -> np.ndarray:
+    """t as a finite, strictly increasing (N,) float array of seconds, N >= 1."""
     try:
         t = np.asarray(t, dtype=float)
     except (TypeError, ValueError):
@@ -120,35 +129,45 @@ def check_inputs(leg: Leg, t, q_by_name, targets=None):
         raise TrajectoryError("t has NaN or infinite values")
     if np.any(np.diff(t) <= 0):
         raise TrajectoryError("t must be strictly increasing")
+    return t
+
+
+def _check_postures(leg: Leg, n: int, q_by_name) -> dict[str, np.ndarray]:
+    """{name: q (n, nq) rad} checked against the leg, each name with its own display node."""
     if not isinstance(q_by_name, dict) or not q_by_name:
         raise ConfigurationError("q_by_name must be a non-empty dict {method name: q (N, nq)}")
-    qs, seen = {}, set()
+    qs: dict[str, np.ndarray] = {}
+    seen: set[str] = set()
     for name, q in q_by_name.items():
         q = leg.check_q(q, name=f"q of {name!r}")
-        if q.ndim != 2 or q.shape[0] != t.size:
-            raise ConfigurationError(f"q of {name!r} must have shape ({t.size}, {leg.nq}) to match t, got {q.shape}")
+        if q.ndim != 2 or q.shape[0] != n:
+            raise ConfigurationError(f"q of {name!r} must have shape ({n}, {leg.nq}) to match t, got {q.shape}")
         node = _node_name(name)
         if node in seen:
             raise OptionError(f"two methods have the same display name {node!r}")
         seen.add(node)
         qs[str(name)] = q
-    if targets is not None:
-        try:
-            targets = np.asarray(targets, dtype=float)
-        except (TypeError, ValueError):
-            raise TargetError(f"targets must be an array of shape (N, 2) or (N, 3), got {targets!r}") from None
-        if targets.ndim != 2 or targets.shape[0] != t.size or targets.shape[1] not in (2, 3):
-            raise TargetError(f"targets must have shape ({t.size}, 2) or ({t.size}, 3), got {targets.shape}")
-        if not np.all(np.isfinite(targets)):
-            raise TargetError("targets have NaN or infinite values")
-        if targets.shape[1] == 2:
-            if leg.plane is None:
-                raise TargetError("2-D targets need a planar chain: give 3-D targets")
-            first = next(iter(qs.values()))[0]
-            full = np.tile(leg.position(first), (t.size, 1))  # the off-plane coordinate of the tip
-            full[:, list(leg.plane)] = targets
-            targets = full
-    return t, qs, targets
+    return qs
+
+
+def _check_targets(leg: Leg, n: int, targets, first_q: np.ndarray) -> np.ndarray:
+    """targets (n, 2) or (n, 3) m as (n, 3) m in the leg's world: 2-D targets (a planar chain only) take the
+    off-plane coordinate of the tip at ``first_q``."""
+    try:
+        targets = np.asarray(targets, dtype=float)
+    except (TypeError, ValueError):
+        raise TargetError(f"targets must be an array of shape (N, 2) or (N, 3), got {targets!r}") from None
+    if targets.ndim != 2 or targets.shape[0] != n or targets.shape[1] not in (2, 3):
+        raise TargetError(f"targets must have shape ({n}, 2) or ({n}, 3), got {targets.shape}")
+    if not np.all(np.isfinite(targets)):
+        raise TargetError("targets have NaN or infinite values")
+    if targets.shape[1] == 3:
+        return targets
+    if leg.plane is None:
+        raise TargetError("2-D targets need a planar chain: give 3-D targets")
+    full = np.tile(leg.position(first_q), (n, 1))  # the off-plane coordinate of the tip
+    full[:, list(leg.plane)] = targets
+    return full
 
 
 class _GeometryLeg:

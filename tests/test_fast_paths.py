@@ -217,6 +217,28 @@ def test_analytical_kernel_equals_closed_form_and_posture_cost(chain_leg):
         assert np.array_equal(reach, s.closed_form(targets[:, None, :], phis[None, :], b).reachable)
 
 
+def test_analytical_cost_slope_is_the_derivative_of_the_cost(chain_leg):
+    """cost_slope_at: the cost equals cost_at and the slope a central difference of it (step 1e-6 rad)."""
+    from pinleg.kernels.analytical import cost_at, cost_slope_at
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    k = AnalyticalSolver(leg).kernel_constants
+    targets = leg.fk(leg.random_configurations(30, seed=14))
+    q, dq, h = np.empty(3), np.empty(3), 1e-6
+    checked = 0
+    for t in targets:
+        for b in k.branches:
+            for p in np.linspace(k.lo, k.hi, 40):
+                c, g = cost_slope_at(k, t[0], t[1], p, b, q, dq)
+                assert c == cost_at(k, t[0], t[1], p, b, q)
+                fd = (cost_at(k, t[0], t[1], p + h, b, q) - cost_at(k, t[0], t[1], p - h, b, q)) / (2 * h)
+                if np.isfinite(c) and np.isfinite(fd):
+                    assert abs(g - fd) <= 1e-5 * max(1.0, abs(g))
+                    checked += 1
+    assert checked > 100
+
+
 def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
     """Between two consecutive breakpoints, every sampled foot angle is in the limits or none is."""
     from pinleg.kernels.analytical import MAX_BREAKPOINTS, breakpoints_into
@@ -228,7 +250,7 @@ def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
                          np.random.default_rng(2).uniform(-1.0, 1.0, (20, 2))])
     bp = np.empty(MAX_BREAKPOINTS)
     for t in targets:
-        row = bp[:breakpoints_into(s.kernel_constants, t[0], t[1], bp)].copy()
+        row = bp[:breakpoints_into(s.kernel_constants, t[0], t[1], bp, np.empty(MAX_BREAKPOINTS))].copy()
         assert np.all(np.diff(row) >= 0)
         for a, b in zip(row[:-1], row[1:]):
             if b - a < 1e-9:

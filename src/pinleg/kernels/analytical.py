@@ -20,8 +20,10 @@ q_min,j))^2, +inf where the target is out of reach (|C2| > 1) or a joint is at o
 The search for the comfort-optimal foot angle (:func:`comfort_search`) per target: the breakpoints, foot angles where
 a closed-form posture can enter or leave the limits (circle-circle intersections, :func:`breakpoints_into`); in each
 interval between two of them whose midpoint is in the limits (so is all of it; neighbours merged where the other
-is too), ``grid`` Chebyshev samples and Brent's method (scipy's ``fminbound``) from each of the two lowest sampled
-local minima; the lowest cost over intervals, valleys and live branches.
+is too), ``grid`` Chebyshev samples; from each of the two lowest sampled local minima a root of the cost's slope
+dC/dphi (closed form, :func:`cost_slope_at`) by safeguarded secant steps (:func:`slope_root`) between the valley and
+the neighbour where the slope changes sign, Brent's method (scipy's ``fminbound``, :func:`brent`) where it does not;
+the lowest cost over intervals, valleys and live branches.
 """
 
 from __future__ import annotations
@@ -135,6 +137,59 @@ def cost_at(k, tx, ty, phi, branch, q):
 
 
 @njit(cache=True, error_model="numpy")
+def closed_form_rate_into(k, tx, ty, phi, branch, q, dq):
+    """:func:`closed_form_into` (q (3,) rad, returns whether in reach) with the posture's rate dq/dphi (3,) into ``dq``
+    (1/s^0: rad per rad): with w = a3 + beta3, dD/dphi = l3 (sin w, -cos w), dC2 = 2 D.dD / (2 l1 l2), dkappa =
+    -dC2 / S, dtheta = (D x dD) / |D|^2, dpsi/dkappa = l2 (l2 + l1 C2) / |D|^2, dgamma1 = dtheta - sb dpsi;
+    dq1 = s1 dgamma1, dq2 = b dkappa, dq3 = s3 (1 - dgamma1 - sb dkappa). At |C2| = 1 the rate is infinite."""
+    reach = closed_form_into(k, tx, ty, phi, branch, q)
+    w = phi - k.tip_angle + k.beta3
+    cw, sw = math.cos(w), math.sin(w)
+    dx, dy = (tx - k.hx) - k.l3 * cw, (ty - k.hy) - k.l3 * sw
+    ddx, ddy = k.l3 * sw, -k.l3 * cw
+    r2 = dx * dx + dy * dy
+    c2 = min(max((r2 - k.ll) * k.inv2, -1.0), 1.0)
+    sb = k.signs[1] * branch
+    dkappa = -2.0 * (dx * ddx + dy * ddy) * k.inv2 / math.sqrt(1.0 - c2 * c2)
+    dgamma1 = (dx * ddy - dy * ddx) / r2 - sb * k.l2 * (k.l2 + k.l1 * c2) / r2 * dkappa
+    dq[0] = k.signs[0] * dgamma1
+    dq[1] = branch * dkappa
+    dq[2] = k.signs[2] * (1.0 - dgamma1 - sb * dkappa)
+    return reach
+
+
+@njit(cache=True, error_model="numpy")
+def cost_slope_at(k, tx, ty, phi, branch, q, dq):
+    """The comfort cost at foot angle phi and its slope dC/dphi = sum_j (2 t_j scale_j - (q_max,j + q_min,j - 2 q_j)
+    / f_j) dq_j/dphi (t_j, f_j as in :func:`posture_cost`), or (+inf, nan) out of reach or outside the limits; the
+    posture is left in ``q``, its rate in ``dq``."""
+    if not closed_form_rate_into(k, tx, ty, phi, branch, q, dq):
+        return math.inf, math.nan
+    cost, prod, slope = 0.0, 1.0, 0.0
+    for j in range(3):
+        f = (k.upper[j] - q[j]) * (q[j] - k.lower[j])
+        if not f > 0.0:
+            return math.inf, math.nan
+        t = (q[j] - k.centre[j]) * k.scale[j]
+        cost += t * t
+        prod *= f
+        slope += (2.0 * t * k.scale[j] - (k.upper[j] + k.lower[j] - 2.0 * q[j]) / f) * dq[j]
+    return cost - math.log(prod), slope
+
+
+@njit(cache=True, error_model="numpy")
+def inside_at(k, tx, ty, phi, branch, q):
+    """Whether the closed-form posture at foot angle phi is in reach and strictly inside the limits (exactly where
+    :func:`cost_at` is finite, without the cost's logarithm); the posture is left in ``q``."""
+    if not closed_form_into(k, tx, ty, phi, branch, q):
+        return False
+    for j in range(3):
+        if not (k.upper[j] - q[j]) * (q[j] - k.lower[j]) > 0.0:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def _around(cx, cy, r2, l3, out, n):
     """The foot directions alpha with |C - l3 u(alpha)| = r (circle-circle): cos(alpha - atan2(C)) =
     (|C|^2 + l3^2 - r^2) / (2 l3 |C|); appended to ``out`` from index n, the new count returned."""
@@ -147,15 +202,15 @@ def _around(cx, cy, r2, l3, out, n):
 
 
 @njit(cache=True, error_model="numpy")
-def breakpoints_into(k, tx, ty, out):
+def breakpoints_into(k, tx, ty, out, alphas):
     """The foot angles phi (rad) where a closed-form posture of either branch can enter or leave the limits, with the
-    search window's ends, sorted into ``out`` (>= MAX_BREAKPOINTS,); returns their count. Between two of them being in
+    search window's ends, sorted into ``out`` (>= MAX_BREAKPOINTS,; ``alphas`` (>= MAX_BREAKPOINTS - 2,) is
+    scratch); returns their count. Between two of them being in
     the limits does not change. With P = E - H and alpha the foot link's direction, the ankle d = P - l3 u(alpha):
     reach and knee limits are radii of |d| (:attr:`Planar3R.radii2`); the hip limits put the knee at
     K = l1 u(gamma_lim), |P - K - l3 u(alpha)| = l2; the ankle limits make shank and foot a rigid pair w, |P - R(alpha)
     w| = l1."""
     px, py = tx - k.hx, ty - k.hy
-    alphas = np.empty(MAX_BREAKPOINTS - 2)
     rp2 = px * px + py * py
     rp, ap = math.sqrt(rp2), math.atan2(py, px)
     n = 0
@@ -282,7 +337,7 @@ def _in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q):
     count = 0
     for i in range(nb - 1):
         a, b = bp[i], bp[i + 1]
-        if not b - a > 1e-12 or cost_at(k, tx, ty, 0.5 * (a + b), branch, q) == math.inf:
+        if not b - a > 1e-12 or not inside_at(k, tx, ty, 0.5 * (a + b), branch, q):
             continue
         if count > 0 and ends[2 * count - 1] == a:
             ends[2 * count - 1] = b
@@ -293,32 +348,110 @@ def _in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q):
 
 
 @njit(cache=True, error_model="numpy")
-def comfort_search(k, tx, ty, q):
-    """The comfort-optimal closed form for tip (tx, ty) m over the foot angle and the live branches (module
-    docstring): (phi, branch, Brent evaluations, found) with the posture in ``q`` (3,); found False where no
-    closed form is inside the limits (q then undefined)."""
-    bp = np.empty(MAX_BREAKPOINTS)
-    nb = breakpoints_into(k, tx, ty, bp)
-    m = k.grid
-    nodes = np.empty(m)
+def search_work(m):
+    """Scratch for :func:`comfort_search_into` with ``m`` samples per interval: one flat array holding the Chebyshev
+    nodes on [0, 1] (m, denser towards the ends: (1 - cos(pi (i + 1/2) / m)) / 2), the samples' phi and cost (m
+    each), the breakpoints, the intervals' ends and the breakpoints' scratch; allocated once per batch."""
+    work = np.empty(3 * m + 3 * MAX_BREAKPOINTS + 3)
     for i in range(m):
-        nodes[i] = (1.0 - math.cos(math.pi * (i + 0.5) / m)) / 2.0    # Chebyshev: denser towards the ends
-    ph, cost = np.empty(m), np.empty(m)
+        work[i] = (1.0 - math.cos(math.pi * (i + 0.5) / m)) / 2.0
+    return work
+
+
+@njit(cache=True, error_model="numpy")
+def _sample_interval(k, tx, ty, branch, a, b, nodes, ph, cost, q):
+    """The comfort cost at the Chebyshev nodes mapped onto [a, b] (phi into ``ph``, cost into ``cost``)."""
+    for g in range(nodes.shape[0]):
+        ph[g] = a + (b - a) * nodes[g]
+        cost[g] = cost_at(k, tx, ty, ph[g], branch, q)
+
+
+@njit(cache=True, error_model="numpy")
+def _secant(xa, ga, xb, gb):
+    """The secant step's point xb - gb (xb - xa) / (gb - ga) from (xa, ga), (xb, gb), nan where a slope is infinite or
+    both are equal."""
+    if math.isfinite(ga) and math.isfinite(gb) and gb != ga:
+        return xb - gb * (xb - xa) / (gb - ga)
+    return math.nan
+
+
+@njit(cache=True, error_model="numpy")
+def slope_root(k, tx, ty, branch, lo, glo, hi, ghi, x0, f0, q, dq):
+    """A root of the cost's slope in [lo, hi] where it changes sign from glo < 0 to ghi > 0 (either may be -inf/+inf:
+    an end at a limit): secant steps through the last two points, bisection where a step would leave the bracket,
+    steps of at least the tolerance tol = sqrt(eps) |x| + XATOL / 3 (Brent's) until the bracket is within 2 tol, at most
+    ``max_evaluations`` evaluations. Returns (phi, cost, evaluations) of the lowest point seen, the sample x0 (cost
+    f0) included."""
+    best_x, best_f = x0, f0
+    xa, ga, xb, gb = (hi, ghi, lo, glo) if x0 == lo else (lo, glo, hi, ghi)
+    count = 0
+    for _ in range(k.max_evaluations):
+        tol = SQRT_EPS * abs(best_x) + XATOL / 3.0
+        if hi - lo <= 2.0 * tol:
+            break
+        x = _secant(xa, ga, xb, gb)
+        if abs(x - xb) < tol:           # a step below the tolerance: one of tol, to bracket the root that closely
+            x = xb + math.copysign(tol, x - xb)
+        if not lo < x < hi:
+            x = 0.5 * (lo + hi)
+        f, g = cost_slope_at(k, tx, ty, x, branch, q, dq)
+        count += 1
+        if f < best_f:
+            best_x, best_f = x, f
+        if not g == g or g == 0.0:
+            break
+        if g < 0.0:
+            lo = x
+        else:
+            hi = x
+        xa, ga, xb, gb = xb, gb, x, g
+    return best_x, best_f, count
+
+
+@njit(cache=True, error_model="numpy")
+def _refine(k, tx, ty, branch, a, b, ph, cost, v, q, dq):
+    """The comfort minimum near the sampled valley v of [a, b]: the slope at v says on which side of it the minimum
+    lies; :func:`slope_root` between v and that neighbour where the slope changes sign there (an interval's end
+    counts as -inf at a, +inf at b), else :func:`brent` between the two neighbours. Returns (phi, cost,
+    evaluations), the slope evaluations included."""
+    m = ph.shape[0]
+    left = ph[v - 1] if v > 0 else a
+    right = ph[v + 1] if v < m - 1 else b
+    g = cost_slope_at(k, tx, ty, ph[v], branch, q, dq)[1]
+    if g > 0.0:
+        gl = cost_slope_at(k, tx, ty, left, branch, q, dq)[1] if v > 0 else -math.inf
+        if gl < 0.0:
+            x, f, n = slope_root(k, tx, ty, branch, left, gl, ph[v], g, ph[v], cost[v], q, dq)
+            return x, f, n + 1 + (v > 0)
+    elif g < 0.0:
+        gr = cost_slope_at(k, tx, ty, right, branch, q, dq)[1] if v < m - 1 else math.inf
+        if gr > 0.0:
+            x, f, n = slope_root(k, tx, ty, branch, ph[v], g, right, gr, ph[v], cost[v], q, dq)
+            return x, f, n + 1 + (v < m - 1)
+    x, f, n = brent(k, tx, ty, branch, left, right, ph[v], cost[v], q)
+    return x, f, n + 2
+
+
+@njit(cache=True, error_model="numpy")
+def comfort_search_into(k, tx, ty, q, work):
+    """:func:`comfort_search` with its scratch ``work`` from :func:`search_work` (no allocation per target)."""
+    m = k.grid
+    nodes, ph, cost = work[:m], work[m:2 * m], work[2 * m:3 * m]
+    bp = work[3 * m:3 * m + MAX_BREAKPOINTS]
+    ends = work[3 * m + MAX_BREAKPOINTS:3 * m + 2 * MAX_BREAKPOINTS]
+    alphas = work[3 * m + 2 * MAX_BREAKPOINTS:3 * m + 3 * MAX_BREAKPOINTS]
+    dq = work[3 * m + 3 * MAX_BREAKPOINTS:]
+    nb = breakpoints_into(k, tx, ty, bp, alphas)
     best_f, best_x, best_b, best_n = math.inf, 0.0, k.first_branch, 0
-    ends = np.empty(MAX_BREAKPOINTS)
     for branch in k.branches:
         for i in range(_in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q)):
             a, b = ends[2 * i], ends[2 * i + 1]
-            for g in range(m):
-                ph[g] = a + (b - a) * nodes[g]
-                cost[g] = cost_at(k, tx, ty, ph[g], branch, q)
+            _sample_interval(k, tx, ty, branch, a, b, nodes, ph, cost, q)
             first, second = _valleys(cost, m)
             for v in (first, second):
                 if v < 0:
                     continue
-                left = ph[v - 1] if v > 0 else a
-                right = ph[v + 1] if v < m - 1 else b
-                x, f, count = brent(k, tx, ty, branch, left, right, ph[v], cost[v], q)
+                x, f, count = _refine(k, tx, ty, branch, a, b, ph, cost, v, q, dq)
                 if f < best_f:
                     best_f, best_x, best_b, best_n = f, x, branch, count
     if best_f < math.inf:
@@ -328,12 +461,21 @@ def comfort_search(k, tx, ty, q):
 
 
 @njit(cache=True, error_model="numpy")
+def comfort_search(k, tx, ty, q):
+    """The comfort-optimal closed form for tip (tx, ty) m over the foot angle and the live branches (module
+    docstring): (phi, branch, Brent evaluations, found) with the posture in ``q`` (3,); found False where no
+    closed form is inside the limits (q then undefined)."""
+    return comfort_search_into(k, tx, ty, q, search_work(k.grid))
+
+
+@njit(cache=True, error_model="numpy")
 def analytical_batch(k, targets, q_out, phi_out, branch_out, evaluations, found):
     """:func:`comfort_search` for targets (N, 2) m: postures q_out (N, 3) rad, foot angles phi_out (N,) rad, branches
     (N,), Brent evaluations (N,), found (N,) (False: no closed form inside the limits)."""
+    work = search_work(k.grid)
     for i in range(targets.shape[0]):
-        phi_out[i], branch_out[i], evaluations[i], found[i] = comfort_search(k, targets[i, 0], targets[i, 1],
-                                                                             q_out[i])
+        phi_out[i], branch_out[i], evaluations[i], found[i] = comfort_search_into(k, targets[i, 0], targets[i, 1],
+                                                                                  q_out[i], work)
 
 
 @njit(cache=True, error_model="numpy")

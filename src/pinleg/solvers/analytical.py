@@ -33,8 +33,10 @@ search over phi:
    being in the limits does not change, so the in-limit intervals of phi are exact (no narrow interval is missed);
    neighbouring in-limit intervals are merged;
 2. in each in-limit interval and branch, ``grid`` samples (Chebyshev nodes, denser towards the ends where the
-   barrier rises), and Brent's method (parabolic steps safeguarded by golden sections, scipy's ``fminbound``)
-   from each of the two lowest sampled local minima, at most ``max_iterations`` evaluations each;
+   barrier rises); from each of the two lowest sampled local minima, a root of the cost's slope dC/dphi (in closed
+   form) by secant steps safeguarded by bisection, bracketed by the valley and the neighbouring sample where the
+   slope changes sign (Brent's method, scipy's ``fminbound``, where it does not), at most ``max_iterations``
+   evaluations each; both stop at Brent's tolerance on phi, sqrt(eps) |phi| + 3e-11 rad;
 3. the lowest cost over intervals, valleys and branches. A branch whose knee angle can never be inside the knee's
    limits (the reference leg's backward knee) is not searched.
 
@@ -90,7 +92,7 @@ class AnalyticalOptions(SolverOptions):
     """Options of ``analytical`` (see :class:`AnalyticalSolver`)."""
 
     tol: float = real(1e-10, above=0.0, unit="m")
-    max_iterations: int = integer(60, minimum=1, doc="cost evaluations of each Brent refinement of theta0")
+    max_iterations: int = integer(60, minimum=1, doc="cost evaluations of each refinement of theta0")
     theta0: float | None = real(None, optional=True, unit="rad", doc="foot orientation (None: chosen by comfort)")
     branch: str | int = choice("best", ("best", 1, -1), doc="the sign of S2 (eq. 11), or the best in-limit one")
     grid: int = integer(12, minimum=3, doc="samples of theta0 in each in-limit interval")
@@ -102,7 +104,7 @@ class AnalyticalSolver(BatchSolver):
     """Closed-form IK of a planar 3R chain (eqs. 8-15), with the foot orientation given or chosen by comfort.
 
     Options: ``tol`` (m, success threshold, default 1e-10: the closed form is exact to rounding, ~1e-15 m),
-    ``max_iterations`` (cost evaluations of each Brent refinement of theta0, default 60; about 9 are used),
+    ``max_iterations`` (cost evaluations of each refinement of theta0, default 60; about 7 are used),
     ``theta0`` (rad, eq. 15's foot orientation, phi = pi/2 - theta0; None: chosen by comfort), ``branch``
     ("best": the in-limit branch of lower comfort cost; +1 or -1: the sign of S2, eq. 11), ``grid`` (samples of
     theta0 in each in-limit interval, default 12), ``fallback`` (bounded least squares for targets with no

@@ -75,27 +75,54 @@ def solve_linear(a, b, x):
     overwritten. Returns False (x untouched) when a pivot is zero or not finite (a singular system)."""
     n = b.shape[0]
     for k in range(n):
-        p = k
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > abs(a[p, k]):
-                p = i
+        p = _pivot_row(a, k)
         if not abs(a[p, k]) > 0.0 or not math.isfinite(a[p, k]):
             return False
         if p != k:
-            for j in range(n):
-                a[k, j], a[p, j] = a[p, j], a[k, j]
-            b[k], b[p] = b[p], b[k]
-        for i in range(k + 1, n):
-            f = a[i, k] / a[k, k]
-            for j in range(k, n):
-                a[i, j] -= f * a[k, j]
-            b[i] -= f * b[k]
+            _swap_rows(a, b, k, p)
+        _eliminate_below(a, b, k)
+    _back_substitute(a, b, x)
+    return True
+
+
+@njit(cache=True)
+def _pivot_row(a, k):
+    """The row p >= k with the largest |a[p, k]| (the first of equals)."""
+    p = k
+    for i in range(k + 1, a.shape[0]):
+        if abs(a[i, k]) > abs(a[p, k]):
+            p = i
+    return p
+
+
+@njit(cache=True)
+def _swap_rows(a, b, k, p):
+    """Swaps rows k and p of a and b in place."""
+    for j in range(a.shape[1]):
+        a[k, j], a[p, j] = a[p, j], a[k, j]
+    b[k], b[p] = b[p], b[k]
+
+
+@njit(cache=True)
+def _eliminate_below(a, b, k):
+    """Subtracts multiples of row k from the rows below it, zeroing column k under the pivot a[k, k]."""
+    n = b.shape[0]
+    for i in range(k + 1, n):
+        f = a[i, k] / a[k, k]
+        for j in range(k, n):
+            a[i, j] -= f * a[k, j]
+        b[i] -= f * b[k]
+
+
+@njit(cache=True)
+def _back_substitute(a, b, x):
+    """x = a^-1 b for an upper-triangular a."""
+    n = b.shape[0]
     for i in range(n - 1, -1, -1):
         s = b[i]
         for j in range(i + 1, n):
             s -= a[i, j] * x[j]
         x[i] = s / a[i, i]
-    return True
 
 
 @njit(cache=True)
@@ -188,49 +215,91 @@ def restore(chain, lower, upper, target, q, max_steps, ctol, xtol):
     for k in range(max_steps):
         if cnorm <= ctol:
             return k, True
-        w[:] = 1.0
-        ok = False
-        for _ in range(n):
-            a, b, d = 0.0, 0.0, 0.0
-            for j in range(n):
-                a += w[j] * jac[0, j] * jac[0, j]
-                b += w[j] * jac[0, j] * jac[1, j]
-                d += w[j] * jac[1, j] * jac[1, j]
-            det = a * d - b * b
-            if not det > 1e-14 * (a + d) * (a + d):
-                break
-            y0 = (d * c[0] - b * c[1]) / det
-            y1 = (a * c[1] - b * c[0]) / det
-            ok, blocked = True, False
-            for j in range(n):
-                step[j] = -w[j] * (jac[0, j] * y0 + jac[1, j] * y1)
-                v = q[j] + step[j]
-                if w[j] > 0.0 and (v > upper[j] - RESTORE_MARGIN or v < lower[j] + RESTORE_MARGIN):
-                    w[j] = 0.0
-                    blocked = True
-            if not blocked:
-                break
-        if not ok:
+        if not _bounded_step(lower, upper, q, jac, c, w, step):
             return k, False
-        dnorm = 0.0
-        for j in range(n):
-            dnorm += step[j] * step[j]
-        dnorm = math.sqrt(dnorm)
-        alpha = min(1.0, MAX_RESTORE_STEP / dnorm) if dnorm > 0.0 else 0.0
-        while alpha * dnorm > xtol:
-            for j in range(n):
-                trial[j] = min(max(q[j] + alpha * step[j], lower[j] + RESTORE_MARGIN), upper[j] - RESTORE_MARGIN)
-            fk_jacobian_into(chain, trial, frames, tip, jac)
-            tx, ty = tip[0] - target[0], tip[1] - target[1]
-            if math.hypot(tx, ty) < (1.0 - 1e-4 * alpha) * cnorm:
-                break
-            alpha *= 0.5
+        dnorm = _norm(step)
+        alpha, tx, ty = _restore_search(chain, lower, upper, target, q, step, dnorm, cnorm, xtol, trial, frames,
+                                        tip, jac)
         if alpha * dnorm <= xtol:
             return k, False
         q[:] = trial
         c[0], c[1] = tx, ty
         cnorm = math.hypot(tx, ty)
     return max_steps, cnorm <= ctol
+
+
+@njit(cache=True)
+def _bounded_step(lower, upper, q, jac, c, w, step):
+    """The restoration step dq = -W J^T (J W J^T)^-1 c into ``step`` (nq,), freezing (w_j = 0, into ``w``) each
+    joint it would push past its shrunk limit and recomputing, at most nq times. False when J W J^T is singular
+    before any step was found."""
+    n = q.shape[0]
+    w[:] = 1.0
+    ok = False
+    for _ in range(n):
+        a, b, d = _weighted_gram(jac, w)
+        det = a * d - b * b
+        if not det > 1e-14 * (a + d) * (a + d):
+            break
+        y0 = (d * c[0] - b * c[1]) / det
+        y1 = (a * c[1] - b * c[0]) / det
+        ok = True
+        if not _freeze_blocked(lower, upper, q, jac, y0, y1, w, step):
+            break
+    return ok
+
+
+@njit(cache=True)
+def _weighted_gram(jac, w):
+    """The entries (a, b, d) of the symmetric 2x2 J W J^T, W = diag(w)."""
+    a, b, d = 0.0, 0.0, 0.0
+    for j in range(jac.shape[1]):
+        a += w[j] * jac[0, j] * jac[0, j]
+        b += w[j] * jac[0, j] * jac[1, j]
+        d += w[j] * jac[1, j] * jac[1, j]
+    return a, b, d
+
+
+@njit(cache=True)
+def _freeze_blocked(lower, upper, q, jac, y0, y1, w, step):
+    """step = -W J^T y into ``step``; sets w_j = 0 for each free joint the step takes past its shrunk limit.
+    Returns whether any was frozen."""
+    blocked = False
+    for j in range(q.shape[0]):
+        step[j] = -w[j] * (jac[0, j] * y0 + jac[1, j] * y1)
+        v = q[j] + step[j]
+        if w[j] > 0.0 and (v > upper[j] - RESTORE_MARGIN or v < lower[j] + RESTORE_MARGIN):
+            w[j] = 0.0
+            blocked = True
+    return blocked
+
+
+@njit(cache=True)
+def _norm(v):
+    """The Euclidean norm of v."""
+    total = 0.0
+    for j in range(v.shape[0]):
+        total += v[j] * v[j]
+    return math.sqrt(total)
+
+
+@njit(cache=True)
+def _restore_search(chain, lower, upper, target, q, step, dnorm, cnorm, xtol, trial, frames, tip, jac):
+    """The restoration's line search: alpha from min(1, MAX_RESTORE_STEP / ||step||), halved until the clipped
+    trial point q + alpha step (into ``trial``; its kinematics into ``frames``, ``tip``, ``jac``) lowers ||c|| by
+    the Armijo share 1e-4 alpha, or until alpha ||step|| <= xtol. Returns (alpha, c of the last trial)."""
+    n = q.shape[0]
+    alpha = min(1.0, MAX_RESTORE_STEP / dnorm) if dnorm > 0.0 else 0.0
+    tx, ty = 0.0, 0.0
+    while alpha * dnorm > xtol:
+        for j in range(n):
+            trial[j] = min(max(q[j] + alpha * step[j], lower[j] + RESTORE_MARGIN), upper[j] - RESTORE_MARGIN)
+        fk_jacobian_into(chain, trial, frames, tip, jac)
+        tx, ty = tip[0] - target[0], tip[1] - target[1]
+        if math.hypot(tx, ty) < (1.0 - 1e-4 * alpha) * cnorm:
+            break
+        alpha *= 0.5
+    return alpha, tx, ty
 
 
 @njit(cache=True)
@@ -272,79 +341,124 @@ def newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gto
     c, grad, hess = np.empty(2), np.empty(n), np.empty(n)
     t_c, t_grad, t_hess = np.empty(2), np.empty(n), np.empty(n)
     lam, kkt, rhs, sol, trial = np.empty(2), np.empty((m, m)), np.empty(m), np.empty(m), np.empty(n)
-    signs = chain.signs
-    done = 0
     phi, cnorm = _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
     if not math.isfinite(phi):
-        return done, STALLED
+        return 0, STALLED
     _multipliers(jac, grad, lam)
     nu = 0.0
     for it in range(max_iterations):
-        worst = max(abs(c[0]), abs(c[1]))
-        converged = worst <= gtol
-        for j in range(n):
-            if abs(grad[j] + jac[0, j] * lam[0] + jac[1, j] * lam[1]) > gtol:
-                converged = False
-        if converged:
-            return done + it, CONVERGED
-        delta, scale = 0.0, 0.0
-        for j in range(n):
-            scale = max(scale, abs(hess[j]))
-        found = False
-        dnorm, slope = 0.0, 0.0
-        for _ in range(12):                       # regularise until the step descends the merit function
-            constraint_hessian(signs, frames, tip, lam, kkt)
-            for i in range(n):
-                kkt[i, i] += hess[i] + delta
-                kkt[i, n], kkt[i, n + 1] = jac[0, i], jac[1, i]
-                kkt[n, i], kkt[n + 1, i] = jac[0, i], jac[1, i]
-                rhs[i] = -grad[i]
-            kkt[n, n] = kkt[n, n + 1] = kkt[n + 1, n] = kkt[n + 1, n + 1] = 0.0
-            rhs[n], rhs[n + 1] = -c[0], -c[1]
-            if not solve_linear(kkt, rhs, sol):
-                return done + it, SINGULAR
-            nu = max(nu, 1.1 * math.hypot(sol[n], sol[n + 1]) + 1e-8)
-            gdq, dnorm = 0.0, 0.0
-            for j in range(n):
-                gdq += grad[j] * sol[j]
-                dnorm += sol[j] * sol[j]
-            dnorm = math.sqrt(dnorm)
-            slope = gdq - nu * cnorm
-            if slope < 0.0 or dnorm <= xtol:
-                found = True
-                break
-            delta = max(10.0 * delta, 1e-8 * max(scale, 1.0))
+        if _kkt_converged(jac, c, grad, lam, gtol):
+            return it, CONVERGED
+        solved, found, nu, dnorm, slope = _descent_step(chain.signs, frames, tip, jac, c, grad, hess, lam, cnorm,
+                                                        nu, xtol, kkt, rhs, sol)
+        if not solved:
+            return it, SINGULAR
         if not found or dnorm <= xtol:
-            return done + it, CONVERGED if max(abs(c[0]), abs(c[1])) <= gtol else STALLED
-        alpha = 1.0                                # fraction to the boundary
-        for j in range(n):
-            if sol[j] > 0.0:
-                alpha = min(alpha, TAU * (upper[j] - q[j]) / sol[j])
-            elif sol[j] < 0.0:
-                alpha = min(alpha, TAU * (lower[j] - q[j]) / sol[j])
-        merit = phi + nu * cnorm
-        accepted = False
-        for _ in range(40):
-            for j in range(n):
-                trial[j] = q[j] + alpha * sol[j]
-            _pull(chain, lower, upper, target, trial, frames, tip, jac, t_c, PULL)
-            t_phi = objective(lower, upper, centre, trial, w_b, w_c, t_grad, t_hess)
-            t_cn = math.hypot(t_c[0], t_c[1])
-            if t_phi + nu * t_cn <= merit + 1e-4 * alpha * slope:
-                accepted = True
-                break
-            alpha *= 0.5
+            return it, _feasible_status(c, gtol)
+        alpha = _fraction_to_boundary(lower, upper, q, sol)
+        accepted, alpha, t_phi, t_cn = _merit_search(chain, lower, upper, centre, target, q, sol, alpha,
+                                                     phi + nu * cnorm, slope, nu, w_b, w_c, trial, frames, tip,
+                                                     jac, t_c, t_grad, t_hess)
         if not accepted:                           # restore the state at q and stop: no decrease found
             _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
-            return done + it + 1, STALLED
+            return it + 1, STALLED
         q[:] = trial
         phi, cnorm = t_phi, t_cn
         c[:], grad[:], hess[:] = t_c, t_grad, t_hess
         lam[0] += alpha * (sol[n] - lam[0])
         lam[1] += alpha * (sol[n + 1] - lam[1])
         if alpha * dnorm <= xtol:
-            return done + it + 1, CONVERGED if max(abs(c[0]), abs(c[1])) <= gtol else STALLED
-    return done + max_iterations, MAX_ITERATIONS
+            return it + 1, _feasible_status(c, gtol)
+    return max_iterations, MAX_ITERATIONS
+
+
+@njit(cache=True)
+def _feasible_status(c, gtol):
+    """CONVERGED when ||c||_inf <= gtol (a short step on the constraint set), else STALLED."""
+    return CONVERGED if max(abs(c[0]), abs(c[1])) <= gtol else STALLED
+
+
+@njit(cache=True)
+def _kkt_converged(jac, c, grad, lam, gtol):
+    """Whether ||c||_inf <= gtol and ||grad phi + J^T lambda||_inf <= gtol."""
+    converged = max(abs(c[0]), abs(c[1])) <= gtol
+    for j in range(grad.shape[0]):
+        if abs(grad[j] + jac[0, j] * lam[0] + jac[1, j] * lam[1]) > gtol:
+            converged = False
+    return converged
+
+
+@njit(cache=True)
+def _assemble_kkt(signs, frames, tip, jac, c, grad, hess, lam, delta, kkt, rhs):
+    """The KKT matrix [[W + delta I, J^T], [J, 0]] into ``kkt`` and its right-hand side [-grad phi, -c] into
+    ``rhs``."""
+    n = grad.shape[0]
+    constraint_hessian(signs, frames, tip, lam, kkt)
+    for i in range(n):
+        kkt[i, i] += hess[i] + delta
+        kkt[i, n], kkt[i, n + 1] = jac[0, i], jac[1, i]
+        kkt[n, i], kkt[n + 1, i] = jac[0, i], jac[1, i]
+        rhs[i] = -grad[i]
+    kkt[n, n] = kkt[n, n + 1] = kkt[n + 1, n] = kkt[n + 1, n + 1] = 0.0
+    rhs[n], rhs[n + 1] = -c[0], -c[1]
+
+
+@njit(cache=True)
+def _descent_step(signs, frames, tip, jac, c, grad, hess, lam, cnorm, nu, xtol, kkt, rhs, sol):
+    """The Newton-KKT step (dq, lambda+) into ``sol``, with delta raised (from 0, up to 12 tries) until dq descends
+    the merit function (slope grad phi . dq - nu ||c|| < 0) or ||dq|| <= xtol; the penalty nu is raised to
+    1.1 ||lambda+|| + 1e-8 on the way. Returns (solved: False for a singular system, found, nu, ||dq||, slope)."""
+    n = grad.shape[0]
+    scale = 0.0
+    for j in range(n):
+        scale = max(scale, abs(hess[j]))
+    delta, dnorm, slope = 0.0, 0.0, 0.0
+    for _ in range(12):
+        _assemble_kkt(signs, frames, tip, jac, c, grad, hess, lam, delta, kkt, rhs)
+        if not solve_linear(kkt, rhs, sol):
+            return False, False, nu, dnorm, slope
+        nu = max(nu, 1.1 * math.hypot(sol[n], sol[n + 1]) + 1e-8)
+        gdq, dnorm = 0.0, 0.0
+        for j in range(n):
+            gdq += grad[j] * sol[j]
+            dnorm += sol[j] * sol[j]
+        dnorm = math.sqrt(dnorm)
+        slope = gdq - nu * cnorm
+        if slope < 0.0 or dnorm <= xtol:
+            return True, True, nu, dnorm, slope
+        delta = max(10.0 * delta, 1e-8 * max(scale, 1.0))
+    return True, False, nu, dnorm, slope
+
+
+@njit(cache=True)
+def _fraction_to_boundary(lower, upper, q, step):
+    """The largest alpha <= 1 that keeps q + alpha step at least 1 - TAU of the way inside the box."""
+    alpha = 1.0
+    for j in range(q.shape[0]):
+        if step[j] > 0.0:
+            alpha = min(alpha, TAU * (upper[j] - q[j]) / step[j])
+        elif step[j] < 0.0:
+            alpha = min(alpha, TAU * (lower[j] - q[j]) / step[j])
+    return alpha
+
+
+@njit(cache=True)
+def _merit_search(chain, lower, upper, centre, target, q, sol, alpha, merit, slope, nu, w_b, w_c, trial, frames, tip,
+                  jac, t_c, t_grad, t_hess):
+    """Backtracking from alpha (halved, at most 40 times) until the pulled trial point (:func:`_pull` of
+    q + alpha dq, into ``trial``; its c, gradient and Hessian into ``t_c``, ``t_grad``, ``t_hess``) meets Armijo's
+    rule on the merit function. Returns (accepted, alpha, phi and ||c|| at the trial)."""
+    t_phi, t_cn = 0.0, 0.0
+    for _ in range(40):
+        for j in range(q.shape[0]):
+            trial[j] = q[j] + alpha * sol[j]
+        _pull(chain, lower, upper, target, trial, frames, tip, jac, t_c, PULL)
+        t_phi = objective(lower, upper, centre, trial, w_b, w_c, t_grad, t_hess)
+        t_cn = math.hypot(t_c[0], t_c[1])
+        if t_phi + nu * t_cn <= merit + 1e-4 * alpha * slope:
+            return True, alpha, t_phi, t_cn
+        alpha *= 0.5
+    return False, alpha, t_phi, t_cn
 
 
 @njit(cache=True)

@@ -156,6 +156,26 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
     front whose least f2 so far is above its f2 (or equal, from a duplicate of the same f1)."""
     feasible = np.empty(n, dtype=np.int64)
     infeasible = np.empty(n, dtype=np.int64)
+    nf, ni = _split_feasible(cv, n, feasible, infeasible)
+    feasible = feasible[:nf]
+    by_f2 = feasible[np.argsort(f2[feasible], kind="mergesort")]
+    order = by_f2[np.argsort(f1[by_f2], kind="mergesort")]        # lexicographic (f1, f2)
+    n_fronts = _rank_fronts(f1, f2, order, rank)
+    kept = _keep_fronts(f1, f2, order, rank, crowd, n_fronts, n_survive, keep, rng)
+    if kept < n_survive:                        # the infeasible ones by increasing violation
+        worst = infeasible[:ni][np.argsort(cv[infeasible[:ni]], kind="mergesort")]
+        for i in worst:
+            rank[i] = n
+            crowd[i] = 0.0
+            if kept < n_survive:
+                keep[kept] = i
+                kept += 1
+
+
+@njit(cache=True)
+def _split_feasible(cv, n, feasible, infeasible):
+    """The indices of the first n members with cv <= 0 into ``feasible``, the others into ``infeasible``, each in
+    increasing order. Returns (their counts)."""
     nf, ni = 0, 0
     for i in range(n):
         if cv[i] <= 0.0:
@@ -164,9 +184,14 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
         else:
             infeasible[ni] = i
             ni += 1
-    feasible = feasible[:nf]
-    by_f2 = feasible[np.argsort(f2[feasible], kind="mergesort")]
-    order = by_f2[np.argsort(f1[by_f2], kind="mergesort")]        # lexicographic (f1, f2)
+    return nf, ni
+
+
+@njit(cache=True)
+def _rank_fronts(f1, f2, order, rank):
+    """The front of each member of ``order`` (sorted by (f1, f2)) into ``rank``: the first front whose least f2 so
+    far is above its f2 (or equal with a smaller f1). Returns the number of fronts."""
+    nf = order.shape[0]
     min_f2, min_f1 = np.empty(nf), np.empty(nf)
     n_fronts = 0
     for i in order:
@@ -177,6 +202,14 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
             n_fronts += 1
         min_f2[k], min_f1[k] = f2[i], f1[i]
         rank[i] = k
+    return n_fronts
+
+
+@njit(cache=True)
+def _keep_fronts(f1, f2, order, rank, crowd, n_fronts, n_survive, keep, rng):
+    """Whole fronts, best first, into ``keep`` while they fit in n_survive; of the front that does not fit, its
+    largest crowding distances (ties at random). Sets ``crowd`` of the fronts looked at. Returns how many kept."""
+    nf = order.shape[0]
     members = np.empty(max(nf, 1), dtype=np.int64)
     key = np.empty(max(nf, 1))
     tie = np.empty(max(nf, 1), dtype=np.int64)
@@ -202,14 +235,7 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
             for k in range(n_survive - kept):
                 keep[kept] = members[tie[best[k]]]
                 kept += 1
-    if kept < n_survive:                        # the infeasible ones by increasing violation
-        worst = infeasible[:ni][np.argsort(cv[infeasible[:ni]], kind="mergesort")]
-        for i in worst:
-            rank[i] = n
-            crowd[i] = 0.0
-            if kept < n_survive:
-                keep[kept] = i
-                kept += 1
+    return kept
 
 
 @njit(cache=True)
@@ -310,67 +336,101 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     error, f1, f2, cv = np.empty(n2), np.empty(n2), np.empty(n2), np.empty(n2)
     rank, crowd = np.empty(n2, dtype=np.int64), np.empty(n2)
     keep = np.empty(pop_size, dtype=np.int64)
-    x_new = np.empty((pop_size, nq))
-    err_new, f1_new, f2_new, cv_new = np.empty(pop_size), np.empty(pop_size), np.empty(pop_size), np.empty(pop_size)
-    rank_new, crowd_new = np.empty(pop_size, dtype=np.int64), np.empty(pop_size)
+    x_new, scratch, int_scratch = np.empty((pop_size, nq)), np.empty(pop_size), np.empty(pop_size, dtype=np.int64)
     perm, winners = np.empty(2 * pop_size, dtype=np.int64), np.empty(pop_size, dtype=np.int64)
+    _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng)
+    _evaluate_rows(chain, lower, upper, target, cap, x, 0, pop_size, error, f1, f2, cv)
+    survive(f1, f2, cv, pop_size, pop_size, keep, rank, crowd, rng)
+    generations = 1
+    converged = False
+    while True:
+        # the survivors become rows 0 .. pop_size - 1
+        _gather(x, keep, x_new)
+        for values in (error, f1, f2, cv, crowd):
+            _gather(values, keep, scratch)
+        _gather(rank, keep, int_scratch)
+        if generations >= MIN_GENERATIONS and _least(error, pop_size) <= tol:
+            converged = True
+            break
+        if generations >= max_generations:
+            break
+        _offspring(x, f1, f2, cv, rank, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
+        _evaluate_rows(chain, lower, upper, target, cap, x, pop_size, n2, error, f1, f2, cv)
+        survive(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng)
+        generations += 1
+    pop[:] = x[:pop_size]
+    best = _answer(error, f2, pop_size, tol)
+    return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), rank[:pop_size].copy()
+
+
+@njit(cache=True)
+def _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng):
+    """The first pop_size rows of x: q0 and Gaussian draws around it (``warm``), or uniform in the box; clipped."""
     for i in range(pop_size):
-        for j in range(nq):
+        for j in range(q0.shape[0]):
             if warm:
                 v = q0[j] if i == 0 else q0[j] + sigma * (upper[j] - lower[j]) * normal(rng)
             else:
                 v = lower[j] + uniform(rng) * (upper[j] - lower[j])
             x[i, j] = min(max(v, lower[j]), upper[j])
+
+
+@njit(cache=True)
+def _evaluate_rows(chain, lower, upper, target, cap, x, start, stop, error, f1, f2, cv):
+    """:func:`evaluate` for rows start .. stop - 1 of x into error, f2, cv, with f1 = log(error + 1e-15)."""
+    for i in range(start, stop):
         error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x, i)
         f1[i] = math.log(error[i] + 1e-15)
-    n = pop_size
-    survive(f1, f2, cv, n, pop_size, keep, rank, crowd, rng)
-    generations = 1
-    converged = False
-    while True:
-        # the survivors become rows 0 .. pop_size - 1
-        for k in range(pop_size):
-            i = keep[k]
-            x_new[k] = x[i]
-            err_new[k], f1_new[k], f2_new[k], cv_new[k] = error[i], f1[i], f2[i], cv[i]
-            rank_new[k], crowd_new[k] = rank[i], crowd[i]
-        x[:pop_size] = x_new
-        error[:pop_size], f1[:pop_size], f2[:pop_size], cv[:pop_size] = err_new, f1_new, f2_new, cv_new
-        rank[:pop_size], crowd[:pop_size] = rank_new, crowd_new
-        best_error = math.inf
-        for i in range(pop_size):
-            best_error = min(best_error, error[i])
-        if generations >= MIN_GENERATIONS and best_error <= tol:
-            converged = True
-            break
-        if generations >= max_generations:
-            break
-        # mating: two permutations give pop_size tournaments, whose winners pair up into pop_size / 2 matings
-        shuffled(pop_size, perm, rng)
-        shuffled(pop_size, perm[pop_size:], rng)
-        for t in range(pop_size):
-            winners[t] = tournament(f1, f2, cv, rank, crowd, perm[2 * t], perm[2 * t + 1], rng)
-        child = pop_size
-        for mate in range(pop_size // 2):
-            a, b = winners[2 * mate], winners[2 * mate + 1]
-            if uniform(rng) < P_CROSS:
-                sbx(x, a, b, child, child + 1, lower, upper, eta_c, rng)
-            else:
-                for j in range(nq):
-                    x[child, j], x[child + 1, j] = x[a, j], x[b, j]
-            child += 2
-        if pop_size % 2:                        # an odd population: one more mating, its first child kept
-            a, b = winners[0], winners[pop_size - 1]
-            sbx(x, a, b, child, n2, lower, upper, eta_c, rng)        # row n2: scratch for the second child
-            child += 1
-        for i in range(pop_size, n2):
-            if uniform(rng) < P_MUTATE:
-                polynomial_mutation(x, i, lower, upper, eta_m, rng)
-            error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x, i)
-            f1[i] = math.log(error[i] + 1e-15)
-        survive(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng)
-        generations += 1
-    pop[:] = x[:pop_size]
+
+
+@njit(cache=True)
+def _gather(values, keep, scratch):
+    """values[:len(keep)] = values[keep] (rows for a 2-D array), through ``scratch``."""
+    for k in range(keep.shape[0]):
+        scratch[k] = values[keep[k]]
+    values[:keep.shape[0]] = scratch
+
+
+@njit(cache=True)
+def _least(values, count):
+    """The least of values[:count]."""
+    least = math.inf
+    for i in range(count):
+        least = min(least, values[i])
+    return least
+
+
+@njit(cache=True)
+def _offspring(x, f1, f2, cv, rank, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng):
+    """Rows pop_size .. 2 pop_size - 1 of x: children of binary-tournament winners among the first pop_size rows
+    (two permutations give pop_size tournaments, whose winners pair up into pop_size / 2 matings: SBX with
+    probability P_CROSS, else copies), each then mutated with probability P_MUTATE."""
+    nq = x.shape[1]
+    n2 = 2 * pop_size
+    shuffled(pop_size, perm, rng)
+    shuffled(pop_size, perm[pop_size:], rng)
+    for t in range(pop_size):
+        winners[t] = tournament(f1, f2, cv, rank, crowd, perm[2 * t], perm[2 * t + 1], rng)
+    child = pop_size
+    for mate in range(pop_size // 2):
+        a, b = winners[2 * mate], winners[2 * mate + 1]
+        if uniform(rng) < P_CROSS:
+            sbx(x, a, b, child, child + 1, lower, upper, eta_c, rng)
+        else:
+            for j in range(nq):
+                x[child, j], x[child + 1, j] = x[a, j], x[b, j]
+        child += 2
+    if pop_size % 2:                            # an odd population: one more mating, its first child kept
+        a, b = winners[0], winners[pop_size - 1]
+        sbx(x, a, b, child, n2, lower, upper, eta_c, rng)        # row n2: scratch for the second child
+    for i in range(pop_size, n2):
+        if uniform(rng) < P_MUTATE:
+            polynomial_mutation(x, i, lower, upper, eta_m, rng)
+
+
+@njit(cache=True)
+def _answer(error, f2, pop_size, tol):
+    """The index of the least-barrier (f2) member within tol among the first pop_size, else the least-error one."""
     best = -1
     for i in range(pop_size):
         if error[i] <= tol and (best < 0 or f2[i] < f2[best]):
@@ -380,7 +440,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
         for i in range(1, pop_size):
             if error[i] < error[best]:
                 best = i
-    return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), rank[:pop_size].copy()
+    return best
 
 
 @njit(cache=True)

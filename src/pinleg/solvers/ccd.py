@@ -182,6 +182,10 @@ class CCDSolver(BatchSolver):
         if self._chain is not None and task.dim == 2:
             q, iterations, reasons, used = self._kernel_path(targets, q0, warm=False)
             return RawBatch(q, iterations, reasons, {"restarts": used})
+        return self._numpy_batch(task, targets, q0)
+
+    def _numpy_batch(self, task, targets, q0):
+        """All targets (n, d) from q0 (n, nq) by numpy sweeps of the still active ones, with restarts."""
         leg = self.leg
         q = np.clip(q0, leg.lower, leg.upper)
         n = len(q)
@@ -190,9 +194,7 @@ class CCDSolver(BatchSolver):
         reasons = [StopReason.MAX_ITERATIONS] * n
         error = task.error(q, targets)
         restarts = Restarts(leg, q, error, self.options.restarts, self.options.seed)
-        planar = task.dim == 2
-        if planar:
-            levers, gap = self._levers(task, q, targets)
+        levers = self._levers(task, q, targets) if task.dim == 2 else None   # (levers, gap), carried in 2-D
         active = np.arange(n)
         sweep = 0
         while active.size:
@@ -203,32 +205,15 @@ class CCDSolver(BatchSolver):
             if not active.size:
                 break
             qa = q[active]
-            if planar:
-                if sweep and sweep % _REFRESH == 0:   # levers carried from sweep to sweep: refresh against drift
-                    levers[active], gap[active] = self._levers(task, qa, targets[active])
-                ra, da = levers[active], gap[active]
-                new = self._sweep2(qa, ra, da)
-                levers[active], gap[active] = ra, da
-            else:
-                new = self._sweep3(task, qa, targets[active])
+            new = self._sweep_active(task, qa, targets, active, levers, sweep)
             sweep += 1
             stalled = (error[active] - new < self.options.stall) & (new > self.tol)
             q[active], error[active] = qa, new
             iterations[active] += 1
             local[active] += 1
             restarts.record(active, qa, new)
-            out = (local[active] >= self.max_iterations) & (new > self.tol) & ~stalled
-            # a start still descending when its sweeps run out restarts only if it is far off (> restart_above):
-            # close to its target it keeps its posture (a restart would jump away on a warm-started trajectory)
-            capped = active[out & (new <= self.options.restart_above)]
-            stuck = active[stalled | (out & (new > self.options.restart_above))]
-            if capped.size or stuck.size:
-                again, starts = restarts.take(stuck)
-                if again.size:
-                    q[again], error[again], local[again] = starts, task.error(starts, targets[again]), 0
-                    if planar:
-                        levers[again], gap[again] = self._levers(task, starts, targets[again])
-                ended = np.union1d(np.setdiff1d(stuck, again), capped)
+            ended = self._end_or_restart(task, targets, active, new, stalled, (q, error, local), levers, restarts)
+            if ended.size:
                 for i in ended:
                     reasons[i] = (StopReason.MAX_ITERATIONS if local[i] >= self.max_iterations else
                                   StopReason.STALLED_BLOCKED)
@@ -237,3 +222,35 @@ class CCDSolver(BatchSolver):
         q[best] = restarts.best_q[best]
         extra = {"restarts": restarts.used}
         return RawBatch(q, iterations, reasons, extra)
+
+    def _sweep_active(self, task, qa, targets, active, levers, sweep):
+        """One sweep of the active configurations qa (in place); returns their tip errors. In 2-D the carried
+        (levers, gap) of the active rows are updated, and refreshed from a Jacobian every ``_REFRESH`` sweeps
+        against drift."""
+        if levers is None:
+            return self._sweep3(task, qa, targets[active])
+        lever, gap = levers
+        if sweep and sweep % _REFRESH == 0:
+            lever[active], gap[active] = self._levers(task, qa, targets[active])
+        ra, da = lever[active], gap[active]
+        new = self._sweep2(qa, ra, da)
+        lever[active], gap[active] = ra, da
+        return new
+
+    def _end_or_restart(self, task, targets, active, new, stalled, state, levers, restarts):
+        """The active targets whose start ends after this sweep (errors ``new``): a stalled one, or one whose
+        sweeps ran out far off (> restart_above), restarts while restarts remain (its row of the state (q, error,
+        local sweeps) and levers reset); one whose sweeps ran out close to its target keeps its posture (a restart
+        would jump away on a warm-started trajectory). Returns the indices that end for good."""
+        q, error, local = state
+        out = (local[active] >= self.max_iterations) & (new > self.tol) & ~stalled
+        capped = active[out & (new <= self.options.restart_above)]
+        stuck = active[stalled | (out & (new > self.options.restart_above))]
+        if not (capped.size or stuck.size):
+            return capped
+        again, starts = restarts.take(stuck)
+        if again.size:
+            q[again], error[again], local[again] = starts, task.error(starts, targets[again]), 0
+            if levers is not None:
+                levers[0][again], levers[1][again] = self._levers(task, starts, targets[again])
+        return np.union1d(np.setdiff1d(stuck, again), capped)

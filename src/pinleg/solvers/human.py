@@ -344,7 +344,7 @@ class HumanSolver(BatchSolver):
 
     The shipped prior speaks the reference leg's convention (R0 x down, y forward; hip flexion, knee flexion,
     ankle 90 deg + dorsiflexion), which :func:`pinleg.build_leg_urdf` subjects share; on a chain with other axes
-    its features are novel and the method gives the comfort posture.
+    (``Leg.human()``) its features are novel and the method gives the (exact) comfort posture.
     """
 
     name = "human"

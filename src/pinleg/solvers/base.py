@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import ConfigurationError, TargetError
 from ..kernels.planar import planar_fk
 from ..leg import Leg, check_leg
-from ..reach import chain_reach
+from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
 from .options import SolverOptions, build_options
 
@@ -175,8 +175,10 @@ class Task:
         self._planar = leg.planar_chain if dim == 2 else None
 
     def error(self, q, target) -> np.ndarray:
-        """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one."""
-        return np.linalg.norm(self.fk(q) - target, axis=-1)
+        """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one; the square
+        root of the sum of squared components, in order (as :meth:`error_one`)."""
+        d = self.fk(q) - target
+        return np.sqrt(np.einsum("...i,...i->...", d, d))
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
@@ -184,7 +186,8 @@ class Task:
         if self._planar is not None:
             x, y = planar_fk(self._planar, q).tolist()
             tx, ty = target.tolist()
-            return math.hypot(x - tx, y - ty)
+            dx, dy = x - tx, y - ty
+            return math.sqrt(dx * dx + dy * dy)
         return float(self.error(q, target))
 
 
@@ -309,7 +312,7 @@ class Solver:
         if ok and self.respects_limits and not self._inside(values):
             ok, reason = False, StopReason.LEFT_LIMITS
         if not ok:
-            reason, message = self._failure(task, target, reason, message)
+            reason, message = failure(task.reach, task.reach.distance(target), reason, message)
         return IKResult(q=q, success=ok, iterations=int(raw.iterations), error=error, reason=reason,
                         method=self.name, extra=raw.extra or {}, message=message)
 
@@ -317,17 +320,18 @@ class Solver:
         """Whether the joint angles ``values`` are inside the limits (to 1e-9 rad, as ``Leg.within_limits``)."""
         return all(lo <= v <= hi for lo, v, hi in zip(self._lower, values, self._upper))
 
-    @staticmethod
-    def _failure(task: Task, target, reason: StopReason, message: str) -> tuple[StopReason, str]:
-        """The reason and message of a failed target: OUT_OF_REACH beyond the reach, else ABOVE_TOL for a
-        "converged" that is not, else the method's own."""
-        distance = task.reach.distance(target)
-        if task.reach.outside(distance):
-            why = "; ".join(m for m in (str(reason) if reason != StopReason.CONVERGED else "", message) if m)
-            return StopReason.OUT_OF_REACH, task.reach.message(distance) + (f" (the method: {why})" if why else "")
-        if reason == StopReason.CONVERGED:
-            return StopReason.ABOVE_TOL, message
-        return reason, message
+
+
+def failure(reach: Reach, distance: float, reason: StopReason, message: str) -> tuple[StopReason, str]:
+    """The reason and message of a failed target ``distance`` m from the hip: OUT_OF_REACH beyond the reach (the
+    message gives the distance and the reach, then the method's own reason and message), else ABOVE_TOL for a
+    "converged" that is not, else the method's own."""
+    if reach.outside(distance):
+        why = "; ".join(m for m in (str(reason) if reason != StopReason.CONVERGED else "", message) if m)
+        return StopReason.OUT_OF_REACH, reach.message(distance) + (f" (the method: {why})" if why else "")
+    if reason == StopReason.CONVERGED:
+        return StopReason.ABOVE_TOL, message
+    return reason, message
 
 
 def check_targets(targets) -> np.ndarray:

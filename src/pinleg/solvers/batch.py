@@ -10,7 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigurationError
-from .base import RawBatch, RawSolution, Solver, StopReason, Task, TrajectoryResult, check_targets
+from .base import RawBatch, RawSolution, Solver, StopReason, Task, TrajectoryResult, check_targets, failure
 
 
 def as_reasons(reasons) -> list:
@@ -84,8 +84,17 @@ class BatchSolver(Solver):
             for i in np.flatnonzero(out):
                 reasons[i] = StopReason.LEFT_LIMITS
             ok &= ~out
-        for i in np.flatnonzero(~ok):
-            reasons[i], messages[i] = self._failure(task, targets[i], reasons[i], messages[i])
+        self._failures(task, targets, ok, reasons, messages)
         return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(raw.iterations, dtype=int),
                                 reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s,
                                 messages=messages)
+
+    @staticmethod
+    def _failures(task: Task, targets: np.ndarray, ok: np.ndarray, reasons: list, messages: list) -> None:
+        """:func:`~pinleg.solvers.base.failure` for every failed target, in place (the distances in one pass)."""
+        fail = np.flatnonzero(~ok)
+        if not fail.size:
+            return
+        d = targets[fail] - np.asarray(task.reach.origin)
+        for i, distance in zip(fail.tolist(), np.sqrt(np.einsum("ij,ij->i", d, d)).tolist()):
+            reasons[i], messages[i] = failure(task.reach, distance, reasons[i], messages[i])

@@ -32,9 +32,9 @@ from pinleg.realism import FAST_OPTIONS, Case, run_case, table_markdown  # noqa:
 from pinleg.solvers.human import fit_prior, save_prior  # noqa: E402
 
 
-def legs() -> dict:
+def legs(tmp: Path) -> dict:
+    """The reference leg and build_leg_urdf subjects of 1.60 m / 55 kg and 1.90 m / 90 kg (URDFs in tmp)."""
     out = {"reference": pinleg.Leg.from_urdf()}
-    tmp = Path(tempfile.mkdtemp(prefix="pinleg-cv-"))
     for h, m in ((1.60, 55.0), (1.90, 90.0)):
         p = tmp / f"leg_{h:.2f}_{m:.0f}.urdf"
         p.write_text(pinleg.build_leg_urdf(h, m))
@@ -79,10 +79,21 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     methods = args.methods.split(",")
     recs = convert(args.data)
-    all_legs = {k: v for k, v in legs().items() if args.legs == "all" or k == "reference"}
+    with tempfile.TemporaryDirectory(prefix="pinleg-cv-") as tmp:
+        text = evaluate(args, methods, recs, Path(tmp))
+    print(text)
+    if args.out:
+        from pinleg._io import write_atomic
+
+        write_atomic(args.out, text.encode())
+    return 0
+
+
+def evaluate(args, methods, recs, tmp: Path) -> str:
+    """The folds (priors and leg files in tmp): the markdown tables."""
+    all_legs = {k: v for k, v in legs(tmp).items() if args.legs == "all" or k == "reference"}
     cases: list[Case] = []
     extra: list[Case] = []
-    tmp = Path(tempfile.mkdtemp(prefix="pinleg-prior-"))
     t0 = time.perf_counter()
     for held in recs:
         if args.only and held.name not in args.only.split(","):
@@ -103,16 +114,12 @@ def main(argv=None) -> int:
                           f"(hip {c.rms_deg[0]:.1f}, knee {c.rms_deg[1]:.1f}, ankle {c.rms_deg[2]:.1f}; "
                           f"rmse {c.rmse_m:.1e} m)", flush=True)
     text = ("## Leave-one-recording-out: RMS deviation over the joints (hip/knee/ankle), deg\n\n"
-            + table_markdown(cases, per_joint=True)
-            + "\n## Speed (100 / 500 samples, time-warped stance) and frame (hip +-10 deg) variants\n\n"
-            + table_markdown(extra))
-    print(text)
+            + table_markdown(cases, per_joint=True))
+    if extra:
+        text += ("\n## Speed (100 / 500 samples, time-warped stance) and frame (hip +-10 deg) variants\n\n"
+                 + table_markdown(extra))
     print(f"{time.perf_counter() - t0:.0f} s")
-    if args.out:
-        from pinleg._io import write_atomic
-
-        write_atomic(args.out, text.encode())
-    return 0
+    return text
 
 
 if __name__ == "__main__":

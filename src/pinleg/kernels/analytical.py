@@ -90,13 +90,9 @@ def _wrap(q, mid):
 
 
 @njit(cache=True, error_model="numpy")
-def closed_form_into(k, tx, ty, phi, branch, q):
-    """The closed-form posture (eqs. 8-15) for tip (tx, ty) m, foot angle phi and branch +-1 into ``q`` (3,) rad.
-    Returns whether the target is in reach (|C2| <= 1 + 1e-12); out of reach, C2 is clipped into [-1, 1] (the
-    arm straightened or folded towards the target)."""
-    a3 = phi - k.tip_angle
-    dx = (tx - k.hx) - k.l3 * math.cos(a3 + k.beta3)
-    dy = (ty - k.hy) - k.l3 * math.sin(a3 + k.beta3)
+def _posture_into(k, dx, dy, a3, branch, q):
+    """Eqs. 10-15 from the ankle D = (dx, dy) relative to the hip (m) and a3 = phi - tip_angle (rad) into ``q`` (3,)
+    rad; returns whether |C2| <= 1 + 1e-12 (out of reach C2 is clipped into [-1, 1])."""
     c2 = (dx * dx + dy * dy - k.ll) * k.inv2
     reach = abs(c2) <= 1.0 + 1e-12
     c2 = min(max(c2, -1.0), 1.0)
@@ -110,6 +106,17 @@ def closed_form_into(k, tx, ty, phi, branch, q):
     q[1] = _wrap(branch * kappa + k.k2, k.mid[1])
     q[2] = _wrap(s3 * (a3 + k.k3) - s3 * gamma1 - (s3 * sb) * kappa, k.mid[2])
     return reach
+
+
+@njit(cache=True, error_model="numpy")
+def closed_form_into(k, tx, ty, phi, branch, q):
+    """The closed-form posture (eqs. 8-15) for tip (tx, ty) m, foot angle phi and branch +-1 into ``q`` (3,) rad.
+    Returns whether the target is in reach (|C2| <= 1 + 1e-12); out of reach, C2 is clipped into [-1, 1] (the
+    arm straightened or folded towards the target)."""
+    a3 = phi - k.tip_angle
+    dx = (tx - k.hx) - k.l3 * math.cos(a3 + k.beta3)
+    dy = (ty - k.hy) - k.l3 * math.sin(a3 + k.beta3)
+    return _posture_into(k, dx, dy, a3, branch, q)
 
 
 @njit(cache=True, error_model="numpy")
@@ -142,10 +149,10 @@ def closed_form_rate_into(k, tx, ty, phi, branch, q, dq):
     (1/s^0: rad per rad): with w = a3 + beta3, dD/dphi = l3 (sin w, -cos w), dC2 = 2 D.dD / (2 l1 l2), dkappa =
     -dC2 / S, dtheta = (D x dD) / |D|^2, dpsi/dkappa = l2 (l2 + l1 C2) / |D|^2, dgamma1 = dtheta - sb dpsi;
     dq1 = s1 dgamma1, dq2 = b dkappa, dq3 = s3 (1 - dgamma1 - sb dkappa). At |C2| = 1 the rate is infinite."""
-    reach = closed_form_into(k, tx, ty, phi, branch, q)
-    w = phi - k.tip_angle + k.beta3
-    cw, sw = math.cos(w), math.sin(w)
+    a3 = phi - k.tip_angle
+    cw, sw = math.cos(a3 + k.beta3), math.sin(a3 + k.beta3)
     dx, dy = (tx - k.hx) - k.l3 * cw, (ty - k.hy) - k.l3 * sw
+    reach = _posture_into(k, dx, dy, a3, branch, q)
     ddx, ddy = k.l3 * sw, -k.l3 * cw
     r2 = dx * dx + dy * dy
     c2 = min(max((r2 - k.ll) * k.inv2, -1.0), 1.0)

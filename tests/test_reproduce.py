@@ -58,6 +58,18 @@ def test_every_file_exists_and_parses(run_dir):
     for png in ("workspace_trajectory.png", "comparison.png", "joints_all_methods.png"):
         assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
     assert "fig. 52" in (out / "figures" / "README.md").read_text()
+    steps = data["step_times_s"]
+    assert list(steps)[0] == "_compile" and steps["_compile"] >= 0   # compiling is a step of its own, first
+
+
+def test_precompile_builds_each_untrained_method_once(monkeypatch):
+    """The compile step builds one solver per method (so its kernels compile or load), never a network."""
+    from pinleg.solvers import precompile as pc
+
+    built = []
+    monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append((leg.nq, method)))
+    assert pc.precompile(["lmdls", "nn", "ccd", "lmdls", "nn+lmdls"]) >= 0
+    assert built == [(3, "lmdls"), (3, "ccd")]
 
 
 def test_the_run_has_the_usual_modes(run_dir):

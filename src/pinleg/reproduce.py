@@ -47,6 +47,7 @@ from .errors import OptionError
 from .leg import Leg
 from .reproduce_docs import share
 from .solvers import make_solver, solve_trajectory, solver_class
+from .solvers.precompile import precompile
 from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
@@ -266,6 +267,8 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
         results, steps = {}, {}
+        with _ticker("compiling kernels (numba, first use on this machine)", progress):
+            steps["_compile"] = precompile(names)
         bar = _tqdm(names, desc="pinleg reproduce", unit="method", disable=not progress)
         for name in bar:
             bar.set_postfix_str(name)

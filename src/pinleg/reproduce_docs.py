@@ -31,7 +31,9 @@ REGIONS = {"results.md": ("reproduce-run", "reproduce-steps", "reproduce-table5"
                           "reproduce-ranges", "reproduce-network"),
            "methods.md": ("reproduce-methods", "reproduce-nn")}
 #: Labels of the run's steps that are not methods (``step_times_s`` keys starting with "_").
-STEP_LABELS = {"_files": "network on both training sets, joint files, results.json, table5.md",
+STEP_LABELS = {"_compile": "compiling the kernels (numba; loads from its disk cache after the first run)",
+               "_realism": "realism: every method on recorded gait",
+               "_files": "network on both training sets, joint files, results.json, table5.md",
                "_figures": "figures", "_animations": "animations"}
 
 

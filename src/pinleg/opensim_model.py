@@ -22,6 +22,8 @@ so the hip sits at the ground's origin and a marker at (x, y) in R0 is at (y, -x
 from __future__ import annotations
 
 import math
+import os
+import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
@@ -246,7 +248,8 @@ def run_opensim_ik(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping
     osim = _opensim()
     check_leg(leg)
     names = list(markers)
-    with tempfile.TemporaryDirectory() as tmp, _quiet(osim):
+    quiet = _quiet(osim)
+    with tempfile.TemporaryDirectory() as tmp, quiet:
         folder = Path(workdir) if workdir is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         model_path = write_osim(leg, folder / "leg.osim", markers=names)
@@ -273,15 +276,20 @@ def run_opensim_ik(leg: Leg, markers: Mapping[str, np.ndarray], weights: Mapping
         tool.setOutputMotionFileName(str(out))
         tool.printToXML(str(folder / "ik_setup.xml"))
         start = time.perf_counter()
-        ok = tool.run()
+        try:
+            ok, error = bool(tool.run()), ""
+        except RuntimeError as exc:  # OpenSim raises on a bad model or marker file
+            ok, error = False, str(exc).strip()
         elapsed = time.perf_counter() - start
-        if not ok:
-            raise ConfigurationError("OpenSim's InverseKinematicsTool failed (see OpenSim's log)")
-        result = osim.TimeSeriesTable(str(out))
-        labels = list(result.getColumnLabels())
-        values = result.getMatrix().to_numpy()
-        in_degrees = result.getTableMetaDataAsString("inDegrees").strip().lower() == "yes"
-        solve_time = _solver_time(osim, str(model_path), table, names, weights, accuracy)
+        if ok:
+            result = osim.TimeSeriesTable(str(out))
+            labels = list(result.getColumnLabels())
+            values = result.getMatrix().to_numpy()
+            in_degrees = result.getTableMetaDataAsString("inDegrees").strip().lower() == "yes"
+            solve_time = _solver_time(osim, str(model_path), table, names, weights, accuracy)
+    if not ok:
+        said = (error or quiet.text).strip().splitlines()[-3:]
+        raise ConfigurationError("OpenSim's InverseKinematicsTool failed" + (f": {' / '.join(said)}" if said else ""))
     joints = leg.joint_names
     missing = [j for j in joints if j not in labels]
     if missing:
@@ -312,16 +320,30 @@ def _solver_time(osim, model_path: str, table, names, weights, accuracy: float) 
 
 
 class _quiet:
-    """OpenSim's log quietened to warnings while its tools run, then set back."""
+    """OpenSim quiet while its tools run: its log level at warnings, and what it prints on the C++ standard output
+    (the model summary a tool prints whatever the level) kept in ``.text`` instead; both set back after."""
 
     def __init__(self, osim):
-        self.osim = osim
+        self.osim, self.text, self._saved = osim, "", None
 
     def __enter__(self):
         self.level = self.osim.Logger.getLevelString()
-        self.osim.Logger.setLevelString("warn")
+        self.osim.Logger.setLevelString("Warn")
+        try:
+            sys.stdout.flush()
+            self._file = tempfile.TemporaryFile()
+            self._saved = os.dup(1)
+            os.dup2(self._file.fileno(), 1)
+        except (OSError, ValueError, AttributeError):  # no file descriptor 1 to redirect: print as OpenSim does
+            self._saved = None
         return self
 
     def __exit__(self, *exc):
         self.osim.Logger.setLevelString(self.level)
+        if self._saved is not None:
+            os.dup2(self._saved, 1)
+            os.close(self._saved)
+            self._file.seek(0)
+            self.text = self._file.read().decode("utf-8", "replace")
+            self._file.close()
         return False

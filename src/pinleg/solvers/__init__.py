@@ -99,7 +99,8 @@ def cached_solver(leg: Leg, method: str, options: dict) -> Solver:
 
 
 def solve(leg: Leg, target, method: str = "lmdls", q0=None, **options) -> IKResult:
-    """One target (2-D sagittal or 3-D position, m) from q0 (None: the method's default start)."""
+    """One target (2-D sagittal or 3-D position, m) from q0 (None: the method's default start), by a solver
+    reused from the leg's cache (:func:`cached_solver`): in a loop, the solver is made once."""
     return cached_solver(leg, method, options).solve(target, q0)
 
 

@@ -41,6 +41,8 @@ GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 SQRT_EPS = math.sqrt(2.2e-16)
 #: Most breakpoints a target can have: 2 per circle (4 radii, 2 hip limits, 2 ankle limits) and the window's ends.
 MAX_BREAKPOINTS = 18
+#: Secant points closer than this (rad) give the slope's derivative well enough to stop on a step below tol / 100.
+SECANT_CLOSE = 1e-4
 
 
 class Planar3R(NamedTuple):
@@ -397,6 +399,8 @@ def slope_root(k, tx, ty, branch, lo, glo, hi, ghi, x0, f0, q, dq):
         if hi - lo <= 2.0 * tol:
             break
         x = _secant(xa, ga, xb, gb)
+        if abs(x - xb) < 0.01 * tol and abs(xb - xa) < SECANT_CLOSE:   # converged: the next step 1/100 of tol
+            break
         if abs(x - xb) < tol:           # a step below the tolerance: one of tol, to bracket the root that closely
             x = xb + math.copysign(tol, x - xb)
         if not lo < x < hi:

@@ -9,7 +9,7 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from functools import partial
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +34,7 @@ MEMORY_METHODS = ("lmdls",)
 CALL_BUDGET_S = {"lmdls": 20e-6, "analytical": 20e-6, "ccd": 50e-6, "mppi": 50e-6}
 #: The paper's methods: at least as fast as Table 5 at the paper's accuracy (RMSE bound, m) or better.
 PAPER_RMSE = {"ccd": 1e-9, "optimization": 1e-9, "moga": 1.34e-4, "mppi": 1e-9}
-PAPER_TIME_S = {m: float(cast(dict, PAPER_TABLE5[m])["time_s"]) for m in ("ccd", "optimization", "moga")}
+PAPER_TIME_S = {m: float(PAPER_TABLE5[m]["time_s"]) for m in ("ccd", "optimization", "moga")}
 PAPER_TIME_S["mppi"] = 25e-3  # the goal for MPPI is 25 ms, not the paper's 2.8 s
 SEED = 20240501
 

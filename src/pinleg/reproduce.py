@@ -34,6 +34,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +53,7 @@ from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
 #: Table 5 of the paper: computational time (s), RMSE (units not stated, docs/paper-errata.md) and I_c ("-" = infinite).
-PAPER_TABLE5 = {
+PAPER_TABLE5: dict[str, dict[str, Any]] = {
     "ccd": {"time_s": 0.006101, "rmse": 0.0982, "comfort_index": "inf"},
     "mppi": {"time_s": 2.777852, "rmse": 0.0603, "comfort_index": 1.1530},
     "lmdls": {"time_s": 2.051712, "rmse": 0.0299, "comfort_index": 1.1551},
@@ -324,7 +325,8 @@ def network_variants(leg: Leg, traj, seed: int = 0, options: dict | None = None)
         err = np.asarray(res.error, dtype=float)
         out[training] = {"paper_rmse_m": json_number(np.sqrt(np.mean(err**2))), "paper_max_error_m":
                          json_number(np.max(err)), "paper_success_fraction": float(np.mean(res.success)),
-                         "training_time_s": float(solver.training_time_s), "report": _jsonable(solver.report)}
+                         "training_time_s": float(getattr(solver, "training_time_s", 0.0)),
+                         "report": _jsonable(getattr(solver, "report", None))}
     return out
 
 

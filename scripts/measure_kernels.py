@@ -7,7 +7,8 @@ write them into its marked regions ``lmdls-null-gain`` and ``analytical-rates``.
   given theta0): median time per target and targets/s;
 - the first-use compile time of the kernels, in a child process with an empty numba cache.
 
-Times are wall-clock medians from a warm process (compilation excluded). With ``--docs`` they are written only if the
+Times are medians from a warm process (compilation excluded): wall clock, and for ``solve_many`` also the process's CPU
+time. With ``--docs`` they are written only if the
 machine was quiet (1-minute load average below ``QUIET_LOAD`` at the start and the end); otherwise the tables keep
 the accuracy and comfort columns and say that the times wait for a quiet run.
 
@@ -38,12 +39,19 @@ QUIET_LOAD = 1.0
 
 def median_time(fn, repeats: int) -> float:
     """Median wall time (s) of ``repeats`` calls of fn()."""
-    times = []
+    return median_times(fn, repeats)[1]
+
+
+def median_times(fn, repeats: int) -> tuple[float, float]:
+    """Median CPU time of this process (``time.process_time``) and median wall time (s) of ``repeats`` calls of
+    fn(): on a loaded machine the CPU time is the steadier of the two."""
+    cpu, wall = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    return statistics.median(cpu), statistics.median(wall)
 
 
 def null_gain_rows(leg, repeats: int) -> list[list[str]]:
@@ -71,9 +79,9 @@ def rate_rows(leg, n: int, repeats: int) -> list[list[str]]:
                                    ("analytical, theta0 = 0.2 rad given", "analytical", {"theta0": 0.2})):
         solver = pinleg.make_solver(leg, method, **options)
         res = pinleg.solve_many(leg, targets, solver=solver)
-        t = median_time(lambda s=solver: pinleg.solve_many(leg, targets, solver=s), repeats)
+        cpu, wall = median_times(lambda s=solver: pinleg.solve_many(leg, targets, solver=s), repeats)
         rows.append([label, f"{n:,}", f"{100 * res.success.mean():.2f} %", f"{res.iterations.mean():.2f}",
-                     f"{t / n * 1e6:.3g}", f"{n / t:.3g}"])
+                     f"{cpu / n * 1e6:.3g} / {wall / n * 1e6:.3g}", f"{n / cpu:.3g} / {n / wall:.3g}"])
     return rows
 
 
@@ -119,7 +127,7 @@ def main(argv=None) -> int:
                                                "largest step between samples (deg)", "success", "time (ms)"],
                                               gains, 1)])
     rate_table = "\n".join([note, "", *table(["solver", "targets", "success", "mean iterations",
-                                               "time per target (us)", "targets/s"], rates, 2)]
+                                               "time per target (us, CPU / wall)", "targets/s (CPU / wall)"], rates, 2)]
                            + (["", f"First-use compilation of the LMDLS and analytical kernels (a fresh process, "
                                f"empty numba cache): {compile_s:.1f} s; later processes load them from the cache."]
                               if quiet else []))

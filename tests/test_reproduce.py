@@ -203,9 +203,11 @@ def test_docs_regions_are_rewritten_from_the_run(run_dir, tmp_path):
                    and line.count("|") == 12)
         assert reproduce_docs.num(r["rmse_m"], ".1e") in row and reproduce_docs.share(r["success_fraction"]) in row
         assert f"| {name} | {reproduce_docs.num(r['rmse_m'], '.2g')} |" in methods
+    cycles = [v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith("/lmdls")]
+    assert f"| lmdls | {np.mean(cycles):.1f} | {np.max(cycles):.1f} | {len(cycles)} |" in results
     # the hand-written text outside the regions is untouched
     assert results.split("<!-- BEGIN reproduce-run")[0] == before.split("<!-- BEGIN reproduce-run")[0]
-    assert results.split("<!-- END reproduce-network -->")[1] == before.split("<!-- END reproduce-network -->")[1]
+    assert results.split("<!-- END reproduce-realism -->")[1] == before.split("<!-- END reproduce-realism -->")[1]
 
 
 def test_shares_keep_a_decimal_unless_exact():

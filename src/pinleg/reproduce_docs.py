@@ -8,7 +8,7 @@ content of a run's ``results.json`` (:func:`pinleg.reproduce.run`).
 - docs/results.md: ``reproduce-run`` (command, machine, load), ``reproduce-steps`` (wall time per step),
   ``reproduce-table5`` (Table 5 beside the paper's), ``reproduce-comfort`` (the terms of eq. 55),
   ``reproduce-ranges`` (joint ranges beside the paper's captions), ``reproduce-network`` (the network on its
-  two training sets);
+  two training sets), ``reproduce-realism`` (each method's RMS deviation from recorded gait, over the cycles);
 - docs/methods.md: ``reproduce-methods`` (every method on the paper path) and ``reproduce-nn`` (the networks'
   training reports).
 
@@ -28,7 +28,7 @@ from .errors import OptionError
 
 #: The regions of each file, by file name inside the docs folder.
 REGIONS = {"results.md": ("reproduce-run", "reproduce-steps", "reproduce-table5", "reproduce-comfort",
-                          "reproduce-ranges", "reproduce-network"),
+                          "reproduce-ranges", "reproduce-network", "reproduce-realism"),
            "methods.md": ("reproduce-methods", "reproduce-nn")}
 #: Labels of the run's steps that are not methods (``step_times_s`` keys starting with "_").
 STEP_LABELS = {"_compile": "compiling the kernels (numba; loads from its disk cache after the first run)",
@@ -148,6 +148,17 @@ def network_region(doc: dict) -> str:
                    "paper path max error (mm)", "path success"], rows)
 
 
+def realism_region(doc: dict) -> str:
+    """Per method, the RMS angle deviation (deg) from the recorded cycles: mean and worst over the cycles."""
+    by_method: dict[str, list[float]] = {}
+    for key, v in (doc.get("realism") or {}).items():
+        by_method.setdefault(key.rsplit("/", 1)[1], []).append(float(v["rms_all_deg"]))
+    if not by_method:
+        return "(the realism step was not run.)"
+    rows = [[m, f"{np.mean(d):.1f}", f"{np.max(d):.1f}", str(len(d))] for m, d in by_method.items()]
+    return _table(["Method", "mean RMS deviation (deg)", "worst cycle (deg)", "cycles"], rows)
+
+
 # ------------------------------------------------------------------------------------------------ methods.md
 def methods_region(doc: dict) -> str:
     rows = [[name, num(r["rmse_m"], ".2g"), num(r["max_error_m"], ".2g"), num(r["time_s"], ".3g"),
@@ -180,7 +191,8 @@ def regions(doc: dict, command: str) -> dict[str, dict[str, str]]:
     """{file name: {region: Markdown}} for a run's ``doc``."""
     return {"results.md": {"reproduce-run": run_region(doc, command), "reproduce-steps": steps_region(doc),
                            "reproduce-table5": table5_region(doc), "reproduce-comfort": comfort_region(doc),
-                           "reproduce-ranges": ranges_region(doc), "reproduce-network": network_region(doc)},
+                           "reproduce-ranges": ranges_region(doc), "reproduce-network": network_region(doc),
+                           "reproduce-realism": realism_region(doc)},
             "methods.md": {"reproduce-methods": methods_region(doc), "reproduce-nn": nn_region(doc)}}
 
 

@@ -65,6 +65,12 @@ from .costs import posture_cost
 from .options import SolverOptions, choice, flag, integer, real
 
 
+def _reasons(feasible: np.ndarray, otherwise: StopReason) -> list[StopReason]:
+    """Per target StopReason.CONVERGED where ``feasible`` (N,) bool, else ``otherwise``, by one indexing of an object
+    array (no Python loop over N)."""
+    return np.array([otherwise, StopReason.CONVERGED], dtype=object)[feasible.astype(np.intp)].tolist()
+
+
 def polar(angle: np.ndarray, length=1.0) -> np.ndarray:
     """length (cos angle, sin angle): R(angle) applied to (length, 0), shape (..., 2)."""
     angle = np.asarray(angle, dtype=float)
@@ -280,11 +286,11 @@ class AnalyticalSolver(BatchSolver):
         if self.options.theta0 is not None:
             best_q, q_closed, best_phi, best_branch, feasible = self._given_theta0(targets)
             iterations = np.zeros(len(targets), dtype=int)
-            reasons = [StopReason.CONVERGED if f else StopReason.NO_CLOSED_FORM_THETA0 for f in feasible]
+            reasons = _reasons(feasible, StopReason.NO_CLOSED_FORM_THETA0)
         else:
             best_q, best_phi, best_branch, feasible, iterations = self._search(targets)
             q_closed = best_q.copy()
-            reasons = [StopReason.CONVERGED if f else StopReason.NO_CLOSED_FORM for f in feasible]
+            reasons = _reasons(feasible, StopReason.NO_CLOSED_FORM)
             for i in np.flatnonzero(~feasible):
                 if self.options.fallback:
                     q_ls, nfev = bounded_least_squares(task, targets[i], clip(self.leg, best_q[i]))

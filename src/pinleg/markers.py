@@ -14,7 +14,10 @@ the step solves (J_f^T J_f + lambda diag(J_f^T J_f)) dq_f = -J_f^T r over the fr
 whose gradient pushes outwards is held there), then q <- clip(q + dq); a step that lowers C is kept and lambda
 shrinks, otherwise lambda grows. Frame k starts from frame k-1's answer (frame 0 from ``q0``, default the comfort
 centre). A frame converged when the projected gradient |P J^T r| falls below ``gtol`` (m^2 per rad) or a kept
-step moves q by less than ``xtol`` rad. Success means converged: the residual is *reported*
+step moves q by less than ``xtol`` rad. On a planar chain (the compiled loop, :mod:`pinleg.kernels.markers`) the
+matrix becomes the exact Hessian of C / 2 (J^T W J plus the residual term) once a step is shorter than
+:data:`pinleg.kernels.markers.NEWTON_BELOW`: with real markers the residual stays large and Gauss-Newton alone
+converges only linearly (15-22 steps a frame on the recorded trials, 4 with the Hessian), to the same minimum. Success means converged: the residual is *reported*
 (``marker_errors``, ``error``), never judged against a tolerance, since real markers never sit exactly on a
 model.
 """

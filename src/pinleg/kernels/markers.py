@@ -20,6 +20,10 @@ from .planar import PlanarChain
 
 #: reason codes of :func:`fit_sequence`
 GRADIENT, STEP, LIMIT = 0, 1, 2
+#: A frame's fit takes Gauss-Newton steps (J^T W J) until one is shorter than this (rad), then Newton steps with
+#: the exact Hessian: safe descent far from the minimum (no jump into another posture's basin), quadratic
+#: convergence near it, where a large residual leaves Gauss-Newton only linear.
+NEWTON_BELOW = 0.01
 
 
 class MarkerFrames(NamedTuple):
@@ -82,19 +86,28 @@ def _cost(x, target, sw):
 
 
 @njit(cache=True)
-def _normal_equations(x, jac, target, sw, g, a):
-    """g = J_w^T r_w (nq,) and a = J_w^T J_w (nq, nq) of the weighted residual."""
+def _normal_equations(frames, pos, x, jac, target, sw, g, a, h):
+    """g = J_w^T r_w (nq,), a = J_w^T J_w (nq, nq) and h, the exact Hessian of C / 2: a plus the residual term
+    sum_i w_i r_i . d2x_i/dq_j dq_k, where d2x_i/dq_j dq_k = -l_ij l_ik (x_i - P_max(j,k)) for a planar chain
+    (parents come before their children, so the deeper of two joints that both move x_i has the larger index)."""
     n = g.shape[0]
     g[:] = 0.0
     a[:, :] = 0.0
+    h[:, :] = 0.0
     for i in range(x.shape[0]):
         w2 = sw[i] * sw[i]
-        for d in range(2):
-            r = x[i, d] - target[i, d]
-            for j in range(n):
-                g[j] += w2 * jac[i, d, j] * r
-                for k in range(n):
-                    a[j, k] += w2 * jac[i, d, j] * jac[i, d, k]
+        r0, r1 = x[i, 0] - target[i, 0], x[i, 1] - target[i, 1]
+        for j in range(n):
+            g[j] += w2 * (jac[i, 0, j] * r0 + jac[i, 1, j] * r1)
+            for k in range(n):
+                a[j, k] += w2 * (jac[i, 0, j] * jac[i, 0, k] + jac[i, 1, j] * jac[i, 1, k])
+                lever = frames.levers[i, j] * frames.levers[i, k]
+                if lever != 0.0:
+                    d = max(j, k)
+                    h[j, k] -= w2 * lever * (r0 * (x[i, 0] - pos[d, 0]) + r1 * (x[i, 1] - pos[d, 1]))
+    for j in range(n):
+        for k in range(n):
+            h[j, k] += a[j, k]
 
 
 @njit(cache=True)
@@ -128,13 +141,14 @@ def _cholesky_solve(m, b):
 
 
 @njit(cache=True)
-def _damped_step(a, g, free, lam, dq, m):
-    """dq solving (A + lam diag(A)) dq = -g over the free joints (0 elsewhere); False if singular."""
+def _damped_step(h, a, g, free, lam, dq, m):
+    """dq solving (H + lam diag(A)) dq = -g over the free joints (0 elsewhere), A = J^T W J; False where the
+    matrix is not positive definite (H can be indefinite far from a minimum: lam then grows)."""
     n = g.shape[0]
     for j in range(n):
         for k in range(n):
-            m[j, k] = a[j, k] if (free[j] and free[k]) else 0.0
-        m[j, j] = a[j, j] + lam * max(a[j, j], 1e-12) if free[j] else 1.0
+            m[j, k] = h[j, k] if (free[j] and free[k]) else 0.0
+        m[j, j] = h[j, j] + lam * max(a[j, j], 1e-12) if free[j] else 1.0
         dq[j] = -g[j] if free[j] else 0.0
     return _cholesky_solve(m, dq)
 
@@ -151,12 +165,13 @@ def _free_joints(q, g, lower, upper, free):
 
 
 @njit(cache=True)
-def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new, pos, ang, x_new, jac):
+def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, h, a, g, free, dq, m, q_new, pos, ang, x_new,
+               jac):
     """Raise lam until a damped, clipped step does not raise the cost (or lam passes 1e12); returns
     (cost of q_new, lam); the cost is inf when no step could be computed."""
     cost_new = math.inf
     while True:
-        if _damped_step(a, g, free, lam, dq, m):
+        if _damped_step(h, a, g, free, lam, dq, m):
             for j in range(q.shape[0]):
                 q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
             kinematics(chain, frames, q_new, pos, ang, x_new, jac, False)
@@ -171,16 +186,17 @@ def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free
 @njit(cache=True)
 def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_iterations, work):
     """Bounded LM for one frame from q (updated in place); returns (iterations, reason code)."""
-    pos, ang, x, jac, x_new, g, a, m, dq, q_new, free = work
+    pos, ang, x, jac, x_new, g, a, h, m, dq, q_new, free = work
     kinematics(chain, frames, q, pos, ang, x, jac, True)
     cost = _cost(x, target, sw)
     lam = 1e-3
+    newton = False  # Gauss-Newton steps until a step is shorter than NEWTON_BELOW, then the exact Hessian
     for it in range(1, max_iterations + 1):
-        _normal_equations(x, jac, target, sw, g, a)
+        _normal_equations(frames, pos, x, jac, target, sw, g, a, h)
         if _free_joints(q, g, lower, upper, free) < gtol:
             return it - 1, GRADIENT
-        cost_new, lam = _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, a, g, free, dq, m, q_new,
-                                   pos, ang, x_new, jac)
+        cost_new, lam = _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, h if newton else a, a, g,
+                                   free, dq, m, q_new, pos, ang, x_new, jac)
         if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
             return it, STEP
         step = 0.0
@@ -191,6 +207,7 @@ def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_itera
         lam = max(lam / 3.0, 1e-12)
         if step < xtol:
             return it, STEP
+        newton = newton or step < NEWTON_BELOW
         kinematics(chain, frames, q, pos, ang, x, jac, True)
     return max_iterations, LIMIT
 
@@ -201,7 +218,7 @@ def fit_sequence(chain, frames, targets, sw, lower, upper, q0, gtol, xtol, max_i
     q_out (N, nq), iteration counts into it_out (N,) and reason codes into code_out (N,)."""
     n, nm = q0.shape[0], frames.joint.shape[0]
     work = (np.empty((n, 2)), np.empty(n), np.empty((nm, 2)), np.empty((nm, 2, n)), np.empty((nm, 2)), np.empty(n),
-            np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_))
+            np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_))
     q = q0.copy()
     for f in range(targets.shape[0]):
         it_out[f], code_out[f] = _fit_frame(chain, frames, targets[f], sw, lower, upper, q, gtol, xtol,

@@ -240,14 +240,8 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
-def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats: int | None = None,
-        progress: bool = True, workspace_samples: int = PAPER_WORKSPACE_SAMPLES, animations: bool = True,
-        leg: Leg | None = None, options: dict | None = None) -> dict:
-    """Run the comparison into ``out`` (replacing an earlier run there) and return the results.json content.
-
-    ``methods``: names or a comma-separated string (None: every method of :data:`pinleg.METHODS`);
-    ``repeats``: timed runs per method (None: :func:`auto_repeats`); ``options``: per-method solver options,
-    ``{method: {option: value}}``; ``progress``: tqdm bars on stderr."""
+def _check_settings(samples, seed, repeats, workspace_samples) -> None:
+    """An :class:`OptionError` for a run setting out of range."""
     if not is_count(samples, 10):
         raise OptionError(f"samples must be an integer >= 10 (the comfort index needs jerk), got {samples!r}")
     if not is_count(seed, 0):
@@ -256,6 +250,34 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         raise OptionError(f"repeats must be an integer >= 1, got {repeats!r}")
     if not is_count(workspace_samples, 1):
         raise OptionError(f"workspace_samples must be a positive integer, got {workspace_samples!r}")
+
+
+def _run_methods(leg, names, traj, seed, repeats, progress, options, steps) -> dict:
+    """:func:`run_method` for each method and its :data:`VARIANTS`, in order; each one's wall time into
+    ``steps``."""
+    results = {}
+    bar = _tqdm(names, desc="pinleg reproduce", unit="method", disable=not progress)
+    for name in bar:
+        bar.set_postfix_str(name)
+        runs = {name: options.get(name)}
+        runs.update({label: {**(options.get(name) or {}), **extra} for label, extra in VARIANTS.get(name, {}).items()})
+        for label, opts in runs.items():
+            t0 = time.perf_counter()
+            results[label] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress, options=opts)
+            steps[label] = time.perf_counter() - t0
+    bar.close()
+    return results
+
+
+def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats: int | None = None,
+        progress: bool = True, workspace_samples: int = PAPER_WORKSPACE_SAMPLES, animations: bool = True,
+        leg: Leg | None = None, options: dict | None = None) -> dict:
+    """Run the comparison into ``out`` (replacing an earlier run there) and return the results.json content.
+
+    ``methods``: names or a comma-separated string (None: every method of :data:`pinleg.METHODS`);
+    ``repeats``: timed runs per method (None: :func:`auto_repeats`); ``options``: per-method solver options,
+    ``{method: {option: value}}``; ``progress``: tqdm bars on stderr."""
+    _check_settings(samples, seed, repeats, workspace_samples)
     names = _check_methods(methods)
     options = options or {}
     unknown = set(options) - set(names)
@@ -267,22 +289,10 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
 
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
-        results, steps = {}, {}
+        steps: dict[str, float] = {}
         with _ticker("compiling kernels (numba, first use on this machine)", progress):
             steps["_compile"] = precompile(names)
-        bar = _tqdm(names, desc="pinleg reproduce", unit="method", disable=not progress)
-        for name in bar:
-            bar.set_postfix_str(name)
-            t0 = time.perf_counter()
-            results[name] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
-                                       options=options.get(name))
-            steps[name] = time.perf_counter() - t0
-            for label, extra in VARIANTS.get(name, {}).items():
-                t0 = time.perf_counter()
-                results[label] = run_method(leg, name, traj, seed=seed, repeats=repeats, progress=progress,
-                                            options={**(options.get(name) or {}), **extra})
-                steps[label] = time.perf_counter() - t0
-        bar.close()
+        results = _run_methods(leg, names, traj, seed, repeats, progress, options, steps)
         t0 = time.perf_counter()
         doc = _document(leg, traj, results, seed, repeats, samples)
         if "nn" in names:

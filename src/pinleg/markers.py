@@ -17,9 +17,9 @@ centre). A frame converged when the projected gradient |P J^T r| falls below ``g
 step moves q by less than ``xtol`` rad. On a planar chain (the compiled loop, :mod:`pinleg.kernels.markers`) the
 matrix becomes the exact Hessian of C / 2 (J^T W J plus the residual term) once a step is shorter than
 :data:`pinleg.kernels.markers.NEWTON_BELOW`: with real markers the residual stays large and Gauss-Newton alone
-converges only linearly (15-22 steps a frame on the recorded trials, 4 with the Hessian), to the same minimum. Success means converged: the residual is *reported*
-(``marker_errors``, ``error``), never judged against a tolerance, since real markers never sit exactly on a
-model.
+converges only linearly (15-22 steps a frame on the recorded trials, 4 with the Hessian), to the same minimum.
+Success means converged: the residual is *reported* (``marker_errors``, ``error``), never judged against a
+tolerance, since real markers never sit exactly on a model.
 """
 
 from __future__ import annotations

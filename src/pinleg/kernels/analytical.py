@@ -474,15 +474,15 @@ def comfort_search_into(k, tx, ty, q, work):
 @njit(cache=True, error_model="numpy")
 def comfort_search(k, tx, ty, q):
     """The comfort-optimal closed form for tip (tx, ty) m over the foot angle and the live branches (module
-    docstring): (phi, branch, Brent evaluations, found) with the posture in ``q`` (3,); found False where no
-    closed form is inside the limits (q then undefined)."""
+    docstring): (phi, branch, evaluations of the winning refinement, found) with the posture in ``q`` (3,); found
+    False where no closed form is inside the limits (q then undefined)."""
     return comfort_search_into(k, tx, ty, q, search_work(k.grid))
 
 
 @njit(cache=True, error_model="numpy")
 def analytical_batch(k, targets, q_out, phi_out, branch_out, evaluations, found):
     """:func:`comfort_search` for targets (N, 2) m: postures q_out (N, 3) rad, foot angles phi_out (N,) rad, branches
-    (N,), Brent evaluations (N,), found (N,) (False: no closed form inside the limits)."""
+    (N,), evaluations of the winning refinement (N,), found (N,) (False: no closed form inside the limits)."""
     work = search_work(k.grid)
     for i in range(targets.shape[0]):
         phi_out[i], branch_out[i], evaluations[i], found[i] = comfort_search_into(k, targets[i, 0], targets[i, 1],

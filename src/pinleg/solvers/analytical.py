@@ -327,7 +327,7 @@ class AnalyticalSolver(BatchSolver):
         """Comfort-optimal (phi, branch) per target by the compiled search
         (:func:`~pinleg.kernels.analytical.comfort_search`); targets with no in-limit closed form get the grid point
         whose clipped posture comes closest (the fallback's start). Returns q, phi, branch, feasible mask,
-        iterations (Brent evaluations)."""
+        iterations (evaluations of the winning refinement)."""
         n = len(targets)
         q, phi, branch = np.empty((n, 3)), np.empty(n), np.empty(n)
         evaluations, feasible = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool)

@@ -183,14 +183,14 @@ def save_prior(prior: Prior, path) -> None:
         arrays[f"{name}_thresholds"] = np.array([net.d_in, net.d_out])
     arrays["arc_offsets"] = np.array(ARC_OFFSETS)
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    np.savez_compressed(buf, allow_pickle=False, **arrays)
     write_atomic(Path(path), buf.getvalue())
 
 
 def load_prior(path=None) -> Prior:
     """The prior from a .npz written by :func:`save_prior` (None: the shipped models/human_prior.npz)."""
     if path is None:
-        src = resources.files("pinleg").joinpath("models", PRIOR_FILE)
+        src = resources.files("pinleg").joinpath("models").joinpath(PRIOR_FILE)
         with resources.as_file(src) as p:
             return load_prior(p)
     try:

@@ -249,20 +249,29 @@ class LMDLSSolver(BatchSolver):
         task = self.task(targets.shape[1])
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         if self._compiled(task):
-            n = len(targets)
-            q_out = np.empty((n, self.leg.nq))
-            iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-            kernel.lmdls_sequence(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
-                                  np.array(q, dtype=float), q_out, iterations, codes, used)
-            reasons = np.array(_REASONS, dtype=object)[codes].tolist()
+            raw = self._kernel_sequence(targets, q)
         else:
-            q_out, iterations, reasons = [], [], []
-            for target in targets:
-                q, it, reason = self.solve_reference(task, target, q)[:3]
-                q_out.append(q)
-                iterations.append(it)
-                reasons.append(reason)
-        return self.finish_many(task, targets, RawBatch(np.array(q_out, dtype=float), iterations, reasons))
+            raw = self._reference_sequence(task, targets, q)
+        return self.finish_many(task, targets, raw)
+
+    def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray) -> RawBatch:
+        """The compiled trajectory: targets (n, 2) m from q (nq,) rad, in one call."""
+        n = len(targets)
+        q_out = np.empty((n, self.leg.nq))
+        iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
+        kernel.lmdls_sequence(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
+                              np.array(q, dtype=float), q_out, iterations, codes, used)
+        return RawBatch(q_out, iterations, np.array(_REASONS, dtype=object)[codes].tolist())
+
+    def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:
+        """The trajectory by :meth:`solve_reference`, each target from the previous answer (the first from q)."""
+        q_out, iterations, reasons = [], [], []
+        for target in targets:
+            q, it, reason = self.solve_reference(task, target, q)[:3]
+            q_out.append(q)
+            iterations.append(it)
+            reasons.append(reason)
+        return RawBatch(np.array(q_out, dtype=float), iterations, reasons)
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for

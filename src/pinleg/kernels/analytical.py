@@ -280,44 +280,58 @@ def brent(k, tx, ty, branch, a, b, x0, f0, q):
         tol2 = 2.0 * tol1
         if not abs(xf - xm) > tol2 - 0.5 * (b - a):
             break
-        r = (xf - nfc) * (fx - ffulc)
-        qq = (xf - fulc) * (fx - fnfc)
-        p = (xf - fulc) * qq - (xf - nfc) * r
-        qq = 2.0 * (qq - r)
-        if qq > 0.0:
-            p = -p
-        qq = abs(qq)
-        parabola = abs(e) > tol1 and abs(p) < abs(0.5 * qq * e) and p > qq * (a - xf) and p < qq * (b - xf)
-        egold = a - xf if xf >= xm else b - xf
-        if parabola:
-            prat = p / qq
-            xp = xf + prat
-            if (xp - a) < tol2 or (b - xp) < tol2:
-                prat = tol1 * _sign1(xm - xf)
-            e, rat = rat, prat
-        else:
-            e, rat = egold, GOLDEN * egold
+        e, rat = _brent_step(a, b, xm, xf, fx, nfc, fnfc, fulc, ffulc, e, rat, tol1, tol2)
         x = xf + _sign1(rat) * max(abs(rat), tol1)
         fu = cost_at(k, tx, ty, x, branch, q)
         if fu != fu:
             fu = math.inf
         count += 1
-        if fu <= fx:
-            if x >= xf:
-                a = xf
-            else:
-                b = xf
-            fulc, ffulc, nfc, fnfc, xf, fx = nfc, fnfc, xf, fx, x, fu
-        else:
-            if x < xf:
-                a = x
-            else:
-                b = x
-            if fu <= fnfc or nfc == xf:
-                fulc, ffulc, nfc, fnfc = nfc, fnfc, x, fu
-            elif fu <= ffulc or fulc == xf or fulc == nfc:
-                fulc, ffulc = x, fu
+        a, b, xf, fx, nfc, fnfc, fulc, ffulc = _brent_update(a, b, x, fu, xf, fx, nfc, fnfc, fulc, ffulc)
     return xf, fx, count
+
+
+@njit(cache=True, error_model="numpy")
+def _brent_step(a, b, xm, xf, fx, nfc, fnfc, fulc, ffulc, e, rat, tol1, tol2):
+    """Brent's next step: the parabola through the best point xf and the two before it (nfc, fulc) where it is
+    acceptable (inside [a, b], shorter than half the step before last, e), else a golden section into the larger
+    part of [a, b]. Returns (e, step)."""
+    r = (xf - nfc) * (fx - ffulc)
+    qq = (xf - fulc) * (fx - fnfc)
+    p = (xf - fulc) * qq - (xf - nfc) * r
+    qq = 2.0 * (qq - r)
+    if qq > 0.0:
+        p = -p
+    qq = abs(qq)
+    parabola = abs(e) > tol1 and abs(p) < abs(0.5 * qq * e) and p > qq * (a - xf) and p < qq * (b - xf)
+    if not parabola:
+        egold = a - xf if xf >= xm else b - xf
+        return egold, GOLDEN * egold
+    prat = p / qq
+    xp = xf + prat
+    if (xp - a) < tol2 or (b - xp) < tol2:
+        prat = tol1 * _sign1(xm - xf)
+    return rat, prat
+
+
+@njit(cache=True, error_model="numpy")
+def _brent_update(a, b, x, fu, xf, fx, nfc, fnfc, fulc, ffulc):
+    """The bracket [a, b] and the three best points (xf, nfc, fulc, with their costs) after evaluating fu at x.
+    Returns (a, b, xf, fx, nfc, fnfc, fulc, ffulc)."""
+    if fu <= fx:
+        if x >= xf:
+            a = xf
+        else:
+            b = xf
+        return a, b, x, fu, xf, fx, nfc, fnfc
+    if x < xf:
+        a = x
+    else:
+        b = x
+    if fu <= fnfc or nfc == xf:
+        return a, b, xf, fx, x, fu, nfc, fnfc
+    if fu <= ffulc or fulc == xf or fulc == nfc:
+        return a, b, xf, fx, nfc, fnfc, x, fu
+    return a, b, xf, fx, nfc, fnfc, fulc, ffulc
 
 
 @njit(cache=True, error_model="numpy")

@@ -275,39 +275,18 @@ def _animate_seconds(text):
 
 def _animate(args):
     import contextlib
-    import time
 
-    import numpy as np
-
-    from . import Leg, paper_trajectory, solve_trajectory
     from .errors import OptionError
+    from .solvers import solver_class
 
     serve = args.serve or args.zmq_url is not None
     if args.out is None and not serve:
         raise OptionError("give --out FILE.html to save a replay, or --serve to stream it live")
-    if args.methods is not None:
-        names = [m.strip() for m in args.methods.split(",")]
-        if not any(names):
-            raise OptionError("--methods is empty")
-        if "" in names:
-            raise OptionError(f"--methods {args.methods!r} has an empty item (two commas, or one at an end)")
-        if len(set(names)) != len(names):
-            raise OptionError(f"--methods names a method twice: {args.methods}")
-    else:
-        names = [args.method or "lmdls"]
-    from .solvers import solver_class
-
+    names = _animate_methods(args.methods, args.method)
     for name in names:  # an unknown method fails before any solving
         solver_class(name)
     if args.out is not None:
-        from pathlib import Path
-
-        out = Path(args.out).expanduser()
-        if out.is_dir():
-            raise OptionError(f"--out {args.out} is a folder; give a file name such as {out / 'replay.html'}")
-        parent = out.absolute().parent
-        if parent.exists() and not parent.is_dir():
-            raise OptionError(f"--out {args.out}: {parent} is not a folder")
+        _check_animation_file(args.out)
     from .viz import Viewer, save_animation_html
 
     with contextlib.ExitStack() as stack:
@@ -315,27 +294,76 @@ def _animate(args):
         if serve:  # reach (or start) the server first: a wrong --zmq-url fails before any solving
             viewer = stack.enter_context(Viewer(zmq_url=args.zmq_url))
             print(f"viewer: {viewer.web_url}", flush=True)
-        leg = Leg.from_urdf()
-        traj = paper_trajectory(args.samples)
-        q_by_name = {}
-        for name in names:
-            result = solve_trajectory(leg, traj.position, method=name)
-            q_by_name[name] = result.q
-            print(f"{name}: RMSE {result.rmse:.3e} m, max error {float(np.max(result.error)):.3e} m, "
-                  f"{int(np.sum(result.success))}/{len(result.success)} targets reached", flush=True)
+        leg, traj, q_by_name = _solve_for_animation(names, args.samples)
         if args.out is not None:
             path = save_animation_html(leg, traj.t, q_by_name, args.out, targets=traj.position,
                                        layout=args.layout, speed=args.speed, loop=not args.no_loop)
             print(f"wrote {path}", flush=True)
         if viewer is not None:
-            viewer.show(leg, traj.t, q_by_name, targets=traj.position, layout=args.layout)
-            time.sleep(args.delay)
-            stats = viewer.stream(speed=args.speed)
-            print(f"streamed {stats.frames_sent} frames in {stats.wall_s:.2f} s "
-                  f"({stats.frames_skipped} skipped to keep time)", flush=True)
-            if viewer.server is not None:
-                time.sleep(args.hold)
+            _stream_animation(viewer, leg, traj, q_by_name, args)
     return 0
+
+
+def _animate_methods(methods: str | None, method: str | None) -> list[str]:
+    """The methods to animate: the comma-separated ``--methods`` (no empty or repeated item), else ``--method``
+    (default lmdls)."""
+    from .errors import OptionError
+
+    if methods is None:
+        return [method or "lmdls"]
+    names = [m.strip() for m in methods.split(",")]
+    if not any(names):
+        raise OptionError("--methods is empty")
+    if "" in names:
+        raise OptionError(f"--methods {methods!r} has an empty item (two commas, or one at an end)")
+    if len(set(names)) != len(names):
+        raise OptionError(f"--methods names a method twice: {methods}")
+    return names
+
+
+def _check_animation_file(text: str) -> None:
+    """An OptionError when ``--out`` names a folder, or a file whose parent is not a folder."""
+    from pathlib import Path
+
+    from .errors import OptionError
+
+    out = Path(text).expanduser()
+    if out.is_dir():
+        raise OptionError(f"--out {text} is a folder; give a file name such as {out / 'replay.html'}")
+    parent = out.absolute().parent
+    if parent.exists() and not parent.is_dir():
+        raise OptionError(f"--out {text}: {parent} is not a folder")
+
+
+def _solve_for_animation(names: list[str], samples: int):
+    """(reference leg, paper trajectory of ``samples`` samples, {method: q (N, nq) rad}), printing each method's
+    errors."""
+    import numpy as np
+
+    from . import Leg, paper_trajectory, solve_trajectory
+
+    leg = Leg.from_urdf()
+    traj = paper_trajectory(samples)
+    q_by_name = {}
+    for name in names:
+        result = solve_trajectory(leg, traj.position, method=name)
+        q_by_name[name] = result.q
+        print(f"{name}: RMSE {result.rmse:.3e} m, max error {float(np.max(result.error)):.3e} m, "
+              f"{int(np.sum(result.success))}/{len(result.success)} targets reached", flush=True)
+    return leg, traj, q_by_name
+
+
+def _stream_animation(viewer, leg, traj, q_by_name: dict, args) -> None:
+    """Show the scene, wait ``--delay`` s, stream it in real time, and hold a server started here ``--hold`` s."""
+    import time
+
+    viewer.show(leg, traj.t, q_by_name, targets=traj.position, layout=args.layout)
+    time.sleep(args.delay)
+    stats = viewer.stream(speed=args.speed)
+    print(f"streamed {stats.frames_sent} frames in {stats.wall_s:.2f} s "
+          f"({stats.frames_skipped} skipped to keep time)", flush=True)
+    if viewer.server is not None:
+        time.sleep(args.hold)
 
 
 def main(argv=None) -> int:

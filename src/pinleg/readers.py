@@ -141,43 +141,19 @@ def read_trc(path, names=None, max_gap: int = MAX_GAP) -> MarkerData:
     line 5 the X/Y/Z sub-headers; then rows ``Frame#, Time, x1, y1, z1, ...`` (empty fields: missing).
     Positions are converted to metres. ``names``: the markers to check and gap-fill (see the module doc)."""
     path = _nonempty(path)
-    try:
-        lines = path.read_text().splitlines()
-    except UnicodeDecodeError:
-        raise DataError(f"{path.name} is not a TRC text file (it is binary)") from None
+    lines = _read_text(path, "TRC").splitlines()
     if len(lines) < 5 or not lines[0].startswith("PathFileType"):
         raise DataError(f"{path.name} is not a TRC file (its first line must start with PathFileType) "
                         f"or its header is truncated")
-    keys = lines[1].split("\t")
-    values = lines[2].split("\t")
-    header = {k.strip(): v.strip() for k, v in zip(keys, values)}
-    try:
-        rate = float(header["DataRate"])
-        n_frames = int(header["NumFrames"])
-        n_markers = int(header["NumMarkers"])
-        unit = header["Units"]
-    except (KeyError, ValueError):
-        raise DataError(f"{path.name}: the header needs DataRate, NumFrames, NumMarkers and Units; "
-                        f"got {header}") from None
+    rate, n_frames, n_markers, unit = _trc_header(path, lines[1], lines[2])
     scale = _scale(unit, path)
     labels = [m.strip() for m in lines[3].split("\t")[2:] if m.strip()]
     if len(labels) != n_markers:
         raise DataError(f"{path.name}: the header says {n_markers} markers, the names line has {len(labels)}")
-    ncol = 2 + 3 * n_markers
     rows = [ln for ln in lines[5:] if ln.strip()]
     if not rows:
         raise DataError(f"{path.name} has a header but no data rows (truncated?)")
-    table = np.full((len(rows), ncol), np.nan)
-    for i, row in enumerate(rows):
-        fields = row.split("\t")
-        if len(fields) < ncol and i == len(rows) - 1:
-            raise DataError(f"{path.name} is truncated: its last row has {len(fields)} of {ncol} values")
-        if len(fields) < ncol:  # a writer may drop trailing empty fields of missing markers
-            fields += [""] * (ncol - len(fields))
-        try:
-            table[i] = [float(v) if v.strip() else np.nan for v in fields[:ncol]]
-        except ValueError:
-            raise DataError(f"{path.name}: row {i + 1} of the data has a value that is not a number") from None
+    table = _trc_table(path, rows, 2 + 3 * n_markers)
     if len(rows) != n_frames:
         raise DataError(f"{path.name} is truncated: the header says {n_frames} frames, the file has {len(rows)}")
     if not np.all(np.isfinite(table[:, 1])):
@@ -185,6 +161,41 @@ def read_trc(path, names=None, max_gap: int = MAX_GAP) -> MarkerData:
     positions = {name: table[:, 2 + 3 * k: 5 + 3 * k] * scale for k, name in enumerate(labels)}
     data = MarkerData(table[:, 1].copy(), tuple(labels), positions, rate, unit, "y", path)
     return _select(data, names, max_gap)
+
+
+def _read_text(path: Path, kind: str) -> str:
+    """The file's text; a DataError naming ``kind`` (TRC, CSV) when it is binary."""
+    try:
+        return path.read_text()
+    except UnicodeDecodeError:
+        raise DataError(f"{path.name} is not a {kind} text file (it is binary)") from None
+
+
+def _trc_header(path: Path, key_line: str, value_line: str) -> tuple[float, int, int, str]:
+    """(DataRate [Hz], NumFrames, NumMarkers, Units) from the TRC header's key and value lines."""
+    header = {k.strip(): v.strip() for k, v in zip(key_line.split("\t"), value_line.split("\t"))}
+    try:
+        return float(header["DataRate"]), int(header["NumFrames"]), int(header["NumMarkers"]), header["Units"]
+    except (KeyError, ValueError):
+        raise DataError(f"{path.name}: the header needs DataRate, NumFrames, NumMarkers and Units; "
+                        f"got {header}") from None
+
+
+def _trc_table(path: Path, rows: list[str], ncol: int) -> np.ndarray:
+    """The data rows as a (rows, ncol) table, empty fields NaN; a row short of fields (a writer may drop the
+    trailing empty fields of missing markers) is padded, except the last (a truncated file)."""
+    table = np.full((len(rows), ncol), np.nan)
+    for i, row in enumerate(rows):
+        fields = row.split("\t")
+        if len(fields) < ncol and i == len(rows) - 1:
+            raise DataError(f"{path.name} is truncated: its last row has {len(fields)} of {ncol} values")
+        if len(fields) < ncol:
+            fields += [""] * (ncol - len(fields))
+        try:
+            table[i] = [float(v) if v.strip() else np.nan for v in fields[:ncol]]
+        except ValueError:
+            raise DataError(f"{path.name}: row {i + 1} of the data has a value that is not a number") from None
+    return table
 
 
 # ---------------------------------------------------------------------------------------------------- C3D
@@ -269,38 +280,13 @@ def read_path_csv(path, max_gap: int = MAX_GAP) -> PathData:
     columns ignored). Without a header: 2 columns are ``x,y`` and 3 columns ``t,x,y``. Empty or NaN cells are
     gaps, filled as markers are (see the module doc)."""
     path = _nonempty(path)
-    try:
-        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
-    except UnicodeDecodeError:
-        raise DataError(f"{path.name} is not a CSV text file (it is binary)") from None
+    lines = [ln for ln in _read_text(path, "CSV").splitlines() if ln.strip()]
     if not lines:
         raise DataError(f"{path.name} is empty")
-    first = [c.strip().lower() for c in lines[0].split(",")]
-    if all(_is_number(c) for c in first):
-        cols = {2: ["x", "y"], 3: ["t", "x", "y"]}.get(len(first))
-        if cols is None:
-            raise DataError(f"{path.name}: without a header a path needs 2 columns (x,y) or 3 (t,x,y), got "
-                            f"{len(first)}; name the columns in a first line such as t,x,y,z")
-        body = lines
-    else:
-        cols, body = first, lines[1:]
-        missing = [c for c in ("x", "y") if c not in cols]
-        if missing:
-            raise DataError(f"{path.name}: the header {lines[0]!r} has no column {missing[0]!r}; "
-                            f"a path needs columns x,y (and optionally t, z)")
+    cols, body = _csv_columns(path, lines)
     if not body:
         raise DataError(f"{path.name} has a header but no data rows")
-    table = np.full((len(body), len(cols)), np.nan)
-    for i, row in enumerate(body):
-        fields = row.split(",")
-        if len(fields) != len(cols):
-            if i == len(body) - 1:
-                raise DataError(f"{path.name} is truncated: its last row has {len(fields)} of {len(cols)} values")
-            raise DataError(f"{path.name}: row {i + 1} has {len(fields)} values, the header {len(cols)}")
-        try:
-            table[i] = [float(v) if v.strip() else np.nan for v in fields]
-        except ValueError:
-            raise DataError(f"{path.name}: row {i + 1} has a value that is not a number: {row!r}") from None
+    table = _csv_table(path, body, len(cols))
     axes = ["x", "y"] + (["z"] if "z" in cols else [])
     position = fill_gaps(table[:, [cols.index(a) for a in axes]], f"{path.name}: the path", max_gap)
     t = None
@@ -309,6 +295,38 @@ def read_path_csv(path, max_gap: int = MAX_GAP) -> PathData:
         if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
             raise DataError(f"{path.name}: the t column must be finite and strictly increasing")
     return PathData(t, position, path)
+
+
+def _csv_columns(path: Path, lines: list[str]) -> tuple[list[str], list[str]]:
+    """(column names, data lines): from the header line, or x,y / t,x,y by count when the first line is numbers."""
+    first = [c.strip().lower() for c in lines[0].split(",")]
+    if all(_is_number(c) for c in first):
+        cols = {2: ["x", "y"], 3: ["t", "x", "y"]}.get(len(first))
+        if cols is None:
+            raise DataError(f"{path.name}: without a header a path needs 2 columns (x,y) or 3 (t,x,y), got "
+                            f"{len(first)}; name the columns in a first line such as t,x,y,z")
+        return cols, lines
+    missing = [c for c in ("x", "y") if c not in first]
+    if missing:
+        raise DataError(f"{path.name}: the header {lines[0]!r} has no column {missing[0]!r}; "
+                        f"a path needs columns x,y (and optionally t, z)")
+    return first, lines[1:]
+
+
+def _csv_table(path: Path, body: list[str], ncol: int) -> np.ndarray:
+    """The data lines as a (rows, ncol) table, empty cells NaN; every row must have ncol values."""
+    table = np.full((len(body), ncol), np.nan)
+    for i, row in enumerate(body):
+        fields = row.split(",")
+        if len(fields) != ncol:
+            if i == len(body) - 1:
+                raise DataError(f"{path.name} is truncated: its last row has {len(fields)} of {ncol} values")
+            raise DataError(f"{path.name}: row {i + 1} has {len(fields)} values, the header {ncol}")
+        try:
+            table[i] = [float(v) if v.strip() else np.nan for v in fields]
+        except ValueError:
+            raise DataError(f"{path.name}: row {i + 1} has a value that is not a number: {row!r}") from None
+    return table
 
 
 def _is_number(text: str) -> bool:

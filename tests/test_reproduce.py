@@ -246,3 +246,17 @@ def test_the_repository_docs_hold_every_region_once():
     from pinleg.reproduce_docs import check_docs
 
     check_docs(Path(__file__).resolve().parents[1] / "docs")  # an OptionError names a region lost in an edit
+
+
+def test_networks_train_in_a_child_process_into_the_cache(tmp_path):
+    """The child of train_networks fills the network cache (the parent then loads, not trains) and reports the
+    fitting time; options that are not plain JSON, or no network method, start nothing."""
+    from pinleg.solvers import precompile as pc
+
+    assert pc.train_networks({"lmdls": {}}) is None
+    assert pc.train_networks({"nn": {"cache_dir": tmp_path}}) is None   # a Path is not plain JSON
+    opts = {"samples": 400, "max_iter": 5, "seed": 3, "cache_dir": str(tmp_path)}
+    times = pc.training_times(pc.train_networks({"nn": opts}))
+    assert set(times) == {"nn"} and times["nn"] > 0
+    solver = pinleg.make_solver(pinleg.Leg.from_urdf(), "nn", **opts)
+    assert not solver.trained and list(tmp_path.glob("nn-*.npz"))

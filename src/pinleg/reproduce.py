@@ -48,7 +48,7 @@ from .errors import OptionError
 from .leg import Leg
 from .reproduce_docs import share
 from .solvers import make_solver, solve_trajectory, solver_class
-from .solvers.precompile import precompile
+from .solvers.precompile import precompile, train_networks, training_times
 from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
@@ -284,15 +284,22 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
     if unknown:
         raise OptionError(f"options given for methods not run: {sorted(unknown)}")
     out = _check_out(out)
-    leg = leg or Leg.from_urdf()
+    default_leg, leg = leg is None, leg or Leg.from_urdf()
     traj = paper_trajectory(int(samples))
 
+    trainer = None
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
         steps: dict[str, float] = {}
+        trainer = train_networks({n: {**_options_for(n, seed), **(options.get(n) or {})} for n in names}
+                                 ) if default_leg and (os.cpu_count() or 1) > 1 else None
         with _ticker("compiling kernels (numba, first use on this machine)", progress):
             steps["_compile"] = precompile(names)
+        background = _wait_for_networks(trainer, steps, progress)
         results = _run_methods(leg, names, traj, seed, repeats, progress, options, steps)
+        for name, fit_s in background.items():  # networks trained by the child: their fitting time is theirs
+            if fit_s > 0 and name in results:
+                results[name].update(training_time_s=fit_s, trained=True)
         t0 = time.perf_counter()
         doc = _document(leg, traj, results, seed, repeats, samples)
         if "nn" in names:
@@ -317,9 +324,23 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         write_atomic(tmp / "results.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
         _swap(tmp, out)
     except BaseException:
+        if trainer is not None:
+            trainer.kill()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return doc
+
+
+def _wait_for_networks(trainer, steps: dict, progress: bool) -> dict[str, float]:
+    """Wait for the networks trained in the background (the time not hidden behind compiling is the step
+    ``_networks``); their fitting times by method."""
+    if trainer is None:
+        return {}
+    t0 = time.perf_counter()
+    with _ticker("training the networks (second process)", progress):
+        times = training_times(trainer)
+    steps["_networks"] = time.perf_counter() - t0
+    return times
 
 
 def network_variants(leg: Leg, traj, seed: int = 0, options: dict | None = None) -> dict:

@@ -32,6 +32,7 @@ REGIONS = {"results.md": ("reproduce-run", "reproduce-steps", "reproduce-table5"
            "methods.md": ("reproduce-methods", "reproduce-nn")}
 #: Labels of the run's steps that are not methods (``step_times_s`` keys starting with "_").
 STEP_LABELS = {"_compile": "compiling the kernels (numba; loads from its disk cache after the first run)",
+               "_networks": "waiting for the networks trained in a second process meanwhile",
                "_realism": "realism: every method on recorded gait",
                "_files": "network on both training sets, joint files, results.json, table5.md",
                "_figures": "figures", "_animations": "animations"}

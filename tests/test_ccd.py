@@ -6,8 +6,7 @@ import numpy as np
 
 import pinleg
 from pinleg.kernels import ccd as kernel
-from pinleg.solvers._common import planar_levers
-from pinleg.solvers.ccd import CCDSolver
+from pinleg.solvers.ccd import CCDSolver, planar_levers
 
 
 def test_levers_from_the_jacobian_are_joint_to_tip_vectors(leg, human_leg):

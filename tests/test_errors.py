@@ -356,23 +356,29 @@ def test_empty_batches_keep_their_shape(leg):
 
 
 # ------------------------------------------------------------------------------------------- files
-def test_write_atomic_is_whole_or_nothing(tmp_path, monkeypatch):
-    from pinleg import _io
+def test_files_are_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A joint file interrupted between writing its temporary file and the rename keeps the earlier file whole and
+    leaves no temporary file behind (every writer of pinleg goes through one atomic write)."""
+    import os
 
-    path = tmp_path / "results.json"
-    _io.write_atomic(path, "old, complete\n")
+    from pinleg.jointfiles import read_csv, write_csv
+
+    path = tmp_path / "results.csv"
+    q = np.zeros((3, 3))
+    write_csv(path, np.arange(3.0), q, ["hip", "knee", "ankle"])
+    before = path.read_bytes()
 
     def interrupted(src, dst):
         raise KeyboardInterrupt  # Ctrl-C between writing the temporary file and the rename
 
-    monkeypatch.setattr(_io.os, "replace", interrupted)
+    monkeypatch.setattr(os, "replace", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        _io.write_atomic(path, "new" * 100_000)
-    assert path.read_text() == "old, complete\n"
-    assert [p.name for p in tmp_path.iterdir()] == ["results.json"]  # no temporary file left
+        write_csv(path, np.arange(1000.0), np.ones((1000, 3)), ["hip", "knee", "ankle"])
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["results.csv"]  # no temporary file left
     monkeypatch.undo()
-    _io.write_atomic(path, b"new")
-    assert path.read_bytes() == b"new" and [p.name for p in tmp_path.iterdir()] == ["results.json"]
+    write_csv(path, np.arange(2.0), np.ones((2, 3)), ["hip", "knee", "ankle"])
+    assert read_csv(path)[1].shape == (2, 3) and [p.name for p in tmp_path.iterdir()] == ["results.csv"]
 
 
 # ------------------------------------------------------------------------------------------- network cache

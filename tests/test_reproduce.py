@@ -210,6 +210,28 @@ def test_docs_regions_are_rewritten_from_the_run(run_dir, tmp_path):
     assert results.split("<!-- END reproduce-realism -->")[1] == before.split("<!-- END reproduce-realism -->")[1]
 
 
+def test_docs_rewrite_the_readme_table_beside_the_docs_folder(run_dir, tmp_path):
+    """--docs also rewrites the README's run and Table 5 regions (the README sits beside docs/); its prose is kept."""
+    from pathlib import Path
+
+    from pinleg import reproduce_docs
+
+    _, doc = run_dir
+    repo = Path(__file__).resolve().parents[1]
+    (tmp_path / "docs").mkdir()
+    for name in reproduce_docs.REGIONS:
+        (tmp_path / "docs" / name).write_text((repo / "docs" / name).read_text())
+    (tmp_path / "README.md").write_text((repo / "README.md").read_text())
+    written = reproduce_docs.write_docs(doc, tmp_path / "docs", "pinleg reproduce --out X --docs docs")
+    readme = (tmp_path / "README.md").read_text()
+    assert tmp_path / "README.md" in written and "pinleg reproduce --out X --docs docs" in readme
+    for name, r in doc["methods"].items():
+        assert any(line.startswith(f"| {name} ") and reproduce_docs.num(r["rmse_m"], ".1e") in line
+                   for line in readme.splitlines())
+    assert readme.split("<!-- BEGIN reproduce-run")[0] == (repo / "README.md").read_text().split(
+        "<!-- BEGIN reproduce-run")[0]
+
+
 def test_shares_keep_a_decimal_unless_exact():
     from pinleg.reproduce_docs import share
 

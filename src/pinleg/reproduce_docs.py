@@ -210,7 +210,17 @@ def check_docs(folder) -> Path:
     return folder
 
 
+#: The regions of the repository's README.md (beside the docs folder), rewritten when it marks them.
+README_REGIONS = ("reproduce-run", "reproduce-table5")
+
+
 def write_docs(doc: dict, folder, command: str) -> list[Path]:
-    """Rewrite the regions of ``folder``/results.md and methods.md from ``doc``; returns the files written."""
+    """Rewrite the regions of ``folder``/results.md and methods.md from ``doc``, and those of
+    :data:`README_REGIONS` in ``folder``/../README.md when that file marks them; returns the files written."""
     folder = check_docs(folder)
-    return [rewrite_regions(folder / name, parts) for name, parts in regions(doc, command).items()]
+    parts = regions(doc, command)
+    written = [rewrite_regions(folder / name, file_parts) for name, file_parts in parts.items()]
+    readme = folder.parent / "README.md"
+    if readme.is_file() and all(f"<!-- BEGIN {r} " in readme.read_text() for r in README_REGIONS):
+        written.append(rewrite_regions(readme, {r: parts["results.md"][r] for r in README_REGIONS}))
+    return written

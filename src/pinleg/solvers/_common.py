@@ -1,4 +1,4 @@
-"""Pieces the IK methods share: clipping into the limits, the planar levers of a Jacobian, finite-difference task
+"""Pieces the IK methods share: clipping into the limits, finite-difference task
 Hessians, bounded least squares and seeded restarts. :class:`~pinleg.solvers.batch.BatchSolver` is in
 :mod:`.batch`, the options in :mod:`.options`, the comfort costs in :mod:`.costs`, the planar kinematics in
 :mod:`pinleg.kernels.planar`, the damped least-squares step in :mod:`.lmdls`."""
@@ -41,20 +41,6 @@ def bounded_least_squares(task, target: np.ndarray, q0: np.ndarray) -> tuple[np.
     fit = least_squares(lambda q: task.fk(q) - target, clip(leg, q0), jac=lambda q: task.jacobian(q),
                         bounds=(leg.lower, leg.upper), xtol=1e-15, ftol=1e-15, gtol=1e-15, method="trf")
     return clip(leg, fit.x), int(fit.nfev)
-
-
-# ---------------------------------------------------------------------------------------------- the plane
-def perp(u: np.ndarray) -> np.ndarray:
-    """u turned by +90 degrees in the plane: (-u_y, u_x); the derivative of R(theta) u."""
-    return np.stack([-u[..., 1], u[..., 0]], axis=-1)
-
-
-def planar_levers(signs: np.ndarray, jac: np.ndarray) -> np.ndarray:
-    """Vectors from each joint to the tip, (N, nq, 2), read off the planar Jacobian (N, 2, nq): for a joint
-    turning about s_j n (``signs`` s_j = +-1, :attr:`Leg.planar_parameters`), column j is s_j perp(r_j), so
-    r_j = -s_j perp(J_j)."""
-    cols = np.swapaxes(jac, 1, 2)  # (N, nq, 2)
-    return -signs[None, :, None] * perp(cols)
 
 
 # ---------------------------------------------------------------------------------------------- restarts

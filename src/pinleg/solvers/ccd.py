@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from ..kernels import ccd as kernel
 from . import register
-from ._common import Restarts, planar_levers
+from ._common import Restarts
 from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
 from .batch import BatchSolver
 from .options import SolverOptions, integer, real
@@ -44,6 +44,20 @@ _REFRESH = kernel.REFRESH
 #: The kernel's status codes as reasons.
 _REASONS = {kernel.CONVERGED: StopReason.CONVERGED, kernel.MAX_ITERATIONS: StopReason.MAX_ITERATIONS,
             kernel.STALLED: StopReason.STALLED_BLOCKED}
+
+
+def perp(u: np.ndarray) -> np.ndarray:
+    """u turned by +90 degrees in the plane: (-u_y, u_x); the derivative of R(theta) u."""
+    return np.stack([-u[..., 1], u[..., 0]], axis=-1)
+
+
+def planar_levers(signs: np.ndarray, jac: np.ndarray) -> np.ndarray:
+    """Vectors from each joint to the tip, (N, nq, 2), read off the planar Jacobian (N, 2, nq): for a joint
+    turning about s_j n (``signs`` s_j = +-1, :attr:`Leg.planar_parameters`), column j is s_j perp(r_j), so
+    r_j = -s_j perp(J_j)."""
+    cols = np.swapaxes(jac, 1, 2)  # (N, nq, 2)
+    return -signs[None, :, None] * perp(cols)
+
 
 
 @dataclass(frozen=True)

@@ -128,16 +128,11 @@ class CCDSolver(BatchSolver):
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
         start); with the kernel, the whole sequence is one compiled call."""
         targets = check_targets(targets)
-        task = self.task(targets.shape[1])
+        if self._chain is None or targets.shape[1] != 2:
+            return super().solve_sequence(targets, q0)   # 3-D targets or a chain the kernel does not take
+        task = self.task(2)
         start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
-        if self._chain is None or task.dim != 2:
-            out, q = [], start
-            for target in targets:
-                q, it, reason = self._solve(task, target, q)[:3]
-                out.append((q, it, reason))
-            q, iterations, reasons = (np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out])
-        else:
-            q, iterations, reasons, _ = self._kernel_path(targets, start[None, :], warm=True)
+        q, iterations, reasons, _ = self._kernel_path(targets, start[None, :], warm=True)
         return self.finish_many(task, targets, RawBatch(q, iterations, reasons))
 
     def _levers(self, task, q, targets):

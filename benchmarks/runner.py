@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from pinleg.reproduce import cpu_name
+
 from .peers import PeerRun
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,16 +104,6 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def _commit() -> str:
     try:
         out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
@@ -128,7 +120,7 @@ def load_average() -> str:
 def machine() -> dict[str, str]:
     """The machine and the versions of everything timed."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    info = {"date": dt.datetime.now().astimezone().isoformat(timespec="seconds"), "CPU": _cpu(),
+    info = {"date": dt.datetime.now().astimezone().isoformat(timespec="seconds"), "CPU": cpu_name(),
             "cores": str(cores), "Python": platform.python_version(), "numpy": np.__version__,
             "git": _commit()}
     for dist in ("pinleg", "pin", "numba", "roboticstoolbox-python", "pin-pink", "qpsolvers", "daqp", "ikpy"):

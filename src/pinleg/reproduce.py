@@ -226,11 +226,12 @@ def _machine() -> dict:
     import pinocchio
 
     return {"date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"), "platform": platform.platform(),
-            "processor": _cpu_name(), "cpus": os.cpu_count(), "python": platform.python_version(),
+            "processor": cpu_name(), "cpus": os.cpu_count(), "python": platform.python_version(),
             "pinocchio": pinocchio.__version__, "numpy": np.__version__}
 
 
-def _cpu_name() -> str:
+def cpu_name() -> str:
+    """The processor's model name (/proc/cpuinfo on Linux, else the platform's word for it)."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):

@@ -43,6 +43,7 @@ def test_ruff_passes():
 def test_mypy_passes_on_src(request: pytest.FixtureRequest, tmp_path: Path):
     # pytest's own cache directory keeps mypy's cache between runs (a warm run takes seconds, a cold one ~20 s);
     # without the cache plugin, a fresh directory
-    cache = request.config.cache.mkdir("mypy") if request.config.cache is not None else tmp_path
+    pytest_cache = getattr(request.config, "cache", None)  # absent under -p no:cacheprovider
+    cache = pytest_cache.mkdir("mypy") if pytest_cache is not None else tmp_path
     run = _run(["mypy", "src", "--cache-dir", str(cache)])
     assert run.returncode == 0, f"mypy src failed:\n{run.stdout}{run.stderr}"

@@ -217,7 +217,7 @@ def test_the_front_door_reuses_solvers_per_leg_method_and_options(leg):
         pinleg.solve(leg, [0.8, 0.1], "ccd", restarts=True)
     first = cached_solver(leg, "mppi", {"tol": 1e-3})
     for k in range(SOLVERS_PER_LEG):
-        cached_solver(leg, "mppi", {"tol": 1e-4 * (k + 1)})
+        cached_solver(leg, "mppi", {"tol": 2e-3 + 1e-4 * k})   # never the first one's 1e-3
     assert cached_solver(leg, "mppi", {"tol": 1e-3}) is not first          # least recently used: dropped
 
 

@@ -40,8 +40,9 @@ METHOD_MODULES: dict[str, str] = {
     "human": "human",
 }
 
-#: Solvers kept per leg by the front doors' cache.
-SOLVERS_PER_LEG = 8
+#: Solvers kept per leg by the front doors' cache: room for every method and a few option sets each, so that a
+#: loop over all methods (a benchmark, a comparison) does not evict a solver before its next use.
+SOLVERS_PER_LEG = 32
 
 _REGISTRY: dict[str, type[Solver]] = {}
 _CACHE_ATTRIBUTE = "_pinleg_solver_cache"

@@ -46,7 +46,7 @@ from ._progress import tqdm_bar as _tqdm
 from .comfort import comfort_index
 from .errors import OptionError
 from .leg import Leg
-from .reproduce_docs import share
+from .reproduce_docs import num, share
 from .solvers import make_solver, solve_trajectory, solver_class
 from .solvers.precompile import precompile, train_networks, training_times
 from .trajectory import PAPER_SAMPLES, paper_trajectory
@@ -476,15 +476,6 @@ def _as_float(v):
 
 
 # ------------------------------------------------------------------------------------------------- text
-def _fmt(v, spec=".4g", scale=1.0) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, str):
-        return "∞" if v == "inf" else v
-    v = float(v) * scale
-    return "∞" if math.isinf(v) else format(v, spec)
-
-
 def table_markdown(doc: dict) -> str:
     """``table5.md``: the paper's Table 5 beside ours, the joint ranges beside the captions', comfort terms."""
     m = doc["methods"]
@@ -510,19 +501,19 @@ def table_markdown(doc: dict) -> str:
         p = r.get("paper") or {}
         label = n + (f" ({p['name']})" if p.get("name") and p["name"].lower() != n else "")
         lines.append(
-            f"| {label} | {_fmt(r['time_s'], '.3f', 1e3)} | {_fmt(p.get('time_s'), '.3f', 1e3)} | {r['repeats']} | "
-            f"{_fmt(r['training_time_s'], '.2f')} | {_fmt(r['rmse_m'], '.3e')} | {_fmt(r['rmse_m'], '.3g', 1e3)} | "
-            f"{_fmt(p.get('rmse'), '.5g')} | {_fmt(r['max_error_m'], '.3g', 1e3)} | "
-            f"{share(r['success_fraction'])} | {_fmt(r['comfort_index'], '.4f')} | "
-            f"{_fmt(p.get('comfort_index'), '.4f')} | {share(r['within_limits_fraction'])} |")
+            f"| {label} | {num(r['time_s'], '.3f', 1e3)} | {num(p.get('time_s'), '.3f', 1e3)} | {r['repeats']} | "
+            f"{num(r['training_time_s'], '.2f')} | {num(r['rmse_m'], '.3e')} | {num(r['rmse_m'], '.3g', 1e3)} | "
+            f"{num(p.get('rmse'), '.5g')} | {num(r['max_error_m'], '.3g', 1e3)} | "
+            f"{share(r['success_fraction'])} | {num(r['comfort_index'], '.4f')} | "
+            f"{num(p.get('comfort_index'), '.4f')} | {share(r['within_limits_fraction'])} |")
     names = s["joint_names"]
     lines += ["", "## Comfort index terms (eq. 55)", "",
               "| Method | I_c | energy (xi sum abs jerk) | mu D_CoM | beta barrier | samples in comfort zones |",
               "|---|---:|---:|---:|---:|---:|"]
     for n, r in m.items():
         c = r["comfort_terms"]
-        lines.append(f"| {n} | {_fmt(r['comfort_index'], '.4f')} | {_fmt(c['energy'], '.4f')} | "
-                     f"{_fmt(c['com'], '.4f')} | {_fmt(c['barrier'], '.4f')} | "
+        lines.append(f"| {n} | {num(r['comfort_index'], '.4f')} | {num(c['energy'], '.4f')} | "
+                     f"{num(c['com'], '.4f')} | {num(c['barrier'], '.4f')} | "
                      f"{share(r['in_comfort_fraction'])} |")
     lines += ["", "## Joint ranges reached (deg)", "",
               "Ours beside the ranges quoted in the captions of the paper's joint figures (ranges reached, not "
@@ -554,9 +545,9 @@ def table_markdown(doc: dict) -> str:
         for training, v in variants.items():
             rep = v.get("report") or {}
             angle = rep.get("test_angle_rmse_rad")
-            lines.append(f"| {training} | {_fmt(rep.get('test_tip_rmse_m'), '.3g', 1e3)} | "
-                         f"{_fmt(None if angle is None else np.degrees(angle), '.3g')} | "
-                         f"{_fmt(v['paper_rmse_m'], '.3g', 1e3)} | {_fmt(v['paper_max_error_m'], '.3g', 1e3)} |")
+            lines.append(f"| {training} | {num(rep.get('test_tip_rmse_m'), '.3g', 1e3)} | "
+                         f"{num(None if angle is None else np.degrees(angle), '.3g')} | "
+                         f"{num(v['paper_rmse_m'], '.3g', 1e3)} | {num(v['paper_max_error_m'], '.3g', 1e3)} |")
     lines += ["", "Files: `results.json` (all numbers; `\"inf\"` for an infinite value, `null` for an undefined one), "
               "`figures/` (see its README.md), `joints/NAME.csv` (rad), `joints/NAME.mot` (OpenSim, deg), "
               "`animations/NAME.html` (and `animations/all_methods.html`: every method as coloured ghosts).", ""]

@@ -46,8 +46,8 @@ def _first_step_cases(leg):
 
 def _expected_first_step(leg, s, q0, target, jac, tip):
     """q0 + (J^T J + D(lambda))^-1 J^T e, the corrected eq. 52 of docs/paper-errata.md, with
-    D = diag(a |2 (q - q_c) / range|^b + floor) at mu = 1 (the first iteration)."""
-    d = np.diag(damping(leg, q0, s.options.a, s.options.b, s.options.floor))
+    D = mu0 diag(a |2 (q - q_c) / range|^b + floor) (the first iteration: the adaptive factor at its start mu0)."""
+    d = s.options.mu0 * np.diag(damping(leg, q0, s.options.a, s.options.b, s.options.floor))
     e = target - tip
     return q0 + np.linalg.solve(jac.T @ jac + d, jac.T @ e)
 
@@ -57,7 +57,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
     """One iteration (max_iterations=1, no restarts) from off-centre starts, through every path: one target, the
     batch, the trajectory and the compiled step itself. The per-joint term a |2 (q - q_c) / range|^b is far from
     zero there (dropping it changes the step by more than the tolerance)."""
-    s = LMDLSSolver(leg, max_iterations=1, restarts=0, b=b, a=0.5, null_gain=0.0)
+    s = LMDLSSolver(leg, max_iterations=1, restarts=0, b=b, a=0.5, null_gain=0.0, mu0=1.0)
     q0, targets = _first_step_cases(leg)
     lam = damping(leg, q0, s.options.a, s.options.b, s.options.floor)
     assert np.all(lam.max(axis=1) > 20 * s.options.floor)                             # the term matters at these starts
@@ -69,7 +69,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
     assert np.abs(floor_only - want).max() > 1e-3
     one = np.array([s.solve(t, q).q for q, t in zip(q0, targets)])
     batch = s.solve_many(targets, q0).q
-    step = np.array([compiled_step(chain, s.kernel_settings, t, q, 1.0) for q, t in zip(q0, targets)])
+    step = np.array([compiled_step(chain, s.kernel_settings, t, q, s.options.mu0) for q, t in zip(q0, targets)])
     for got in (one, batch, step):
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     # a trajectory of one sample from each start
@@ -80,7 +80,7 @@ def test_first_step_is_the_damped_least_squares_step(leg, b):
 def test_first_step_of_the_pinocchio_loop(human_leg_3d):
     """The reference loop on pin.computeFrameJacobian (3-D targets), one iteration from off-centre starts."""
     leg = human_leg_3d
-    s = LMDLSSolver(leg, max_iterations=1, restarts=0, a=0.5, null_gain=0.0)
+    s = LMDLSSolver(leg, max_iterations=1, restarts=0, a=0.5, null_gain=0.0, mu0=0.5)
     q0 = leg.random_configurations(6, seed=3, margin=0.2)
     targets = leg.position(q0 + np.random.default_rng(1).normal(0, 0.03, q0.shape))
     for q, t in zip(q0, targets):

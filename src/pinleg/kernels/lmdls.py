@@ -12,9 +12,9 @@ comfort motion k f N z / max(1, ||N z||) is added, N = I - J^+ J the null-space 
 C(q) = -sum_j (log(q_max,j - q_j) + log(q_j - q_min,j)) + sum_j (2 (q_j - q_c,j) / (q_max,j - q_min,j))^2 (the
 barrier's gradient taken 1e-9 rad inside the limits) and f = min(1, ||e|| / 1 mm), which fades it as the tip
 converges. The candidate is clip(q + dq, q_min, q_max). It is taken only if it lowers ||e||: then
-mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max). A target whose relative error decrease stays below 1e-3
-for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the next of the ``starts`` (drawn
-once, inside the limits); the answer is the best posture over all starts.
+mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max); mu is ``mu0`` at each start. A target whose relative
+error decrease stays below 1e-3 for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the
+next of the ``starts`` (drawn once, inside the limits); the answer is the best posture over all starts.
 
 :func:`lmdls_solve` solves one target, :func:`lmdls_sequence` a trajectory (each sample from the previous
 answer), :func:`lmdls_batch` independent targets; all three run the same per-target loop
@@ -44,10 +44,11 @@ BARRIER_INSET = 1e-9
 
 class LMDLSSettings(NamedTuple):
     """The method's constants, built once per solver (:func:`lmdls_settings`). Scalars: ``tol`` (m),
-    ``max_iterations`` and ``patience`` (per start), ``a``, ``b``, ``floor`` (the damping), ``mu_min``, ``up``,
-    ``down`` (the adaptive factor), ``null_gain`` (rad). Arrays (nq,): ``lower``, ``upper``, ``centre`` (q_c)
-    rad; ``a4`` = 4 a / (q_max - q_min)^2 (the damping for b = 2), ``span`` = q_max - q_min, ``grad_scale`` =
-    8 / (q_max - q_min)^2 (the comfort term's gradient); ``starts`` (R, nq) rad, the restarts."""
+    ``max_iterations`` and ``patience`` (per start), ``a``, ``b``, ``floor`` (the damping), ``mu0`` (the adaptive
+    factor at each start), ``mu_min``, ``up``, ``down`` (its updates), ``null_gain`` (rad). Arrays (nq,):
+    ``lower``, ``upper``, ``centre`` (q_c) rad; ``a4`` = 4 a / (q_max - q_min)^2 (the damping for b = 2),
+    ``span`` = q_max - q_min, ``grad_scale`` = 8 / (q_max - q_min)^2 (the comfort term's gradient); ``starts``
+    (R, nq) rad, the restarts."""
 
     tol: float
     max_iterations: int
@@ -55,6 +56,7 @@ class LMDLSSettings(NamedTuple):
     a: float
     b: float
     floor: float
+    mu0: float
     mu_min: float
     up: float
     down: float
@@ -69,13 +71,14 @@ class LMDLSSettings(NamedTuple):
 
 
 def lmdls_settings(leg, starts: np.ndarray, *, tol: float, max_iterations: int, patience: int, a: float, b: float,
-                   floor: float, mu_min: float, up: float, down: float, null_gain: float) -> LMDLSSettings:
+                   floor: float, mu0: float, mu_min: float, up: float, down: float,
+                   null_gain: float) -> LMDLSSettings:
     """The :class:`LMDLSSettings` of a Leg (limits and comfort centre) with the method's options and restarts
     ``starts`` (R, nq) rad."""
     span = np.ascontiguousarray(leg.upper - leg.lower, dtype=np.float64)
     return LMDLSSettings(tol=float(tol), max_iterations=int(max_iterations), patience=int(patience), a=float(a),
-                         b=float(b), floor=float(floor), mu_min=float(mu_min), up=float(up), down=float(down),
-                         null_gain=float(null_gain),
+                         b=float(b), floor=float(floor), mu0=float(mu0), mu_min=float(mu_min), up=float(up),
+                         down=float(down), null_gain=float(null_gain),
                          lower=np.ascontiguousarray(leg.lower, dtype=np.float64),
                          upper=np.ascontiguousarray(leg.upper, dtype=np.float64),
                          centre=np.ascontiguousarray(leg.comfort_centre, dtype=np.float64),
@@ -216,7 +219,7 @@ def solve_into(chain, s, target, q0, out, wk):
         q[j] = min(max(q0[j], s.lower[j]), s.upper[j])
     fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
     ex, ey, err = _error(target, wk.tip)
-    mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, CONVERGED
+    mu, it, local, stall, used, code = s.mu0, 0, 0, 0, 0, CONVERGED
     best_err = math.inf
     while err > s.tol:
         candidate_into(s, q, ex, ey, err, jac, mu, wk.w, wk.dq, q_n, wk.z)
@@ -242,7 +245,7 @@ def solve_into(chain, s, target, q0, out, wk):
                 used += 1
                 fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
                 ex, ey, err = _error(target, wk.tip)
-                mu, local, stall = 1.0, 0, 0
+                mu, local, stall = s.mu0, 0, 0
             else:
                 code = MAX_ITERATIONS if local >= s.max_iterations else STALLED
                 break

@@ -16,8 +16,8 @@ that step pinleg adds what the paper leaves out to keep every iterate inside the
 
 - projection: joints at a limit whose step points out of the box are frozen (their rows and columns of the
   system dropped) and the step is solved again on the free joints, then clipped into [q_min, q_max];
-- step acceptance: a step is taken only if it lowers the tip error; mu is multiplied by ``down`` after a taken
-  step (not below ``mu_min``) and by ``up`` after a refused one;
+- step acceptance: a step is taken only if it lowers the tip error; mu starts at ``mu0`` at each start, is
+  multiplied by ``down`` after a taken step (not below ``mu_min``) and by ``up`` after a refused one;
 - restarts: a target whose relative error decrease stays below 1e-3 for ``patience`` iterations, or whose
   ``max_iterations`` run out, restarts from the next of ``restarts`` configurations drawn inside the limits with
   ``seed`` (deterministic, the same for every target); the answer is the best posture over all starts.
@@ -75,6 +75,7 @@ class LMDLSOptions(SolverOptions):
     a: float = real(1e-2, at_least=0.0, doc="scale of the per-joint damping")
     b: float = real(2.0, at_least=0.0, doc="exponent of the per-joint damping")
     floor: float = real(1e-4, above=0.0, doc="floor of the per-joint damping")
+    mu0: float = real(1e-3, above=0.0, doc="adaptive factor at each start")
     mu_min: float = real(1e-8, above=0.0, doc="least adaptive factor")
     up: float = real(10.0, above=1.0, doc="factor of mu after a refused step")
     down: float = real(0.3, above=0.0, below=1.0, doc="factor of mu after a taken step")
@@ -107,9 +108,9 @@ def dls_step(jac: np.ndarray, w: np.ndarray, e: np.ndarray) -> np.ndarray:
 class LMDLSSolver(BatchSolver):
     """Levenberg-Marquardt damped least squares with per-joint damping D(lambda), inside the joint limits.
 
-    Options (defaults): ``tol`` (1e-10 m), ``max_iterations`` (100 per start), ``a`` (1e-2), ``b`` (2.0) and
-    ``floor`` (1e-4) of the damping lambda_i, ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of the adaptive
-    factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
+    Options (defaults): ``tol`` (1e-10 m), ``max_iterations`` (100 per start), ``a`` (1e-2), ``b`` (2.0) and ``floor``
+    (1e-4) of the damping lambda_i, ``mu0`` (1e-3: at each start), ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of
+    the adaptive factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
     ``null_gain`` (0.01 rad: a comfort motion in the null space of J of at most that per iteration, see
     :meth:`null_motion`; 0: off, the paper's iteration).
     ``iterations`` counts every step over all starts; ``extra["restarts"]`` the restarts used.
@@ -131,7 +132,7 @@ class LMDLSSolver(BatchSolver):
         o = self.options
         self.kernel_settings = kernel.lmdls_settings(
             leg, self.starts, tol=o.tol, max_iterations=o.max_iterations, patience=o.patience, a=o.a, b=o.b,
-            floor=o.floor, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
+            floor=o.floor, mu0=o.mu0, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
         if self._chain is not None:
             kernel.warmup(self._chain, self.kernel_settings)
 
@@ -207,7 +208,7 @@ class LMDLSSolver(BatchSolver):
 
         q = clip(leg, q0)
         e, err, jac = kin(q)
-        mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, kernel.CONVERGED
+        mu, it, local, stall, used, code = self.options.mu0, 0, 0, 0, 0, kernel.CONVERGED
         best, best_err = q, math.inf
         while err > self.tol:
             qn = self.reference_step(q, e, jac, mu)
@@ -227,7 +228,7 @@ class LMDLSSolver(BatchSolver):
                     q = self.starts[used].copy()
                     used += 1
                     e, err, jac = kin(q)
-                    mu, local, stall = 1.0, 0, 0
+                    mu, local, stall = self.options.mu0, 0, 0
                 else:
                     code = kernel.MAX_ITERATIONS if local >= self.max_iterations else kernel.STALLED
                     break

@@ -239,6 +239,30 @@ def test_ctrl_c_leaves_the_earlier_run_intact(tmp_path, phase):
     assert leftovers(tmp_path) == []
 
 
+def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monkeypatch, tmp_path):
+    """numba's compiler calls back into Python through ctypes; a Ctrl-C that lands there is reported as
+    "Exception ignored" instead of raised. The run must still stop before it replaces the earlier one."""
+    import ctypes
+
+    import pinleg.reproduce
+
+    def compile_interrupted(names):
+        def callback():
+            raise KeyboardInterrupt
+        ctypes.CFUNCTYPE(None)(callback)()  # swallowed, as inside numba's cache writer
+        return 0.0
+
+    out = tmp_path / "run"
+    assert main(["reproduce", "--out", str(out)] + QUICK_RUN) == 0
+    before = snapshot(out)
+    capsys.readouterr()
+    monkeypatch.setattr(pinleg.reproduce, "precompile", compile_interrupted)
+    assert main(["reproduce", "--out", str(out), "--methods", "mppi"] + QUICK_RUN[2:]) == 130
+    assert capsys.readouterr().err == "pinleg reproduce: interrupted\n"
+    assert snapshot(out) == before
+    assert leftovers(tmp_path) == []
+
+
 def test_ctrl_c_without_an_earlier_run_leaves_nothing(tmp_path):
     out = tmp_path / "fresh"
     proc = _interrupt(["reproduce", "--out", str(out), "--quiet", "--no-animations", "--methods", "analytical",

@@ -7,6 +7,8 @@ import re
 import tempfile
 from pathlib import Path
 
+from . import _interrupt as interrupt
+
 
 def umask() -> int:
     """The process umask (os.umask only reads it by setting it: set, then restore)."""
@@ -21,11 +23,13 @@ def write_atomic(path, data: str | bytes) -> Path:
     The file gets the usual mode under the umask (mkstemp alone would leave it private, 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    interrupt.check()
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
         os.chmod(tmp, 0o666 & ~umask())
+        interrupt.check()
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -9,6 +9,7 @@ import argparse
 import math
 import sys
 
+from . import _interrupt as interrupt
 from .errors import OptionError, PinlegError
 
 
@@ -372,7 +373,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with interrupt.keeping_interrupts():
+            status = int(args.func(args) or 0)
+            interrupt.check()
+        return status
     except PinlegError as exc:
         print(f"pinleg {args.command}: error: {exc}", file=sys.stderr)
         return 2

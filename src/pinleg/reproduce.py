@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _interrupt as interrupt
 from . import jointfiles, plots, realism
 from ._checks import is_count
 from ._io import umask, write_atomic
@@ -456,6 +457,7 @@ def _publish_modes(tmp: Path):
 def _swap(tmp: Path, out: Path):
     """Put the finished folder ``tmp`` at ``out`` by renames; an earlier run at ``out`` is removed after."""
     _publish_modes(tmp)
+    interrupt.check()
     old = None
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))

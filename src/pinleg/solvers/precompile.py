@@ -20,6 +20,7 @@ import sys
 import time
 from collections.abc import Iterable
 
+from .. import _interrupt as interrupt
 from ..leg import Leg
 from . import make_solver
 
@@ -34,6 +35,7 @@ def precompile(methods: Iterable[str]) -> float:
     for method in dict.fromkeys(methods):
         if method not in TRAINED:
             make_solver(leg, method)
+            interrupt.check()  # a Ctrl-C while numba wrote its cache was swallowed there: raise it here
     return time.perf_counter() - t0
 
 

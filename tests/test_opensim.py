@@ -127,6 +127,22 @@ def test_pinleg_and_opensim_ik_agree_on_the_recorded_trials(leg, trial):
     assert 0.0 < ours.error.max() < 0.15  # real markers on a model of other segment lengths: reported, not judged
 
 
+@pytest.mark.parametrize("trial", TRIALS)
+def test_pinleg_and_opensim_ik_agree_on_the_leg_scaled_to_each_trial(trial):
+    """The leg scaled to the trial's markers (pinleg.scale_leg: other segment lengths, the heel below the foot
+    axis) is a model OpenSim runs too, with the same answer, and a far smaller residual than the reference leg's."""
+    data = read_trc(DATA / f"{trial}.trc")
+    r0 = markers_to_r0(data, "RHip", list(MAP), heel="RHeel", toe="RToe")
+    markers = {"hip": np.zeros((len(data.t), 2)), **{MAP[k]: v for k, v in r0.positions.items()}}
+    scaled = pinleg.scale_leg(markers).leg
+    ours = pinleg.solve_markers(scaled, markers)
+    theirs = run_opensim_ik(scaled, markers, rate=data.rate)
+    assert ours.success.all() and scaled.within_limits(theirs.q, tol=1e-6).all()
+    assert np.degrees(np.abs(ours.q - theirs.q)).max() < 0.5
+    assert np.all(weighted_cost(scaled, ours.q, markers, {}) <= weighted_cost(scaled, theirs.q, markers, {}) + 1e-12)
+    assert ours.error.max() < 0.02
+
+
 def test_run_opensim_ik_keeps_its_files_when_asked(leg, tmp_path):
     markers = {n: v[:5] for n, v in synthetic(leg, n=5).items()}
     out = run_opensim_ik(leg, markers, workdir=tmp_path / "ik")
@@ -163,6 +179,31 @@ def test_one_command_from_a_trc_to_opensim_ready_angles(tmp_path, capsys, model)
         knee = values[:, 1]
         assert np.all(knee <= 0) if model == "gait2392" else np.all(knee >= 0)
     capsys.readouterr()
+
+
+def test_the_scaled_leg_from_the_command_line_loads_in_opensim(tmp_path, capsys):
+    """``--scale --osim``: the .osim is the scaled leg (its heel marker off the foot axis where pinleg's heel is)."""
+    from pinleg.cli import main
+
+    out, osim = tmp_path / "walk.mot", tmp_path / "scaled.osim"
+    assert main(["solve", "--markers", str(DATA / "physionet_parkinson.trc"), "--map",
+                 "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe", "--out", str(out), "--scale",
+                 "--osim", str(osim), "--quiet"]) == 0
+    capsys.readouterr()
+    data = read_trc(DATA / "physionet_parkinson.trc")
+    r0 = markers_to_r0(data, "RHip", list(MAP), heel="RHeel", toe="RToe")
+    scaled = pinleg.scale_leg({"hip": np.zeros((len(data.t), 2)), **{MAP[k]: v for k, v in r0.positions.items()}})
+    model = opensim.Model(str(osim))
+    state = model.initSystem()
+    table = opensim.TimeSeriesTable(str(out))  # kept: the matrix is a view into it
+    q = np.radians(table.getMatrix().to_numpy()[60])
+    for name, value in zip(scaled.leg.joint_names, q):
+        model.getCoordinateSet().get(name).setValue(state, float(value))
+    model.realizePosition(state)
+    for frame in ("heel", "toe"):
+        ground = model.getMarkerSet().get(frame).getLocationInGround(state).to_numpy()
+        np.testing.assert_allclose(ground, r0_to_ground(scaled.leg.frame_position(frame, q)), atol=1e-9)
+    assert np.linalg.norm(ground - r0_to_ground(pinleg.Leg.from_urdf().frame_position("toe", q))) > 0.05
 
 
 def test_opensim_options_need_a_file_out(capsys):

@@ -9,6 +9,7 @@ from .comfort import barrier, comfort_index
 from .errors import CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError, TrajectoryError
 from .leg import Leg
 from .markers import MarkerResult, solve_markers
+from .scaling import Scaling, scale_leg
 from .solvers import (
     IKResult,
     StopReason,
@@ -29,6 +30,7 @@ METHODS = tuple(methods())
 
 __all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
            "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",
-           "methods", "IKResult", "TrajectoryResult", "StopReason", "solve_markers", "MarkerResult", "METHODS",
+           "methods", "IKResult", "TrajectoryResult", "StopReason", "solve_markers", "MarkerResult", "scale_leg",
+           "Scaling", "METHODS",
            "PinlegError", "ModelError", "TargetError", "ConfigurationError", "TrajectoryError", "OptionError",
            "CacheError"]

@@ -75,17 +75,23 @@ class Segment:
     inertia: tuple[float, float, float]
 
 
-def segments(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERENCE_MASS_KG) -> tuple[Segment, ...]:
+def segments(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERENCE_MASS_KG,
+             lengths: Mapping[str, float] | None = None) -> tuple[Segment, ...]:
     """Thigh, shank and foot of a subject of stature ``height_m`` (m) and mass ``mass_kg`` (kg).
 
-    Transverse inertia is m (rho L)^2 with Winter's radius of gyration rho. Winter gives no longitudinal
-    radius: we take that of the uniform cylinder with the same length and transverse inertia,
+    ``lengths`` (segment name -> m) replaces Fig. 4.1's length of the segments it names (a subject measured, e.g.
+    by :func:`pinleg.scale_leg`); the centre of mass and the radius of gyration stay Winter's fractions of the
+    length used, the mass his fraction of ``mass_kg``.
+
+    Transverse inertia is m (rho L)^2 with Winter's radius of gyration rho. Winter gives no longitudinal radius: we
+    take that of the uniform cylinder with the same length and transverse inertia,
     I_long = m R^2 / 2 with R^2 = (12 rho^2 - 1) L^2 / 3 (from I_trans = m (3 R^2 + L^2) / 12).
     """
     _check_subject(height_m, mass_kg)
+    given = _check_lengths(lengths)
     out = []
     for row in WINTER_2009:
-        length = row.length_per_height * height_m
+        length = given.get(row.name, row.length_per_height * height_m)
         mass = row.mass_fraction * mass_kg
         i_trans = mass * (row.gyration_fraction * length) ** 2
         radius_sq = (12 * row.gyration_fraction**2 - 1) * length**2 / 3
@@ -105,6 +111,45 @@ def heel_distance(height_m: float = REFERENCE_HEIGHT_M) -> float:
     return HEEL_PER_FOOT * WINTER_2009[2].length_per_height * height_m
 
 
+#: The segment lengths ``lengths=`` accepts (m): wider than any human segment, narrow enough to catch a unit slip.
+LENGTH_RANGE_M = (0.02, 1.0)
+#: How far the heel frame may sit from the ankle (m).
+MAX_HEEL_M = 0.3
+
+
+def _check_lengths(lengths) -> dict[str, float]:
+    """``lengths`` as {segment: m}, or a :class:`ModelError` naming what is wrong."""
+    if lengths is None:
+        return {}
+    names = [row.name for row in WINTER_2009]
+    if not isinstance(lengths, Mapping):
+        raise ModelError(f"lengths must map segment names ({', '.join(names)}) to metres, got {lengths!r}")
+    unknown = sorted(str(k) for k in set(lengths) - set(names))
+    if unknown:
+        raise ModelError(f"lengths name segments not in the leg: {unknown}; segments are {', '.join(names)}")
+    lo, hi = LENGTH_RANGE_M
+    out = {}
+    for name, value in lengths.items():
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
+                or not lo <= float(value) <= hi:
+            raise ModelError(f"length of the {name} must be a number of metres between {lo} and {hi}, got {value!r}")
+        out[name] = float(value)
+    return out
+
+
+def _check_heel(heel) -> tuple[float, float] | None:
+    """``heel`` as (x, y) m in the foot frame, or a :class:`ModelError`."""
+    if heel is None:
+        return None
+    try:
+        x, y = (float(v) for v in heel)
+    except (TypeError, ValueError):
+        raise ModelError(f"heel must be (x, y) in m in the foot frame, got {heel!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)) or math.hypot(x, y) > MAX_HEEL_M:
+        raise ModelError(f"heel (x, y) = {heel!r} m must be finite and within {MAX_HEEL_M} m of the ankle")
+    return x, y
+
+
 def _check_subject(height_m, mass_kg):
     for name, value, lo, hi in (("height_m", height_m, 0.5, 2.5), ("mass_kg", mass_kg, 10.0, 300.0)):
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
@@ -113,7 +158,8 @@ def _check_subject(height_m, mass_kg):
 
 
 def build_leg_urdf(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERENCE_MASS_KG,
-                   side: str = "right", comfort: Mapping[str, tuple[float, float]] | None = None) -> str:
+                   side: str = "right", comfort: Mapping[str, tuple[float, float]] | None = None,
+                   lengths: Mapping[str, float] | None = None, heel: tuple[float, float] | None = None) -> str:
     """The sagittal leg of a subject as URDF text (pretty-printed XML), built with yourdfpy.
 
     Joints ``hip``, ``knee``, ``ankle`` (revolute about z, the knee about -z), limits of Table 2, a fixed
@@ -121,13 +167,19 @@ def build_leg_urdf(height_m: float = REFERENCE_HEIGHT_M, mass_kg: float = REFERE
     ankle. ``side="left"`` mirrors the lateral offset b. Visuals are primitives. Each joint carries its comfort
     zone as ``<pinleg:comfort lower upper/>`` (rad): Table 2's, or ``comfort`` (joint name -> (lower, upper) in
     rad) for the joints it names, so the text or a file written from it loads with them (``Leg.from_urdf``).
+
+    A measured subject: ``lengths`` (``thigh``, ``shank``, ``foot`` -> m: hip to knee, knee to ankle, ankle to toe)
+    replaces Winter's lengths of the segments it names (masses and inertias follow, :func:`segments`), and
+    ``heel`` = (x, y) m puts the heel frame at that point of the foot frame (x along the ankle-toe line, negative
+    behind the ankle; y across it, negative below the line) instead of on the line.
     """
     from yourdfpy import URDF
 
     if side not in ("right", "left"):
         raise ModelError(f"side must be 'right' or 'left', got {side!r}")
     zones = _comfort_zones(comfort)
-    text = URDF(robot=_robot(height_m, mass_kg, side), build_scene_graph=False, load_meshes=False).write_xml_string()
+    robot = _robot(height_m, mass_kg, side, _check_lengths(lengths), _check_heel(heel))
+    text = URDF(robot=robot, build_scene_graph=False, load_meshes=False).write_xml_string()
     return with_comfort_elements(text if isinstance(text, str) else text.decode(), zones)
 
 
@@ -162,14 +214,14 @@ def _origin(xyz=(0.0, 0.0, 0.0), pitch: float = 0.0) -> np.ndarray:
     return t
 
 
-def _segment_link(seg: Segment, width: float, heel: float = 0.0):
-    """A yourdfpy Link for a segment: its inertia, a cylinder (a box from the heel to the toe for the foot) and a
-    sphere at its joint."""
+def _segment_link(seg: Segment, width: float, heel_x: float = 0.0):
+    """A yourdfpy Link for a segment: its inertia, a cylinder (a box from the heel's x, ``heel_x`` <= 0, to the toe
+    for the foot) and a sphere at its joint."""
     from yourdfpy.urdf import Box, Cylinder, Geometry, Inertial, Link, Sphere, Visual
 
     if seg.name == "foot":
-        shape = Geometry(box=Box(size=np.array([seg.length + heel, 0.3 * width, width])))
-        visual = Visual(name=f"{seg.name}_visual", origin=_origin(((seg.length - heel) / 2, 0, 0)), geometry=shape,
+        shape = Geometry(box=Box(size=np.array([seg.length - heel_x, 0.3 * width, width])))
+        visual = Visual(name=f"{seg.name}_visual", origin=_origin(((seg.length + heel_x) / 2, 0, 0)), geometry=shape,
                         material=_skin())
     else:
         shape = Geometry(cylinder=Cylinder(radius=width / 2, length=seg.length))
@@ -201,32 +253,33 @@ def _revolute(name: str, parent: str, child: str, xyz, axis, effort: float):
                  axis=np.array(axis, dtype=float), limit=Limit(effort=effort, velocity=10.0, lower=lo, upper=hi))
 
 
-def _point(name: str, parent: str, x: float):
-    """A massless link with a small sphere, fixed at (x, 0, 0) of ``parent``: a frame for the tip or a marker."""
+def _point(name: str, parent: str, x: float, y: float = 0.0):
+    """A massless link with a small sphere, fixed at (x, y, 0) of ``parent``: a frame for the tip or a marker."""
     from yourdfpy.urdf import Geometry, Joint, Link, Sphere, Visual
 
     link = Link(name=name, visuals=[Visual(name=f"{name}_visual", origin=_origin(),
                                            geometry=Geometry(sphere=Sphere(radius=0.012)), material=_bone())])
-    return link, Joint(name=f"{name}_joint", type="fixed", parent=parent, child=name, origin=_origin((x, 0, 0)))
+    return link, Joint(name=f"{name}_joint", type="fixed", parent=parent, child=name, origin=_origin((x, y, 0)))
 
 
-def _robot(height_m: float, mass_kg: float, side: str):
+def _robot(height_m: float, mass_kg: float, side: str, lengths: dict[str, float],
+           heel: tuple[float, float] | None):
     """The yourdfpy Robot of the leg: pelvis, thigh, shank, foot, toe and heel; hip, knee and ankle joints."""
     from yourdfpy.urdf import Box, Geometry, Link, Robot, Visual
 
-    thigh, shank, foot = segments(height_m, mass_kg)
+    thigh, shank, foot = segments(height_m, mass_kg, lengths)
     b = hip_offset(height_m) * (1 if side == "right" else -1)
-    heel = heel_distance(height_m)
+    heel_x, heel_y = (-heel_distance(height_m), 0.0) if heel is None else heel
     width = 0.12 * thigh.length / 0.43  # drawing only: about 12 cm for the reference thigh
     pelvis = Link(name="pelvis", visuals=[Visual(name="pelvis_visual", origin=_origin((-0.05, 0, b / 2)),
                                                  geometry=Geometry(box=Box(size=np.array([0.1, 0.12, abs(b) + 0.1]))),
                                                  material=_bone())])
     toe_link, toe_joint = _point("toe", "foot", foot.length)
-    heel_link, heel_joint = _point("heel", "foot", -heel)
+    heel_link, heel_joint = _point("heel", "foot", heel_x, heel_y)
     return Robot(
         name=f"pinleg_{side}_leg",
         links=[pelvis, _segment_link(thigh, width), _segment_link(shank, 0.8 * width),
-               _segment_link(foot, 0.7 * width, heel), toe_link, heel_link],
+               _segment_link(foot, 0.7 * width, min(heel_x, 0.0)), toe_link, heel_link],
         joints=[
             # effort and velocity limits are required by URDF; pinleg does not use them
             _revolute("hip", "pelvis", "thigh", (0, 0, b), (0, 0, 1), 250.0),

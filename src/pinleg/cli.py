@@ -126,6 +126,7 @@ Solve the IK of one target, or of a whole path or marker file.
   pinleg solve X Y [Z]                       one target in R0 (x down, y forward, m): JSON on stdout
   pinleg solve --path FILE --out angles.mot  a path: CSV t,x,y in R0 (m), or one marker of a TRC/C3D file
   pinleg solve --markers FILE.trc --map RGTRO=hip,RLEK=knee,... --out angles.mot   marker IK
+  pinleg solve --markers FILE.trc --map ... --scale --out angles.mot   the leg scaled to the markers, then IK
 
 The leg: the reference leg, --height/--mass (a subject built by pinleg), or --urdf/--tip/--joints (any chain;
 3-D targets for chains that are not planar). Angles given on the command line are in degrees; .mot files are
@@ -176,6 +177,9 @@ def _add_solve(sub):
     leg.add_argument("--tip-offset", default=None, metavar="X,Y,Z",
                      help="the end effector at this point of the tip frame (m, in its own axes), e.g. a toe")
     leg.add_argument("--joints", default=None, metavar="A,B,...", help="joints of --urdf that move (default: all)")
+    leg.add_argument("--scale", action="store_true",
+                     help="marker IK: first scale the leg's segments to the trial's markers (median distances between "
+                          "them, as OpenSim's ScaleTool; --mass for the masses); --osim then writes the scaled leg")
     m = p.add_argument_group("method")
     m.add_argument("--method", default=None, help="IK method (default lmdls); see pinleg.METHODS")
     m.add_argument("--theta0", type=_finite_float, default=None, metavar="DEG",
@@ -206,7 +210,9 @@ def _solve(args):
         _check_out(args.out)
     if not args.markers and args.method is None:
         args.method = "lmdls"
-    from .solve_command import run_solve
+    from .solve_command import check_scale_options, run_solve
+
+    check_scale_options(args)
 
     return run_solve(args)
 

@@ -26,7 +26,7 @@ def run_solve(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            leg = build_leg(args)
+            leg = None if getattr(args, "scale", False) else build_leg(args)  # --scale: from the markers
             if args.target:
                 return _one_target(args, leg)
             if args.markers:
@@ -55,6 +55,30 @@ def build_leg(args):
         if not all(joints):
             raise OptionError(f"--joints {args.joints!r} has an empty item")
     return Leg.from_urdf(args.urdf, tip=args.tip or "toe", joints=joints, tip_offset=_tip_offset(args.tip_offset))
+
+
+def check_scale_options(args) -> None:
+    """``--scale`` builds pinleg's leg from a ``--markers`` trial: an :class:`OptionError` for a chain of a URDF."""
+    if not getattr(args, "scale", False):
+        return
+    if not args.markers:
+        raise OptionError("--scale scales the leg to the markers of a --markers trial (marker IK)")
+    for flag, value in (("--urdf", args.urdf), ("--tip", args.tip), ("--joints", args.joints),
+                        ("--tip-offset", args.tip_offset)):
+        if value is not None:
+            raise OptionError(f"--scale builds pinleg's leg from the markers; {flag} does not apply")
+
+
+def scaled_leg(args, markers: dict):
+    """The leg scaled to the trial's markers in R0 (:func:`pinleg.scale_leg`; ``--mass``, ``--height`` for the
+    segments without markers and the hip offset, ``--side``), its lengths said on stdout."""
+    from .anthropometry import REFERENCE_MASS_KG
+    from .scaling import scale_leg
+
+    scaling = scale_leg(markers, mass_kg=REFERENCE_MASS_KG if args.mass is None else args.mass,
+                        height_m=args.height, side=args.side)
+    print(scaling.summary())
+    return scaling.leg
 
 
 def _subject_leg(args):
@@ -242,7 +266,8 @@ def _foot(args, names) -> tuple[str | None, str | None]:
 
 
 def _marker_file(args, leg) -> int:
-    """Marker IK (:func:`pinleg.solve_markers`) on the markers of ``--markers`` named by ``--map``."""
+    """Marker IK (:func:`pinleg.solve_markers`) on the markers of ``--markers`` named by ``--map``, on ``leg``, or
+    (``leg`` None: ``--scale``) on the leg scaled to those markers first."""
     from .lab import markers_to_r0
     from .markers import solve_markers
     from .readers import read_markers
@@ -266,6 +291,8 @@ def _marker_file(args, leg) -> int:
     r0 = markers_to_r0(data, hip=hip, names=list(mapping), vertical=args.vertical, forward=args.forward,
                        heel=heel, toe=toe)
     markers = {frame: r0.positions[name] for name, frame in mapping.items()}
+    if leg is None:
+        leg = scaled_leg(args, markers)
     from ._progress import Progress
 
     with Progress(not args.quiet, len(data.t), "markers: solving") as bar:

@@ -64,3 +64,39 @@ def test_a_joint_off_the_tip_path_has_a_zero_column(leg):
 
 def test_a_non_planar_chain_has_no_planar_kernel(human_leg_3d):
     assert planar_chain(human_leg_3d) is None
+
+
+def test_sincos_equals_the_library():
+    """The kinematics' sin and cos (a Cody-Waite reduction and fdlibm's polynomials) are within 2 ulp of the
+    library's up to 1e5 rad, and are the library's beyond it and for inf and NaN."""
+    from pinleg.kernels.planar import SINCOS_REDUCED_MAX, sincos
+
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.uniform(-20, 20, 20000), rng.uniform(-1e5, 1e5, 2000), np.arange(-64, 65) * np.pi / 4,
+                        [0.0, -0.0, 1e-300, SINCOS_REDUCED_MAX, -SINCOS_REDUCED_MAX]])
+    got = np.array([sincos(v) for v in x])
+    np.testing.assert_allclose(got[:, 0], np.sin(x), rtol=0, atol=4.5e-16)
+    np.testing.assert_allclose(got[:, 1], np.cos(x), rtol=0, atol=4.5e-16)
+    for v in (2e5, -3.7e8, 1e300):
+        assert sincos(v) == (np.sin(v), np.cos(v))
+    for v in (np.inf, -np.inf, np.nan):
+        assert np.isnan(sincos(v)).all()
+
+
+def test_tip_errors_are_the_distances_and_the_limits(leg):
+    """The verdict's compiled pass: |FK(q) - target| as Pinocchio's FK gives it, the limit check of
+    Leg.within_limits, and a non-finite row flagged (NaN error, not inside) and counted."""
+    from pinleg.kernels.planar import tip_errors_into
+
+    chain = planar_chain(leg)
+    q = np.vstack([leg.random_configurations(50, seed=2), leg.lower - 1e-3, leg.upper + 1e-3, leg.lower])
+    q[7, 1] = np.nan
+    targets = leg.fk(leg.random_configurations(len(q), seed=3))
+    error, inside = np.empty(len(q)), np.empty(len(q), dtype=bool)
+    assert tip_errors_into(chain, q, targets, leg.lower - 1e-9, leg.upper + 1e-9, error, inside) == 1
+    good = np.isfinite(q).all(axis=1)
+    want = np.linalg.norm(leg.fk(q[good], fast=False) - targets[good], axis=1)
+    np.testing.assert_allclose(error[good], want, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(inside[good], leg.within_limits(q[good]))
+    assert np.isnan(error[7]) and not inside[7]
+    assert not inside[50] and not inside[51] and inside[52]

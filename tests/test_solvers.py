@@ -143,3 +143,19 @@ def test_registry_lists_every_method_in_the_papers_order():
     from pinleg.solvers import lmdls  # noqa: F401  (a direct import first must not change the order)
 
     assert tuple(pinleg.solvers.methods()) == pinleg.METHODS
+
+
+def test_reason_codes_as_a_list():
+    """A kernel's stop codes turn into the StopReason list the verdict works on, whatever the mix."""
+    from pinleg.solvers.base import ReasonCodes, StopReason
+    from pinleg.solvers.batch import as_reasons
+
+    table = (StopReason.MAX_ITERATIONS, StopReason.CONVERGED, StopReason.MAX_ITERATIONS, StopReason.STALLED)
+    codes = np.array([1, 1, 3, 1, 2, 0, 1], dtype=np.int8)
+    want = [table[c] for c in codes]
+    assert as_reasons(ReasonCodes(codes, table)) == want
+    assert all(type(r) is StopReason for r in ReasonCodes(codes, table).as_list())
+    assert ReasonCodes(codes[:0], table).as_list() == []
+    assert as_reasons(ReasonCodes(np.zeros(3, np.int8), ("converged",))) == [StopReason.CONVERGED] * 3
+    with pytest.raises(ValueError):
+        as_reasons(ReasonCodes(np.array([0, 1]), ("converged", "no such reason")))

@@ -151,7 +151,7 @@ def null_motion_add(s, q, jac, err, dq, z):
     n = q.shape[0]
     j1j1, j1j2, j2j2, zj1, zj2 = 0.0, 0.0, 0.0, 0.0, 0.0
     for j in range(n):
-        z[j] = zj = _comfort_descent(s, q, j)
+        z[j] = zj = _comfort_descent(q[j], s.lower[j], s.upper[j], s.centre[j], s.grad_scale[j])
         j1j1 += jac[0, j] * jac[0, j]
         j1j2 += jac[0, j] * jac[1, j]
         j2j2 += jac[1, j] * jac[1, j]
@@ -173,12 +173,13 @@ def null_motion_add(s, q, jac, err, dq, z):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _comfort_descent(s, q, j):
-    """z_j = -dC/dq_j: the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken 1e-9 rad inside the limits,
-    plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2, negated."""
-    inner = min(max(q[j], s.lower[j] + BARRIER_INSET), s.upper[j] - BARRIER_INSET)
-    barrier_grad = 1.0 / (s.upper[j] - inner) - 1.0 / (inner - s.lower[j])
-    return -(barrier_grad + s.grad_scale[j] * (q[j] - s.centre[j]))
+def _comfort_descent(q, lower, upper, centre, grad_scale):
+    """z_j = -dC/dq_j for one joint at q (rad): the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken
+    1e-9 rad inside the limits, plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2 (``grad_scale`` = 8 /
+    (q_max - q_min)^2), negated. Scalars only: a tuple of arrays passed per joint cost a reference count each."""
+    inner = min(max(q, lower + BARRIER_INSET), upper - BARRIER_INSET)
+    barrier_grad = 1.0 / (upper - inner) - 1.0 / (inner - lower)
+    return -(barrier_grad + grad_scale * (q - centre))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -212,7 +213,7 @@ def _error(target, tip):
 def solve_into(chain, s, target, q0, out, wk):
     """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into ``out`` (nq,); returns
     (iterations over all starts, stop code, restarts used). The current and candidate postures and Jacobians live
-    in two buffers each, swapped when a candidate is taken."""
+    in two buffers each; a taken candidate is copied over the current one."""
     n = q0.shape[0]
     q, q_n, jac, jac_n = wk.q, wk.q_n, wk.jac, wk.jac_n
     for j in range(n):
@@ -229,8 +230,10 @@ def solve_into(chain, s, target, q0, out, wk):
         local += 1
         if nerr < err:
             stall = stall + 1 if err - nerr < 1e-3 * err else 0
-            q, q_n = q_n, q
-            jac, jac_n = jac_n, jac
+            for j in range(n):
+                q[j] = q_n[j]
+                jac[0, j] = jac_n[0, j]
+                jac[1, j] = jac_n[1, j]
             ex, ey, err = nex, ney, nerr
             mu = max(mu * s.down, s.mu_min)
         else:

@@ -78,34 +78,75 @@ def planar_chain(leg) -> PlanarChain | None:
                        tip_angle=float(p["tip_angle"]))
 
 
-@njit(cache=True, error_model="numpy")
+# sin and cos on [-pi/4, pi/4] (fdlibm's __kernel_sin and __kernel_cos, error below 1 ulp there), and pi/2 split in
+# a 33-bit head and its tail (fdlibm's pio2_1, pio2_1t) for the reduction x = k pi/2 + r
+_S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+      2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+_PIO2_HEAD, _PIO2_TAIL = 1.57079632673412561417e+00, 6.07710050650619224932e-11
+_TWO_OVER_PI = 6.36619772367581382433e-01
+#: Beyond this |x| (rad) :func:`sincos` calls the library's sin and cos (the two-part reduction loses digits).
+SINCOS_REDUCED_MAX = 1e5
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sincos(x):
+    """(sin x, cos x), to within 2 ulp of the library's for |x| <= :data:`SINCOS_REDUCED_MAX` (tested), at about
+    half its cost: x = k pi/2 + r with |r| <= pi/4 (Cody-Waite), the two fdlibm polynomials in r, and the quadrant
+    k mod 4 choosing and signing them. The library's own sin and cos beyond."""
+    if not abs(x) <= SINCOS_REDUCED_MAX:
+        return math.sin(x), math.cos(x)
+    k = math.floor(x * _TWO_OVER_PI + 0.5)
+    r = (x - k * _PIO2_HEAD) - k * _PIO2_TAIL
+    z = r * r
+    s = r + r * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
+    c = 1.0 - 0.5 * z + z * z * (_C[0] + z * (_C[1] + z * (_C[2] + z * (_C[3] + z * (_C[4] + z * _C[5])))))
+    quadrant = int(k) & 3
+    if quadrant & 1:
+        s, c = c, -s
+    if quadrant & 2:
+        s, c = -s, -c
+    return s, c
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def fk_jacobian_into(chain, q, frames, tip, jac):
     """The tip x(q) into ``tip`` (2,) m and the Jacobian into ``jac`` (2, nq) m/rad for one q (nq,) rad;
     ``frames`` (nq, 3) is scratch, left holding each joint's position P_j (m) and absolute angle A_j (rad).
-    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels."""
+    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels. Inlined into each
+    caller (a call would pass the chain's arrays one by one: it cost about as much as the kinematics), and the
+    frame of joint j - 1 is carried in registers for the next joint (a serial chain reads no frame back)."""
     n = q.shape[0]
+    px, py, pa = 0.0, 0.0, 0.0                        # joint j - 1's position and absolute angle
     for j in range(n):
         p = chain.parents[j]
         ox, oy = chain.offsets[j, 0], chain.offsets[j, 1]
         if p < 0:                                     # on the world: A_-1 = 0, R(0) o_j = o_j
-            frames[j, 0], frames[j, 1], base = ox, oy, 0.0
+            x, y, base = ox, oy, 0.0
         else:
-            base = frames[p, 2]
-            c, s = math.cos(base), math.sin(base)
-            frames[j, 0] = frames[p, 0] + (c * ox - s * oy)
-            frames[j, 1] = frames[p, 1] + (s * ox + c * oy)
-        frames[j, 2] = base + chain.angles[j] + chain.signs[j] * q[j]
+            if p == j - 1:
+                bx, by, base = px, py, pa
+            else:
+                bx, by, base = frames[p, 0], frames[p, 1], frames[p, 2]
+            s, c = sincos(base)
+            x = bx + (c * ox - s * oy)
+            y = by + (s * ox + c * oy)
+        px, py, pa = x, y, base + chain.angles[j] + chain.signs[j] * q[j]
+        frames[j, 0], frames[j, 1], frames[j, 2] = px, py, pa
     t = chain.tip_joint
-    a = frames[t, 2]
-    c, s = math.cos(a), math.sin(a)
+    if t != n - 1:
+        px, py, pa = frames[t, 0], frames[t, 1], frames[t, 2]
+    s, c = sincos(pa)
     ox, oy = chain.tip_offset[0], chain.tip_offset[1]
-    tip[0] = frames[t, 0] + (c * ox - s * oy)
-    tip[1] = frames[t, 1] + (s * ox + c * oy)
+    tx = px + (c * ox - s * oy)
+    ty = py + (s * ox + c * oy)
+    tip[0], tip[1] = tx, ty
     for j in range(n):
         lever = chain.levers[j]
-        jac[0, j] = -lever * (tip[1] - frames[j, 1])
-        jac[1, j] = lever * (tip[0] - frames[j, 0])
-    return a + chain.tip_angle
+        jac[0, j] = -lever * (ty - frames[j, 1])
+        jac[1, j] = lever * (tx - frames[j, 0])
+    return pa + chain.tip_angle
 
 
 @njit(cache=True, error_model="numpy")
@@ -155,6 +196,33 @@ def planar_fk_jacobian_batch(chain, q):
     return tips, jacs
 
 
+@njit(cache=True, error_model="numpy")
+def tip_errors_into(chain, q, targets, lower, upper, error, inside):
+    """The verdict's numbers for answers q (N, nq) rad to targets (N, 2) m in one pass: the tip distance
+    |x(q_i) - target_i| (m) into ``error`` (N,) and whether lower <= q_i <= upper (every joint) into ``inside``
+    (N,) bool. A row with a non-finite angle gets error NaN and inside False. Returns the number of such rows."""
+    m, n = q.shape
+    frames = np.empty((n, 3))
+    jac = np.empty((2, n))
+    tip = np.empty(2)
+    bad = 0
+    for i in range(m):
+        finite, within = True, True
+        for j in range(n):
+            v = q[i, j]
+            finite = finite and math.isfinite(v)
+            within = within and lower[j] <= v <= upper[j]
+        if not finite:
+            error[i], inside[i] = math.nan, False
+            bad += 1
+            continue
+        fk_jacobian_into(chain, q[i], frames, tip, jac)
+        dx, dy = tip[0] - targets[i, 0], tip[1] - targets[i, 1]
+        error[i] = math.sqrt(dx * dx + dy * dy)
+        inside[i] = within
+    return bad
+
+
 def warmup(chain: PlanarChain) -> None:
     """Compile (or load from numba's disk cache) the kinematics for this chain's types, outside any timed call."""
     q = np.zeros((1, len(chain.signs)))
@@ -162,3 +230,4 @@ def warmup(chain: PlanarChain) -> None:
     planar_fk_jacobian(chain, q[0])
     planar_fk_batch(chain, q)
     planar_fk_jacobian_batch(chain, q)
+    tip_errors_into(chain, q, np.zeros((1, 2)), q[0], q[0], np.empty(1), np.empty(1, dtype=np.bool_))

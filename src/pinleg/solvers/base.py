@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk
+from ..kernels.planar import planar_fk, tip_errors_into
 from ..leg import Leg, check_leg
 from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -81,13 +81,36 @@ class RawSolution(NamedTuple):
     message: str = ""
 
 
+class ReasonCodes(NamedTuple):
+    """N stop reasons as small integers: reason i is ``table[codes[i]]`` (``codes`` (N,) ints, ``table`` a tuple
+    of :class:`StopReason`), the form a compiled kernel reports them in; :meth:`as_list` gives the list."""
+
+    codes: Any
+    table: tuple
+
+    def as_list(self) -> list:
+        """The N reasons as a list of :class:`StopReason`, in O(N) list operations plus one Python step per
+        target whose reason is not the first target's."""
+        codes = np.asarray(self.codes)
+        if not len(codes):
+            return []
+        first = int(codes[0])
+        out = [StopReason(self.table[first])] * len(codes)
+        other = np.flatnonzero(codes != first)
+        members = [StopReason(r) for r in self.table]
+        for i, c in zip(other.tolist(), codes[other].tolist()):
+            out[i] = members[c]
+        return out
+
+
 class RawBatch(NamedTuple):
     """A method's answers for N targets, before the verdict: ``q`` (N, nq), ``iterations`` (N,), ``reasons``
-    (N StopReasons), ``extra`` (name -> (N,) arrays, or None), ``messages`` (N strings, or None: all "")."""
+    (N StopReasons, or their :class:`ReasonCodes`), ``extra`` (name -> (N,) arrays, or None), ``messages`` (N
+    strings, or None: all "")."""
 
     q: Any
     iterations: Any
-    reasons: list
+    reasons: list | ReasonCodes
     extra: dict | None = None
     messages: list | None = None
 
@@ -180,6 +203,18 @@ class Task:
         d = self.fk(q) - target
         return np.sqrt(np.einsum("...i,...i->...", d, d))
 
+    def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+        """On a planar chain with 2-D targets, the verdict's numbers in one compiled pass
+        (:func:`pinleg.kernels.planar.tip_errors_into`): (error (N,) m, inside (N,) bool: lower <= q <= upper,
+        rows with a non-finite angle). None elsewhere."""
+        if self._planar is None:
+            return None
+        q = np.ascontiguousarray(q, dtype=float)
+        error, inside = np.empty(len(q)), np.empty(len(q), dtype=bool)
+        bad = tip_errors_into(self._planar, q, np.ascontiguousarray(targets, dtype=float), lower, upper, error,
+                              inside)
+        return error, inside, bad
+
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
         FK (:func:`pinleg.kernels.planar.planar_fk`, tested equal to Pinocchio to 1e-12 m), else :meth:`error`."""
@@ -219,7 +254,8 @@ class Solver:
         self.options = build_options(self.Options, self.name, options)
         self.setup_time_s = 0.0
         self._tasks: dict[int, Task] = {}
-        self._lower, self._upper = (leg.lower - 1e-9).tolist(), (leg.upper + 1e-9).tolist()
+        self._lower_array, self._upper_array = leg.lower - 1e-9, leg.upper + 1e-9
+        self._lower, self._upper = self._lower_array.tolist(), self._upper_array.tolist()
 
     @property
     def tol(self) -> float:

@@ -10,12 +10,25 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigurationError
-from .base import RawBatch, RawSolution, Solver, StopReason, Task, TrajectoryResult, check_targets, failure
+from .base import (
+    RawBatch,
+    RawSolution,
+    ReasonCodes,
+    Solver,
+    StopReason,
+    Task,
+    TrajectoryResult,
+    check_targets,
+    failure,
+)
 
 
 def as_reasons(reasons) -> list:
-    """``reasons`` as a new list of :class:`StopReason` members (their values are accepted, any other string is
-    a ValueError); one conversion per distinct value, not per target."""
+    """``reasons`` (a sequence, or :class:`~pinleg.solvers.base.ReasonCodes`) as a new list of :class:`StopReason`
+    members (their values are accepted, any other string is a ValueError); one conversion per distinct value, not
+    per target."""
+    if isinstance(reasons, ReasonCodes):
+        return reasons.as_list()
     kinds = set(reasons)
     if all(type(k) is StopReason for k in kinds):
         return list(reasons)
@@ -35,7 +48,7 @@ class BatchSolver(Solver):
 
     def _solve(self, task, target, q0) -> RawSolution:
         raw = self._solve_batch(task, target[None, :], q0[None, :])
-        return RawSolution(q=raw.q[0], iterations=int(raw.iterations[0]), reason=raw.reasons[0],
+        return RawSolution(q=raw.q[0], iterations=int(raw.iterations[0]), reason=as_reasons(raw.reasons)[0],
                            extra={k: v[0] for k, v in (raw.extra or {}).items()},
                            message=raw.messages[0] if raw.messages else "")
 
@@ -72,22 +85,32 @@ class BatchSolver(Solver):
         q = np.array(raw.q, dtype=float)
         reasons = as_reasons(raw.reasons)
         messages = list(raw.messages) if raw.messages is not None else [""] * len(q)
+        error, inside = self._errors_and_limits(task, q, targets, reasons)
+        ok = error <= self.options.tol
+        if self.respects_limits:
+            out = ok & ~inside
+            for i in np.flatnonzero(out).tolist():
+                reasons[i] = StopReason.LEFT_LIMITS
+            ok &= inside
+        self._failures(task, targets, ok, reasons, messages)
+        return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(raw.iterations, dtype=int),
+                                reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s,
+                                messages=messages)
+
+    def _errors_and_limits(self, task: Task, q: np.ndarray, targets: np.ndarray, reasons: list):
+        """The tip errors (N,) m of the answers q and whether each is inside the limits (to 1e-9 rad, as
+        ``Leg.within_limits``): one compiled pass on a planar chain; a non-finite q is first replaced, in place,
+        by its clip into the limits (NaN as 0) and its reason set to DIVERGED."""
+        fast = task.tip_errors(q, targets, self._lower_array, self._upper_array)
+        if fast is not None and not fast[2]:
+            return fast[0], fast[1]
         bad = ~np.all(np.isfinite(q), axis=1)
         if np.any(bad):
             q[bad] = np.clip(np.nan_to_num(q[bad], nan=0.0), self.leg.lower, self.leg.upper)
             for i in np.flatnonzero(bad):
                 reasons[i] = StopReason.DIVERGED
-        error = task.error(q, targets)
-        ok = error <= self.options.tol
-        if self.respects_limits:
-            out = ok & ~self.leg.within_limits(q)
-            for i in np.flatnonzero(out):
-                reasons[i] = StopReason.LEFT_LIMITS
-            ok &= ~out
-        self._failures(task, targets, ok, reasons, messages)
-        return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(raw.iterations, dtype=int),
-                                reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s,
-                                messages=messages)
+        inside = self.leg.within_limits(q) if self.respects_limits else np.ones(len(q), dtype=bool)
+        return task.error(q, targets), inside
 
     @staticmethod
     def _failures(task: Task, targets: np.ndarray, ok: np.ndarray, reasons: list, messages: list) -> None:

@@ -57,8 +57,8 @@ from ..errors import ConfigurationError
 from ..kernels import lmdls as kernel
 from . import register
 from ._common import clip
-from .base import RawBatch, RawSolution, StopReason, Task, TrajectoryResult, check_targets
-from .batch import BatchSolver
+from .base import RawBatch, RawSolution, ReasonCodes, StopReason, Task, TrajectoryResult, check_targets
+from .batch import BatchSolver, as_reasons
 from .costs import comfort_grad, log_barrier_grad, normalised_offset
 from .options import SolverOptions, integer, real
 
@@ -152,7 +152,7 @@ class LMDLSSolver(BatchSolver):
         if q0.shape[0] not in (1, len(targets)):
             raise ConfigurationError(f"q0 must have {len(targets)} rows, one per target, got {q0.shape[0]}")
         raw = self._solve_batch(task, targets, q0)
-        return raw.q, raw.iterations, raw.reasons
+        return raw.q, raw.iterations, as_reasons(raw.reasons)
 
     # ------------------------------------------------------------------ the reference loop (numpy, Pinocchio)
     def _weights(self, q: np.ndarray, mu: float) -> np.ndarray:
@@ -262,7 +262,7 @@ class LMDLSSolver(BatchSolver):
         iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
         kernel.lmdls_sequence(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
                               np.array(q, dtype=float), q_out, iterations, codes, used)
-        return RawBatch(q_out, iterations, np.array(_REASONS, dtype=object)[codes].tolist())
+        return RawBatch(q_out, iterations, ReasonCodes(codes, _REASONS))
 
     def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:
         """The trajectory by :meth:`solve_reference`, each target from the previous answer (the first from q)."""
@@ -291,8 +291,7 @@ class LMDLSSolver(BatchSolver):
             it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
             kernel.lmdls_batch(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
                                np.ascontiguousarray(q0, float), q_out, it, codes, used)
-            reasons = np.array(_REASONS, dtype=object)[codes].tolist()
-            return RawBatch(q_out, it, reasons, {"restarts": used})
+            return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
         parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
                         [p.reason for p in parts], {"restarts": np.array([p.extra["restarts"] for p in parts])})

@@ -217,26 +217,82 @@ def test_analytical_kernel_equals_closed_form_and_posture_cost(chain_leg):
         assert np.array_equal(reach, s.closed_form(targets[:, None, :], phis[None, :], b).reachable)
 
 
-def test_analytical_cost_slope_is_the_derivative_of_the_cost(chain_leg):
-    """cost_slope_at: the cost equals cost_at and the slope a central difference of it (step 1e-6 rad)."""
-    from pinleg.kernels.analytical import cost_at, cost_slope_at
+def test_analytical_slope_and_curvature_are_the_derivatives_of_the_cost(chain_leg):
+    """slope_curvature_at: the slope is a central difference of cost_at and the curvature one of the slope (step
+    1e-6 rad), where the posture is inside the limits; nan where cost_at is +inf."""
+    from pinleg.kernels.analytical import cost_at, slope_curvature_at
     from pinleg.solvers.analytical import AnalyticalSolver
 
     leg = chain_leg
     k = AnalyticalSolver(leg).kernel_constants
     targets = leg.fk(leg.random_configurations(30, seed=14))
-    q, dq, h = np.empty(3), np.empty(3), 1e-6
+    q, h = np.empty(3), 1e-6
     checked = 0
     for t in targets:
-        for b in k.branches:
+        for b in k.branches[:k.n_branches]:
             for p in np.linspace(k.lo, k.hi, 40):
-                c, g = cost_slope_at(k, t[0], t[1], p, b, q, dq)
-                assert c == cost_at(k, t[0], t[1], p, b, q)
-                fd = (cost_at(k, t[0], t[1], p + h, b, q) - cost_at(k, t[0], t[1], p - h, b, q)) / (2 * h)
-                if np.isfinite(c) and np.isfinite(fd):
-                    assert abs(g - fd) <= 1e-5 * max(1.0, abs(g))
+                g, c = slope_curvature_at(k, t[0], t[1], p, b, q)
+                f = cost_at(k, t[0], t[1], p, b, q)
+                assert np.isfinite(f) == np.isfinite(g) == np.isfinite(c)
+                fp, fm = cost_at(k, t[0], t[1], p + h, b, q), cost_at(k, t[0], t[1], p - h, b, q)
+                gp = slope_curvature_at(k, t[0], t[1], p + h, b, q)[0]
+                gm = slope_curvature_at(k, t[0], t[1], p - h, b, q)[0]
+                if np.isfinite(f) and np.isfinite(fp + fm + gp + gm):
+                    assert abs(g - (fp - fm) / (2 * h)) <= 1e-5 * max(1.0, abs(g))
+                    assert abs(c - (gp - gm) / (2 * h)) <= 1e-4 * max(1.0, abs(c))
                     checked += 1
     assert checked > 100
+
+
+def test_analytical_hidden_turn_of_the_slope():
+    """_hidden_turn flags a valley hidden between two samples of the slope (its Hermite cubic crosses zero twice
+    more than the ends show, or turns towards zero within the margin) and no other segment."""
+    from pinleg.kernels.analytical import _hermite, _hidden_turn
+
+    # p(t) = (t - 0.2)(t - 0.5)(t - 0.8): slopes -0.08 and +0.08 at the ends, roots at 0.2, 0.5, 0.8
+    p = np.polynomial.Polynomial.fromroots([0.2, 0.5, 0.8])
+    gl, gr, ml, mr = p(0.0), p(1.0), p.deriv()(0.0), p.deriv()(1.0)
+    np.testing.assert_allclose(_hermite(gl, ml, gr, mr), [p.coef[3], p.coef[2], p.coef[1]], atol=1e-15)
+    t = _hidden_turn(gl, ml, gr, mr, 0.0)                            # one of its two turns, 0.5 -+ sqrt(0.03)
+    assert min(abs(t - 0.5 + np.sqrt(0.03)), abs(t - 0.5 - np.sqrt(0.03))) < 1e-12
+    q = np.polynomial.Polynomial.fromroots([0.3, 0.6]) + 0.1        # (t - 0.3)(t - 0.6) + 0.1 > 0 throughout
+    assert _hidden_turn(q(0.0), q.deriv()(0.0), q(1.0), q.deriv()(1.0), 0.0) == -1.0
+    t = _hidden_turn(q(0.0), q.deriv()(0.0), q(1.0), q.deriv()(1.0), 0.25)   # but within the margin of zero
+    assert t == pytest.approx(0.45)
+    assert _hidden_turn(-1.0, 2.0, 1.0, 2.0, 0.25) == -1.0          # a straight line: no turn
+    assert _hidden_turn(-1.0, 0.5, -0.5, 0.5, 0.25) == -1.0         # rising, still below zero: no turn
+
+
+#: Targets (m) whose comfort cost has two valleys in one in-limit interval (found among random reachable targets):
+#: next to the straight knee (reference leg), next to the folded knee (human chain), and two nearly equal, flat ones.
+TWO_VALLEYS = {
+    "reference": [(0.4852896558211504, 0.6542525422118852), (0.5246282527091068, 0.6294110595663482),
+                  (0.5309459733224037, 0.6329409873169682), (0.5303993282936715, 0.6327575589643243)],
+    "human": [(0.04201694616716796, -0.32491210409643645), (-0.15225234435680368, -0.24979282457744673),
+              (-0.12525757213982797, -0.2757504354650745)],
+}
+
+
+def test_analytical_search_finds_the_lower_of_two_valleys(chain_leg, request):
+    """On targets with two valleys of the cost (checked on 200,000 foot angles) the search returns the lower one."""
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    name = "reference" if leg is request.getfixturevalue("leg") else "human"
+    s = AnalyticalSolver(leg)
+    targets = np.array(TWO_VALLEYS[name])
+    res = s.solve_many(targets)
+    assert res.success.all()
+    lo, hi = s.foot_angle_range()
+    phis = np.linspace(lo, hi, 200_000)
+    offset = 2 * (res.q - leg.comfort_centre) / (leg.upper - leg.lower)
+    cost = pinleg.barrier(leg, res.q) + np.sum(offset**2, axis=-1)
+    for i, t in enumerate(targets):
+        grid = _numpy_costs(leg, s, t[None], phis, 1.0)[1][0]
+        valleys = np.flatnonzero((grid[1:-1] < grid[:-2]) & (grid[1:-1] <= grid[2:])) + 1
+        assert len(valleys) == 2
+        assert cost[i] <= grid.min() + 1e-9 * abs(grid.min())
+        assert abs(leg.foot_angle(res.q[i]) - phis[np.argmin(grid)]) < 1e-3
 
 
 def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
@@ -262,7 +318,7 @@ def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
 
 
 def test_analytical_search_is_no_worse_than_a_dense_grid(chain_leg):
-    """The compiled comfort search (exact intervals, 12 samples each, Brent) against 20,000 foot angles."""
+    """The compiled comfort search (exact intervals, slope samples, Newton) against 20,000 foot angles."""
     from pinleg.solvers.analytical import AnalyticalSolver
 
     leg = chain_leg

@@ -19,11 +19,15 @@ q_min,j))^2, +inf where the target is out of reach (|C2| > 1) or a joint is at o
 
 The search for the comfort-optimal foot angle (:func:`comfort_search`) per target: the breakpoints, foot angles where
 a closed-form posture can enter or leave the limits (circle-circle intersections, :func:`breakpoints_into`); in each
-interval between two of them whose midpoint is in the limits (so is all of it; neighbours merged where the other
-is too), ``grid`` Chebyshev samples; from each of the two lowest sampled local minima a root of the cost's slope
-dC/dphi (closed form, :func:`cost_slope_at`) by safeguarded secant steps (:func:`slope_root`) between the valley and
-the neighbour where the slope changes sign, Brent's method (scipy's ``fminbound``, :func:`brent`) where it does not;
-the lowest cost over intervals, valleys and live branches.
+interval [a, b] between two of them whose midpoint is in the limits (so is all of it; neighbours merged where the
+other is too), the cost's slope and curvature (exact first and second derivatives of the closed form,
+:func:`slope_curvature_at`) at ``grid`` equally spaced Chebyshev angles th of phi = a + (b - a) (1 - cos th) / 2 (a
+square-root singularity at an end, where the arm is straight or folded, is smooth in th; the slope is -inf at a and
++inf at b, the barrier); where the cubic Hermite interpolant of the slope between two points turns back across zero
+(or close to it) the slope is evaluated there too (a valley hidden between the points); in every bracket where the
+slope turns from negative to positive, Newton's method on the slope (:func:`newton_root`) from the Hermite's root;
+its root becomes a point of the slope in turn, so that a valley hidden next to it is looked for as well; the lowest
+cost over intervals, minima and live branches.
 """
 
 from __future__ import annotations
@@ -35,26 +39,28 @@ import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
-#: Brent's absolute tolerance on phi (rad) and the golden ratio's complement.
-XATOL = 1e-10
-GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
-SQRT_EPS = math.sqrt(2.2e-16)
 #: Most breakpoints a target can have: 2 per circle (4 radii, 2 hip limits, 2 ankle limits) and the window's ends.
 MAX_BREAKPOINTS = 18
-#: Secant points closer than this (rad) give the slope's derivative well enough to stop on a step below tol / 100.
-SECANT_CLOSE = 1e-4
+#: Newton's method on the slope stops at a step below NEWTON_TOL (1 + |phi|) rad.
+NEWTON_TOL = 1e-10
+#: Most points the search inserts in one interval where the slope's Hermite cubic shows a hidden valley.
+MAX_SPLITS = 8
+#: A turn of the slope's Hermite cubic this close to zero (relative to the segment's end slopes) is looked at.
+HIDDEN_MARGIN = 0.25
 
 
 class Planar3R(NamedTuple):
-    """The closed form's constants (module docstring): ``signs`` (3,), ``k1``, ``k2``, ``k3`` (rad), ``hx``, ``hy``
-    (m, the hip), ``l1``, ``l2``, ``l3`` (m), ``beta3``, ``tip_angle`` (rad), ``ll`` = l1^2 + l2^2, ``inv2`` =
+    """The closed form's constants (module docstring), tuples of floats rather than arrays (an array member would
+    be reference-counted at every call that is not inlined): ``signs`` (3,), ``k1``, ``k2``, ``k3`` (rad), ``hx``,
+    ``hy`` (m, the hip), ``l1``, ``l2``, ``l3`` (m), ``beta3``, ``tip_angle`` (rad), ``ll`` = l1^2 + l2^2, ``inv2`` =
     1 / (2 l1 l2); ``lower``, ``upper``, ``mid``, ``centre`` (3,) rad and ``scale`` = 2 / (q_max - q_min); for the
-    breakpoints ``radii2`` (4,) m^2, ``hip_knees`` (2, 2) m (the knee relative to the hip at each hip limit),
-    ``ankle_w`` (2,) m and ``ankle_aw`` (2,) rad; the search's ``branches`` (B,) (the live ones), ``first_branch``
+    breakpoints ``radii2`` (4,) m^2, ``hip_knees`` (4,) m (the knee (x, y) relative to the hip at each hip limit),
+    ``ankle_w`` (2,) m and ``ankle_aw`` (2,) rad; the search's ``branches`` (2,) (the live ones first, padded with
+    the first), ``n_branches`` (how many are live), ``first_branch``
     (the answer's branch where none fits), the window ``lo``, ``hi`` (rad; ``full``: the whole circle), ``grid``
-    samples per interval and ``max_evaluations`` per Brent run."""
+    slope samples per interval and ``max_evaluations`` per Newton run."""
 
-    signs: np.ndarray
+    signs: tuple
     k1: float
     k2: float
     k3: float
@@ -67,16 +73,17 @@ class Planar3R(NamedTuple):
     tip_angle: float
     ll: float
     inv2: float
-    lower: np.ndarray
-    upper: np.ndarray
-    mid: np.ndarray
-    centre: np.ndarray
-    scale: np.ndarray
-    radii2: np.ndarray
-    hip_knees: np.ndarray
-    ankle_w: np.ndarray
-    ankle_aw: np.ndarray
-    branches: np.ndarray
+    lower: tuple
+    upper: tuple
+    mid: tuple
+    centre: tuple
+    scale: tuple
+    radii2: tuple
+    hip_knees: tuple
+    ankle_w: tuple
+    ankle_aw: tuple
+    branches: tuple
+    n_branches: int
     first_branch: float
     lo: float
     hi: float
@@ -146,44 +153,62 @@ def cost_at(k, tx, ty, phi, branch, q):
 
 
 @njit(cache=True, error_model="numpy")
-def closed_form_rate_into(k, tx, ty, phi, branch, q, dq):
-    """:func:`closed_form_into` (q (3,) rad, returns whether in reach) with the posture's rate dq/dphi (3,) into ``dq``
-    (1/s^0: rad per rad): with w = a3 + beta3, dD/dphi = l3 (sin w, -cos w), dC2 = 2 D.dD / (2 l1 l2), dkappa =
-    -dC2 / S, dtheta = (D x dD) / |D|^2, dpsi/dkappa = l2 (l2 + l1 C2) / |D|^2, dgamma1 = dtheta - sb dpsi;
-    dq1 = s1 dgamma1, dq2 = b dkappa, dq3 = s3 (1 - dgamma1 - sb dkappa). At |C2| = 1 the rate is infinite."""
-    a3 = phi - k.tip_angle
-    cw, sw = math.cos(a3 + k.beta3), math.sin(a3 + k.beta3)
-    dx, dy = (tx - k.hx) - k.l3 * cw, (ty - k.hy) - k.l3 * sw
-    reach = _posture_into(k, dx, dy, a3, branch, q)
-    ddx, ddy = k.l3 * sw, -k.l3 * cw
+def _rates(k, dx, dy, ddx, ddy, l3cw, l3sw, sb):
+    """First and second derivatives along phi of the chain's angles from the ankle D = (dx, dy) (m, from the hip)
+    and its rate dD = (ddx, ddy) (d2D = l3 (cos w, sin w) = (l3cw, l3sw)): returns (dkappa, d2kappa, dgamma1,
+    d2gamma1) with kappa = acos(C2) and gamma1 = theta - sb psi (module docstring)."""
     r2 = dx * dx + dy * dy
     c2 = min(max((r2 - k.ll) * k.inv2, -1.0), 1.0)
-    sb = k.signs[1] * branch
-    dkappa = -2.0 * (dx * ddx + dy * ddy) * k.inv2 / math.sqrt(1.0 - c2 * c2)
-    dgamma1 = (dx * ddy - dy * ddx) / r2 - sb * k.l2 * (k.l2 + k.l1 * c2) / r2 * dkappa
-    dq[0] = k.signs[0] * dgamma1
-    dq[1] = branch * dkappa
-    dq[2] = k.signs[2] * (1.0 - dgamma1 - sb * dkappa)
-    return reach
+    inv_s = 1.0 / math.sqrt(1.0 - c2 * c2)
+    dr2 = 2.0 * (dx * ddx + dy * ddy)
+    d2r2 = 2.0 * (k.l3 * k.l3 + dx * l3cw + dy * l3sw)
+    dc2, d2c2 = dr2 * k.inv2, d2r2 * k.inv2
+    dkappa = -dc2 * inv_s
+    d2kappa = -(d2c2 + c2 * dkappa * dkappa) * inv_s
+    inv_r2 = 1.0 / r2
+    cross1 = dx * ddy - dy * ddx
+    dtheta = cross1 * inv_r2
+    d2theta = ((dx * l3sw - dy * l3cw) - cross1 * dr2 * inv_r2) * inv_r2
+    h = k.l2 * (k.l2 + k.l1 * c2) * inv_r2
+    dh = k.l2 * (k.l1 * dc2 - (k.l2 + k.l1 * c2) * dr2 * inv_r2) * inv_r2
+    dgamma1 = dtheta - sb * h * dkappa
+    d2gamma1 = d2theta - sb * (dh * dkappa + h * d2kappa)
+    return dkappa, d2kappa, dgamma1, d2gamma1
 
 
 @njit(cache=True, error_model="numpy")
-def cost_slope_at(k, tx, ty, phi, branch, q, dq):
-    """The comfort cost at foot angle phi and its slope dC/dphi = sum_j (2 t_j scale_j - (q_max,j + q_min,j - 2 q_j)
-    / f_j) dq_j/dphi (t_j, f_j as in :func:`posture_cost`), or (+inf, nan) out of reach or outside the limits; the
-    posture is left in ``q``, its rate in ``dq``."""
-    if not closed_form_rate_into(k, tx, ty, phi, branch, q, dq):
-        return math.inf, math.nan
-    cost, prod, slope = 0.0, 1.0, 0.0
+def slope_curvature_at(k, tx, ty, phi, branch, q):
+    """The comfort cost's slope dC/dphi and curvature d2C/dphi2 at foot angle phi, from the closed form's first and
+    second derivatives (:func:`_rates`) and, per joint, c_j' = 2 t_j scale_j + 1/(q_max,j - q_j) - 1/(q_j -
+    q_min,j), c_j'' = 2 scale_j^2 + 1/(q_max,j - q_j)^2 + 1/(q_j - q_min,j)^2: C' = sum_j c_j' dq_j, C'' = sum_j
+    c_j'' dq_j^2 + c_j' d2q_j. Returns (slope, curvature), (nan, nan) out of reach or outside the limits; the
+    posture is left in ``q``."""
+    a3 = phi - k.tip_angle
+    cw, sw = math.cos(a3 + k.beta3), math.sin(a3 + k.beta3)
+    l3cw, l3sw = k.l3 * cw, k.l3 * sw
+    dx, dy = (tx - k.hx) - l3cw, (ty - k.hy) - l3sw
+    if not _posture_into(k, dx, dy, a3, branch, q):
+        return math.nan, math.nan
+    sb = k.signs[1] * branch
+    dkappa, d2kappa, dgamma1, d2gamma1 = _rates(k, dx, dy, l3sw, -l3cw, l3cw, l3sw, sb)
+    s1, s3 = k.signs[0], k.signs[2]
+    slope, curvature = 0.0, 0.0
     for j in range(3):
-        f = (k.upper[j] - q[j]) * (q[j] - k.lower[j])
-        if not f > 0.0:
-            return math.inf, math.nan
-        t = (q[j] - k.centre[j]) * k.scale[j]
-        cost += t * t
-        prod *= f
-        slope += (2.0 * t * k.scale[j] - (k.upper[j] + k.lower[j] - 2.0 * q[j]) / f) * dq[j]
-    return cost - math.log(prod), slope
+        if j == 0:
+            dqj, d2qj = s1 * dgamma1, s1 * d2gamma1
+        elif j == 1:
+            dqj, d2qj = branch * dkappa, branch * d2kappa
+        else:
+            dqj, d2qj = s3 * (1.0 - dgamma1 - sb * dkappa), -s3 * (d2gamma1 + sb * d2kappa)
+        e, f = k.upper[j] - q[j], q[j] - k.lower[j]
+        if not (e > 0.0 and f > 0.0):
+            return math.nan, math.nan
+        ie, jf = 1.0 / e, 1.0 / f
+        g1 = 2.0 * (q[j] - k.centre[j]) * k.scale[j] * k.scale[j] + ie - jf
+        g2 = 2.0 * k.scale[j] * k.scale[j] + ie * ie + jf * jf
+        slope += g1 * dqj
+        curvature += g2 * dqj * dqj + g1 * d2qj
+    return slope, curvature
 
 
 @njit(cache=True, error_model="numpy")
@@ -229,9 +254,9 @@ def breakpoints_into(k, tx, ty, out, alphas):
             ac = math.acos(cc)
             alphas[n], alphas[n + 1] = ap + ac, ap - ac
             n += 2
-    for i in range(k.hip_knees.shape[0]):
-        n = _around(px - k.hip_knees[i, 0], py - k.hip_knees[i, 1], k.l2 * k.l2, k.l3, alphas, n)
-    for i in range(k.ankle_w.shape[0]):
+    for i in range(2):
+        n = _around(px - k.hip_knees[2 * i], py - k.hip_knees[2 * i + 1], k.l2 * k.l2, k.l3, alphas, n)
+    for i in range(2):
         w, aw = k.ankle_w[i], k.ankle_aw[i]
         cc = (rp2 + w * w - k.l1 * k.l1) / (2.0 * rp * w)
         if abs(cc) <= 1.0:
@@ -260,97 +285,6 @@ def breakpoints_into(k, tx, ty, out, alphas):
 
 
 @njit(cache=True, error_model="numpy")
-def _sign1(x):
-    """sign(x), with +1 for 0 (scipy's fminbound step direction)."""
-    return 1.0 if x >= 0.0 else -1.0
-
-
-@njit(cache=True, error_model="numpy")
-def brent(k, tx, ty, branch, a, b, x0, f0, q):
-    """Brent's method (parabolic interpolation safeguarded by golden sections, as scipy's ``fminbound``): the comfort
-    cost over phi in [a, b] from the sample x0 (cost f0), at most ``max_evaluations`` evaluations, tolerance
-    sqrt(eps) |x| + XATOL / 3. Returns (phi, cost, evaluations) of the best point seen."""
-    xf, fx = x0, f0
-    nfc, fnfc, fulc, ffulc = xf, fx, xf, fx
-    e, rat = 0.0, 0.0
-    count = 0
-    for _ in range(k.max_evaluations):
-        xm = 0.5 * (a + b)
-        tol1 = SQRT_EPS * abs(xf) + XATOL / 3.0
-        tol2 = 2.0 * tol1
-        if not abs(xf - xm) > tol2 - 0.5 * (b - a):
-            break
-        e, rat = _brent_step(a, b, xm, xf, fx, nfc, fnfc, fulc, ffulc, e, rat, tol1, tol2)
-        x = xf + _sign1(rat) * max(abs(rat), tol1)
-        fu = cost_at(k, tx, ty, x, branch, q)
-        if fu != fu:
-            fu = math.inf
-        count += 1
-        a, b, xf, fx, nfc, fnfc, fulc, ffulc = _brent_update(a, b, x, fu, xf, fx, nfc, fnfc, fulc, ffulc)
-    return xf, fx, count
-
-
-@njit(cache=True, error_model="numpy")
-def _brent_step(a, b, xm, xf, fx, nfc, fnfc, fulc, ffulc, e, rat, tol1, tol2):
-    """Brent's next step: the parabola through the best point xf and the two before it (nfc, fulc) where it is
-    acceptable (inside [a, b], shorter than half the step before last, e), else a golden section into the larger
-    part of [a, b]. Returns (e, step)."""
-    r = (xf - nfc) * (fx - ffulc)
-    qq = (xf - fulc) * (fx - fnfc)
-    p = (xf - fulc) * qq - (xf - nfc) * r
-    qq = 2.0 * (qq - r)
-    if qq > 0.0:
-        p = -p
-    qq = abs(qq)
-    parabola = abs(e) > tol1 and abs(p) < abs(0.5 * qq * e) and p > qq * (a - xf) and p < qq * (b - xf)
-    if not parabola:
-        egold = a - xf if xf >= xm else b - xf
-        return egold, GOLDEN * egold
-    prat = p / qq
-    xp = xf + prat
-    if (xp - a) < tol2 or (b - xp) < tol2:
-        prat = tol1 * _sign1(xm - xf)
-    return rat, prat
-
-
-@njit(cache=True, error_model="numpy")
-def _brent_update(a, b, x, fu, xf, fx, nfc, fnfc, fulc, ffulc):
-    """The bracket [a, b] and the three best points (xf, nfc, fulc, with their costs) after evaluating fu at x.
-    Returns (a, b, xf, fx, nfc, fnfc, fulc, ffulc)."""
-    if fu <= fx:
-        if x >= xf:
-            a = xf
-        else:
-            b = xf
-        return a, b, x, fu, xf, fx, nfc, fnfc
-    if x < xf:
-        a = x
-    else:
-        b = x
-    if fu <= fnfc or nfc == xf:
-        return a, b, xf, fx, x, fu, nfc, fnfc
-    if fu <= ffulc or fulc == xf or fulc == nfc:
-        return a, b, xf, fx, nfc, fnfc, x, fu
-    return a, b, xf, fx, nfc, fnfc, fulc, ffulc
-
-
-@njit(cache=True, error_model="numpy")
-def _valleys(cost, m):
-    """Indices of the lowest and second-lowest local minima of the samples cost[:m] (an end counts if it is below its
-    one neighbour); the second is -1 where there is none."""
-    first, second = -1, -1
-    for i in range(m):
-        left = cost[i - 1] if i > 0 else math.inf
-        right = cost[i + 1] if i < m - 1 else math.inf
-        if cost[i] <= left and cost[i] <= right and cost[i] < math.inf:
-            if first < 0 or cost[i] < cost[first]:
-                first, second = i, first
-            elif second < 0 or cost[i] < cost[second]:
-                second = i
-    return first, second
-
-
-@njit(cache=True, error_model="numpy")
 def _in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q):
     """The in-limit intervals of phi for one branch from the breakpoints bp[:nb]: an interval between two of them
     is in the limits where its midpoint is; neighbours both in the limits are merged (the breakpoint between them
@@ -372,117 +306,268 @@ def _in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q):
 
 @njit(cache=True, error_model="numpy")
 def search_work(m):
-    """Scratch for :func:`comfort_search_into` with ``m`` samples per interval: one flat array holding the Chebyshev
-    nodes on [0, 1] (m, denser towards the ends: (1 - cos(pi (i + 1/2) / m)) / 2), the samples' phi and cost (m
-    each), the breakpoints, the intervals' ends and the breakpoints' scratch; allocated once per batch."""
-    work = np.empty(3 * m + 3 * MAX_BREAKPOINTS + 3)
-    for i in range(m):
-        work[i] = (1.0 - math.cos(math.pi * (i + 0.5) / m)) / 2.0
-    return work
+    """Scratch for :func:`comfort_search_into` with ``m`` slope samples per interval, allocated once per batch: one
+    flat array holding the breakpoints, the intervals' ends and the breakpoints' scratch (MAX_BREAKPOINTS each), the
+    best minimum (4), a posture (3) and the points of the slope (``m + MAX_SPLITS + 2`` rows of 4)."""
+    return np.empty(3 * MAX_BREAKPOINTS + 7 + 4 * (m + MAX_SPLITS + 2))
 
 
 @njit(cache=True, error_model="numpy")
-def _sample_interval(k, tx, ty, branch, a, b, nodes, ph, cost, q):
-    """The comfort cost at the Chebyshev nodes mapped onto [a, b] (phi into ``ph``, cost into ``cost``)."""
-    for g in range(nodes.shape[0]):
-        ph[g] = a + (b - a) * nodes[g]
-        cost[g] = cost_at(k, tx, ty, ph[g], branch, q)
-
-
-@njit(cache=True, error_model="numpy")
-def _secant(xa, ga, xb, gb):
-    """The secant step's point xb - gb (xb - xa) / (gb - ga) from (xa, ga), (xb, gb), nan where a slope is infinite or
-    both are equal."""
-    if math.isfinite(ga) and math.isfinite(gb) and gb != ga:
-        return xb - gb * (xb - xa) / (gb - ga)
-    return math.nan
-
-
-@njit(cache=True, error_model="numpy")
-def slope_root(k, tx, ty, branch, lo, glo, hi, ghi, x0, f0, q, dq):
-    """A root of the cost's slope in [lo, hi] where it changes sign from glo < 0 to ghi > 0 (either may be -inf/+inf:
-    an end at a limit): secant steps through the last two points, bisection where a step would leave the bracket,
-    steps of at least the tolerance tol = sqrt(eps) |x| + XATOL / 3 (Brent's) until the bracket is within 2 tol, at most
-    ``max_evaluations`` evaluations. Returns (phi, cost, evaluations) of the lowest point seen, the sample x0 (cost
-    f0) included."""
-    best_x, best_f = x0, f0
-    xa, ga, xb, gb = (hi, ghi, lo, glo) if x0 == lo else (lo, glo, hi, ghi)
+def newton_root(k, tx, ty, branch, lo, hi, x, g, h, fresh, q):
+    """A root of the cost's slope in the bracket [lo, hi] (slope < 0 at lo, > 0 at hi) by Newton's method on the
+    slope with its exact derivative (:func:`slope_curvature_at`) from x (slope g, curvature h; ``fresh``: its
+    posture is in ``q``), bisection where a step would leave the bracket or the curvature is not positive. It
+    stops when the next step is below NEWTON_TOL (1 + |x|) rad (x then is within about that of the root: the steps
+    shrink quadratically) or the bracket is that narrow, at most ``max_evaluations`` evaluations. Returns (phi,
+    slope, curvature, evaluations) with its posture in ``q``."""
     count = 0
     for _ in range(k.max_evaluations):
-        tol = SQRT_EPS * abs(best_x) + XATOL / 3.0
-        if hi - lo <= 2.0 * tol:
+        tol = NEWTON_TOL * (1.0 + abs(x))
+        step = -g / h if h > 0.0 else math.nan
+        if abs(step) <= tol or hi - lo <= tol:
             break
-        x = _secant(xa, ga, xb, gb)
-        if abs(x - xb) < 0.01 * tol and abs(xb - xa) < SECANT_CLOSE:   # converged: the next step 1/100 of tol
-            break
-        if abs(x - xb) < tol:           # a step below the tolerance: one of tol, to bracket the root that closely
-            x = xb + math.copysign(tol, x - xb)
-        if not lo < x < hi:
-            x = 0.5 * (lo + hi)
-        f, g = cost_slope_at(k, tx, ty, x, branch, q, dq)
+        xn = x + step
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+        gn, hn = slope_curvature_at(k, tx, ty, xn, branch, q)
         count += 1
-        if f < best_f:
-            best_x, best_f = x, f
-        if not g == g or g == 0.0:
-            break
-        if g < 0.0:
-            lo = x
+        if gn != gn:                    # rounding put xn outside the limits: next to an end, not the minimum
+            fresh = False
+            if xn > x:
+                hi = xn
+            else:
+                lo = xn
+            continue
+        fresh = True
+        if gn < 0.0:
+            lo = xn
         else:
-            hi = x
-        xa, ga, xb, gb = xb, gb, x, g
-    return best_x, best_f, count
+            hi = xn
+        x, g, h = xn, gn, hn
+    if not fresh:
+        closed_form_into(k, tx, ty, x, branch, q)
+    return x, g, h, count
 
 
 @njit(cache=True, error_model="numpy")
-def _refine(k, tx, ty, branch, a, b, ph, cost, v, q, dq):
-    """The comfort minimum near the sampled valley v of [a, b]: the slope at v says on which side of it the minimum
-    lies; :func:`slope_root` between v and that neighbour where the slope changes sign there (an interval's end
-    counts as -inf at a, +inf at b), else :func:`brent` between the two neighbours. Returns (phi, cost,
-    evaluations), the slope evaluations included."""
-    m = ph.shape[0]
-    left = ph[v - 1] if v > 0 else a
-    right = ph[v + 1] if v < m - 1 else b
-    g = cost_slope_at(k, tx, ty, ph[v], branch, q, dq)[1]
-    if g > 0.0:
-        gl = cost_slope_at(k, tx, ty, left, branch, q, dq)[1] if v > 0 else -math.inf
-        if gl < 0.0:
-            x, f, n = slope_root(k, tx, ty, branch, left, gl, ph[v], g, ph[v], cost[v], q, dq)
-            return x, f, n + 1 + (v > 0)
-    elif g < 0.0:
-        gr = cost_slope_at(k, tx, ty, right, branch, q, dq)[1] if v < m - 1 else math.inf
-        if gr > 0.0:
-            x, f, n = slope_root(k, tx, ty, branch, ph[v], g, right, gr, ph[v], cost[v], q, dq)
-            return x, f, n + 1 + (v < m - 1)
-    x, f, n = brent(k, tx, ty, branch, left, right, ph[v], cost[v], q)
-    return x, f, n + 2
+def _hermite(gl, ml, gr, mr):
+    """Coefficients (a, b, c) of the cubic Hermite interpolant p(t) = ((a t + b) t + c) t + gl on [0, 1] of the
+    slope with p(0) = gl, p'(0) = ml, p(1) = gr, p'(1) = mr."""
+    return 2.0 * gl + ml - 2.0 * gr + mr, -3.0 * gl - 2.0 * ml + 3.0 * gr - mr, ml
+
+
+@njit(cache=True, error_model="numpy")
+def _hidden_turn(gl, ml, gr, mr, margin):
+    """Between two points with slopes gl, gr (rates ml, mr on [0, 1]): where the slope's Hermite cubic has more
+    roots in (0, 1) than the ends show (two more: a valley and a hump between them), the t in (0, 1) of its turn
+    furthest across zero; else, where it turns towards zero and comes within ``margin`` max(|gl|, |gr|) of it, the
+    t of that turn; else -1."""
+    a, b, c = _hermite(gl, ml, gr, mr)
+    # p'(t) = 3 a t^2 + 2 b t + c = 0
+    if a == 0.0:
+        t1, t2 = (-c / (2.0 * b) if b != 0.0 else -1.0), -1.0
+    else:
+        disc = b * b - 3.0 * a * c
+        if disc < 0.0:
+            return -1.0
+        r = math.sqrt(disc)
+        t1, t2 = (-b - r) / (3.0 * a), (-b + r) / (3.0 * a)
+        if t1 > t2:
+            t1, t2 = t2, t1
+    v1 = ((a * t1 + b) * t1 + c) * t1 + gl if 0.0 < t1 < 1.0 else math.nan
+    v2 = ((a * t2 + b) * t2 + c) * t2 + gl if 0.0 < t2 < 1.0 else math.nan
+    changes, last = 0, gl
+    for v in (v1, v2, gr):
+        if v == v:
+            changes += (v > 0.0) != (last > 0.0)
+            last = v
+    if changes > ((gl > 0.0) != (gr > 0.0)):     # two roots more: the turn that crosses furthest
+        if v1 == v1 and (v1 > 0.0) != (gl > 0.0) and not (v2 == v2 and abs(v2) > abs(v1) and (v2 > 0.0) != (gr > 0.0)):
+            return t1
+        return t2
+    # no extra crossing, but a turn towards zero (a maximum below it, a minimum above it) within ``margin`` times
+    # the end slopes: the cubic is only a guess, the slope may cross there
+    best_t, best_v = -1.0, margin * max(abs(gl), abs(gr))
+    for t, v in ((t1, v1), (t2, v2)):
+        if v == v and (v < 0.0) == (3.0 * a * t + b < 0.0) and abs(v) < best_v:
+            best_t, best_v = t, abs(v)
+    return best_t
+
+
+@njit(cache=True, error_model="numpy")
+def _root_guess(xl, gl, hl, xr, gr, hr):
+    """A first guess of the slope's root in [xl, xr] (gl < 0 < gr, curvatures hl, hr; an interval's end has an
+    infinite slope): the root of the Hermite cubic where both ends are finite (Newton steps on the cubic from the
+    secant point, kept in the bracket), else the Newton step from the finite end, the bracket's middle where that
+    step leaves it."""
+    w = xr - xl
+    if math.isfinite(gl) and math.isfinite(gr):
+        a, b, c = _hermite(gl, hl * w, gr, hr * w)
+        lo, hi = 0.0, 1.0
+        t = gl / (gl - gr)
+        for _ in range(6):
+            v = ((a * t + b) * t + c) * t + gl
+            if v < 0.0:
+                lo = t
+            else:
+                hi = t
+            d = (3.0 * a * t + 2.0 * b) * t + c
+            t = t - v / d if d != 0.0 else math.nan
+            if not lo < t < hi:
+                t = 0.5 * (lo + hi)
+        return xl + t * w
+    x = xl - gl / hl if math.isfinite(gl) else xr - gr / hr
+    return x if xl < x < xr else 0.5 * (xl + xr)
+
+
+@njit(cache=True, error_model="numpy")
+def _insert(pts, n, j, x, g, h):
+    """Insert the point (x, g, h) as row j of pts[:n] (rows (angle, slope, curvature, 1 for a node / 0 for an
+    inserted point), sorted by angle); returns n + 1."""
+    for i in range(n, j, -1):
+        pts[i, 0], pts[i, 1], pts[i, 2], pts[i, 3] = pts[i - 1, 0], pts[i - 1, 1], pts[i - 1, 2], pts[i - 1, 3]
+    pts[j, 0], pts[j, 1], pts[j, 2], pts[j, 3] = x, g, h, 0.0
+    return n + 1
+
+
+@njit(cache=True, error_model="numpy")
+def _slope_in_angle(k, tx, ty, branch, a, b, th, q):
+    """The slope and curvature of the cost in the angle th in [0, pi] of phi = a + (b - a) (1 - cos th) / 2 (the
+    Chebyshev angle: a square-root singularity of the closed form at an end, where the arm is straight or
+    folded, is smooth in it): (dC/dth, d2C/dth2), nan outside the limits."""
+    half = 0.5 * (b - a)
+    g, h = slope_curvature_at(k, tx, ty, a + half * (1.0 - math.cos(th)), branch, q)
+    rate = half * math.sin(th)
+    return g * rate, h * rate * rate + g * half * math.cos(th)
+
+
+@njit(cache=True, error_model="numpy")
+def _split_hidden(k, tx, ty, branch, a, b, pts, n, q):
+    """One look for a valley hidden between two neighbouring points of pts[:n] (rows: angle th, dC/dth,
+    d2C/dth2): where the slope's Hermite cubic has two roots more than the points show (:func:`_hidden_turn`), the
+    slope is evaluated at its turn and the point inserted. Returns the new count (n where no segment needs it)."""
+    for j in range(n - 1):
+        gl, gr = pts[j, 1], pts[j + 1, 1]
+        if not (math.isfinite(gl) and math.isfinite(gr)):
+            continue
+        w = pts[j + 1, 0] - pts[j, 0]
+        margin = HIDDEN_MARGIN if pts[j, 3] > 0.0 and pts[j + 1, 3] > 0.0 else 0.0
+        t = _hidden_turn(gl, pts[j, 2] * w, gr, pts[j + 1, 2] * w, margin)
+        if t > 0.0:
+            th = pts[j, 0] + t * w
+            g, h = _slope_in_angle(k, tx, ty, branch, a, b, th, q)
+            if g == g:
+                return _insert(pts, n, j + 1, th, g, h)
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _sample_slopes(k, tx, ty, branch, a, b, m, pts, q):
+    """The slope and curvature in the Chebyshev angle (:func:`_slope_in_angle`) at its ends (0: slope -inf, pi:
+    +inf) and ``m`` equally spaced angles between, then at the hidden valleys' points (:func:`_split_hidden`), into
+    the rows of ``pts`` (th, dC/dth, d2C/dth2); returns their count."""
+    pts[0, 0], pts[0, 1], pts[0, 2], pts[0, 3] = 0.0, -math.inf, math.nan, 1.0
+    n = 1
+    for i in range(m):
+        th = math.pi * (i + 0.5) / m
+        g, h = _slope_in_angle(k, tx, ty, branch, a, b, th, q)
+        if g == g:
+            pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = th, g, h, 1.0
+            n += 1
+    pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = math.pi, math.inf, math.nan, 1.0
+    n += 1
+    while n < pts.shape[0]:
+        grown = _split_hidden(k, tx, ty, branch, a, b, pts, n, q)
+        if grown == n:
+            break
+        n = grown
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _refine_bracket(k, tx, ty, branch, a, b, pts, j, q):
+    """Newton's method (:func:`newton_root`, in phi) in the bracket between rows j and j + 1 of ``pts`` (slope < 0 <
+    slope), from :func:`_root_guess`. Returns (phi, slope, curvature, evaluations), phi nan where the first guess
+    fell outside the limits; the posture in ``q``."""
+    half = 0.5 * (b - a)
+    tl, gl, tr, gr = pts[j, 0], pts[j, 1], pts[j + 1, 0], pts[j + 1, 1]
+    t0 = _root_guess(tl, gl, pts[j, 2], tr, gr, pts[j + 1, 2])
+    xl, xr = a + half * (1.0 - math.cos(tl)), a + half * (1.0 - math.cos(tr))
+    x0 = a + half * (1.0 - math.cos(t0))
+    g0, h0 = slope_curvature_at(k, tx, ty, x0, branch, q)
+    if g0 != g0:
+        return math.nan, math.nan, math.nan, 1
+    if g0 < 0.0:
+        xl = x0
+    else:
+        xr = x0
+    x, g, h, count = newton_root(k, tx, ty, branch, xl, xr, x0, g0, h0, True, q)
+    return x, g, h, count + 1
+
+
+@njit(cache=True, error_model="numpy")
+def _as_point(a, b, x, g, h):
+    """A point of the slope in phi (x, slope g, curvature h) in the Chebyshev angle of [a, b] (th, dC/dth,
+    d2C/dth2; :func:`_slope_in_angle`)."""
+    half = 0.5 * (b - a)
+    th = math.acos(min(max(1.0 - (x - a) / half, -1.0), 1.0))
+    rate = half * math.sin(th)
+    return th, g * rate, h * rate * rate + g * half * math.cos(th)
+
+
+@njit(cache=True, error_model="numpy")
+def _search_interval(k, tx, ty, branch, a, b, pts, q, best, best_q):
+    """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles and at hidden
+    valleys' points (:func:`_sample_slopes`); in every bracket where the slope turns from negative to positive,
+    Newton's method (:func:`_refine_bracket`), its root then a point (row flag 2) of the slope as well, so that a
+    valley hidden next to it is looked for (:func:`_split_hidden`) and refined in turn. ``best`` (4,): (cost, phi,
+    branch, evaluations) of the lowest minimum so far, with its posture in ``best_q`` (3,), updated in place."""
+    n = _sample_slopes(k, tx, ty, branch, a, b, k.grid, pts, q)
+    j = 0
+    while j < n - 1:
+        if not (pts[j, 1] < 0.0 and pts[j + 1, 1] > 0.0) or pts[j, 3] == 2.0 or pts[j + 1, 3] == 2.0:
+            j += 1
+            continue
+        x, g, h, count = _refine_bracket(k, tx, ty, branch, a, b, pts, j, q)
+        if x != x:
+            j += 1
+            continue
+        f = posture_cost(k, q)
+        if f < best[0]:
+            best[0], best[1], best[2], best[3] = f, x, branch, count
+            best_q[0], best_q[1], best_q[2] = q[0], q[1], q[2]
+        if n + 1 >= pts.shape[0]:
+            break
+        th, gt, ht = _as_point(a, b, x, g, h)
+        if not pts[j, 0] < th < pts[j + 1, 0]:
+            j += 1
+            continue
+        n = _insert(pts, n, j + 1, th, gt, ht)
+        pts[j + 1, 3] = 2.0
+        while n < pts.shape[0]:
+            grown = _split_hidden(k, tx, ty, branch, a, b, pts, n, q)
+            if grown == n:
+                break
+            n = grown
+        j = 0
 
 
 @njit(cache=True, error_model="numpy")
 def comfort_search_into(k, tx, ty, q, work):
     """:func:`comfort_search` with its scratch ``work`` from :func:`search_work` (no allocation per target)."""
-    m = k.grid
-    nodes, ph, cost = work[:m], work[m:2 * m], work[2 * m:3 * m]
-    bp = work[3 * m:3 * m + MAX_BREAKPOINTS]
-    ends = work[3 * m + MAX_BREAKPOINTS:3 * m + 2 * MAX_BREAKPOINTS]
-    alphas = work[3 * m + 2 * MAX_BREAKPOINTS:3 * m + 3 * MAX_BREAKPOINTS]
-    dq = work[3 * m + 3 * MAX_BREAKPOINTS:]
+    bp = work[:MAX_BREAKPOINTS]
+    ends = work[MAX_BREAKPOINTS:2 * MAX_BREAKPOINTS]
+    alphas = work[2 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS]
+    best = work[3 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS + 4]
+    scratch = work[3 * MAX_BREAKPOINTS + 4:3 * MAX_BREAKPOINTS + 7]
+    pts = work[3 * MAX_BREAKPOINTS + 7:].reshape((-1, 4))
     nb = breakpoints_into(k, tx, ty, bp, alphas)
-    best_f, best_x, best_b, best_n = math.inf, 0.0, k.first_branch, 0
-    for branch in k.branches:
-        for i in range(_in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q)):
-            a, b = ends[2 * i], ends[2 * i + 1]
-            _sample_interval(k, tx, ty, branch, a, b, nodes, ph, cost, q)
-            first, second = _valleys(cost, m)
-            for v in (first, second):
-                if v < 0:
-                    continue
-                x, f, count = _refine(k, tx, ty, branch, a, b, ph, cost, v, q, dq)
-                if f < best_f:
-                    best_f, best_x, best_b, best_n = f, x, branch, count
-    if best_f < math.inf:
-        closed_form_into(k, tx, ty, best_x, best_b, q)
-        return best_x, best_b, best_n, True
-    return best_x, best_b, best_n, False
+    best[0], best[1], best[2], best[3] = math.inf, 0.0, k.first_branch, 0.0
+    for bi in range(k.n_branches):
+        branch = k.branches[bi]
+        for i in range(_in_limit_intervals(k, tx, ty, branch, bp, nb, ends, scratch)):
+            _search_interval(k, tx, ty, branch, ends[2 * i], ends[2 * i + 1], pts, scratch, best, q)
+    return best[1], best[2], int(best[3]), best[0] < math.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -512,7 +597,8 @@ def analytical_given_foot_angle(k, targets, phi, q_out, branch_out, found):
     for i in range(targets.shape[0]):
         best = math.inf
         branch_out[i] = k.first_branch
-        for b in k.branches:
+        for bi in range(k.n_branches):
+            b = k.branches[bi]
             c = cost_at(k, targets[i, 0], targets[i, 1], phi[i], b, q)
             if c < best:
                 best = c

@@ -32,11 +32,13 @@ search over phi:
    position), computed in closed form (:func:`pinleg.kernels.analytical.breakpoints_into`); between two of them
    being in the limits does not change, so the in-limit intervals of phi are exact (no narrow interval is missed);
    neighbouring in-limit intervals are merged;
-2. in each in-limit interval and branch, ``grid`` samples (Chebyshev nodes, denser towards the ends where the
-   barrier rises); from each of the two lowest sampled local minima, a root of the cost's slope dC/dphi (in closed
-   form) by secant steps safeguarded by bisection, bracketed by the valley and the neighbouring sample where the
-   slope changes sign (Brent's method, scipy's ``fminbound``, where it does not), at most ``max_iterations``
-   evaluations each; both stop at Brent's tolerance on phi, sqrt(eps) |phi| + 3e-11 rad;
+2. in each in-limit interval and branch, the cost's slope dC/dphi and curvature d2C/dphi2 (exact, by the chain rule
+   through the closed form) at ``grid`` equally spaced Chebyshev angles of the interval (denser towards its ends,
+   where the barrier rises and where a straight or folded knee makes the closed form a square root); where the
+   slope's cubic Hermite interpolant between two of them turns back across zero (a valley hidden between them),
+   one more sample there; in every bracket where the slope turns from negative to positive, Newton's method on the
+   slope (bisection where a step would leave the bracket), at most ``max_iterations`` evaluations, until the step
+   is below 1e-10 (1 + |phi|) rad; its root is looked at for a hidden valley next to it as well;
 3. the lowest cost over intervals, valleys and branches. A branch whose knee angle can never be inside the knee's
    limits (the reference leg's backward knee) is not searched.
 
@@ -98,10 +100,10 @@ class AnalyticalOptions(SolverOptions):
     """Options of ``analytical`` (see :class:`AnalyticalSolver`)."""
 
     tol: float = real(1e-10, above=0.0, unit="m")
-    max_iterations: int = integer(60, minimum=1, doc="cost evaluations of each refinement of theta0")
+    max_iterations: int = integer(60, minimum=1, doc="slope evaluations of each Newton refinement of theta0")
     theta0: float | None = real(None, optional=True, unit="rad", doc="foot orientation (None: chosen by comfort)")
     branch: str | int = choice("best", ("best", 1, -1), doc="the sign of S2 (eq. 11), or the best in-limit one")
-    grid: int = integer(12, minimum=3, doc="samples of theta0 in each in-limit interval")
+    grid: int = integer(5, minimum=3, doc="slope samples of theta0 in each in-limit interval")
     fallback: bool = flag(True, doc="bounded least squares for targets with no in-limit closed form")
 
 
@@ -110,10 +112,10 @@ class AnalyticalSolver(BatchSolver):
     """Closed-form IK of a planar 3R chain (eqs. 8-15), with the foot orientation given or chosen by comfort.
 
     Options: ``tol`` (m, success threshold, default 1e-10: the closed form is exact to rounding, ~1e-15 m),
-    ``max_iterations`` (cost evaluations of each refinement of theta0, default 60; about 7 are used),
+    ``max_iterations`` (slope evaluations of each Newton refinement of theta0, default 60; about 3 are used),
     ``theta0`` (rad, eq. 15's foot orientation, phi = pi/2 - theta0; None: chosen by comfort), ``branch``
-    ("best": the in-limit branch of lower comfort cost; +1 or -1: the sign of S2, eq. 11), ``grid`` (samples of
-    theta0 in each in-limit interval, default 12), ``fallback`` (bounded least squares for targets with no
+    ("best": the in-limit branch of lower comfort cost; +1 or -1: the sign of S2, eq. 11), ``grid`` (slope samples
+    of theta0 in each in-limit interval, default 5), ``fallback`` (bounded least squares for targets with no
     in-limit closed form, True).
     ``extra`` holds ``theta0``, ``branch``, ``foot_angle`` and ``q_closed_form`` (the closed-form angles before
     any clipping: for a branch outside the limits, the returned q is clipped into them).
@@ -233,14 +235,17 @@ class AnalyticalSolver(BatchSolver):
             ankle_aw.append(float(np.arctan2(wy, wx)))
         lo, hi = self.foot_angle_range()
         full = hi - lo >= TWO_PI
-        arr = np.array  # float64 arrays, C-contiguous, writeable: one compiled signature for every chain
+        def tup(values) -> tuple:  # plain floats: one compiled signature for every chain
+            return tuple(float(v) for v in np.ravel(values))
+
+        live = tup(self._live) or (float(self.branches[0]),)
         return kernel.Planar3R(
-            signs=arr(s), k1=k["k1"], k2=k["k2"], k3=k["k3"], hx=k["hx"], hy=k["hy"], l1=l1, l2=l2, l3=l3,
-            beta3=k["beta3"], tip_angle=k["tip"], ll=k["ll"], inv2=k["inv2"], lower=arr(k["lo"]), upper=arr(k["hi"]),
-            mid=arr(k["mid"]), centre=arr(k["qc"]), scale=arr(k["scale"]), radii2=arr(radii2, dtype=float),
-            hip_knees=arr([[l1 * np.cos(g), l1 * np.sin(g)] for g in hip_dirs]), ankle_w=arr(ankle_w),
-            ankle_aw=arr(ankle_aw),
-            branches=arr(self._live, dtype=float), first_branch=float(self.branches[0]),
+            signs=tup(s), k1=k["k1"], k2=k["k2"], k3=k["k3"], hx=k["hx"], hy=k["hy"], l1=l1, l2=l2, l3=l3,
+            beta3=k["beta3"], tip_angle=k["tip"], ll=k["ll"], inv2=k["inv2"], lower=tup(k["lo"]), upper=tup(k["hi"]),
+            mid=tup(k["mid"]), centre=tup(k["qc"]), scale=tup(k["scale"]), radii2=tup(radii2),
+            hip_knees=tup([[l1 * np.cos(g), l1 * np.sin(g)] for g in hip_dirs]), ankle_w=tup(ankle_w),
+            ankle_aw=tup(ankle_aw), branches=(live + live)[:2], n_branches=len(self._live),
+            first_branch=float(self.branches[0]),
             lo=-np.pi if full else float(lo), hi=np.pi if full else float(hi), full=bool(full),
             grid=int(self.options.grid), max_evaluations=int(self.max_iterations))
 
@@ -273,7 +278,7 @@ class AnalyticalSolver(BatchSolver):
     def _given_one(k, tx, ty, phi, q):
         """The live branch of lower cost at foot angle phi (posture into q): (branch, found)."""
         best, branch, qb = np.inf, k.first_branch, np.empty(3)
-        for b in k.branches:
+        for b in k.branches[:k.n_branches]:
             c = kernel.cost_at(k, tx, ty, phi, b, qb)
             if c < best:
                 best, branch, q[:] = c, b, qb

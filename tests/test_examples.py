@@ -4,6 +4,7 @@ files where it is told (never into the repository). New scripts are found by glo
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -108,7 +109,9 @@ def test_own_subject_takes_a_path_from_a_csv(runs):
 def test_recorded_trial_writes_a_replay_and_credits_the_data(runs):
     stdout, out = runs["recorded_trial.py"][1], runs["recorded_trial.py"][4]
     assert "Fukuchi et al. 2018" in stdout and "10.7717/peerj.5960" in stdout
-    assert "164/164 frames converged" in stdout
+    assert "164/164 frames converged" in stdout and "scaled leg from 164 frames: thigh" in stdout
+    found = re.search(r"RMS marker error ([0-9.]+) mm on the reference leg, ([0-9.]+) mm on the scaled leg", stdout)
+    assert found and float(found[2]) < float(found[1]) / 5  # scaling to the subject removes most of the residual
     page = (out / "recorded_trial.html").read_text()
     assert len(page) > 100_000 and page.lstrip().lower().startswith("<!doctype html") and "</html>" in page
 

@@ -88,7 +88,7 @@ def test_swapped_markers_in_some_frames_are_refused(subject):
     markers = synthetic(subject)
     knee, ankle = markers["knee"].copy(), markers["ankle"].copy()
     markers["knee"][::3], markers["ankle"][::3] = ankle[::3], knee[::3]  # swapped in a third of the frames
-    with pytest.raises(TargetError, match=r"the thigh \(hip to knee marker\) varies .* mislabelled or swapped"):
+    with pytest.raises(TargetError, match=r"the thigh \(hip-knee markers\) varies .* mislabelled or swapped"):
         pinleg.scale_leg(markers)
     heel = synthetic(subject)
     heel["heel"][::3] = heel["toe"][::3]

@@ -99,7 +99,7 @@ def scale_leg(markers: Mapping[str, np.ndarray], mass_kg: float = REFERENCE_MASS
     for segment, (a, b) in SEGMENT_MARKERS.items():
         if a in data and b in data:
             dist = np.linalg.norm(data[b] - data[a], axis=1)
-            lengths[segment], spread[segment] = _robust_length(segment, f"{a} to {b}", dist, spread_limit)
+            lengths[segment], spread[segment] = _robust_length(segment, f"{a}-{b} markers", dist, spread_limit)
             source[segment] = f"markers {a}-{b}"
     height = _height(lengths, height_m, data)
     for seg in segments(height, mass_kg):
@@ -161,13 +161,13 @@ def _robust_length(segment: str, what: str, dist: np.ndarray, max_spread: float)
     lo, hi = PLAUSIBLE_M[segment]
     if not lo <= median <= hi:
         unit = ": are they in millimetres?" if median > 10 * hi else ": are the markers on the right frames?"
-        raise TargetError(f"the {segment} ({what} marker) is {median:.4g} m (median over {len(dist)} frames), outside "
+        raise TargetError(f"the {segment} ({what}) is {median:.4g} m (median over {len(dist)} frames), outside "
                           f"a human {segment}'s {lo}-{hi} m{unit} markers are in metres, in R0")
     p10, p90 = np.percentile(dist, [10.0, 90.0])
     spread = float((p90 - p10) / median)
     if spread > max_spread:
         k = int(np.argmax(np.abs(dist - median)))
-        raise TargetError(f"the {segment} ({what} marker) varies from {p10:.3f} m to {p90:.3f} m between frames "
+        raise TargetError(f"the {segment} ({what}) varies from {p10:.3f} m to {p90:.3f} m between frames "
                           f"(10th-90th percentile: {spread:.0%} of its median {median:.3f} m, above max_spread "
                           f"{max_spread:.0%}; {dist[k]:.3f} m at frame {k}): are markers mislabelled or swapped in "
                           f"some frames, or some in millimetres?")

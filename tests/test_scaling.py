@@ -180,10 +180,30 @@ def test_cli_scale_refuses_a_urdf(tmp_path, capsys, extra, match):
     assert not (tmp_path / "a.mot").exists()
 
 
+def test_cli_scale_from_another_trial(tmp_path, capsys):
+    """``--scale-from FILE`` (a static trial in practice) scales the leg to that file's markers, mapped alike."""
+    base = ["solve", "--markers", str(DATA / "fukuchi2018_healthy.trc"), "--map",
+            "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe", "--quiet"]
+    assert main(base + ["--out", str(tmp_path / "self.mot"), "--scale"]) == 0
+    own = capsys.readouterr().out
+    assert main(base + ["--out", str(tmp_path / "c3d.mot"), "--scale-from", str(DATA / "fukuchi2018_healthy.c3d")]) == 0
+    same = capsys.readouterr().out
+    assert main(base + ["--out", str(tmp_path / "other.mot"), "--scale-from",
+                        str(DATA / "physionet_parkinson.trc")]) == 0
+    other = capsys.readouterr().out
+    assert "fukuchi2018_healthy.trc: scaled leg from 164 frames: thigh 394.5 mm" in own
+    assert "fukuchi2018_healthy.c3d: scaled leg from 164 frames: thigh 394.5 mm" in same  # the same trial as C3D
+    assert "physionet_parkinson.trc: scaled leg from 200 frames: thigh 466.7 mm" in other
+    _, q_own, _ = read_mot(tmp_path / "self.mot")
+    _, q_other, _ = read_mot(tmp_path / "other.mot")
+    assert np.degrees(np.abs(q_own - q_other)).max() > 1.0  # another subject's leg gives other angles
+
+
 def test_cli_scale_needs_markers_and_their_segments(tmp_path, capsys):
-    assert main(["solve", "--path", str(DATA / "fukuchi2018_healthy_rtoe.csv"), "--out", str(tmp_path / "a.mot"),
-                 "--scale"]) == 2
-    assert "--scale scales the leg to the markers of a --markers trial" in capsys.readouterr().err
+    for flag in (["--scale"], ["--scale-from", str(DATA / "physionet_parkinson.trc")]):
+        assert main(["solve", "--path", str(DATA / "fukuchi2018_healthy_rtoe.csv"), "--out", str(tmp_path / "a.mot"),
+                     *flag]) == 2
+        assert "scale the leg to the markers of a --markers trial" in capsys.readouterr().err
     argv = ["solve", "--markers", str(DATA / "fukuchi2018_healthy.trc"), "--map", "RHip=hip,RKnee=knee,RToe=toe",
             "--out", str(tmp_path / "a.mot"), "--scale", "--quiet"]
     assert main(argv) == 2

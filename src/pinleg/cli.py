@@ -180,6 +180,9 @@ def _add_solve(sub):
     leg.add_argument("--scale", action="store_true",
                      help="marker IK: first scale the leg's segments to the trial's markers (median distances between "
                           "them, as OpenSim's ScaleTool; --mass for the masses); --osim then writes the scaled leg")
+    leg.add_argument("--scale-from", default=None, metavar="FILE",
+                     help="marker IK: scale the leg to the markers of this trial instead (a static trial, .trc/.c3d, "
+                          "with the same --map); implies --scale")
     m = p.add_argument_group("method")
     m.add_argument("--method", default=None, help="IK method (default lmdls); see pinleg.METHODS")
     m.add_argument("--theta0", type=_finite_float, default=None, metavar="DEG",

@@ -58,26 +58,29 @@ def build_leg(args):
 
 
 def check_scale_options(args) -> None:
-    """``--scale`` builds pinleg's leg from a ``--markers`` trial: an :class:`OptionError` for a chain of a URDF."""
+    """``--scale`` (or ``--scale-from FILE``, which implies it) builds pinleg's leg from the markers of a
+    ``--markers`` trial: an :class:`OptionError` for a chain of a URDF."""
+    if getattr(args, "scale_from", None) is not None:
+        args.scale = True
     if not getattr(args, "scale", False):
         return
     if not args.markers:
-        raise OptionError("--scale scales the leg to the markers of a --markers trial (marker IK)")
+        raise OptionError("--scale and --scale-from scale the leg to the markers of a --markers trial (marker IK)")
     for flag, value in (("--urdf", args.urdf), ("--tip", args.tip), ("--joints", args.joints),
                         ("--tip-offset", args.tip_offset)):
         if value is not None:
             raise OptionError(f"--scale builds pinleg's leg from the markers; {flag} does not apply")
 
 
-def scaled_leg(args, markers: dict):
-    """The leg scaled to the trial's markers in R0 (:func:`pinleg.scale_leg`; ``--mass``, ``--height`` for the
-    segments without markers and the hip offset, ``--side``), its lengths said on stdout."""
+def scaled_leg(args, markers: dict, source: str):
+    """The leg scaled to the markers in R0 of the trial ``source`` (:func:`pinleg.scale_leg`; ``--mass``,
+    ``--height`` for the segments without markers and the hip offset, ``--side``), its lengths said on stdout."""
     from .anthropometry import REFERENCE_MASS_KG
     from .scaling import scale_leg
 
     scaling = scale_leg(markers, mass_kg=REFERENCE_MASS_KG if args.mass is None else args.mass,
                         height_m=args.height, side=args.side)
-    print(scaling.summary())
+    print(f"{source}: {scaling.summary()}")
     return scaling.leg
 
 
@@ -267,10 +270,8 @@ def _foot(args, names) -> tuple[str | None, str | None]:
 
 def _marker_file(args, leg) -> int:
     """Marker IK (:func:`pinleg.solve_markers`) on the markers of ``--markers`` named by ``--map``, on ``leg``, or
-    (``leg`` None: ``--scale``) on the leg scaled to those markers first."""
-    from .lab import markers_to_r0
+    (``leg`` None: ``--scale``) on the leg scaled to those markers first (or to those of ``--scale-from``)."""
     from .markers import solve_markers
-    from .readers import read_markers
 
     for flag, value in (("--marker", args.marker), ("--method", args.method), ("--theta0", args.theta0),
                         ("--tol", args.tol), ("--max-iterations", args.max_iterations), ("--seed", args.seed),
@@ -279,6 +280,30 @@ def _marker_file(args, leg) -> int:
             raise OptionError(f"{flag} does not apply to --markers (marker IK)")
     mapping = marker_map(args.map)
     path = Path(args.markers)
+    data, markers = r0_markers(args, path, mapping)
+    if leg is None:
+        scale_from = Path(getattr(args, "scale_from", None) or path)
+        leg = scaled_leg(args, markers if scale_from == path else r0_markers(args, scale_from, mapping)[1],
+                         scale_from.name)
+    by_frame = {frame: name for name, frame in mapping.items()}
+    from ._progress import Progress
+
+    with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
+        result = solve_markers(leg, markers, weights=marker_weights(args.weights, mapping), q0=start(args, leg),
+                               progress=lambda done, total: bar.update(done))
+        bar.update(len(data.t))
+    errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
+                       for f, e in result.marker_errors.items())
+    return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
+                   solved="converged")
+
+
+def r0_markers(args, path: Path, mapping: dict[str, str]):
+    """(the file's :class:`~pinleg.readers.MarkerData`, {leg frame: (N, 2) m in R0}) of the markers ``mapping``
+    names (file marker -> leg frame), the hip marker mapped to ``hip`` (or ``--hip``) as R0's origin."""
+    from .lab import markers_to_r0
+    from .readers import read_markers
+
     data = read_markers(path)
     for name in mapping:
         data.marker(name)  # a missing name lists the markers
@@ -290,19 +315,7 @@ def _marker_file(args, leg) -> int:
     heel, toe = _foot(args, data.names) if args.foot is not None else (by_frame.get("heel"), by_frame.get("toe"))
     r0 = markers_to_r0(data, hip=hip, names=list(mapping), vertical=args.vertical, forward=args.forward,
                        heel=heel, toe=toe)
-    markers = {frame: r0.positions[name] for name, frame in mapping.items()}
-    if leg is None:
-        leg = scaled_leg(args, markers)
-    from ._progress import Progress
-
-    with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
-        result = solve_markers(leg, markers, weights=marker_weights(args.weights, mapping), q0=start(args, leg),
-                               progress=lambda done, total: bar.update(done))
-        bar.update(len(data.t))
-    errors = ", ".join(f"{by_frame[f]}->{f} {1e3 * float(np.sqrt(np.mean(e ** 2))):.1f} mm"
-                       for f, e in result.marker_errors.items())
-    return _finish(args, leg, data.t, result, f"{len(data.t)} frames of {path.name} (RMS marker error: {errors})",
-                   solved="converged")
+    return data, {frame: r0.positions[name] for name, frame in mapping.items()}
 
 
 def marker_weights(text: str | None, mapping: dict[str, str]) -> dict[str, float] | None:

@@ -38,7 +38,23 @@ def frame_positions(leg, q, names=NAMES):
     return {n: leg.data.oMf[leg.model.getFrameId(n)].translation.copy() for n in names}
 
 
-def test_opensim_loads_the_model_with_pinlegs_coordinates_and_masses(leg, tmp_path):
+def trial_markers(trial):
+    """(the trial's MarkerData, its right-leg markers in R0 on the leg's frames)."""
+    data = read_trc(DATA / f"{trial}.trc")
+    r0 = markers_to_r0(data, "RHip", list(MAP), heel="RHeel", toe="RToe")
+    return data, {"hip": np.zeros((len(data.t), 2)), **{MAP[k]: v for k, v in r0.positions.items()}}
+
+
+def scaled_to(trial):
+    """The leg scaled to a recorded trial's markers (a 62 kg subject)."""
+    return pinleg.scale_leg(trial_markers(trial)[1], mass_kg=62.0).leg
+
+
+@pytest.mark.parametrize("which", ["reference", "scaled"])
+def test_opensim_loads_the_model_with_pinlegs_coordinates_and_masses(leg, tmp_path, which):
+    if which == "scaled":
+        leg = scaled_to("fukuchi2018_healthy")
+        assert leg.total_mass == pytest.approx(0.161 * 62.0)
     path = write_osim(leg, tmp_path / "leg.osim")
     model = opensim.Model(str(path))
     model.initSystem()
@@ -54,9 +70,13 @@ def test_opensim_loads_the_model_with_pinlegs_coordinates_and_masses(leg, tmp_pa
     assert sorted(markers.get(i).getName() for i in range(markers.getSize())) == sorted(NAMES + ("heel",))
 
 
-@pytest.mark.parametrize("which", ["reference", "human"])
+@pytest.mark.parametrize("which", ["reference", "human", "scaled"])
 def test_markers_in_opensim_sit_on_pinlegs_frames(leg, tmp_path, which):
-    chain = leg if which == "reference" else pinleg.Leg.human()
+    chain = leg
+    if which == "human":
+        chain = pinleg.Leg.human()
+    elif which == "scaled":  # other lengths, the heel below the foot axis
+        chain = scaled_to("physionet_parkinson")
     model = opensim.Model(str(write_osim(chain, tmp_path / "leg.osim", markers=chain.frames)))
     state = model.initSystem()
     for q in chain.random_configurations(5, seed=3):
@@ -130,10 +150,8 @@ def test_pinleg_and_opensim_ik_agree_on_the_recorded_trials(leg, trial):
 @pytest.mark.parametrize("trial", TRIALS)
 def test_pinleg_and_opensim_ik_agree_on_the_leg_scaled_to_each_trial(trial):
     """The leg scaled to the trial's markers (pinleg.scale_leg: other segment lengths, the heel below the foot
-    axis) is a model OpenSim runs too, with the same answer, and a far smaller residual than the reference leg's."""
-    data = read_trc(DATA / f"{trial}.trc")
-    r0 = markers_to_r0(data, "RHip", list(MAP), heel="RHeel", toe="RToe")
-    markers = {"hip": np.zeros((len(data.t), 2)), **{MAP[k]: v for k, v in r0.positions.items()}}
+    axis) is a model OpenSim runs too, with the same answer, every frame within 20 mm RMS of the markers."""
+    data, markers = trial_markers(trial)
     scaled = pinleg.scale_leg(markers).leg
     ours = pinleg.solve_markers(scaled, markers)
     theirs = run_opensim_ik(scaled, markers, rate=data.rate)
@@ -190,9 +208,7 @@ def test_the_scaled_leg_from_the_command_line_loads_in_opensim(tmp_path, capsys)
                  "RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe", "--out", str(out), "--scale",
                  "--osim", str(osim), "--quiet"]) == 0
     capsys.readouterr()
-    data = read_trc(DATA / "physionet_parkinson.trc")
-    r0 = markers_to_r0(data, "RHip", list(MAP), heel="RHeel", toe="RToe")
-    scaled = pinleg.scale_leg({"hip": np.zeros((len(data.t), 2)), **{MAP[k]: v for k, v in r0.positions.items()}})
+    scaled = pinleg.scale_leg(trial_markers("physionet_parkinson")[1])
     model = opensim.Model(str(osim))
     state = model.initSystem()
     table = opensim.TimeSeriesTable(str(out))  # kept: the matrix is a view into it

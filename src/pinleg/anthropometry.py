@@ -8,7 +8,9 @@ of the stature H). ``docs/model.md`` lists every number taken and every choice m
 The model follows the paper's modified Denavit-Hartenberg table (Table 1): frame R0 has x down, y forward,
 z lateral; the hip joint sits at (0, 0, b); every joint turns about z, the knee about -z so that its angle
 is knee flexion theta2; the tip frame ``toe`` is the big toe E. A frame ``heel`` sits on the foot axis (the
-ankle-toe line) behind the ankle, for markers; each joint carries its comfort zone (``<pinleg:comfort>``).
+ankle-toe line) behind the ankle, for markers, or where a measured subject's heel marker is (``heel=``); each
+joint carries its comfort zone (``<pinleg:comfort>``). A measured subject's segment lengths (``lengths=``,
+:func:`pinleg.scale_leg`) replace Fig. 4.1's.
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_jacobian_into
+from .planar import PlanarChain, fk_arrays_into
 
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
@@ -108,17 +108,21 @@ def _work(nq):
                  np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq))
 
 
+# The hot loop passes arrays and scalars, never the settings, chain or work tuples: every array taken out of a
+# tuple costs an atomic reference count, and with the tuples passed down to each helper these counts took about
+# half the time of an iteration.
+
 @njit(cache=True, error_model="numpy", inline="always")
-def joint_weights_into(s, q, mu, w):
+def joint_weights_into(q, centre, a4, span, a, b, floor, mu, w):
     """W_jj = 1 / D_jj = (1 / mu) / (a |2 (q_j - q_c,j) / (q_max,j - q_min,j)|^b + floor) into ``w`` (nq,);
-    for b = 2 as (1 / mu) / (A_j (q_j - q_c,j)^2 + floor) with A_j = 4 a / (q_max,j - q_min,j)^2."""
+    for b = 2 as (1 / mu) / (A_j (q_j - q_c,j)^2 + floor) with A_j = ``a4`` = 4 a / (q_max,j - q_min,j)^2."""
     inv = 1.0 / mu
     for j in range(q.shape[0]):
-        u = q[j] - s.centre[j]
-        if s.b == 2.0:
-            d = s.a4[j] * (u * u) + s.floor
+        u = q[j] - centre[j]
+        if b == 2.0:
+            d = a4[j] * (u * u) + floor
         else:
-            d = s.a * abs(2.0 * u / s.span[j]) ** s.b + s.floor
+            d = a * abs(2.0 * u / span[j]) ** b + floor
         w[j] = inv / d
 
 
@@ -142,7 +146,7 @@ def damped_step_into(jac, w, ex, ey, dq):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def null_motion_add(s, q, jac, err, dq, z):
+def null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z):
     """Adds the null-space comfort motion k f N z / max(1, ||N z||) to ``dq`` (nq,) (module docstring). N = I - J^+ J
     is the projector onto the complement of J's row space, spanned by the orthonormal u = J_1 / |J_1| and
     v = (J_2 - (J_2 . u) u) / |...| (Gram-Schmidt; v dropped where J has rank 1, |...| <= 1e-15 |J_2|, as numpy's
@@ -151,7 +155,7 @@ def null_motion_add(s, q, jac, err, dq, z):
     n = q.shape[0]
     j1j1, j1j2, j2j2, zj1, zj2 = 0.0, 0.0, 0.0, 0.0, 0.0
     for j in range(n):
-        z[j] = zj = _comfort_descent(q[j], s.lower[j], s.upper[j], s.centre[j], s.grad_scale[j])
+        z[j] = zj = _comfort_descent(q[j], lower[j], upper[j], centre[j], grad_scale[j])
         j1j1 += jac[0, j] * jac[0, j]
         j1j2 += jac[0, j] * jac[1, j]
         j2j2 += jac[1, j] * jac[1, j]
@@ -167,123 +171,203 @@ def null_motion_add(s, q, jac, err, dq, z):
     for j in range(n):
         z[j] -= cu * jac[0, j] + cv * (jac[1, j] - c * jac[0, j])
         length += z[j] * z[j]
-    scale = s.null_gain * min(1.0, err / NULL_FADE_M) / max(1.0, math.sqrt(length))
+    scale = null_gain * min(1.0, err / NULL_FADE_M) / max(1.0, math.sqrt(length))
     for j in range(n):
         dq[j] += scale * z[j]
+
+
+@njit(cache=True, error_model="numpy")
+def null_motion_add(s, q, jac, err, dq, z):
+    """:func:`null_motion_into` with the constants of the settings ``s``."""
+    null_motion_into(q, s.lower, s.upper, s.centre, s.grad_scale, s.null_gain, jac, err, dq, z)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _comfort_descent(q, lower, upper, centre, grad_scale):
     """z_j = -dC/dq_j for one joint at q (rad): the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken
     1e-9 rad inside the limits, plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2 (``grad_scale`` = 8 /
-    (q_max - q_min)^2), negated. Scalars only: a tuple of arrays passed per joint cost a reference count each."""
+    (q_max - q_min)^2), negated."""
     inner = min(max(q, lower + BARRIER_INSET), upper - BARRIER_INSET)
     barrier_grad = 1.0 / (upper - inner) - 1.0 / (inner - lower)
     return -(barrier_grad + grad_scale * (q - centre))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n, z):
-    """The next candidate q_n = clip(q + dq) (module docstring): the damped step with per-joint weights, joints at
-    a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on
-    (``z`` (nq,) its scratch)."""
-    n = q.shape[0]
-    joint_weights_into(s, q, mu, w)
-    damped_step_into(jac, w, ex, ey, dq)
+def _freeze_blocked(q, dq, lower, upper, w):
+    """Sets W_jj = 0 for each joint at a limit that the step dq pushes out of the box; whether there was one."""
     blocked = False
-    for j in range(n):
-        if (q[j] <= s.lower[j] and dq[j] < 0.0) or (q[j] >= s.upper[j] and dq[j] > 0.0):
+    for j in range(q.shape[0]):
+        if (q[j] <= lower[j] and dq[j] < 0.0) or (q[j] >= upper[j] and dq[j] > 0.0):
             w[j] = 0.0
             blocked = True
-    if blocked:
-        damped_step_into(jac, w, ex, ey, dq)
-    if s.null_gain > 0.0:
-        null_motion_add(s, q, jac, err, dq, z)
-    for j in range(n):
-        q_n[j] = min(max(q[j] + dq[j], s.lower[j]), s.upper[j])
+    return blocked
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _error(target, tip):
+def step_into(q, ex, ey, err, jac, mu, lower, upper, centre, a4, span, grad_scale, a, b, floor, null_gain, w, dq,
+              q_n, z):
+    """The next candidate q_n = clip(q + dq) (module docstring): the damped step with per-joint weights, joints at
+    a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on
+    (``z`` (nq,) its scratch)."""
+    joint_weights_into(q, centre, a4, span, a, b, floor, mu, w)
+    damped_step_into(jac, w, ex, ey, dq)
+    if _freeze_blocked(q, dq, lower, upper, w):
+        damped_step_into(jac, w, ex, ey, dq)
+    if null_gain > 0.0:
+        null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z)
+    for j in range(q.shape[0]):
+        q_n[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+
+
+@njit(cache=True, error_model="numpy")
+def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n, z):
+    """:func:`step_into` with the constants of the settings ``s``: one candidate of the iteration."""
+    step_into(q, ex, ey, err, jac, mu, s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.a, s.b, s.floor,
+              s.null_gain, w, dq, q_n, z)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac):
+    """FK and Jacobian of q into ``tip``, ``jac``; returns the tip error (ex, ey, |e|) to ``target`` (2,) m.
+    ``cs`` = (tip joint, tip angle) of the chain."""
+    fk_arrays_into(parents, offsets, angles, signs, levers, cs[0], cs[2], cs[1], q, frames, tip, jac)
     ex, ey = target[0] - tip[0], target[1] - tip[1]
     return ex, ey, math.sqrt(ex * ex + ey * ey)
 
 
 @njit(cache=True, error_model="numpy")
-def solve_into(chain, s, target, q0, out, wk):
+def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
+               target, q0, known, out, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best):
     """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into ``out`` (nq,); returns
-    (iterations over all starts, stop code, restarts used). The current and candidate postures and Jacobians live
-    in two buffers each; a taken candidate is copied over the current one."""
+    (iterations over all starts, stop code, restarts used, whether ``q``, ``tip`` and ``jac`` end holding the
+    answer and its kinematics). ``known``: they already hold q0 and its kinematics (a trajectory's previous
+    answer), which are then not computed again. The chain's arrays, ``cs`` = (tip joint, tip angle, tip offset),
+    the settings' arrays and scalars ``ss`` (:func:`_scalars`) and the scratch come one by one (see above). The
+    current and candidate postures and Jacobians live in two buffers each; a taken candidate is copied over the
+    current one."""
+    tol, max_iterations, patience, a, b, floor, mu0, mu_min, up, down, null_gain = ss
     n = q0.shape[0]
-    q, q_n, jac, jac_n = wk.q, wk.q_n, wk.jac, wk.jac_n
-    for j in range(n):
-        q[j] = min(max(q0[j], s.lower[j]), s.upper[j])
-    fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
-    ex, ey, err = _error(target, wk.tip)
-    mu, it, local, stall, used, code = s.mu0, 0, 0, 0, 0, CONVERGED
+    if known:
+        ex, ey = target[0] - tip[0], target[1] - tip[1]
+        err = math.sqrt(ex * ex + ey * ey)
+    else:
+        for j in range(n):
+            q[j] = min(max(q0[j], lower[j]), upper[j])
+        ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
+    mu, it, local, stall, used, code = mu0, 0, 0, 0, 0, CONVERGED
     best_err = math.inf
-    while err > s.tol:
-        candidate_into(s, q, ex, ey, err, jac, mu, wk.w, wk.dq, q_n, wk.z)
-        fk_jacobian_into(chain, q_n, wk.frames, wk.tip_n, jac_n)
-        nex, ney, nerr = _error(target, wk.tip_n)
+    tip_joint, tip_angle, tip_offset = cs
+    tx, ty = target[0], target[1]
+    while err > tol:
+        # step_into and _tip_error written out: each inlined call binds its array arguments anew (a reference
+        # count each), and calling them through those two helpers cost about 30 % more per iteration
+        joint_weights_into(q, centre, a4, span, a, b, floor, mu, w)
+        damped_step_into(jac, w, ex, ey, dq)
+        if _freeze_blocked(q, dq, lower, upper, w):
+            damped_step_into(jac, w, ex, ey, dq)
+        if null_gain > 0.0:
+            null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z)
+        for j in range(n):
+            q_n[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+        fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q_n, frames, tip_n,
+                       jac_n)
+        nex, ney = tx - tip_n[0], ty - tip_n[1]
+        nerr = math.sqrt(nex * nex + ney * ney)
         it += 1
         local += 1
         if nerr < err:
             stall = stall + 1 if err - nerr < 1e-3 * err else 0
-            for j in range(n):
-                q[j] = q_n[j]
-                jac[0, j] = jac_n[0, j]
-                jac[1, j] = jac_n[1, j]
+            _take(q, tip, jac, q_n, tip_n, jac_n)
             ex, ey, err = nex, ney, nerr
-            mu = max(mu * s.down, s.mu_min)
+            mu = max(mu * down, mu_min)
         else:
             stall += 1
-            mu = min(mu * s.up, MU_MAX)
-        if (stall >= s.patience or local >= s.max_iterations) and err > s.tol:
-            if err < best_err:
-                wk.best[:] = q
-                best_err = err
-            if used < s.starts.shape[0]:
-                q[:] = s.starts[used]
-                used += 1
-                fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
-                ex, ey, err = _error(target, wk.tip)
-                mu, local, stall = s.mu0, 0, 0
-            else:
-                code = MAX_ITERATIONS if local >= s.max_iterations else STALLED
+            mu = min(mu * up, MU_MAX)
+        if (stall >= patience or local >= max_iterations) and err > tol:
+            best_err = _keep_best(q, err, best, best_err)
+            if used == starts.shape[0]:
+                code = MAX_ITERATIONS if local >= max_iterations else STALLED
                 break
-    out[:] = wk.best if best_err < err else q
-    return it, code, used
+            q[:] = starts[used]
+            used += 1
+            ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
+            mu, local, stall = mu0, 0, 0
+    current = not best_err < err
+    out[:] = q if current else best
+    return it, code, used, current
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _keep_best(q, err, best, best_err):
+    """q into ``best`` if its error is below ``best_err``; the best error."""
+    if err < best_err:
+        best[:] = q
+        return err
+    return best_err
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _take(q, tip, jac, q_n, tip_n, jac_n):
+    """The candidate becomes the current posture: q, tip and Jacobian copied over."""
+    tip[0], tip[1] = tip_n[0], tip_n[1]
+    for j in range(q.shape[0]):
+        q[j] = q_n[j]
+        jac[0, j] = jac_n[0, j]
+        jac[1, j] = jac_n[1, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _scalars(s):
+    """The settings' scalars as one tuple, in :func:`solve_into`'s order."""
+    return (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm):
+    """Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0]), else target i from
+    q0[i] (or q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq)
+    scratch. The tuples are unpacked here, once per call."""
+    wk = _work(q0.shape[1])
+    cs = (chain.tip_joint, chain.tip_angle, chain.tip_offset)
+    ss = _scalars(s)
+    parents, offsets, angles, signs, levers = chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers
+    lower, upper, centre, a4, span, grad_scale, starts = s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, \
+        s.starts
+    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = wk
+    shared = q0.shape[0] == 1
+    known = False
+    for i in range(targets.shape[0]):
+        start = q0[0] if shared or warm else q0[i]
+        iterations[i], codes[i], restarts[i], current = solve_into(
+            parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
+            targets[i], start, known, q_out[i], frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
+        if warm:
+            q0 = q_out[i:i + 1]
+            known = current
 
 
 @njit(cache=True, error_model="numpy")
 def lmdls_solve(chain, s, target, q0):
     """One target (2,) m from q0 (nq,) rad: (q (nq,) rad, iterations, stop code, restarts used)."""
-    out = np.empty(q0.shape[0])
-    it, code, used = solve_into(chain, s, target, q0, out, _work(q0.shape[0]))
-    return out, it, code, used
+    out = np.empty((1, q0.shape[0]))
+    it, code, used = np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64)
+    _solve_all(chain, s, target.reshape(1, 2), q0.reshape(1, -1), out, it, code, used, False)
+    return out[0], it[0], code[0], used[0]
 
 
 @njit(cache=True, error_model="numpy")
 def lmdls_sequence(chain, s, targets, q0, q_out, iterations, codes, restarts):
-    """A trajectory: targets (N, 2) m in order, the first from q0 (nq,) rad, each next one from the previous answer.
-    Fills q_out (N, nq), iterations (N,), codes (N,) and restarts (N,)."""
-    wk = _work(q0.shape[0])
-    start = q0
-    for i in range(targets.shape[0]):
-        iterations[i], codes[i], restarts[i] = solve_into(chain, s, targets[i], start, q_out[i], wk)
-        start = q_out[i]
+    """A trajectory: targets (N, 2) m in order, the first from q0 (nq,) rad, each next one from the previous answer
+    (whose tip and Jacobian are not computed again). Fills q_out (N, nq), iterations (N,), codes (N,) and
+    restarts (N,)."""
+    _solve_all(chain, s, targets, q0.reshape(1, -1), q_out, iterations, codes, restarts, True)
 
 
 @njit(cache=True, error_model="numpy")
 def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
     """Independent targets (N, 2) m, target i from q0[i] ((N, nq) rad, or (1, nq): the same start for all). Fills
     q_out (N, nq), iterations (N,), codes (N,) and restarts (N,); O(nq) scratch, no temporaries of size N."""
-    wk = _work(q0.shape[1])
-    shared = q0.shape[0] == 1
-    for i in range(targets.shape[0]):
-        iterations[i], codes[i], restarts[i] = solve_into(chain, s, targets[i], q0[0] if shared else q0[i],
-                                                          q_out[i], wk)
+    _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, False)
 
 
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:

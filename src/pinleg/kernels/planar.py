@@ -114,14 +114,23 @@ def sincos(x):
 def fk_jacobian_into(chain, q, frames, tip, jac):
     """The tip x(q) into ``tip`` (2,) m and the Jacobian into ``jac`` (2, nq) m/rad for one q (nq,) rad;
     ``frames`` (nq, 3) is scratch, left holding each joint's position P_j (m) and absolute angle A_j (rad).
-    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels. Inlined into each
-    caller (a call would pass the chain's arrays one by one: it cost about as much as the kinematics), and the
-    frame of joint j - 1 is carried in registers for the next joint (a serial chain reads no frame back)."""
+    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels
+    (:func:`fk_arrays_into` on the chain's arrays)."""
+    return fk_arrays_into(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
+                          chain.tip_offset, chain.tip_angle, q, frames, tip, jac)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, frames, tip, jac):
+    """:func:`fk_jacobian_into` on the chain's fields given one by one (a kernel's hot loop passes arrays, not
+    the :class:`PlanarChain`: each array taken out of a tuple costs a reference count). Inlined into each caller
+    (a call passed the chain's arrays one by one and cost about as much as the kinematics); the frame of joint
+    j - 1 is carried in registers for the next joint (a serial chain reads no frame back)."""
     n = q.shape[0]
     px, py, pa = 0.0, 0.0, 0.0                        # joint j - 1's position and absolute angle
     for j in range(n):
-        p = chain.parents[j]
-        ox, oy = chain.offsets[j, 0], chain.offsets[j, 1]
+        p = parents[j]
+        ox, oy = offsets[j, 0], offsets[j, 1]
         if p < 0:                                     # on the world: A_-1 = 0, R(0) o_j = o_j
             x, y, base = ox, oy, 0.0
         else:
@@ -132,21 +141,20 @@ def fk_jacobian_into(chain, q, frames, tip, jac):
             s, c = sincos(base)
             x = bx + (c * ox - s * oy)
             y = by + (s * ox + c * oy)
-        px, py, pa = x, y, base + chain.angles[j] + chain.signs[j] * q[j]
+        px, py, pa = x, y, base + angles[j] + signs[j] * q[j]
         frames[j, 0], frames[j, 1], frames[j, 2] = px, py, pa
-    t = chain.tip_joint
-    if t != n - 1:
-        px, py, pa = frames[t, 0], frames[t, 1], frames[t, 2]
+    if tip_joint != n - 1:
+        px, py, pa = frames[tip_joint, 0], frames[tip_joint, 1], frames[tip_joint, 2]
     s, c = sincos(pa)
-    ox, oy = chain.tip_offset[0], chain.tip_offset[1]
+    ox, oy = tip_offset[0], tip_offset[1]
     tx = px + (c * ox - s * oy)
     ty = py + (s * ox + c * oy)
     tip[0], tip[1] = tx, ty
     for j in range(n):
-        lever = chain.levers[j]
+        lever = levers[j]
         jac[0, j] = -lever * (ty - frames[j, 1])
         jac[1, j] = lever * (tx - frames[j, 0])
-    return pa + chain.tip_angle
+    return pa + tip_angle
 
 
 @njit(cache=True, error_model="numpy")

@@ -295,6 +295,30 @@ def test_analytical_search_finds_the_lower_of_two_valleys(chain_leg, request):
         assert abs(leg.foot_angle(res.q[i]) - phis[np.argmin(grid)]) < 1e-3
 
 
+def test_analytical_fast_in_limit_test_equals_the_joint_angles(chain_leg):
+    """inside_fast (no inverse trigonometry) says what inside_at says from the closed form's joint angles, on random
+    targets (reachable and not) and foot angles; both chains take this path (one range per joint)."""
+    from pinleg.kernels.analytical import closed_form_into, inside_at, inside_fast
+    from pinleg.solvers.analytical import AnalyticalSolver
+
+    leg = chain_leg
+    k = AnalyticalSolver(leg).kernel_constants
+    assert k.fast_inside
+    rng = np.random.default_rng(8)
+    targets = np.vstack([leg.fk(leg.random_configurations(300, seed=8)), rng.uniform(-1.0, 1.0, (100, 2))])
+    q = np.empty(3)
+    verdicts = []
+    for t in targets:
+        for p in rng.uniform(-np.pi, np.pi, 10):
+            want = inside_at(k, t[0], t[1], p, k.branches[0], q)
+            closed_form_into(k, t[0], t[1], p, k.branches[0], q)
+            if min(np.abs(q - leg.lower).min(), np.abs(q - leg.upper).min()) < 1e-9:
+                continue
+            assert inside_fast(k, t[0], t[1], p, 0) == want
+            verdicts.append(want)
+    assert 0.05 < np.mean(verdicts) < 0.95
+
+
 def test_analytical_breakpoints_bound_the_in_limit_intervals(chain_leg):
     """Between two consecutive breakpoints, every sampled foot angle is in the limits or none is."""
     from pinleg.kernels.analytical import MAX_BREAKPOINTS, breakpoints_into

@@ -54,8 +54,11 @@ class Planar3R(NamedTuple):
     be reference-counted at every call that is not inlined): ``signs`` (3,), ``k1``, ``k2``, ``k3`` (rad), ``hx``,
     ``hy`` (m, the hip), ``l1``, ``l2``, ``l3`` (m), ``beta3``, ``tip_angle`` (rad), ``ll`` = l1^2 + l2^2, ``inv2`` =
     1 / (2 l1 l2); ``lower``, ``upper``, ``mid``, ``centre`` (3,) rad and ``scale`` = 2 / (q_max - q_min); for the
-    breakpoints ``radii2`` (4,) m^2, ``hip_knees`` (4,) m (the knee (x, y) relative to the hip at each hip limit),
-    ``ankle_w`` (2,) m and ``ankle_aw`` (2,) rad; the search's ``branches`` (2,) (the live ones first, padded with
+    breakpoints ``radii2`` (4,) m^2 (the first ``n_radii``), ``hip_knees`` (4,) m (the knee (x, y) relative to the
+    hip at each hip limit),
+    ``ankle_w`` (2,) m and ``ankle_aw`` (2,) rad; for :func:`inside_fast` ``knee_c2`` (4,) (per live branch the
+    range of C2 inside the knee's limits), ``hip_mid`` (2,), ``hip_cos``, ``ankle_mid`` (2,), ``ankle_cos`` and
+    ``fast_inside`` (whether it applies); the search's ``branches`` (2,) (the live ones first, padded with
     the first), ``n_branches`` (how many are live), ``first_branch``
     (the answer's branch where none fits), the window ``lo``, ``hi`` (rad; ``full``: the whole circle), ``grid``
     slope samples per interval and ``max_evaluations`` per Newton run."""
@@ -79,6 +82,13 @@ class Planar3R(NamedTuple):
     centre: tuple
     scale: tuple
     radii2: tuple
+    n_radii: int
+    knee_c2: tuple
+    hip_mid: tuple
+    hip_cos: float
+    ankle_mid: tuple
+    ankle_cos: float
+    fast_inside: bool
     hip_knees: tuple
     ankle_w: tuple
     ankle_aw: tuple
@@ -224,6 +234,29 @@ def inside_at(k, tx, ty, phi, branch, q):
 
 
 @njit(cache=True, error_model="numpy")
+def inside_fast(k, tx, ty, phi, bi):
+    """Whether the closed form of branch ``k.branches[bi]`` at foot angle phi is strictly inside the limits, as
+    :func:`inside_at` but without the joint angles (one cosine and sine, no inverse trigonometry), for chains whose
+    ranges are one piece each (``k.fast_inside``): the knee by C2's range (``knee_c2``), the hip by the thigh's
+    direction t = D turned by -sb psi against its middle direction (t . u_mid > |t| cos(half range), |t| = |D|^2
+    here), the ankle by the foot's direction u against the shank's v = D - l1 t / |t| turned by the middle angle."""
+    a3 = phi - k.tip_angle
+    cw, sw = math.cos(a3 + k.beta3), math.sin(a3 + k.beta3)
+    dx, dy = (tx - k.hx) - k.l3 * cw, (ty - k.hy) - k.l3 * sw
+    r2 = dx * dx + dy * dy
+    c2 = (r2 - k.ll) * k.inv2
+    if not k.knee_c2[2 * bi] < c2 < k.knee_c2[2 * bi + 1]:
+        return False
+    pc, ps = k.l1 + k.l2 * c2, k.signs[1] * k.branches[bi] * k.l2 * math.sqrt(1.0 - c2 * c2)
+    thx, thy = dx * pc + dy * ps, dy * pc - dx * ps
+    if not thx * k.hip_mid[0] + thy * k.hip_mid[1] > r2 * k.hip_cos:
+        return False
+    vx, vy = dx - k.l1 * thx / r2, dy - k.l1 * thy / r2
+    dot, cross = cw * vx + sw * vy, vx * sw - vy * cw
+    return dot * k.ankle_mid[0] - cross * k.ankle_mid[1] > k.ankle_cos
+
+
+@njit(cache=True, error_model="numpy")
 def _around(cx, cy, r2, l3, out, n):
     """The foot directions alpha with |C - l3 u(alpha)| = r (circle-circle): cos(alpha - atan2(C)) =
     (|C|^2 + l3^2 - r^2) / (2 l3 |C|); appended to ``out`` from index n, the new count returned."""
@@ -248,7 +281,8 @@ def breakpoints_into(k, tx, ty, out, alphas):
     rp2 = px * px + py * py
     rp, ap = math.sqrt(rp2), math.atan2(py, px)
     n = 0
-    for r2 in k.radii2:                          # circles about P: |C| and atan2(C) shared
+    for i in range(k.n_radii):                   # circles about P: |C| and atan2(C) shared
+        r2 = k.radii2[i]
         cc = (rp2 + k.l3 * k.l3 - r2) / (2.0 * k.l3 * rp)
         if abs(cc) <= 1.0:
             ac = math.acos(cc)
@@ -285,16 +319,19 @@ def breakpoints_into(k, tx, ty, out, alphas):
 
 
 @njit(cache=True, error_model="numpy")
-def _in_limit_intervals(k, tx, ty, branch, bp, nb, ends, q):
-    """The in-limit intervals of phi for one branch from the breakpoints bp[:nb]: an interval between two of them
-    is in the limits where its midpoint is; neighbours both in the limits are merged (the breakpoint between them
-    belongs to the other branch, or to a circle this branch only touches there: the search handles a single
-    point at a limit, where the cost is +inf, as a high cost). The
+def _in_limit_intervals(k, tx, ty, bi, bp, nb, ends, q):
+    """The in-limit intervals of phi for branch ``k.branches[bi]`` from the breakpoints bp[:nb]: an interval between
+    two of them is in the limits where its midpoint is (:func:`inside_fast`, or :func:`inside_at`); neighbours both
+    in the limits are merged (the breakpoint between them belongs to the other branch, or to a circle this branch
+    only touches there: the search handles a single point at a limit, where the cost is +inf, as a high cost). The
     intervals' ends go into ``ends`` (a0, b0, a1, b1, ...); returns their count."""
     count = 0
     for i in range(nb - 1):
         a, b = bp[i], bp[i + 1]
-        if not b - a > 1e-12 or not inside_at(k, tx, ty, 0.5 * (a + b), branch, q):
+        if not b - a > 1e-12:
+            continue
+        m = 0.5 * (a + b)
+        if not (inside_fast(k, tx, ty, m, bi) if k.fast_inside else inside_at(k, tx, ty, m, k.branches[bi], q)):
             continue
         if count > 0 and ends[2 * count - 1] == a:
             ends[2 * count - 1] = b
@@ -318,17 +355,26 @@ def newton_root(k, tx, ty, branch, lo, hi, x, g, h, fresh, q):
     slope with its exact derivative (:func:`slope_curvature_at`) from x (slope g, curvature h; ``fresh``: its
     posture is in ``q``), bisection where a step would leave the bracket or the curvature is not positive. It
     stops when the next step is below NEWTON_TOL (1 + |x|) rad (x then is within about that of the root: the steps
-    shrink quadratically) or the bracket is that narrow, at most ``max_evaluations`` evaluations. Returns (phi,
-    slope, curvature, evaluations) with its posture in ``q``."""
-    count = 0
+    shrink quadratically) or the bracket is that narrow, or takes a step s as the last one, with the closed form
+    alone, where s^3 / s_before^2 (the error it leaves, the steps shrinking quadratically) is below that; at most
+    ``max_evaluations`` evaluations. Returns (phi, slope, curvature, evaluations) with its posture in ``q``."""
+    count, before = 0, 0.0
     for _ in range(k.max_evaluations):
         tol = NEWTON_TOL * (1.0 + abs(x))
         step = -g / h if h > 0.0 else math.nan
         if abs(step) <= tol or hi - lo <= tol:
             break
         xn = x + step
+        # a last step: the steps shrink quadratically, s_next ~ s^2 / s_before * (s / s_before), so x + step is
+        # within about |s|^3 / s_before^2 of the root; below tol that posture is all that is needed (no derivatives)
+        if abs(step) ** 3 <= tol * before * before and lo < xn < hi:
+            if closed_form_into(k, tx, ty, xn, branch, q):
+                return xn, g + h * step, h, count
+            fresh = False
+            break
+        before = abs(step)
         if not lo < xn < hi:
-            xn = 0.5 * (lo + hi)
+            xn, before = 0.5 * (lo + hi), 0.0
         gn, hn = slope_curvature_at(k, tx, ty, xn, branch, q)
         count += 1
         if gn != gn:                    # rounding put xn outside the limits: next to an end, not the minimum
@@ -565,7 +611,7 @@ def comfort_search_into(k, tx, ty, q, work):
     best[0], best[1], best[2], best[3] = math.inf, 0.0, k.first_branch, 0.0
     for bi in range(k.n_branches):
         branch = k.branches[bi]
-        for i in range(_in_limit_intervals(k, tx, ty, branch, bp, nb, ends, scratch)):
+        for i in range(_in_limit_intervals(k, tx, ty, bi, bp, nb, ends, scratch)):
             _search_interval(k, tx, ty, branch, ends[2 * i], ends[2 * i + 1], pts, scratch, best, q)
     return best[1], best[2], int(best[3]), best[0] < math.inf
 

@@ -218,14 +218,14 @@ class AnalyticalSolver(BatchSolver):
 
     def _kernel_constants(self) -> kernel.Planar3R:
         """The compiled kernels' constants (:class:`pinleg.kernels.analytical.Planar3R`), with, per joint limit, what
-        the breakpoints need: radii^2 of the ankle from the hip (reach, knee limits), thigh directions at the hip
-        limits (so the knee's place), and the rigid shank-foot vector w (|w|, angle) at the ankle limits."""
+        the breakpoints need: radii^2 of the ankle from the hip (:meth:`_knee_radii2`), thigh directions at the hip
+        limits (so the knee's place), and the rigid shank-foot vector w (|w|, angle) at the ankle limits; and what
+        the in-limit test of :func:`~pinleg.kernels.analytical.inside_fast` needs (:meth:`_inside_constants`)."""
         k, c = self._k, self._chain
         l1, l2, l3 = k["l1"], k["l2"], k["l3"]
         s, ang = [float(v) for v in c["signs"]], [float(v) for v in c["angles"]]
         b1, b2, b3 = float(c["beta1"]), float(c["beta2"]), float(c["beta3"])
-        radii2 = [(l1 + l2) ** 2, (l1 - l2) ** 2] + [l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(lim - k["k2"])
-                                                     for lim in (k["lo"][1], k["hi"][1])]
+        radii2 = self._knee_radii2()
         hip_dirs = [s[0] * lim + ang[0] + b1 for lim in (k["lo"][0], k["hi"][0])]
         ankle_w, ankle_aw = [], []
         for lim in (k["lo"][2], k["hi"][2]):
@@ -242,12 +242,67 @@ class AnalyticalSolver(BatchSolver):
         return kernel.Planar3R(
             signs=tup(s), k1=k["k1"], k2=k["k2"], k3=k["k3"], hx=k["hx"], hy=k["hy"], l1=l1, l2=l2, l3=l3,
             beta3=k["beta3"], tip_angle=k["tip"], ll=k["ll"], inv2=k["inv2"], lower=tup(k["lo"]), upper=tup(k["hi"]),
-            mid=tup(k["mid"]), centre=tup(k["qc"]), scale=tup(k["scale"]), radii2=tup(radii2),
+            mid=tup(k["mid"]), centre=tup(k["qc"]), scale=tup(k["scale"]), radii2=tup((radii2 * 4)[:4]),
+            n_radii=len(radii2), **self._inside_constants(live),
             hip_knees=tup([[l1 * np.cos(g), l1 * np.sin(g)] for g in hip_dirs]), ankle_w=tup(ankle_w),
             ankle_aw=tup(ankle_aw), branches=(live + live)[:2], n_branches=len(self._live),
             first_branch=float(self.branches[0]),
             lo=-np.pi if full else float(lo), hi=np.pi if full else float(hi), full=bool(full),
             grid=int(self.options.grid), max_evaluations=int(self.max_iterations))
+
+    def _knee_pieces(self, b: float) -> list[tuple[float, float]]:
+        """The knee angles kappa in [0, pi] (eq. 12) at which branch b's knee is strictly inside its limits, as
+        intervals (lo, hi): q2 = b kappa + K2 taken nearest the middle of the knee's range, inside it where
+        cos(b kappa + K2 - mid) > cos(half range)."""
+        k = self._k
+        mid, half = (k["lo"][1] + k["hi"][1]) / 2, (k["hi"][1] - k["lo"][1]) / 2
+        c = k["k2"] - mid
+        cuts = sorted({0.0, np.pi} | {b * (e - c + TWO_PI * m) for e in (-half, half) for m in range(-3, 4)})
+        cuts = [v for v in cuts if 0.0 <= v <= np.pi]
+        pieces: list[tuple[float, float]] = []
+        for u, v in zip(cuts[:-1], cuts[1:]):
+            if v - u > 1e-12 and np.cos(b * (u + v) / 2 + c) > np.cos(half):
+                if pieces and pieces[-1][1] == u:
+                    pieces[-1] = (pieces[-1][0], v)
+                else:
+                    pieces.append((u, v))
+        return pieces
+
+    def _knee_radii2(self) -> list[float]:
+        """Squared distances |D|^2 = l1^2 + l2^2 + 2 l1 l2 cos kappa of the ankle from the hip where a live branch's
+        knee enters or leaves its limits or the reach (the ends of :meth:`_knee_pieces`), without repeats (the
+        reference leg's straight knee is its limit and the reach at once): at most 4, else the reach and both knee
+        limits (a superset)."""
+        k = self._k
+        l1, l2 = k["l1"], k["l2"]
+        ends = {e for b in self._live for piece in self._knee_pieces(b) for e in piece}
+        radii: list[float] = []
+        for r2 in sorted(l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(e) for e in ends):
+            if not radii or r2 - radii[-1] > 1e-12:
+                radii.append(float(r2))
+        if not radii or len(radii) > 4:
+            radii = [(l1 + l2) ** 2, (l1 - l2) ** 2] + [l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(lim - k["k2"])
+                                                        for lim in (k["lo"][1], k["hi"][1])]
+        return radii
+
+    def _inside_constants(self, live: tuple) -> dict:
+        """What :func:`~pinleg.kernels.analytical.inside_fast` needs: per live branch the range of C2 (eq. 10) where
+        its knee is inside the limits (``knee_c2``), the thigh's middle direction and cos of half the hip's range
+        (``hip_mid``, ``hip_cos``), the foot's middle angle to the shank and l2 cos of half the ankle's range
+        (``ankle_mid``, ``ankle_cos``); ``fast_inside`` False where a knee's range is two pieces or a range is 2 pi
+        wide (the test then is :func:`~pinleg.kernels.analytical.inside_at`)."""
+        k, c = self._k, self._chain
+        pieces = [self._knee_pieces(b) for b in live]
+        knee = [(np.cos(p[0][1]), np.cos(p[0][0])) if len(p) == 1 else (1.0, -1.0) for p in pieces]
+        mid, half = (np.array(k["lo"]) + np.array(k["hi"])) / 2, (np.array(k["hi"]) - np.array(k["lo"])) / 2
+        s = [float(v) for v in c["signs"]]
+        hip = s[0] * (k["k1"] + mid[0])
+        ankle = k["k3"] - k["beta3"] - s[2] * mid[2]
+        fast = all(len(p) == 1 for p in pieces) and half[0] < np.pi and half[2] < np.pi
+        return dict(knee_c2=tuple(float(v) for v in np.ravel((knee * 2)[:2])),
+                    hip_mid=(float(np.cos(hip)), float(np.sin(hip))), hip_cos=float(np.cos(half[0])),
+                    ankle_mid=(float(np.cos(ankle)), float(np.sin(ankle))),
+                    ankle_cos=float(k["l2"] * np.cos(half[2])), fast_inside=bool(fast))
 
     def _branch_can_fit(self, b: float) -> bool:
         """Whether branch b can be strictly inside the knee's limits for some target: q2 = b kappa + K2 with kappa in

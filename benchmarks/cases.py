@@ -160,7 +160,8 @@ def many_targets(ctx: Context) -> Section:
                 r is not None and r >= MANY_SPEEDUP and n >= 100_000)
     goals = [goal, _pink_goal(f"solve_many on {n:,} targets, per target", per, "lmdls")]
     text = (f"`pinleg.solve_many(leg, targets, method=m)` on {n:,} reachable targets (FK of seeded random "
-            "in-limit configurations), every target from the default start (the comfort centre); the peers "
+            "in-limit configurations), every target from the default start (the comfort centre; lmdls: its start "
+            "table of answers over the workspace, docs/methods.md); the peers "
             f"one target at a time on the first {k:,}. Ratios are per target.")
     return Section("Random reachable targets", text, [Table(headers, rows)], goals,
                    {"per_target_s": per, "quality": qual})

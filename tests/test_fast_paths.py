@@ -146,18 +146,19 @@ def test_generic_path_on_3d_targets(human_leg_3d):
 
 @pytest.mark.parametrize("options", [{"null_gain": 0.0}, {}])
 def test_trajectory_keeps_the_warm_start(leg, options):
-    """solve_sequence (the compiled trajectory) equals solving sample by sample from the previous answer."""
+    """solve_sequence (the compiled trajectory) equals solving sample by sample from the previous answer; the
+    first sample, with no q0, from its start in the table."""
     s = LMDLSSolver(leg, **options)
     path = pinleg.paper_trajectory().position[::5]
     fast = pinleg.solve_trajectory(leg, path, solver=s)
-    slow = Solver.solve_sequence(s, path)   # the generic loop: one target after another
+    slow = Solver.solve_sequence(s, path, s.table_start(path[0]))   # the generic loop: one target after another
     np.testing.assert_array_equal(fast.q, slow.q)
     assert fast.iterations.tolist() == slow.iterations.tolist()
     assert fast.success.all() and fast.rmse <= 1e-9
     # unreachable samples in the middle: restarts, and the best start's answer carried to the next sample
     rough = np.vstack([path[:4], [[2.0, 0.0], [0.05, 0.02]], path[4:8]])
     fast = pinleg.solve_trajectory(leg, rough, solver=s)
-    slow = Solver.solve_sequence(s, rough)
+    slow = Solver.solve_sequence(s, rough, s.table_start(rough[0]))
     np.testing.assert_array_equal(fast.q, slow.q)
     assert fast.reasons == slow.reasons and fast.messages == slow.messages and not fast.success[4]
     # a path whose first sample starts at a limit: q0 is honoured

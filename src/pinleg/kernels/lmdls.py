@@ -322,11 +322,68 @@ def _scalars(s):
     return (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
 
 
+class StartTable(NamedTuple):
+    """Answers on a grid of targets, the start of independent targets (:func:`table_start_into`). Node (i, k) is
+    the target (x0 + i h, y0 + k h) m; ``q`` (G, G, nq) rad its answer, ``reached`` (G, G) whether it was
+    reached within the tolerance; ``grid`` = (x0, y0, 1 / h)."""
+
+    q: np.ndarray
+    reached: np.ndarray
+    grid: tuple
+
+
+#: Corners of a cell whose answers differ by more than this (rad, any joint) are not interpolated: they lie on
+#: different branches of the self-motion, and their mean is no answer at all.
+TABLE_SPREAD = 0.5
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def table_start_into(table_q, reached, grid, centre, tx, ty, start):
+    """The start of target (tx, ty) m from the table into ``start`` (nq,): the bilinear interpolation of the
+    answers at the four nodes around it when all four were reached and agree within :data:`TABLE_SPREAD`, else
+    the answer of the reached corner nearest to it (the largest bilinear weight), else the comfort ``centre``
+    (no corner reached, or the target off the grid)."""
+    g = table_q.shape[0]
+    fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
+    i, k = int(math.floor(fx)), int(math.floor(fy))
+    start[:] = centre
+    if not (0 <= i < g - 1 and 0 <= k < g - 1):
+        return
+    u, v = fx - i, fy - k
+    weights = ((1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v)
+    corners = ((i, k), (i + 1, k), (i, k + 1), (i + 1, k + 1))
+    best, best_w, spread = -1, -1.0, 0.0
+    for c in range(4):
+        ci, ck = corners[c]
+        if not reached[ci, ck]:
+            spread = math.inf
+            continue
+        if weights[c] > best_w:
+            best, best_w = c, weights[c]
+        for j in range(start.shape[0]):
+            spread = max(spread, abs(table_q[ci, ck, j] - table_q[i, k, j]))
+    if best < 0:
+        return
+    if spread <= TABLE_SPREAD:
+        for j in range(start.shape[0]):
+            start[j] = (weights[0] * table_q[i, k, j] + weights[1] * table_q[i + 1, k, j]
+                        + weights[2] * table_q[i, k + 1, j] + weights[3] * table_q[i + 1, k + 1, j])
+    else:
+        start[:] = table_q[corners[best][0], corners[best][1]]
+
+
 @njit(cache=True, error_model="numpy")
-def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm):
-    """Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0]), else target i from
-    q0[i] (or q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq)
-    scratch. The tuples are unpacked here, once per call."""
+def lmdls_batch_table(chain, s, table, targets, q_out, iterations, codes, restarts):
+    """Independent targets (N, 2) m, each from its start in the table (:func:`table_start_into`). Fills q_out
+    (N, nq), iterations (N,), codes (N,) and restarts (N,)."""
+    _solve_all(chain, s, targets, s.centre.reshape(1, -1), q_out, iterations, codes, restarts, False, table)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, table=None):
+    """Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0]), from its start in
+    ``table`` when one is given, else target i from q0[i] (or q0[0] for all when q0 has one row). Fills q_out
+    (N, nq), iterations, codes and restarts (N,); O(nq) scratch. The tuples are unpacked here, once per call."""
     wk = _work(q0.shape[1])
     cs = (chain.tip_joint, chain.tip_angle, chain.tip_offset)
     ss = _scalars(s)
@@ -336,8 +393,12 @@ def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm):
     frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = wk
     shared = q0.shape[0] == 1
     known = False
+    from_table = np.empty(q0.shape[1])
     for i in range(targets.shape[0]):
         start = q0[0] if shared or warm else q0[i]
+        if table is not None:
+            table_start_into(table.q, table.reached, table.grid, centre, targets[i, 0], targets[i, 1], from_table)
+            start = from_table
         iterations[i], codes[i], restarts[i], current = solve_into(
             parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
             targets[i], start, known, q_out[i], frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
@@ -381,3 +442,6 @@ def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     lmdls_solve(chain, s, t[0], q0[0])
     lmdls_sequence(chain, s, t, q0[0], out, *ints)
     lmdls_batch(chain, s, t, q0, out, *ints)
+    table = StartTable(np.tile(s.centre, (2, 2, 1)), np.ones((2, 2), dtype=np.bool_), (0.0, 0.0, 1.0))
+    lmdls_batch_table(chain, s, table, t, out, *ints)
+    table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])

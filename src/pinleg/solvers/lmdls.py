@@ -48,6 +48,7 @@ batch to the hybrid nn+lmdls method.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +65,8 @@ from .options import SolverOptions, integer, real
 
 #: Why a target stopped, by the kernels' stop code (0 is not used: every target ends with one of the others).
 _REASONS = (StopReason.MAX_ITERATIONS, StopReason.CONVERGED, StopReason.MAX_ITERATIONS, StopReason.STALLED)
+#: Nodes per side of the start table of independent targets (:meth:`LMDLSSolver.start_table`).
+TABLE_NODES = 128
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,7 @@ class LMDLSSolver(BatchSolver):
         self._range = leg.upper - leg.lower
         self._a4 = 4.0 * self.options.a / self._range**2
         self._chain = leg.planar_chain
+        self._table: kernel.StartTable | None = None
         #: The compiled kernels' constants (:class:`pinleg.kernels.lmdls.LMDLSSettings`), for direct kernel calls.
         o = self.options
         self.kernel_settings = kernel.lmdls_settings(
@@ -236,7 +240,12 @@ class LMDLSSolver(BatchSolver):
 
     # ------------------------------------------------------------------ the three calls
     def _solve(self, task, target, q0):
-        """One target: the compiled kernel where it applies, else the reference loop (:meth:`solve_reference`)."""
+        """One target: the compiled kernel where it applies (q0 None: from the table), else the reference loop
+        (:meth:`solve_reference`)."""
+        if self._compiled(task) and q0 is None:
+            raw = self._table_batch(target[None])
+            return RawSolution(raw.q[0], int(raw.iterations[0]), _REASONS[raw.reasons.codes[0]],
+                               {"restarts": int(raw.extra["restarts"][0])})
         if self._compiled(task):
             q, it, code, used = kernel.lmdls_solve(self._chain, self.kernel_settings,
                                                    np.ascontiguousarray(target, float), np.ascontiguousarray(q0, float))
@@ -245,11 +254,14 @@ class LMDLSSolver(BatchSolver):
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
-        start), the verdict for all samples at the end (:meth:`finish_many`)."""
+        start, for 2-D targets on a planar chain the first sample's start in the table as :meth:`solve` takes it),
+        the verdict for all samples at the end (:meth:`finish_many`)."""
         targets = check_targets(targets)
         task = self.task(targets.shape[1])
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         if self._compiled(task):
+            if q0 is None:
+                q = self.table_start(targets[0])
             raw = self._kernel_sequence(targets, q)
         else:
             raw = self._reference_sequence(task, targets, q)
@@ -273,6 +285,107 @@ class LMDLSSolver(BatchSolver):
             iterations.append(it)
             reasons.append(reason)
         return RawBatch(np.array(q_out, dtype=float), iterations, reasons)
+
+    # ------------------------------------------------------------------ independent targets: the start table
+    def solve(self, target, q0=None):
+        """One target (d,) m from q0 (None: its start in the table, as in :meth:`solve_many`, for 2-D targets on a
+        planar chain; else the comfort centre)."""
+        if q0 is None:
+            task, target = self.task_for(target)
+            if self._compiled(task):
+                return self.finish(task, target, self._solve(task, target, None))
+        return super().solve(target, q0)
+
+    def solve_many(self, targets, q0=None) -> TrajectoryResult:
+        """Independent targets (N, d), each from q0 ((nq,), (N, nq), or None: for 2-D targets on a planar chain each
+        target's start in the table (:meth:`start_table`), else the comfort centre)."""
+        if q0 is None:
+            task, targets = self.batch_task(targets)
+            if self._compiled(task):
+                t0 = time.perf_counter()
+                raw = self._table_batch(targets)
+                return self.finish_many(task, targets, raw, time.perf_counter() - t0)
+        return super().solve_many(targets, q0)
+
+    def start_table(self) -> kernel.StartTable:
+        """The start of independent targets (2-D, planar chain), made on first use (:meth:`_build_table`). A target
+        starts from the bilinear interpolation of the answers at the four nodes around it
+        (:func:`pinleg.kernels.lmdls.table_start_into`)."""
+        if self._table is None:
+            self._table = self._build_table()
+        return self._table
+
+    def table_start(self, target) -> np.ndarray:
+        """The start (nq,) rad of one 2-D target (m) in the table (:func:`pinleg.kernels.lmdls.table_start_into`)."""
+        table, start = self.start_table(), np.empty(self.leg.nq)
+        kernel.table_start_into(table.q, table.reached, table.grid, self.kernel_settings.centre, float(target[0]),
+                                float(target[1]), start)
+        return start
+
+    def _build_table(self) -> kernel.StartTable:
+        """Answers at the nodes of a :data:`TABLE_NODES` x :data:`TABLE_NODES` grid over the square around the hip
+        that holds the reach: this solver's iteration without restarts, first from the comfort centre, then, for
+        the nodes it did not reach, from the answer of a reached neighbour, sweep after sweep until no node is
+        added (the table grows from the comfortable answers into the rest of the workspace). A node outside the
+        reach, or never reached within the tolerance, is marked so."""
+        reach, g = self.task(2).reach, TABLE_NODES
+        x0, y0 = reach.origin[0] - reach.max_m, reach.origin[1] - reach.max_m
+        h = 2.0 * reach.max_m / (g - 1)
+        ix, iy = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+        nodes = np.stack([x0 + h * ix, y0 + h * iy], axis=-1)
+        d = np.hypot(nodes[..., 0] - reach.origin[0], nodes[..., 1] - reach.origin[1])
+        todo = (d >= reach.min_m) & (d <= reach.max_m)
+        table_q = np.tile(self.default_start(), (g, g, 1))
+        reached = np.zeros((g, g), dtype=bool)
+        self._table_pass(nodes, todo, table_q, reached, table_q)
+        while True:
+            starts, fresh = self._neighbour_starts(table_q, reached, todo)
+            if not fresh.any() or not self._table_pass(nodes, fresh, table_q, reached, starts):
+                break
+            todo &= ~fresh
+        return kernel.StartTable(table_q, reached, (x0, y0, 1.0 / h))
+
+    @staticmethod
+    def _neighbour_starts(table_q, reached, todo):
+        """For the nodes still to try next to a reached node (4-neighbourhood): that neighbour's answer as the
+        start; (starts (G, G, nq), which nodes)."""
+        starts = table_q.copy()
+        fresh = np.zeros_like(reached)
+        for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
+            near = np.roll(reached, shift, axis=axis)
+            edge = [slice(None)] * 2
+            edge[axis] = 0 if shift == 1 else -1
+            near[tuple(edge)] = False                      # np.roll wraps around: no neighbour across the edge
+            new = near & todo & ~reached & ~fresh
+            starts[new] = np.roll(table_q, shift, axis=axis)[new]
+            fresh |= new
+        return starts, fresh
+
+    def _table_pass(self, nodes, which, table_q, reached, starts) -> bool:
+        """The iteration without restarts at the nodes ``which`` from ``starts`` (G, G, nq); answers and reached
+        flags in place. Whether any node was reached."""
+        if not which.any():
+            return False
+        plain = self.kernel_settings._replace(starts=np.empty((0, self.leg.nq)))
+        n = int(which.sum())
+        q = np.empty((n, self.leg.nq))
+        it, codes, used = np.empty(n, np.int64), np.empty(n, np.int8), np.empty(n, np.int64)
+        kernel.lmdls_batch(self._chain, plain, np.ascontiguousarray(nodes[which]), np.ascontiguousarray(starts[which]),
+                           q, it, codes, used)
+        ok = codes == kernel.CONVERGED
+        sel = np.argwhere(which)[ok]
+        table_q[sel[:, 0], sel[:, 1]] = q[ok]
+        reached[sel[:, 0], sel[:, 1]] = True
+        return bool(ok.any())
+
+    def _table_batch(self, targets: np.ndarray) -> RawBatch:
+        """Independent 2-D targets, each from its start in the table: the batch kernel in one call."""
+        n = len(targets)
+        q_out = np.empty((n, self.leg.nq))
+        it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
+        kernel.lmdls_batch_table(self._chain, self.kernel_settings, self.start_table(),
+                                 np.ascontiguousarray(targets, float), q_out, it, codes, used)
+        return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for

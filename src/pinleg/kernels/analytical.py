@@ -102,13 +102,13 @@ class Planar3R(NamedTuple):
     max_evaluations: int
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _wrap(q, mid):
     """The 2 pi representative of q nearest ``mid`` (rad)."""
     return q - TWO_PI * math.floor((q - mid + math.pi) / TWO_PI)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _posture_into(k, dx, dy, a3, branch, q):
     """Eqs. 10-15 from the ankle D = (dx, dy) relative to the hip (m) and a3 = phi - tip_angle (rad) into ``q`` (3,)
     rad; returns whether |C2| <= 1 + 1e-12 (out of reach C2 is clipped into [-1, 1])."""
@@ -127,7 +127,7 @@ def _posture_into(k, dx, dy, a3, branch, q):
     return reach
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def closed_form_into(k, tx, ty, phi, branch, q):
     """The closed-form posture (eqs. 8-15) for tip (tx, ty) m, foot angle phi and branch +-1 into ``q`` (3,) rad.
     Returns whether the target is in reach (|C2| <= 1 + 1e-12); out of reach, C2 is clipped into [-1, 1] (the
@@ -138,7 +138,7 @@ def closed_form_into(k, tx, ty, phi, branch, q):
     return _posture_into(k, dx, dy, a3, branch, q)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def posture_cost(k, q):
     """C(q) = -log prod_j (q_max,j - q_j)(q_j - q_min,j) + sum_j (2 (q_j - q_c,j) / (q_max,j - q_min,j))^2, or
     +inf if a joint is at or beyond a limit."""
@@ -162,7 +162,7 @@ def cost_at(k, tx, ty, phi, branch, q):
     return posture_cost(k, q)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rates(k, dx, dy, ddx, ddy, l3cw, l3sw, sb):
     """First and second derivatives along phi of the chain's angles from the ankle D = (dx, dy) (m, from the hip)
     and its rate dD = (ddx, ddy) (d2D = l3 (cos w, sin w) = (l3cw, l3sw)): returns (dkappa, d2kappa, dgamma1,
@@ -186,7 +186,7 @@ def _rates(k, dx, dy, ddx, ddy, l3cw, l3sw, sb):
     return dkappa, d2kappa, dgamma1, d2gamma1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def slope_curvature_at(k, tx, ty, phi, branch, q):
     """The comfort cost's slope dC/dphi and curvature d2C/dphi2 at foot angle phi, from the closed form's first and
     second derivatives (:func:`_rates`) and, per joint, c_j' = 2 t_j scale_j + 1/(q_max,j - q_j) - 1/(q_j -
@@ -233,7 +233,7 @@ def inside_at(k, tx, ty, phi, branch, q):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def inside_fast(k, tx, ty, phi, bi):
     """Whether the closed form of branch ``k.branches[bi]`` at foot angle phi is strictly inside the limits, as
     :func:`inside_at` but without the joint angles (one cosine and sine, no inverse trigonometry), for chains whose
@@ -344,9 +344,14 @@ def _in_limit_intervals(k, tx, ty, bi, bp, nb, ends, q):
 @njit(cache=True, error_model="numpy")
 def search_work(m):
     """Scratch for :func:`comfort_search_into` with ``m`` slope samples per interval, allocated once per batch: one
-    flat array holding the breakpoints, the intervals' ends and the breakpoints' scratch (MAX_BREAKPOINTS each), the
-    best minimum (4), a posture (3) and the points of the slope (``m + MAX_SPLITS + 2`` rows of 4)."""
-    return np.empty(3 * MAX_BREAKPOINTS + 7 + 4 * (m + MAX_SPLITS + 2))
+    flat array holding the sample angles th_i = pi (i + 1/2) / m with their cosines and sines (3 m), the
+    breakpoints, the intervals' ends and the breakpoints' scratch (MAX_BREAKPOINTS each), the best minimum (4), a
+    posture (3) and the points of the slope (``m + MAX_SPLITS + 2`` rows of 4)."""
+    work = np.empty(3 * m + 3 * MAX_BREAKPOINTS + 7 + 4 * (m + MAX_SPLITS + 2))
+    for i in range(m):
+        th = math.pi * (i + 0.5) / m
+        work[i], work[m + i], work[2 * m + i] = th, math.cos(th), math.sin(th)
+    return work
 
 
 @njit(cache=True, error_model="numpy")
@@ -476,15 +481,15 @@ def _insert(pts, n, j, x, g, h):
     return n + 1
 
 
-@njit(cache=True, error_model="numpy")
-def _slope_in_angle(k, tx, ty, branch, a, b, th, q):
-    """The slope and curvature of the cost in the angle th in [0, pi] of phi = a + (b - a) (1 - cos th) / 2 (the
-    Chebyshev angle: a square-root singularity of the closed form at an end, where the arm is straight or
-    folded, is smooth in it): (dC/dth, d2C/dth2), nan outside the limits."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _slope_in_angle(k, tx, ty, branch, a, b, cth, sth, q):
+    """The slope and curvature of the cost in the angle th in [0, pi] (cos th = ``cth``, sin th = ``sth``) of phi =
+    a + (b - a) (1 - cos th) / 2 (the Chebyshev angle: a square-root singularity of the closed form at an end,
+    where the arm is straight or folded, is smooth in it): (dC/dth, d2C/dth2), nan outside the limits."""
     half = 0.5 * (b - a)
-    g, h = slope_curvature_at(k, tx, ty, a + half * (1.0 - math.cos(th)), branch, q)
-    rate = half * math.sin(th)
-    return g * rate, h * rate * rate + g * half * math.cos(th)
+    g, h = slope_curvature_at(k, tx, ty, a + half * (1.0 - cth), branch, q)
+    rate = half * sth
+    return g * rate, h * rate * rate + g * half * cth
 
 
 @njit(cache=True, error_model="numpy")
@@ -501,24 +506,24 @@ def _split_hidden(k, tx, ty, branch, a, b, pts, n, q):
         t = _hidden_turn(gl, pts[j, 2] * w, gr, pts[j + 1, 2] * w, margin)
         if t > 0.0:
             th = pts[j, 0] + t * w
-            g, h = _slope_in_angle(k, tx, ty, branch, a, b, th, q)
+            g, h = _slope_in_angle(k, tx, ty, branch, a, b, math.cos(th), math.sin(th), q)
             if g == g:
                 return _insert(pts, n, j + 1, th, g, h)
     return n
 
 
 @njit(cache=True, error_model="numpy")
-def _sample_slopes(k, tx, ty, branch, a, b, m, pts, q):
+def _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q):
     """The slope and curvature in the Chebyshev angle (:func:`_slope_in_angle`) at its ends (0: slope -inf, pi:
-    +inf) and ``m`` equally spaced angles between, then at the hidden valleys' points (:func:`_split_hidden`), into
-    the rows of ``pts`` (th, dC/dth, d2C/dth2); returns their count."""
+    +inf) and the m = ``grid`` equally spaced angles th_i = pi (i + 1/2) / m between (``nodes``: (3, m), th_i and
+    their cosines and sines), then at the hidden valleys' points (:func:`_split_hidden`), into the rows of ``pts``
+    (th, dC/dth, d2C/dth2, 1 for a sample); returns their count."""
     pts[0, 0], pts[0, 1], pts[0, 2], pts[0, 3] = 0.0, -math.inf, math.nan, 1.0
     n = 1
-    for i in range(m):
-        th = math.pi * (i + 0.5) / m
-        g, h = _slope_in_angle(k, tx, ty, branch, a, b, th, q)
+    for i in range(nodes.shape[1]):
+        g, h = _slope_in_angle(k, tx, ty, branch, a, b, nodes[1, i], nodes[2, i], q)
         if g == g:
-            pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = th, g, h, 1.0
+            pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = nodes[0, i], g, h, 1.0
             n += 1
     pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = math.pi, math.inf, math.nan, 1.0
     n += 1
@@ -562,13 +567,14 @@ def _as_point(a, b, x, g, h):
 
 
 @njit(cache=True, error_model="numpy")
-def _search_interval(k, tx, ty, branch, a, b, pts, q, best, best_q):
-    """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles and at hidden
+def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
+    """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles (``nodes``,
+    :func:`_sample_slopes`) and at hidden
     valleys' points (:func:`_sample_slopes`); in every bracket where the slope turns from negative to positive,
     Newton's method (:func:`_refine_bracket`), its root then a point (row flag 2) of the slope as well, so that a
     valley hidden next to it is looked for (:func:`_split_hidden`) and refined in turn. ``best`` (4,): (cost, phi,
     branch, evaluations) of the lowest minimum so far, with its posture in ``best_q`` (3,), updated in place."""
-    n = _sample_slopes(k, tx, ty, branch, a, b, k.grid, pts, q)
+    n = _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q)
     j = 0
     while j < n - 1:
         if not (pts[j, 1] < 0.0 and pts[j + 1, 1] > 0.0) or pts[j, 3] == 2.0 or pts[j + 1, 3] == 2.0:
@@ -601,18 +607,21 @@ def _search_interval(k, tx, ty, branch, a, b, pts, q, best, best_q):
 @njit(cache=True, error_model="numpy")
 def comfort_search_into(k, tx, ty, q, work):
     """:func:`comfort_search` with its scratch ``work`` from :func:`search_work` (no allocation per target)."""
-    bp = work[:MAX_BREAKPOINTS]
-    ends = work[MAX_BREAKPOINTS:2 * MAX_BREAKPOINTS]
-    alphas = work[2 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS]
-    best = work[3 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS + 4]
-    scratch = work[3 * MAX_BREAKPOINTS + 4:3 * MAX_BREAKPOINTS + 7]
-    pts = work[3 * MAX_BREAKPOINTS + 7:].reshape((-1, 4))
+    m = k.grid
+    nodes = work[:3 * m].reshape((3, m))
+    rest = work[3 * m:]
+    bp = rest[:MAX_BREAKPOINTS]
+    ends = rest[MAX_BREAKPOINTS:2 * MAX_BREAKPOINTS]
+    alphas = rest[2 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS]
+    best = rest[3 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS + 4]
+    scratch = rest[3 * MAX_BREAKPOINTS + 4:3 * MAX_BREAKPOINTS + 7]
+    pts = rest[3 * MAX_BREAKPOINTS + 7:].reshape((-1, 4))
     nb = breakpoints_into(k, tx, ty, bp, alphas)
     best[0], best[1], best[2], best[3] = math.inf, 0.0, k.first_branch, 0.0
     for bi in range(k.n_branches):
         branch = k.branches[bi]
         for i in range(_in_limit_intervals(k, tx, ty, bi, bp, nb, ends, scratch)):
-            _search_interval(k, tx, ty, branch, ends[2 * i], ends[2 * i + 1], pts, scratch, best, q)
+            _search_interval(k, tx, ty, branch, ends[2 * i], ends[2 * i + 1], nodes, pts, scratch, best, q)
     return best[1], best[2], int(best[3]), best[0] < math.inf
 
 

@@ -235,10 +235,11 @@ def _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, t
     return ex, ey, math.sqrt(ex * ex + ey * ey)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
-               target, q0, known, out, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best):
-    """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into ``out`` (nq,); returns
+               target, q0, known, q_out, row, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best):
+    """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into row ``row`` of ``q_out``
+    (N, nq) (no view of the row is made: each would cost a reference count); returns
     (iterations over all starts, stop code, restarts used, whether ``q``, ``tip`` and ``jac`` end holding the
     answer and its kinematics). ``known``: they already hold q0 and its kinematics (a trajectory's previous
     answer), which are then not computed again. The chain's arrays, ``cs`` = (tip joint, tip angle, tip offset),
@@ -293,8 +294,15 @@ def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre
             ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
             mu, local, stall = mu0, 0, 0
     current = not best_err < err
-    out[:] = q if current else best
+    _write_row(q_out, row, q if current else best)
     return it, code, used, current
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _write_row(q_out, row, answer):
+    """``answer`` (nq,) into row ``row`` of q_out (N, nq)."""
+    for j in range(answer.shape[0]):
+        q_out[row, j] = answer[j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -393,17 +401,21 @@ def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, 
     frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = wk
     shared = q0.shape[0] == 1
     known = False
-    from_table = np.empty(q0.shape[1])
+    start, target = np.empty(q0.shape[1]), np.empty(2)     # scratch rows: no views made per target
+    start[:] = q0[0]
     for i in range(targets.shape[0]):
-        start = q0[0] if shared or warm else q0[i]
+        target[0], target[1] = targets[i, 0], targets[i, 1]
         if table is not None:
-            table_start_into(table.q, table.reached, table.grid, centre, targets[i, 0], targets[i, 1], from_table)
-            start = from_table
+            table_start_into(table.q, table.reached, table.grid, centre, target[0], target[1], start)
+        elif not shared and not warm:
+            for j in range(start.shape[0]):
+                start[j] = q0[i, j]
         iterations[i], codes[i], restarts[i], current = solve_into(
             parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
-            targets[i], start, known, q_out[i], frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
+            target, start, known, q_out, i, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
         if warm:
-            q0 = q_out[i:i + 1]
+            for j in range(start.shape[0]):
+                start[j] = q_out[i, j]
             known = current
 
 

@@ -213,18 +213,22 @@ def tip_errors_into(chain, q, targets, lower, upper, error, inside):
     frames = np.empty((n, 3))
     jac = np.empty((2, n))
     tip = np.empty(2)
+    qi = np.empty(n)                                  # a scratch row: no view of q made per answer
+    parents, offsets, angles, signs, levers = chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers
+    tip_joint, tip_offset, tip_angle = chain.tip_joint, chain.tip_offset, chain.tip_angle
     bad = 0
     for i in range(m):
         finite, within = True, True
         for j in range(n):
-            v = q[i, j]
+            v = qi[j] = q[i, j]
             finite = finite and math.isfinite(v)
             within = within and lower[j] <= v <= upper[j]
         if not finite:
             error[i], inside[i] = math.nan, False
             bad += 1
             continue
-        fk_jacobian_into(chain, q[i], frames, tip, jac)
+        fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, qi, frames, tip,
+                       jac)
         dx, dy = tip[0] - targets[i, 0], tip[1] - targets[i, 1]
         error[i] = math.sqrt(dx * dx + dy * dy)
         inside[i] = within

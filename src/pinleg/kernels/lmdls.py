@@ -388,9 +388,16 @@ def lmdls_batch_table(chain, s, table, targets, q_out, iterations, codes, restar
 
 
 @njit(cache=True, error_model="numpy")
+def lmdls_sequence_table(chain, s, table, targets, q_out, iterations, codes, restarts):
+    """:func:`lmdls_sequence` with the first sample from its start in the table (:func:`table_start_into`)."""
+    _solve_all(chain, s, targets, s.centre.reshape(1, -1), q_out, iterations, codes, restarts, True, table)
+
+
+@njit(cache=True, error_model="numpy")
 def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, table=None):
-    """Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0]), from its start in
-    ``table`` when one is given, else target i from q0[i] (or q0[0] for all when q0 has one row). Fills q_out
+    """Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in
+    ``table`` when one is given), else from its start in ``table`` when one is given, else target i from q0[i]
+    (or q0[0] for all when q0 has one row). Fills q_out
     (N, nq), iterations, codes and restarts (N,); O(nq) scratch. The tuples are unpacked here, once per call."""
     wk = _work(q0.shape[1])
     cs = (chain.tip_joint, chain.tip_angle, chain.tip_offset)
@@ -405,7 +412,7 @@ def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, 
     start[:] = q0[0]
     for i in range(targets.shape[0]):
         target[0], target[1] = targets[i, 0], targets[i, 1]
-        if table is not None:
+        if table is not None and (i == 0 or not warm):
             table_start_into(table.q, table.reached, table.grid, centre, target[0], target[1], start)
         elif not shared and not warm:
             for j in range(start.shape[0]):
@@ -456,4 +463,5 @@ def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     lmdls_batch(chain, s, t, q0, out, *ints)
     table = StartTable(np.tile(s.centre, (2, 2, 1)), np.ones((2, 2), dtype=np.bool_), (0.0, 0.0, 1.0))
     lmdls_batch_table(chain, s, table, t, out, *ints)
+    lmdls_sequence_table(chain, s, table, t, out, *ints)
     table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])

@@ -97,9 +97,10 @@ class ReasonCodes(NamedTuple):
         first = int(codes[0])
         out = [StopReason(self.table[first])] * len(codes)
         other = np.flatnonzero(codes != first)
-        members = [StopReason(r) for r in self.table]
-        for i, c in zip(other.tolist(), codes[other].tolist()):
-            out[i] = members[c]
+        if other.size:
+            members = [StopReason(r) for r in self.table]
+            for i, c in zip(other.tolist(), codes[other].tolist()):
+                out[i] = members[c]
         return out
 
 
@@ -382,6 +383,8 @@ def check_targets(targets) -> np.ndarray:
                           f"give targets.T, of shape {arr.shape[::-1]}")
     if arr.ndim != 2 or arr.shape[1] not in (2, 3) or arr.shape[0] < 1:
         raise TargetError(f"targets must have shape (N, 2) or (N, 3) with N >= 1, got {arr.shape}")
+    if -MAX_TARGET_M <= arr.min() and arr.max() <= MAX_TARGET_M:   # two passes; NaN fails both comparisons
+        return arr
     if not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
         raise TargetError(f"targets have NaN or infinite values at rows {bad[:10].tolist()}")

@@ -87,7 +87,7 @@ class BatchSolver(Solver):
         messages = list(raw.messages) if raw.messages is not None else [""] * len(q)
         error, inside = self._errors_and_limits(task, q, targets, reasons)
         ok = error <= self.options.tol
-        if self.respects_limits:
+        if self.respects_limits and not inside.all():
             out = ok & ~inside
             for i in np.flatnonzero(out).tolist():
                 reasons[i] = StopReason.LEFT_LIMITS
@@ -115,9 +115,9 @@ class BatchSolver(Solver):
     @staticmethod
     def _failures(task: Task, targets: np.ndarray, ok: np.ndarray, reasons: list, messages: list) -> None:
         """:func:`~pinleg.solvers.base.failure` for every failed target, in place (the distances in one pass)."""
-        fail = np.flatnonzero(~ok)
-        if not fail.size:
+        if ok.all():
             return
+        fail = np.flatnonzero(~ok)
         d = targets[fail] - np.asarray(task.reach.origin)
         for i, distance in zip(fail.tolist(), np.sqrt(np.einsum("ij,ij->i", d, d)).tolist()):
             reasons[i], messages[i] = failure(task.reach, distance, reasons[i], messages[i])

@@ -260,20 +260,24 @@ class LMDLSSolver(BatchSolver):
         task = self.task(targets.shape[1])
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         if self._compiled(task):
-            if q0 is None:
-                q = self.table_start(targets[0])
-            raw = self._kernel_sequence(targets, q)
+            raw = self._kernel_sequence(targets, None if q0 is None else q)
         else:
             raw = self._reference_sequence(task, targets, q)
         return self.finish_many(task, targets, raw)
 
-    def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray) -> RawBatch:
-        """The compiled trajectory: targets (n, 2) m from q (nq,) rad, in one call."""
+    def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray | None) -> RawBatch:
+        """The compiled trajectory: targets (n, 2) m from q (nq,) rad (None: the first sample's start in the table),
+        in one call."""
         n = len(targets)
         q_out = np.empty((n, self.leg.nq))
         iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-        kernel.lmdls_sequence(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
-                              np.array(q, dtype=float), q_out, iterations, codes, used)
+        targets = np.ascontiguousarray(targets, float)
+        if q is None:
+            kernel.lmdls_sequence_table(self._chain, self.kernel_settings, self.start_table(), targets, q_out,
+                                        iterations, codes, used)
+        else:
+            kernel.lmdls_sequence(self._chain, self.kernel_settings, targets, np.array(q, dtype=float), q_out,
+                                  iterations, codes, used)
         return RawBatch(q_out, iterations, ReasonCodes(codes, _REASONS))
 
     def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:

@@ -256,7 +256,7 @@ def inside_fast(k, tx, ty, phi, bi):
     return dot * k.ankle_mid[0] - cross * k.ankle_mid[1] > k.ankle_cos
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _around(cx, cy, r2, l3, out, n):
     """The foot directions alpha with |C - l3 u(alpha)| = r (circle-circle): cos(alpha - atan2(C)) =
     (|C|^2 + l3^2 - r^2) / (2 l3 |C|); appended to ``out`` from index n, the new count returned."""
@@ -268,7 +268,7 @@ def _around(cx, cy, r2, l3, out, n):
     return n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def breakpoints_into(k, tx, ty, out, alphas):
     """The foot angles phi (rad) where a closed-form posture of either branch can enter or leave the limits, with the
     search window's ends, sorted into ``out`` (>= MAX_BREAKPOINTS,; ``alphas`` (>= MAX_BREAKPOINTS - 2,) is
@@ -318,7 +318,7 @@ def breakpoints_into(k, tx, ty, out, alphas):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _in_limit_intervals(k, tx, ty, bi, bp, nb, ends, q):
     """The in-limit intervals of phi for branch ``k.branches[bi]`` from the breakpoints bp[:nb]: an interval between
     two of them is in the limits where its midpoint is (:func:`inside_fast`, or :func:`inside_at`); neighbours both
@@ -354,17 +354,46 @@ def search_work(m):
     return work
 
 
-@njit(cache=True, error_model="numpy")
-def newton_root(k, tx, ty, branch, lo, hi, x, g, h, fresh, q):
+@njit(cache=True, error_model="numpy", inline="always")
+def _settle(k, tx, ty, branch, x, g, h, xn, count, q):
+    """Newton's answer (:func:`newton_root`): the posture at its last step xn (slope estimated g + h (xn - x)) where
+    it is in reach, else at x (slope g, curvature h), into ``q``. Returns (phi, slope, curvature, count)."""
+    if xn != x and closed_form_into(k, tx, ty, xn, branch, q):
+        return xn, g + h * (xn - x), h, count
+    closed_form_into(k, tx, ty, x, branch, q)
+    return x, g, h, count
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def newton_root(k, tx, ty, branch, lo, hi, x, q):
     """A root of the cost's slope in the bracket [lo, hi] (slope < 0 at lo, > 0 at hi) by Newton's method on the
-    slope with its exact derivative (:func:`slope_curvature_at`) from x (slope g, curvature h; ``fresh``: its
-    posture is in ``q``), bisection where a step would leave the bracket or the curvature is not positive. It
-    stops when the next step is below NEWTON_TOL (1 + |x|) rad (x then is within about that of the root: the steps
-    shrink quadratically) or the bracket is that narrow, or takes a step s as the last one, with the closed form
-    alone, where s^3 / s_before^2 (the error it leaves, the steps shrinking quadratically) is below that; at most
-    ``max_evaluations`` evaluations. Returns (phi, slope, curvature, evaluations) with its posture in ``q``."""
-    count, before = 0, 0.0
+    slope with its exact derivative (:func:`slope_curvature_at`) from the first guess x, bisection where a step
+    would leave the bracket or the curvature is not positive. It stops when the next step is below NEWTON_TOL (1 +
+    |x|) rad (x then is within about that of the root: the steps shrink quadratically) or the bracket is that
+    narrow, or takes a step s as the last one, with the closed form alone, where s^3 / s_before^2 (the error it
+    leaves, the steps shrinking quadratically) is below that; at most ``max_evaluations`` evaluations. Returns
+    (phi, slope, curvature, evaluations) with its posture in ``q``; phi nan where the first guess is outside the
+    limits."""
+    count, before, fresh, last = 0, 0.0, False, False
+    xn, g, h = x, math.nan, math.nan
     for _ in range(k.max_evaluations):
+        gn, hn = slope_curvature_at(k, tx, ty, xn, branch, q)
+        count += 1
+        if gn != gn:                    # rounding put xn outside the limits: next to an end, not the minimum
+            if count == 1:
+                return math.nan, math.nan, math.nan, count
+            fresh = False
+            if xn > x:
+                hi = xn
+            else:
+                lo = xn
+        else:
+            fresh = True
+            if gn < 0.0:
+                lo = xn
+            else:
+                hi = xn
+            x, g, h = xn, gn, hn
         tol = NEWTON_TOL * (1.0 + abs(x))
         step = -g / h if h > 0.0 else math.nan
         if abs(step) <= tol or hi - lo <= tol:
@@ -373,41 +402,24 @@ def newton_root(k, tx, ty, branch, lo, hi, x, g, h, fresh, q):
         # a last step: the steps shrink quadratically, s_next ~ s^2 / s_before * (s / s_before), so x + step is
         # within about |s|^3 / s_before^2 of the root; below tol that posture is all that is needed (no derivatives)
         if abs(step) ** 3 <= tol * before * before and lo < xn < hi:
-            if closed_form_into(k, tx, ty, xn, branch, q):
-                return xn, g + h * step, h, count
-            fresh = False
+            last = True
             break
         before = abs(step)
         if not lo < xn < hi:
             xn, before = 0.5 * (lo + hi), 0.0
-        gn, hn = slope_curvature_at(k, tx, ty, xn, branch, q)
-        count += 1
-        if gn != gn:                    # rounding put xn outside the limits: next to an end, not the minimum
-            fresh = False
-            if xn > x:
-                hi = xn
-            else:
-                lo = xn
-            continue
-        fresh = True
-        if gn < 0.0:
-            lo = xn
-        else:
-            hi = xn
-        x, g, h = xn, gn, hn
-    if not fresh:
-        closed_form_into(k, tx, ty, x, branch, q)
+    if last or not fresh:
+        return _settle(k, tx, ty, branch, x, g, h, xn if last else x, count, q)
     return x, g, h, count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _hermite(gl, ml, gr, mr):
     """Coefficients (a, b, c) of the cubic Hermite interpolant p(t) = ((a t + b) t + c) t + gl on [0, 1] of the
     slope with p(0) = gl, p'(0) = ml, p(1) = gr, p'(1) = mr."""
     return 2.0 * gl + ml - 2.0 * gr + mr, -3.0 * gl - 2.0 * ml + 3.0 * gr - mr, ml
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _hidden_turn(gl, ml, gr, mr, margin):
     """Between two points with slopes gl, gr (rates ml, mr on [0, 1]): where the slope's Hermite cubic has more
     roots in (0, 1) than the ends show (two more: a valley and a hump between them), the t in (0, 1) of its turn
@@ -445,7 +457,7 @@ def _hidden_turn(gl, ml, gr, mr, margin):
     return best_t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _root_guess(xl, gl, hl, xr, gr, hr):
     """A first guess of the slope's root in [xl, xr] (gl < 0 < gr, curvatures hl, hr; an interval's end has an
     infinite slope): the root of the Hermite cubic where both ends are finite (Newton steps on the cubic from the
@@ -471,7 +483,7 @@ def _root_guess(xl, gl, hl, xr, gr, hr):
     return x if xl < x < xr else 0.5 * (xl + xr)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _insert(pts, n, j, x, g, h):
     """Insert the point (x, g, h) as row j of pts[:n] (rows (angle, slope, curvature, 1 for a node / 0 for an
     inserted point), sorted by angle); returns n + 1."""
@@ -492,7 +504,7 @@ def _slope_in_angle(k, tx, ty, branch, a, b, cth, sth, q):
     return g * rate, h * rate * rate + g * half * cth
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _split_hidden(k, tx, ty, branch, a, b, pts, n, q):
     """One look for a valley hidden between two neighbouring points of pts[:n] (rows: angle th, dC/dth,
     d2C/dth2): where the slope's Hermite cubic has two roots more than the points show (:func:`_hidden_turn`), the
@@ -512,7 +524,7 @@ def _split_hidden(k, tx, ty, branch, a, b, pts, n, q):
     return n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q):
     """The slope and curvature in the Chebyshev angle (:func:`_slope_in_angle`) at its ends (0: slope -inf, pi:
     +inf) and the m = ``grid`` equally spaced angles th_i = pi (i + 1/2) / m between (``nodes``: (3, m), th_i and
@@ -526,7 +538,13 @@ def _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q):
             pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = nodes[0, i], g, h, 1.0
             n += 1
     pts[n, 0], pts[n, 1], pts[n, 2], pts[n, 3] = math.pi, math.inf, math.nan, 1.0
-    n += 1
+    return _grow(k, tx, ty, branch, a, b, pts, n + 1, q)
+
+
+@njit(cache=True, error_model="numpy")
+def _grow(k, tx, ty, branch, a, b, pts, n, q):
+    """:func:`_split_hidden` until no segment of pts[:n] shows a hidden valley or ``pts`` is full; returns the count
+    (one compiled copy of the slope's evaluation for all the looks)."""
     while n < pts.shape[0]:
         grown = _split_hidden(k, tx, ty, branch, a, b, pts, n, q)
         if grown == n:
@@ -535,28 +553,19 @@ def _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q):
     return n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _refine_bracket(k, tx, ty, branch, a, b, pts, j, q):
     """Newton's method (:func:`newton_root`, in phi) in the bracket between rows j and j + 1 of ``pts`` (slope < 0 <
     slope), from :func:`_root_guess`. Returns (phi, slope, curvature, evaluations), phi nan where the first guess
     fell outside the limits; the posture in ``q``."""
     half = 0.5 * (b - a)
-    tl, gl, tr, gr = pts[j, 0], pts[j, 1], pts[j + 1, 0], pts[j + 1, 1]
-    t0 = _root_guess(tl, gl, pts[j, 2], tr, gr, pts[j + 1, 2])
+    tl, tr = pts[j, 0], pts[j + 1, 0]
+    t0 = _root_guess(tl, pts[j, 1], pts[j, 2], tr, pts[j + 1, 1], pts[j + 1, 2])
     xl, xr = a + half * (1.0 - math.cos(tl)), a + half * (1.0 - math.cos(tr))
-    x0 = a + half * (1.0 - math.cos(t0))
-    g0, h0 = slope_curvature_at(k, tx, ty, x0, branch, q)
-    if g0 != g0:
-        return math.nan, math.nan, math.nan, 1
-    if g0 < 0.0:
-        xl = x0
-    else:
-        xr = x0
-    x, g, h, count = newton_root(k, tx, ty, branch, xl, xr, x0, g0, h0, True, q)
-    return x, g, h, count + 1
+    return newton_root(k, tx, ty, branch, xl, xr, a + half * (1.0 - math.cos(t0)), q)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _as_point(a, b, x, g, h):
     """A point of the slope in phi (x, slope g, curvature h) in the Chebyshev angle of [a, b] (th, dC/dth,
     d2C/dth2; :func:`_slope_in_angle`)."""
@@ -566,7 +575,7 @@ def _as_point(a, b, x, g, h):
     return th, g * rate, h * rate * rate + g * half * math.cos(th)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
     """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles (``nodes``,
     :func:`_sample_slopes`) and at hidden
@@ -596,11 +605,7 @@ def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
             continue
         n = _insert(pts, n, j + 1, th, gt, ht)
         pts[j + 1, 3] = 2.0
-        while n < pts.shape[0]:
-            grown = _split_hidden(k, tx, ty, branch, a, b, pts, n, q)
-            if grown == n:
-                break
-            n = grown
+        n = _grow(k, tx, ty, branch, a, b, pts, n, q)
         j = 0
 
 

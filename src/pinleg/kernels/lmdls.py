@@ -127,6 +127,30 @@ def joint_weights_into(q, centre, a4, span, a, b, floor, mu, w):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq):
+    """:func:`joint_weights_into` then :func:`damped_step_into` in one pass over the joints for the 2x2 system
+    (one inlined call: each binds its array arguments with a reference count)."""
+    inv = 1.0 / mu
+    a11, a12, a22 = 1.0, 0.0, 1.0
+    for j in range(q.shape[0]):
+        u = q[j] - centre[j]
+        if b == 2.0:
+            d = a4[j] * (u * u) + floor
+        else:
+            d = a * abs(2.0 * u / span[j]) ** b + floor
+        w[j] = wj = inv / d
+        wx, wy = wj * jac[0, j], wj * jac[1, j]
+        a11 += wx * jac[0, j]
+        a12 += wx * jac[1, j]
+        a22 += wy * jac[1, j]
+    inv_det = 1.0 / (a11 * a22 - a12 * a12)
+    v1 = (a22 * ex - a12 * ey) * inv_det
+    v2 = (a11 * ey - a12 * ex) * inv_det
+    for j in range(q.shape[0]):
+        dq[j] = w[j] * (jac[0, j] * v1 + jac[1, j] * v2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def damped_step_into(jac, w, ex, ey, dq):
     """dq = W J^T (J W J^T + I)^-1 e into ``dq`` (nq,) for J (2, nq), W = diag(w) and e = (ex, ey) m: the damped
     least-squares step (J^T J + W^-1)^-1 J^T e in its task-space form, the 2x2 system in closed form. A joint with
@@ -262,8 +286,7 @@ def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre
     while err > tol:
         # step_into and _tip_error written out: each inlined call binds its array arguments anew (a reference
         # count each), and calling them through those two helpers cost about 30 % more per iteration
-        joint_weights_into(q, centre, a4, span, a, b, floor, mu, w)
-        damped_step_into(jac, w, ex, ey, dq)
+        weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq)
         if _freeze_blocked(q, dq, lower, upper, w):
             damped_step_into(jac, w, ex, ey, dq)
         if null_gain > 0.0:

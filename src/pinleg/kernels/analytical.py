@@ -213,7 +213,8 @@ def slope_curvature_at(k, tx, ty, phi, branch, q):
         e, f = k.upper[j] - q[j], q[j] - k.lower[j]
         if not (e > 0.0 and f > 0.0):
             return math.nan, math.nan
-        ie, jf = 1.0 / e, 1.0 / f
+        inv = 1.0 / (e * f)
+        ie, jf = f * inv, e * inv
         g1 = 2.0 * (q[j] - k.centre[j]) * k.scale[j] * k.scale[j] + ie - jf
         g2 = 2.0 * k.scale[j] * k.scale[j] + ie * ie + jf * jf
         slope += g1 * dqj

@@ -267,7 +267,7 @@ def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre
     (iterations over all starts, stop code, restarts used, whether ``q``, ``tip`` and ``jac`` end holding the
     answer and its kinematics). ``known``: they already hold q0 and its kinematics (a trajectory's previous
     answer), which are then not computed again. The chain's arrays, ``cs`` = (tip joint, tip angle, tip offset),
-    the settings' arrays and scalars ``ss`` (:func:`_scalars`) and the scratch come one by one (see above). The
+    the settings' arrays and scalars ``ss`` (:func:`flat_settings`) and the scratch come one by one (see above). The
     current and candidate postures and Jacobians live in two buffers each; a taken candidate is copied over the
     current one."""
     tol, max_iterations, patience, a, b, floor, mu0, mu_min, up, down, null_gain = ss
@@ -347,12 +347,6 @@ def _take(q, tip, jac, q_n, tip_n, jac_n):
         jac[1, j] = jac_n[1, j]
 
 
-@njit(cache=True, error_model="numpy")
-def _scalars(s):
-    """The settings' scalars as one tuple, in :func:`solve_into`'s order."""
-    return (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
-
-
 class StartTable(NamedTuple):
     """Answers on a grid of targets, the start of independent targets (:func:`table_start_into`). Node (i, k) is
     the target (x0 + i h, y0 + k h) m; ``q`` (G, G, nq) rad its answer, ``reached`` (G, G) whether it was
@@ -418,25 +412,50 @@ def lmdls_sequence_table(chain, s, table, targets, q_out, iterations, codes, res
 
 @njit(cache=True, error_model="numpy")
 def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, table=None):
-    """Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in
-    ``table`` when one is given), else from its start in ``table`` when one is given, else target i from q0[i]
-    (or q0[0] for all when q0 has one row). Fills q_out
-    (N, nq), iterations, codes and restarts (N,); O(nq) scratch. The tuples are unpacked here, once per call."""
-    wk = _work(q0.shape[1])
-    cs = (chain.tip_joint, chain.tip_angle, chain.tip_offset)
-    ss = _scalars(s)
-    parents, offsets, angles, signs, levers = chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers
-    lower, upper, centre, a4, span, grad_scale, starts = s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, \
-        s.starts
-    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = wk
+    """:func:`lmdls_flat` on the chain and settings tuples (and an optional table)."""
+    if table is None:
+        table = StartTable(np.empty((0, 0, q0.shape[1])), np.empty((0, 0), dtype=np.bool_), (0.0, 0.0, 0.0))
+        use_table = False
+    else:
+        use_table = True
+    lmdls_flat(*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, use_table, targets, q0,
+               q_out, iterations, codes, restarts, warm)
+
+
+@njit(cache=True)
+def flat_chain(chain):
+    """The chain's fields in :func:`lmdls_flat`'s order (parents, offsets, angles, signs, levers, tip joint, tip
+    angle, tip offset)."""
+    return (chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
+            chain.tip_angle, chain.tip_offset)
+
+
+@njit(cache=True)
+def flat_settings(s):
+    """The settings' arrays and their scalars as one tuple, in :func:`lmdls_flat`'s order."""
+    return (s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts,
+            (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain))
+
+
+@njit(cache=True, error_model="numpy")
+def lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm):
+    """The kernels' one loop, on the chain's and settings' fields one by one (:func:`flat_chain`,
+    :func:`flat_settings`: a call with the tuples spends tens of microseconds typing them, more with cold caches).
+    Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in the
+    table when ``use_table``), else from its start in the table when ``use_table``, else target i from q0[i] (or
+    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch."""
+    cs = (tip_joint, tip_angle, tip_offset)
+    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = _work(q0.shape[1])
     shared = q0.shape[0] == 1
     known = False
     start, target = np.empty(q0.shape[1]), np.empty(2)     # scratch rows: no views made per target
     start[:] = q0[0]
     for i in range(targets.shape[0]):
         target[0], target[1] = targets[i, 0], targets[i, 1]
-        if table is not None and (i == 0 or not warm):
-            table_start_into(table.q, table.reached, table.grid, centre, target[0], target[1], start)
+        if use_table and (i == 0 or not warm):
+            table_start_into(table_q, table_reached, grid, centre, target[0], target[1], start)
         elif not shared and not warm:
             for j in range(start.shape[0]):
                 start[j] = q0[i, j]

@@ -208,14 +208,22 @@ def planar_fk_jacobian_batch(chain, q):
 def tip_errors_into(chain, q, targets, lower, upper, error, inside):
     """The verdict's numbers for answers q (N, nq) rad to targets (N, 2) m in one pass: the tip distance
     |x(q_i) - target_i| (m) into ``error`` (N,) and whether lower <= q_i <= upper (every joint) into ``inside``
-    (N,) bool. A row with a non-finite angle gets error NaN and inside False. Returns the number of such rows."""
+    (N,) bool. A row with a non-finite angle gets error NaN and inside False. Returns the number of such rows.
+    (:func:`tip_errors_flat` on the chain's fields.)"""
+    return tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
+                           chain.tip_offset, chain.tip_angle, q, targets, lower, upper, error, inside)
+
+
+@njit(cache=True, error_model="numpy")
+def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, targets, lower,
+                    upper, error, inside):
+    """:func:`tip_errors_into` with the chain's fields one by one (a call with the :class:`PlanarChain` spends
+    microseconds typing it: the verdict calls this one)."""
     m, n = q.shape
     frames = np.empty((n, 3))
     jac = np.empty((2, n))
     tip = np.empty(2)
     qi = np.empty(n)                                  # a scratch row: no view of q made per answer
-    parents, offsets, angles, signs, levers = chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers
-    tip_joint, tip_offset, tip_angle = chain.tip_joint, chain.tip_offset, chain.tip_angle
     bad = 0
     for i in range(m):
         finite, within = True, True
@@ -243,3 +251,6 @@ def warmup(chain: PlanarChain) -> None:
     planar_fk_batch(chain, q)
     planar_fk_jacobian_batch(chain, q)
     tip_errors_into(chain, q, np.zeros((1, 2)), q[0], q[0], np.empty(1), np.empty(1, dtype=np.bool_))
+    tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
+                    chain.tip_offset, chain.tip_angle, q, np.zeros((1, 2)), q[0], q[0], np.empty(1),
+                    np.empty(1, dtype=np.bool_))

@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk, tip_errors_into
+from ..kernels.planar import planar_fk, tip_errors_flat
 from ..leg import Leg, check_leg
 from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -197,6 +197,9 @@ class Task:
             self.fk, self.jacobian = leg.position, leg.jacobian3
         self.reach = chain_reach(leg, dim)
         self._planar = leg.planar_chain if dim == 2 else None
+        c = self._planar
+        self._planar_fields = None if c is None else (c.parents, c.offsets, c.angles, c.signs, c.levers, c.tip_joint,
+                                                      c.tip_offset, c.tip_angle)
 
     def error(self, q, target) -> np.ndarray:
         """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one; the square
@@ -206,14 +209,14 @@ class Task:
 
     def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray):
         """On a planar chain with 2-D targets, the verdict's numbers in one compiled pass
-        (:func:`pinleg.kernels.planar.tip_errors_into`): (error (N,) m, inside (N,) bool: lower <= q <= upper,
+        (:func:`pinleg.kernels.planar.tip_errors_flat`): (error (N,) m, inside (N,) bool: lower <= q <= upper,
         rows with a non-finite angle). None elsewhere."""
-        if self._planar is None:
+        if self._planar_fields is None:
             return None
         q = np.ascontiguousarray(q, dtype=float)
         error, inside = np.empty(len(q)), np.empty(len(q), dtype=bool)
-        bad = tip_errors_into(self._planar, q, np.ascontiguousarray(targets, dtype=float), lower, upper, error,
-                              inside)
+        bad = tip_errors_flat(*self._planar_fields, q, np.ascontiguousarray(targets, dtype=float), lower, upper,
+                              error, inside)
         return error, inside, bad
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:

@@ -139,6 +139,8 @@ class LMDLSSolver(BatchSolver):
             floor=o.floor, mu0=o.mu0, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
         if self._chain is not None:
             kernel.warmup(self._chain, self.kernel_settings)
+            self._flat = kernel.flat_chain(self._chain) + kernel.flat_settings(self.kernel_settings)
+            self._no_table = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -271,13 +273,8 @@ class LMDLSSolver(BatchSolver):
         n = len(targets)
         q_out = np.empty((n, self.leg.nq))
         iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-        targets = np.ascontiguousarray(targets, float)
-        if q is None:
-            kernel.lmdls_sequence_table(self._chain, self.kernel_settings, self.start_table(), targets, q_out,
-                                        iterations, codes, used)
-        else:
-            kernel.lmdls_sequence(self._chain, self.kernel_settings, targets, np.array(q, dtype=float), q_out,
-                                  iterations, codes, used)
+        q0 = self.default_start()[None] if q is None else np.array(q, dtype=float)[None]
+        self._run(targets, q0, q_out, iterations, codes, used, warm=True, table=q is None)
         return RawBatch(q_out, iterations, ReasonCodes(codes, _REASONS))
 
     def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:
@@ -387,9 +384,19 @@ class LMDLSSolver(BatchSolver):
         n = len(targets)
         q_out = np.empty((n, self.leg.nq))
         it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-        kernel.lmdls_batch_table(self._chain, self.kernel_settings, self.start_table(),
-                                 np.ascontiguousarray(targets, float), q_out, it, codes, used)
+        self._run(targets, self.default_start()[None], q_out, it, codes, used, warm=False, table=True)
         return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
+
+    def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool) -> None:
+        """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
+        warm-started or not, the first (or every) start from the table or not; fills the output arrays."""
+        if table:
+            t = self.start_table()
+            table_args = (t.q, t.reached, t.grid, True)
+        else:
+            table_args = self._no_table
+        kernel.lmdls_flat(*self._flat, *table_args, np.ascontiguousarray(targets, dtype=float),
+                          np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for
@@ -406,8 +413,7 @@ class LMDLSSolver(BatchSolver):
         if self._compiled(task):
             q_out = np.empty((n, self.leg.nq))
             it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-            kernel.lmdls_batch(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
-                               np.ascontiguousarray(q0, float), q_out, it, codes, used)
+            self._run(targets, q0, q_out, it, codes, used, warm=False, table=False)
             return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
         parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),

@@ -577,13 +577,26 @@ def _as_point(a, b, x, g, h):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _turn_beside(pts, j):
+    """Whether the slope's Hermite cubic on either segment next to row j of ``pts`` (a root just inserted; margin 0
+    next to it) shows a hidden valley (:func:`_hidden_turn`), as :func:`_split_hidden` would find."""
+    for i in (j - 1, j):
+        gl, gr = pts[i, 1], pts[i + 1, 1]
+        if math.isfinite(gl) and math.isfinite(gr):
+            w = pts[i + 1, 0] - pts[i, 0]
+            if _hidden_turn(gl, pts[i, 2] * w, gr, pts[i + 1, 2] * w, 0.0) > 0.0:
+                return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
-    """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles (``nodes``,
-    :func:`_sample_slopes`) and at hidden
-    valleys' points (:func:`_sample_slopes`); in every bracket where the slope turns from negative to positive,
-    Newton's method (:func:`_refine_bracket`), its root then a point (row flag 2) of the slope as well, so that a
-    valley hidden next to it is looked for (:func:`_split_hidden`) and refined in turn. ``best`` (4,): (cost, phi,
-    branch, evaluations) of the lowest minimum so far, with its posture in ``best_q`` (3,), updated in place."""
+    """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles (``nodes``) and
+    at hidden valleys' points (:func:`_sample_slopes`); in every bracket where the slope turns from negative to
+    positive, Newton's method (:func:`_refine_bracket`), its root then a point (row flag 2) of the slope as well, so
+    that a valley hidden next to it is looked for (:func:`_turn_beside`, :func:`_grow`) and refined in turn.
+    ``best`` (4,): (cost, phi, branch, evaluations) of the lowest minimum so far, with its posture in ``best_q``
+    (3,), updated in place."""
     n = _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q)
     j = 0
     while j < n - 1:
@@ -606,7 +619,8 @@ def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
             continue
         n = _insert(pts, n, j + 1, th, gt, ht)
         pts[j + 1, 3] = 2.0
-        n = _grow(k, tx, ty, branch, a, b, pts, n, q)
+        if _turn_beside(pts, j + 1):      # only the two new segments can show a valley the others did not
+            n = _grow(k, tx, ty, branch, a, b, pts, n, q)
         j = 0
 
 

@@ -139,8 +139,9 @@ class LMDLSSolver(BatchSolver):
             floor=o.floor, mu0=o.mu0, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
         if self._chain is not None:
             kernel.warmup(self._chain, self.kernel_settings)
-            self._flat = kernel.flat_chain(self._chain) + kernel.flat_settings(self.kernel_settings)
-            self._no_table = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
+            fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(self.kernel_settings))
+            self._flat: tuple = fields
+            self._no_table: tuple = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -395,8 +396,9 @@ class LMDLSSolver(BatchSolver):
             table_args = (t.q, t.reached, t.grid, True)
         else:
             table_args = self._no_table
-        kernel.lmdls_flat(*self._flat, *table_args, np.ascontiguousarray(targets, dtype=float),
-                          np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
+        args = (*self._flat, *table_args, np.ascontiguousarray(targets, dtype=float),
+                np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
+        kernel.lmdls_flat(*args)
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for

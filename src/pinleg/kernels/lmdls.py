@@ -10,7 +10,7 @@ with the 2x2 system solved in closed form. Projection at the limits: a joint at 
 of the box is frozen (W_jj = 0) and the step is solved again on the free joints. With ``null_gain`` k > 0 the
 comfort motion k f N z / max(1, ||N z||) is added, N = I - J^+ J the null-space projector, z = -grad C(q) with
 C(q) = -sum_j (log(q_max,j - q_j) + log(q_j - q_min,j)) + sum_j (2 (q_j - q_c,j) / (q_max,j - q_min,j))^2 (the
-barrier's gradient taken 1e-9 rad inside the limits) and f = min(1, ||e|| / 1 mm), which fades it as the tip
+barrier's gradient taken 1e-9 rad inside the limits) and f = min(1, ||e|| / 1 mm)^2, which fades it as the tip
 converges. The candidate is clip(q + dq, q_min, q_max). It is taken only if it lowers ||e||: then
 mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max); mu is ``mu0`` at each start. A target whose relative
 error decrease stays below 1e-3 for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the
@@ -36,7 +36,7 @@ from .planar import PlanarChain, fk_arrays_into
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
 #: Cap of the adaptive factor mu: keeps D finite whatever ``patience`` is.
 MU_MAX = 1e12
-#: The null-space motion's fade length (m): full strength while ||e|| >= 1 mm.
+#: The null-space motion's fade length (m): full strength while ||e|| >= 1 mm, then (||e|| / 1 mm)^2.
 NULL_FADE_M = 1e-3
 #: How far inside the limits the barrier's gradient is taken (rad).
 BARRIER_INSET = 1e-9
@@ -195,7 +195,8 @@ def null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, d
     for j in range(n):
         z[j] -= cu * jac[0, j] + cv * (jac[1, j] - c * jac[0, j])
         length += z[j] * z[j]
-    scale = null_gain * min(1.0, err / NULL_FADE_M) / max(1.0, math.sqrt(length))
+    fade = min(1.0, err / NULL_FADE_M)
+    scale = null_gain * (fade * fade) / max(1.0, math.sqrt(length))
     for j in range(n):
         dq[j] += scale * z[j]
 

@@ -24,7 +24,7 @@ that step pinleg adds what the paper leaves out to keep every iterate inside the
 
 Comfort (``null_gain`` k, default 0.01; 0 is the paper's iteration): a motion in the null space of J,
 k (I - J^+ J) (-grad C(q)) with C the analytical method's posture cost (log barrier + range-normalised distance to
-the comfort centre), normalised to at most k rad and faded by min(1, ||e|| / 1 mm); it does not move the tip to
+the comfort centre), normalised to at most k rad and faded by min(1, ||e|| / 1 mm)^2; it does not move the tip to
 first order and keeps a warm-started path away from the limits (without it the paper path straightens the knee
 onto its 0 limit, where the comfort index is infinite; docs/methods.md has the measurements behind the default).
 
@@ -189,14 +189,14 @@ class LMDLSSolver(BatchSolver):
     def null_motion(self, jac, q, e):
         """The comfort motion in the null space of J (gradient projection, Liegeois 1977), (nq,):
         k f (I - J^+ J) z / max(1, ||(I - J^+ J) z||) with z = -grad C(q), C = b(q) + sum_i (2 (q_i - q_c,i) /
-        (q_max,i - q_min,i))^2 (posture_cost), k = null_gain and f = min(1, ||e|| / 1 mm), which fades it as the
+        (q_max,i - q_min,i))^2 (posture_cost), k = null_gain and f = min(1, ||e|| / 1 mm)^2, which fades it as the
         tip converges; a gradient step, at most k rad long, that vanishes at the null-space optimum."""
         leg = self.leg
         inner = np.clip(q, leg.lower + kernel.BARRIER_INSET, leg.upper - kernel.BARRIER_INSET)
         z = -(log_barrier_grad(leg, inner) + comfort_grad(leg, q))
         dn = z - np.linalg.pinv(jac) @ (jac @ z)
         fade = min(1.0, float(np.linalg.norm(e)) / kernel.NULL_FADE_M)
-        return dn * (self.options.null_gain * fade / max(1.0, float(np.linalg.norm(dn))))
+        return dn * (self.options.null_gain * (fade * fade) / max(1.0, float(np.linalg.norm(dn))))
 
     def solve_reference(self, task, target, q0):
         """One target on any chain, 2-D or 3-D: ``pin.computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) gives the tip and

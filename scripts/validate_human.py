@@ -6,9 +6,10 @@ For each recording (each leg of each trial, and each group curve; scripts/fit_hu
 DIR): the prior is fitted on all the other recordings (same seed, same recipe as the shipped prior), then each
 method solves that recording's toe path alone on the reference leg and on build_leg_urdf legs of 1.60 m / 55 kg
 and 1.90 m / 90 kg (pinleg.realism's protocol). Also (``human`` only): the held-out cycle resampled to 100 and 500
-samples, its stance time-warped, and the path in the other frame of the hip angle (rotated by 10 deg about the
-hip). ``--group walker`` holds out every recording of a walker at once (both legs of a trial, both group curves).
-Slow methods run with pinleg.realism.FAST_OPTIONS.
+samples, its stance time-warped, the path in the other frame of the hip angle (rotated by 10 deg about the hip),
+and the speed stress test: its excursions changed as pinleg.gait.SPEED_MODEL says walking at 0.5, 0.8, 1.7 and
+2.0 m/s changes them (modelling assumptions, docs/human.md). ``--group walker`` holds out every recording of a
+walker at once (both legs of a trial, both group curves). Slow methods run with pinleg.realism.FAST_OPTIONS.
 Prints markdown tables (RMS deviation over the joints, deg, per case and method) and writes them to --out.
 """
 
@@ -27,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fit_human_prior import convert  # noqa: E402
 
 import pinleg  # noqa: E402
-from pinleg.gait import Recording, resample_cycle  # noqa: E402
+from pinleg.gait import SPEED_MODEL, Recording, change_speed, resample_cycle  # noqa: E402
 from pinleg.realism import FAST_OPTIONS, Case, run_case, table_markdown  # noqa: E402
 from pinleg.solvers.human import fit_prior, save_prior  # noqa: E402
 
@@ -62,7 +63,22 @@ def variants(rec: Recording) -> dict:
     out[" warp"] = rec._replace(q=warped, cycle=warp)
     shift = -10.0 if rec.frame == "pelvis" else 10.0
     out[f" hip{shift:+.0f}"] = rec._replace(q=rec.q + np.radians([shift, 0.0, 0.0]))
+    for speed, change in SPEED_MODEL.items():
+        out[f" {speed:.1f} m/s"] = rec._replace(q=change_speed(rec.q, rec.cycle, change))
     return out
+
+
+def summary(cases: list[Case], extra: list[Case]) -> str:
+    """Mean and worst of ``human`` over the held-out recordings, over the speed variants, and over all cases."""
+    human = [c for c in cases if c.method == "human"]
+    speed = [c for c in extra if c.recording.endswith(" m/s")]
+    lines = ["\n| human cases | n | mean | worst |", "|---|---:|---:|---:|"]
+    for label, group in (("held-out recordings", human), ("speed variants", speed),
+                         ("all (recordings and every variant)", human + extra)):
+        if group:
+            v = [c.rms_all_deg for c in group]
+            lines.append(f"| {label} | {len(v)} | {np.mean(v):.2f} | {np.max(v):.2f} |")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -73,6 +89,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--only", default=None, help="comma-separated recording names to hold out (default: all)")
     ap.add_argument("--legs", choices=("all", "reference"), default="all")
+    ap.add_argument("--priors", type=Path, default=None,
+                    help="keep the fold priors in this folder and reuse those already there (default: a temporary "
+                         "folder); a folder is only valid for one recipe and seed")
     ap.add_argument("--group", choices=("recording", "walker"), default="recording",
                     help="hold out one recording, or every recording of its walker (both legs of a trial; "
                          "both group curves)")
@@ -80,7 +99,9 @@ def main(argv=None) -> int:
     methods = args.methods.split(",")
     recs = convert(args.data)
     with tempfile.TemporaryDirectory(prefix="pinleg-cv-") as tmp:
-        text = evaluate(args, methods, recs, Path(tmp))
+        if args.priors:
+            args.priors.mkdir(parents=True, exist_ok=True)
+        text = evaluate(args, methods, recs, Path(tmp), args.priors or Path(tmp))
     print(text)
     if args.out:
         from pinleg._io import write_atomic
@@ -89,8 +110,8 @@ def main(argv=None) -> int:
     return 0
 
 
-def evaluate(args, methods, recs, tmp: Path) -> str:
-    """The folds (priors and leg files in tmp): the markdown tables."""
+def evaluate(args, methods, recs, tmp: Path, priors: Path) -> str:
+    """The folds (leg files in tmp, fold priors in priors): the markdown tables."""
     all_legs = {k: v for k, v in legs(tmp).items() if args.legs == "all" or k == "reference"}
     cases: list[Case] = []
     extra: list[Case] = []
@@ -98,7 +119,7 @@ def evaluate(args, methods, recs, tmp: Path) -> str:
     for held in recs:
         if args.only and held.name not in args.only.split(","):
             continue
-        prior_path = tmp / f"prior-{walker(held) if args.group == 'walker' else held.name}.npz"
+        prior_path = priors / f"prior-{walker(held) if args.group == 'walker' else held.name}.npz"
         if "human" in methods and not prior_path.exists():
             save_prior(fit_prior([r for r in recs if walker(r) != walker(held)] if args.group == "walker"
                                  else [r for r in recs if r is not held], seed=args.seed), prior_path)
@@ -113,11 +134,13 @@ def evaluate(args, methods, recs, tmp: Path) -> str:
                     print(f"{c.recording:40s} {leg_name:14s} {method:8s} {c.rms_all_deg:5.1f} deg "
                           f"(hip {c.rms_deg[0]:.1f}, knee {c.rms_deg[1]:.1f}, ankle {c.rms_deg[2]:.1f}; "
                           f"rmse {c.rmse_m:.1e} m)", flush=True)
-    text = ("## Leave-one-recording-out: RMS deviation over the joints (hip/knee/ankle), deg\n\n"
+    held_out = "walker" if args.group == "walker" else "recording"
+    text = (f"## Leave-one-{held_out}-out: RMS deviation over the joints (hip/knee/ankle), deg\n\n"
             + table_markdown(cases, per_joint=True))
     if extra:
-        text += ("\n## Speed (100 / 500 samples, time-warped stance) and frame (hip +-10 deg) variants\n\n"
-                 + table_markdown(extra))
+        text += ("\n## Sample rate (100 / 500 samples, time-warped stance), frame (hip +-10 deg) and walking speed "
+                 "(0.5-2.0 m/s) variants\n\n" + table_markdown(extra))
+        text += summary(cases, extra)
     print(f"{time.perf_counter() - t0:.0f} s")
     return text
 

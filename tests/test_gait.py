@@ -4,7 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from pinleg.gait import clinical_to_q, cycle_position, heel_strikes, load_recordings, resample_cycle, sagittal_angles
+from pinleg.gait import (
+    SPEED_MODEL,
+    SpeedChange,
+    change_speed,
+    clinical_to_q,
+    cycle_position,
+    heel_strikes,
+    load_recordings,
+    resample_cycle,
+    sagittal_angles,
+    swing_weight,
+)
 
 
 def synthetic_walk(n=300, cycles=3):
@@ -60,3 +71,19 @@ def test_shipped_excerpt():
     for r in recs:
         assert r.q.shape == (len(r.cycle), 3) and np.all((r.cycle >= 0) & (r.cycle < 1))
         assert 20 < np.degrees(np.ptp(r.q[:, 1])) < 80                 # a knee that flexes as in walking
+
+
+def test_change_speed_scales_each_phase():
+    """Ratios of 1 leave a cycle as it is; otherwise the hip and ankle ranges and the knee's stance and swing
+    flexion above its minimum scale by their own ratios."""
+    rec = load_recordings()[1]
+    q, c = rec.q, rec.cycle
+    assert np.allclose(change_speed(q, c, SpeedChange(1.0, 1.0, 1.0, 1.0)), q)
+    slow = change_speed(q, c, SPEED_MODEL[0.5])
+    for j, r in ((0, SPEED_MODEL[0.5].hip), (2, SPEED_MODEL[0.5].ankle)):
+        assert np.isclose(np.ptp(slow[:, j]), r * np.ptp(q[:, j]))
+    k0 = q[:, 1].min()
+    stance, swing = swing_weight(c) == 0, swing_weight(c) == 1
+    assert np.isclose(slow[stance, 1].max() - k0, SPEED_MODEL[0.5].knee_stance * (q[stance, 1].max() - k0))
+    assert np.isclose(slow[swing, 1].max() - k0, SPEED_MODEL[0.5].knee_swing * (q[swing, 1].max() - k0))
+    assert swing_weight(np.array([0.1, 0.5, 0.75, 0.99])).tolist()[::2] == [0.0, 1.0]

@@ -78,6 +78,18 @@ def test_both_frames_of_the_hip_angle(leg, solver, recordings):
         assert deviation(res.q, q_rec)[1] < 4.0
 
 
+def test_a_frame_beyond_the_training_shifts(leg, solver, recordings):
+    """A group curve tilted 25 deg further forward (beyond the training's hip shifts): the path's frame is found
+    by rotating it about the hip, so it keeps a learned posture (not the comfort posture, 15 deg away)."""
+    rec = recordings[1]
+    q_rec, path = recorded_path(rec._replace(q=rec.q + np.radians([25.0, 0, 0])), leg)
+    res = pinleg.solve_trajectory(leg, path, solver=solver)
+    assert_exact(leg, res, path)
+    _, novelty, rotation = solver.reference(path, as_path=True)
+    assert rotation < 0 and np.max(novelty) == 0.0
+    assert deviation(res.q, q_rec)[1] < 4.0
+
+
 def test_leg_size_does_not_matter(leg, solver, recordings, tmp_path):
     """A 1.60 m / 55 kg subject: the same angles as the reference leg for the same recorded postures."""
     p = tmp_path / "small.urdf"

@@ -142,3 +142,59 @@ def resample_cycle(q: np.ndarray, n: int) -> np.ndarray:
     closed = np.vstack([q, q[:1]])
     t = np.arange(n) / n
     return np.stack([np.interp(t, x, closed[:, j]) for j in range(q.shape[1])], axis=1)
+
+
+class SpeedChange(NamedTuple):
+    """How a gait cycle's joint excursions change with walking speed, as ratios to the recording's own:
+    ``hip`` (hip range about its mid-range), ``knee_stance`` (knee flexion in stance above the cycle's minimum,
+    the knee's extension near initial contact: the loading-response bump), ``knee_swing`` (knee flexion in swing
+    above the same minimum), ``ankle`` (ankle
+    range about its mid-range)."""
+
+    hip: float
+    knee_stance: float
+    knee_swing: float
+    ankle: float
+
+
+#: The walking speed (m/s) a recording is taken to be at: comfortable walking (the SPEED_MODEL ratios are to it).
+COMFORTABLE_SPEED = 1.3
+#: Modelling assumptions (not fitted; docs/human.md "Speed"): joint excursions at a walking speed (m/s) as
+#: ratios to comfortable walking (about 1.3 m/s), rounded from the trends reported for healthy adults (hip range
+#: about 30 / 42 / 52 deg, knee loading-response flexion about 7 / 19 / 27 deg, knee swing peak about
+#: 53 / 61 / 66 deg, ankle range about 20 / 28 / 34 deg at 0.5 / 1.3 / 2.0 m/s).
+SPEED_MODEL = {
+    0.5: SpeedChange(hip=0.70, knee_stance=0.35, knee_swing=0.85, ankle=0.70),
+    0.8: SpeedChange(hip=0.85, knee_stance=0.65, knee_swing=0.93, ankle=0.85),
+    1.7: SpeedChange(hip=1.12, knee_stance=1.25, knee_swing=1.04, ankle=1.12),
+    2.0: SpeedChange(hip=1.22, knee_stance=1.40, knee_swing=1.07, ankle=1.22),
+}
+
+
+def _smoothstep(x: np.ndarray, a: float, b: float) -> np.ndarray:
+    """0 below a, 1 above b, a cubic ramp between."""
+    t = np.clip((x - a) / (b - a), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def swing_weight(cycle: np.ndarray) -> np.ndarray:
+    """How much of each gait-cycle position (N,) in [0, 1) counts as swing: 0 in stance, rising over 40-60 %
+    (pre-swing), 1 in swing, falling back over 90-100 % (before the next initial contact)."""
+    c = np.mod(np.asarray(cycle, dtype=float), 1.0)
+    return _smoothstep(c, 0.40, 0.60) * (1.0 - _smoothstep(c, 0.90, 1.00))
+
+
+def change_speed(q: np.ndarray, cycle: np.ndarray, change: SpeedChange) -> np.ndarray:
+    """Postures q (N, 3) rad over gait-cycle positions ``cycle`` (N,) with their excursions changed as
+    ``change`` says: hip and ankle scaled about their mid-range, the knee's flexion above its minimum over the cycle
+    scaled by ``knee_stance`` in stance and ``knee_swing`` in swing (blended by :func:`swing_weight`)."""
+    q = np.array(q, dtype=float)
+    c = np.mod(np.asarray(cycle, dtype=float), 1.0)
+    out = q.copy()
+    for j, r in ((0, change.hip), (2, change.ankle)):
+        mid = 0.5 * (q[:, j].max() + q[:, j].min())
+        out[:, j] = mid + r * (q[:, j] - mid)
+    k0 = float(q[:, 1].min())
+    w = swing_weight(c)
+    out[:, 1] = k0 + (q[:, 1] - k0) * (change.knee_stance + (change.knee_swing - change.knee_stance) * w)
+    return out

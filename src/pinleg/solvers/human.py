@@ -8,8 +8,9 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
    do not depend on the subject's size, the sample rate or the walking speed's timing:
 
    - ``solve`` / ``solve_many`` (independent targets): the position u = (E - H) / L alone;
-   - ``solve_trajectory``: u and the path around it in arc length: u(s + d) - u(s) for arc-length offsets
-     d in :data:`ARC_OFFSETS` (units of L; s the path's own arc length, linear interpolation between samples).
+   - ``solve_trajectory``: u, the path around it in arc length: u(s + d) - u(s) for arc-length offsets
+     d in :data:`ARC_OFFSETS` (units of L; s the path's own arc length, linear interpolation between samples),
+     and the path's extent (its range in each coordinate, the size of the stride).
      A path whose ends meet (closer than :data:`CLOSED_GAP` L) is a closed cycle and wraps around; an open
      path is clamped at its ends. Nothing depends on the number of samples or on time stamps;
 2. the prior: an ensemble of small multilayer perceptrons (scikit-learn's ``MLPRegressor``, ReLU) mapping the
@@ -20,7 +21,10 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
    solution q_c (its solve with the foot angle chosen by comfort): q_ref = (1 - a) q_hat + a q_c with
    a = clip((D - d_in) / (d_out - d_in), 0, 1); D = d for independent targets, D = max(median of d over the
    path, d / :data:`LOCAL_FACTOR`) for a path (a path is judged as a whole: a short unusual stretch of a walk
-   keeps the learned posture, a circle gets comfort);
+   keeps the learned posture, a circle gets comfort). Before that, a path far from the training data is tried
+   rotated about the hip (:data:`ROTATIONS_DEG`): a rotation by delta is exactly the hip angle plus delta, so a
+   walk in a frame beyond the training's hip shifts (a pelvis tilted further) is predicted in the rotation
+   nearest the training data and rotated back, instead of falling back to comfort;
 4. the exact answer: argmin over phi and b of sum_j w_j (q_j(phi, b) - q_ref,j)^2 (:data:`WEIGHTS`) among the
    closed-form postures inside the joint limits, a 1-D minimisation by nested grids (``grid`` foot angles over
    the limits' range for both branches, then :data:`REFINE_POINTS` around the best of the last level, on its
@@ -30,8 +34,9 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
 
 The training set (:func:`training_set`): each recorded cycle on the reference leg, with the hip angle shifted by
 the pelvis tilt range (:data:`HIP_SHIFTS_DEG`: both frames of the hip angle, pelvis and laboratory vertical, and
-between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDE_RANGES`, a stand-in for slower
-and faster walking, whose joint excursions shrink and grow), as closed cycles and as open stretches of the cycle.
+between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDE_RANGES`) and changed as walking
+at another speed changes them (:data:`SPEED_RANGE`, :data:`pinleg.gait.SPEED_MODEL`: the hip and ankle ranges,
+the knee's stance and swing flexion each by its own ratio), as closed cycles and as open stretches of the cycle.
 """
 
 from __future__ import annotations
@@ -69,10 +74,23 @@ HIP_SHIFTS_DEG = (-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0)
 #: excursions and AMPLITUDE_DRAWS seeded draws of (hip, knee / hip, ankle) factors, uniform in these ranges.
 AMPLITUDE_RANGES = ((0.6, 1.25), (0.85, 1.15), (0.7, 1.3))
 AMPLITUDE_DRAWS = 2
+#: Walking speeds of the training set: per cycle and hip shift, SPEED_DRAWS seeded speeds uniform in SPEED_RANGE
+#: (m/s), each cycle's excursions changed as :data:`pinleg.gait.SPEED_MODEL` says that speed changes them (the
+#: recording taken as comfortable walking, 1.3 m/s), every factor times its own uniform 1 +- SPEED_JITTER.
+SPEED_DRAWS = 2
+SPEED_RANGE = (0.4, 2.1)
+SPEED_JITTER = 0.1
 #: d_out / d_in of the comfort blend (d_in: the 99th percentile of training features' distance to the stored ones).
 NOVELTY_SPAN = 1.7
 #: A sample of a path counts as novel on its own when its distance exceeds LOCAL_FACTOR times the thresholds.
 LOCAL_FACTOR = 2.0
+#: Rotations of a novel path about the hip (deg) tried in search of its frame: rotating a toe path about the hip
+#: by delta is exactly adding delta to the hip angle, so a path in a frame the prior never saw (a pelvis tilted
+#: beyond the training shifts) is predicted in the rotation nearest the training data, and rotated back.
+ROTATIONS_DEG = tuple(float(v) for v in np.arange(-30.0, 31.0, 5.0))
+#: The rotations are tried when the path's median distance exceeds FRAME_SEARCH d_in (walks in a frame the prior
+#: has seen sit near 0.35 d_in).
+FRAME_SEARCH = 0.6
 #: The shipped prior.
 PRIOR_FILE = "human_prior.npz"
 
@@ -84,9 +102,11 @@ def is_closed(u: np.ndarray) -> bool:
 
 
 def path_features(u: np.ndarray, closed: bool | None = None) -> np.ndarray:
-    """Features (N, 2 + 2 K) of a normalised path u (N, 2) (positions over L from the hip): u and
-    u(s + d) - u(s) for the K arc-length offsets d of :data:`ARC_OFFSETS`, s the cumulative arc length. A closed
-    path wraps around (its closing segment counts), an open one is clamped at its ends."""
+    """Features (N, 2 + 2 K + 2) of a normalised path u (N, 2) (positions over L from the hip): u,
+    u(s + d) - u(s) for the K arc-length offsets d of :data:`ARC_OFFSETS` (s the cumulative arc length; a closed
+    path wraps around, its closing segment counting, an open one is clamped at its ends), and the path's extent
+    (the range of each coordinate over the whole path, the same on every sample: the stride's size, which walking
+    speed and the walker change)."""
     u = np.asarray(u, dtype=float)
     closed = is_closed(u) if closed is None else closed
     seg = np.linalg.norm(np.diff(u, axis=0), axis=1)
@@ -108,7 +128,14 @@ def path_features(u: np.ndarray, closed: bool | None = None) -> np.ndarray:
         if closed:
             q = np.mod(q + total, 2 * total) - total
         out.append(np.stack([np.interp(q, ss, uu[:, 0]), np.interp(q, ss, uu[:, 1])], axis=1) - u)
+    out.append(np.broadcast_to(np.ptp(u, axis=0), u.shape))
     return np.concatenate(out, axis=1)
+
+
+def rotate(u: np.ndarray, delta: float) -> np.ndarray:
+    """Positions u (N, 2) in R0 (x down, y forward) rotated about the hip so that the hip angle grows by delta."""
+    c, s = np.cos(delta), np.sin(delta)
+    return u @ np.array([[c, -s], [s, c]]).T
 
 
 # ---------------------------------------------------------------------------------------------- the prior
@@ -195,7 +222,7 @@ def load_prior(path=None) -> Prior:
             return load_prior(p)
     try:
         with np.load(path, allow_pickle=False) as z:
-            if not np.allclose(z["arc_offsets"], ARC_OFFSETS):
+            if not np.allclose(z["arc_offsets"], ARC_OFFSETS) or len(z["path_x_mean"]) != 4 + 2 * len(ARC_OFFSETS):
                 raise OptionError(f"prior {path} was fitted with other path features: refit it")
             nets = []
             for name in ("path", "point"):
@@ -235,6 +262,31 @@ def _amplitude(rng) -> np.ndarray:
     return np.array([hip, hip * rng.uniform(k0, k1), rng.uniform(a0, a1)])
 
 
+def _speed_change(rng):
+    """A seeded :class:`pinleg.gait.SpeedChange`: a speed uniform in :data:`SPEED_RANGE`, the factors of
+    :data:`pinleg.gait.SPEED_MODEL` interpolated at it (1 at :data:`pinleg.gait.COMFORTABLE_SPEED`, held at the
+    model's ends beyond it), each times its own uniform 1 +- :data:`SPEED_JITTER`."""
+    from ..gait import COMFORTABLE_SPEED, SPEED_MODEL, SpeedChange
+
+    speeds = sorted([*SPEED_MODEL, COMFORTABLE_SPEED])
+    table = np.array([SPEED_MODEL.get(v, SpeedChange(1.0, 1.0, 1.0, 1.0)) for v in speeds])
+    v = rng.uniform(*SPEED_RANGE)
+    factors = [np.interp(v, speeds, table[:, j]) * rng.uniform(1 - SPEED_JITTER, 1 + SPEED_JITTER)
+               for j in range(table.shape[1])]
+    return SpeedChange(*factors)
+
+
+def _variants(base: np.ndarray, rng) -> list[np.ndarray]:
+    """A resampled cycle (n, 3) starting at initial contact, and its changed excursions: :data:`AMPLITUDE_DRAWS`
+    scalings about the mean (:func:`_amplitude`) and :data:`SPEED_DRAWS` walking speeds (:func:`_speed_change`)."""
+    from ..gait import change_speed
+
+    mean = base.mean(axis=0)
+    out = [base] + [mean + _amplitude(rng) * (base - mean) for _ in range(AMPLITUDE_DRAWS)]
+    cycle = np.arange(len(base)) / len(base)
+    return out + [change_speed(base, cycle, _speed_change(rng)) for _ in range(SPEED_DRAWS)]
+
+
 def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingSet:
     """The training set on ``leg`` from gait recordings (:class:`pinleg.gait.Recording`): each cycle resampled
     to ``samples`` per cycle, for every hip shift (:data:`HIP_SHIFTS_DEG`) and amplitude (:func:`_amplitude`),
@@ -249,10 +301,9 @@ def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingS
     for rec in recordings:
         for cyc in _cycles(rec):
             base = resample_cycle(cyc, samples)
-            mean = base.mean(axis=0)
             for shift in np.radians(HIP_SHIFTS_DEG):
-                for amp in [np.ones(3)] + [_amplitude(rng) for _ in range(AMPLITUDE_DRAWS)]:
-                    q = np.clip(mean + amp * (base - mean) + np.array([shift, 0.0, 0.0]), lo, hi)
+                for changed in _variants(base, rng):
+                    q = np.clip(changed + np.array([shift, 0.0, 0.0]), lo, hi)
                     u = (leg.fk(q) - hip) / length
                     xs.append(path_features(u, closed=True))
                     ps.append(u)
@@ -297,7 +348,7 @@ def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_
 
 
 def fit_prior(recordings, leg=None, seed: int = 0, members: int = 3, hidden: tuple = (64, 64),
-              max_iter: int = 50, n_reference: int = 2000) -> Prior:
+              max_iter: int = 50, n_reference: int = 4000) -> Prior:
     """Fit the prior on gait recordings (:func:`pinleg.gait.load_recordings` or the script's conversion) on
     ``leg`` (None: the reference leg): two ensembles of ``members`` MLPs (``hidden`` ReLU layers, Adam,
     ``max_iter`` epochs, seeds seed .. seed + members - 1). Same seed, same prior."""
@@ -340,7 +391,8 @@ class HumanSolver(BatchSolver):
     level, 64), ``prior`` (None: the shipped prior; or the path of a .npz from :func:`save_prior`, e.g. from
     scripts/fit_human_prior.py),
     ``fallback`` (the comfort blend away from the training data, True; False uses the learned posture everywhere).
-    ``extra`` holds ``foot_angle``, ``branch`` and ``novelty`` (the blend weight a towards comfort).
+    ``extra`` holds ``foot_angle``, ``branch``, ``novelty`` (the blend weight a towards comfort) and
+    ``frame_rotation`` (rad: the rotation of a path's frame found by :meth:`_path_frame`, 0 for independent targets).
 
     The shipped prior speaks the reference leg's convention (R0 x down, y forward; hip flexion, knee flexion,
     ankle 90 deg + dorsiflexion), which :func:`pinleg.build_leg_urdf` subjects share; on a chain with other axes
@@ -406,26 +458,45 @@ class HumanSolver(BatchSolver):
         return q, best_phi, best_b, np.isfinite(best_cost)
 
     # ------------------------------------------------------------------ the prior's reference posture
-    def reference(self, targets: np.ndarray, as_path: bool) -> tuple[np.ndarray, np.ndarray]:
-        """q_ref (N, 3) (the learned posture blended towards comfort where the features are novel) and the blend
-        weight a (N,)."""
+    def _path_frame(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """A path's features, their distances (D of the module docstring) and the rotation delta (rad) they are
+        taken in: none, unless the path's median distance exceeds :data:`FRAME_SEARCH` d_in and one of
+        :data:`ROTATIONS_DEG` brings it nearer the training data (a smaller median distance)."""
+        net = self.prior.path
+        x = path_features(u)
+        d = net.distance(x)
+        best = (float(np.median(d)), x, d, 0.0)
+        if best[0] > FRAME_SEARCH * net.d_in:
+            for delta in np.radians(ROTATIONS_DEG):
+                xr = path_features(rotate(u, delta))
+                dr = net.distance(xr)
+                if np.median(dr) < best[0]:
+                    best = (float(np.median(dr)), xr, dr, float(delta))
+        _, x, d, delta = best
+        # a path is novel as a whole (its median), a sample alone only if far beyond (LOCAL_FACTOR)
+        return x, np.maximum(np.median(d), d / LOCAL_FACTOR), delta
+
+    def reference(self, targets: np.ndarray, as_path: bool) -> tuple[np.ndarray, np.ndarray, float]:
+        """q_ref (N, 3) (the learned posture blended towards comfort where the features are novel), the blend
+        weight a (N,) and the rotation of the path's frame (rad, :meth:`_path_frame`; 0 for independent targets)."""
         u = (targets - self.hip) / self.length
         net = self.prior.path if as_path else self.prior.point
-        x = path_features(u) if as_path else u
-        q_hat = net.predict(x)
-        d = net.distance(x)
-        if as_path:  # a path is novel as a whole (its median), a sample alone only if far beyond (LOCAL_FACTOR)
-            d = np.maximum(np.median(d), d / LOCAL_FACTOR)
+        if as_path:
+            x, d, delta = self._path_frame(u)
+        else:
+            x, delta = u, 0.0
+            d = net.distance(x)
+        q_hat = net.predict(x) - np.array([delta, 0.0, 0.0])
         a = net.novelty(d) if self.options.fallback else np.zeros(len(u))
         if np.any(a > 0):
             comfort = self._analytical.solve_many(targets)
             q_hat = q_hat + a[:, None] * (comfort.q - q_hat)
-        return q_hat, a
+        return q_hat, a, delta
 
     def _solve_targets(self, task: Task, targets: np.ndarray, as_path: bool):
         if task.dim != 2:
             raise TargetError("the human method needs 2-D sagittal targets")
-        q_ref, a = self.reference(targets, as_path)
+        q_ref, a, delta = self.reference(targets, as_path)
         fb_messages = None
         q, phi, branch, feasible = self.project(targets, q_ref)
         reasons = [StopReason.CONVERGED] * len(targets)
@@ -438,7 +509,8 @@ class HumanSolver(BatchSolver):
             fb_messages = [""] * len(targets)
             for j, i in enumerate(sub):
                 reasons[i], fb_messages[i] = fb.reasons[j], fb.messages[j]
-        extra = {"foot_angle": phi, "branch": branch.astype(int), "novelty": a}
+        extra = {"foot_angle": phi, "branch": branch.astype(int), "novelty": a,
+                 "frame_rotation": np.full(len(targets), delta)}
         return RawBatch(q, iterations, reasons, extra, fb_messages)
 
     def _solve_batch(self, task, targets, q0):

@@ -12,9 +12,9 @@ comfort motion k f N z / max(1, ||N z||) is added, N = I - J^+ J the null-space 
 C(q) = -sum_j (log(q_max,j - q_j) + log(q_j - q_min,j)) + sum_j (2 (q_j - q_c,j) / (q_max,j - q_min,j))^2 (the
 barrier's gradient taken 1e-9 rad inside the limits) and f = min(1, ||e|| / 1 mm), which fades it as the tip
 converges. The candidate is clip(q + dq, q_min, q_max). It is taken only if it lowers ||e||: then
-mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max). A target whose relative error decrease stays below 1e-3
-for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the next of the ``starts`` (drawn
-once, inside the limits); the answer is the best posture over all starts.
+mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max); mu is ``mu0`` at each start. A target whose relative
+error decrease stays below 1e-3 for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the
+next of the ``starts`` (drawn once, inside the limits); the answer is the best posture over all starts.
 
 :func:`lmdls_solve` solves one target, :func:`lmdls_sequence` a trajectory (each sample from the previous
 answer), :func:`lmdls_batch` independent targets; all three run the same per-target loop
@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_jacobian_into
+from .planar import PlanarChain, fk_arrays_into
 
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
@@ -44,10 +44,11 @@ BARRIER_INSET = 1e-9
 
 class LMDLSSettings(NamedTuple):
     """The method's constants, built once per solver (:func:`lmdls_settings`). Scalars: ``tol`` (m),
-    ``max_iterations`` and ``patience`` (per start), ``a``, ``b``, ``floor`` (the damping), ``mu_min``, ``up``,
-    ``down`` (the adaptive factor), ``null_gain`` (rad). Arrays (nq,): ``lower``, ``upper``, ``centre`` (q_c)
-    rad; ``a4`` = 4 a / (q_max - q_min)^2 (the damping for b = 2), ``span`` = q_max - q_min, ``grad_scale`` =
-    8 / (q_max - q_min)^2 (the comfort term's gradient); ``starts`` (R, nq) rad, the restarts."""
+    ``max_iterations`` and ``patience`` (per start), ``a``, ``b``, ``floor`` (the damping), ``mu0`` (the adaptive
+    factor at each start), ``mu_min``, ``up``, ``down`` (its updates), ``null_gain`` (rad). Arrays (nq,):
+    ``lower``, ``upper``, ``centre`` (q_c) rad; ``a4`` = 4 a / (q_max - q_min)^2 (the damping for b = 2),
+    ``span`` = q_max - q_min, ``grad_scale`` = 8 / (q_max - q_min)^2 (the comfort term's gradient); ``starts``
+    (R, nq) rad, the restarts."""
 
     tol: float
     max_iterations: int
@@ -55,6 +56,7 @@ class LMDLSSettings(NamedTuple):
     a: float
     b: float
     floor: float
+    mu0: float
     mu_min: float
     up: float
     down: float
@@ -69,13 +71,14 @@ class LMDLSSettings(NamedTuple):
 
 
 def lmdls_settings(leg, starts: np.ndarray, *, tol: float, max_iterations: int, patience: int, a: float, b: float,
-                   floor: float, mu_min: float, up: float, down: float, null_gain: float) -> LMDLSSettings:
+                   floor: float, mu0: float, mu_min: float, up: float, down: float,
+                   null_gain: float) -> LMDLSSettings:
     """The :class:`LMDLSSettings` of a Leg (limits and comfort centre) with the method's options and restarts
     ``starts`` (R, nq) rad."""
     span = np.ascontiguousarray(leg.upper - leg.lower, dtype=np.float64)
     return LMDLSSettings(tol=float(tol), max_iterations=int(max_iterations), patience=int(patience), a=float(a),
-                         b=float(b), floor=float(floor), mu_min=float(mu_min), up=float(up), down=float(down),
-                         null_gain=float(null_gain),
+                         b=float(b), floor=float(floor), mu0=float(mu0), mu_min=float(mu_min), up=float(up),
+                         down=float(down), null_gain=float(null_gain),
                          lower=np.ascontiguousarray(leg.lower, dtype=np.float64),
                          upper=np.ascontiguousarray(leg.upper, dtype=np.float64),
                          centre=np.ascontiguousarray(leg.comfort_centre, dtype=np.float64),
@@ -105,18 +108,46 @@ def _work(nq):
                  np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq))
 
 
+# The hot loop passes arrays and scalars, never the settings, chain or work tuples: every array taken out of a
+# tuple costs an atomic reference count, and with the tuples passed down to each helper these counts took about
+# half the time of an iteration.
+
 @njit(cache=True, error_model="numpy", inline="always")
-def joint_weights_into(s, q, mu, w):
+def joint_weights_into(q, centre, a4, span, a, b, floor, mu, w):
     """W_jj = 1 / D_jj = (1 / mu) / (a |2 (q_j - q_c,j) / (q_max,j - q_min,j)|^b + floor) into ``w`` (nq,);
-    for b = 2 as (1 / mu) / (A_j (q_j - q_c,j)^2 + floor) with A_j = 4 a / (q_max,j - q_min,j)^2."""
+    for b = 2 as (1 / mu) / (A_j (q_j - q_c,j)^2 + floor) with A_j = ``a4`` = 4 a / (q_max,j - q_min,j)^2."""
     inv = 1.0 / mu
     for j in range(q.shape[0]):
-        u = q[j] - s.centre[j]
-        if s.b == 2.0:
-            d = s.a4[j] * (u * u) + s.floor
+        u = q[j] - centre[j]
+        if b == 2.0:
+            d = a4[j] * (u * u) + floor
         else:
-            d = s.a * abs(2.0 * u / s.span[j]) ** s.b + s.floor
+            d = a * abs(2.0 * u / span[j]) ** b + floor
         w[j] = inv / d
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq):
+    """:func:`joint_weights_into` then :func:`damped_step_into` in one pass over the joints for the 2x2 system
+    (one inlined call: each binds its array arguments with a reference count)."""
+    inv = 1.0 / mu
+    a11, a12, a22 = 1.0, 0.0, 1.0
+    for j in range(q.shape[0]):
+        u = q[j] - centre[j]
+        if b == 2.0:
+            d = a4[j] * (u * u) + floor
+        else:
+            d = a * abs(2.0 * u / span[j]) ** b + floor
+        w[j] = wj = inv / d
+        wx, wy = wj * jac[0, j], wj * jac[1, j]
+        a11 += wx * jac[0, j]
+        a12 += wx * jac[1, j]
+        a22 += wy * jac[1, j]
+    inv_det = 1.0 / (a11 * a22 - a12 * a12)
+    v1 = (a22 * ex - a12 * ey) * inv_det
+    v2 = (a11 * ey - a12 * ex) * inv_det
+    for j in range(q.shape[0]):
+        dq[j] = w[j] * (jac[0, j] * v1 + jac[1, j] * v2)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -139,7 +170,7 @@ def damped_step_into(jac, w, ex, ey, dq):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def null_motion_add(s, q, jac, err, dq, z):
+def null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z):
     """Adds the null-space comfort motion k f N z / max(1, ||N z||) to ``dq`` (nq,) (module docstring). N = I - J^+ J
     is the projector onto the complement of J's row space, spanned by the orthonormal u = J_1 / |J_1| and
     v = (J_2 - (J_2 . u) u) / |...| (Gram-Schmidt; v dropped where J has rank 1, |...| <= 1e-15 |J_2|, as numpy's
@@ -148,7 +179,7 @@ def null_motion_add(s, q, jac, err, dq, z):
     n = q.shape[0]
     j1j1, j1j2, j2j2, zj1, zj2 = 0.0, 0.0, 0.0, 0.0, 0.0
     for j in range(n):
-        z[j] = zj = _comfort_descent(s, q, j)
+        z[j] = zj = _comfort_descent(q[j], lower[j], upper[j], centre[j], grad_scale[j])
         j1j1 += jac[0, j] * jac[0, j]
         j1j2 += jac[0, j] * jac[1, j]
         j2j2 += jac[1, j] * jac[1, j]
@@ -164,120 +195,301 @@ def null_motion_add(s, q, jac, err, dq, z):
     for j in range(n):
         z[j] -= cu * jac[0, j] + cv * (jac[1, j] - c * jac[0, j])
         length += z[j] * z[j]
-    scale = s.null_gain * min(1.0, err / NULL_FADE_M) / max(1.0, math.sqrt(length))
+    scale = null_gain * min(1.0, err / NULL_FADE_M) / max(1.0, math.sqrt(length))
     for j in range(n):
         dq[j] += scale * z[j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _comfort_descent(s, q, j):
-    """z_j = -dC/dq_j: the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken 1e-9 rad inside the limits,
-    plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2, negated."""
-    inner = min(max(q[j], s.lower[j] + BARRIER_INSET), s.upper[j] - BARRIER_INSET)
-    barrier_grad = 1.0 / (s.upper[j] - inner) - 1.0 / (inner - s.lower[j])
-    return -(barrier_grad + s.grad_scale[j] * (q[j] - s.centre[j]))
+@njit(cache=True, error_model="numpy")
+def null_motion_add(s, q, jac, err, dq, z):
+    """:func:`null_motion_into` with the constants of the settings ``s``."""
+    null_motion_into(q, s.lower, s.upper, s.centre, s.grad_scale, s.null_gain, jac, err, dq, z)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n, z):
+def _comfort_descent(q, lower, upper, centre, grad_scale):
+    """z_j = -dC/dq_j for one joint at q (rad): the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken
+    1e-9 rad inside the limits, plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2 (``grad_scale`` = 8 /
+    (q_max - q_min)^2), negated."""
+    inner = min(max(q, lower + BARRIER_INSET), upper - BARRIER_INSET)
+    barrier_grad = 1.0 / (upper - inner) - 1.0 / (inner - lower)
+    return -(barrier_grad + grad_scale * (q - centre))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _freeze_blocked(q, dq, lower, upper, w):
+    """Sets W_jj = 0 for each joint at a limit that the step dq pushes out of the box; whether there was one."""
+    blocked = False
+    for j in range(q.shape[0]):
+        if (q[j] <= lower[j] and dq[j] < 0.0) or (q[j] >= upper[j] and dq[j] > 0.0):
+            w[j] = 0.0
+            blocked = True
+    return blocked
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def step_into(q, ex, ey, err, jac, mu, lower, upper, centre, a4, span, grad_scale, a, b, floor, null_gain, w, dq,
+              q_n, z):
     """The next candidate q_n = clip(q + dq) (module docstring): the damped step with per-joint weights, joints at
     a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on
     (``z`` (nq,) its scratch)."""
-    n = q.shape[0]
-    joint_weights_into(s, q, mu, w)
+    joint_weights_into(q, centre, a4, span, a, b, floor, mu, w)
     damped_step_into(jac, w, ex, ey, dq)
-    blocked = False
-    for j in range(n):
-        if (q[j] <= s.lower[j] and dq[j] < 0.0) or (q[j] >= s.upper[j] and dq[j] > 0.0):
-            w[j] = 0.0
-            blocked = True
-    if blocked:
+    if _freeze_blocked(q, dq, lower, upper, w):
         damped_step_into(jac, w, ex, ey, dq)
-    if s.null_gain > 0.0:
-        null_motion_add(s, q, jac, err, dq, z)
-    for j in range(n):
-        q_n[j] = min(max(q[j] + dq[j], s.lower[j]), s.upper[j])
+    if null_gain > 0.0:
+        null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z)
+    for j in range(q.shape[0]):
+        q_n[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+
+
+@njit(cache=True, error_model="numpy")
+def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n, z):
+    """:func:`step_into` with the constants of the settings ``s``: one candidate of the iteration."""
+    step_into(q, ex, ey, err, jac, mu, s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.a, s.b, s.floor,
+              s.null_gain, w, dq, q_n, z)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _error(target, tip):
+def _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac):
+    """FK and Jacobian of q into ``tip``, ``jac``; returns the tip error (ex, ey, |e|) to ``target`` (2,) m.
+    ``cs`` = (tip joint, tip angle) of the chain."""
+    fk_arrays_into(parents, offsets, angles, signs, levers, cs[0], cs[2], cs[1], q, frames, tip, jac)
     ex, ey = target[0] - tip[0], target[1] - tip[1]
     return ex, ey, math.sqrt(ex * ex + ey * ey)
 
 
-@njit(cache=True, error_model="numpy")
-def solve_into(chain, s, target, q0, out, wk):
-    """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into ``out`` (nq,); returns
-    (iterations over all starts, stop code, restarts used). The current and candidate postures and Jacobians live
-    in two buffers each, swapped when a candidate is taken."""
+@njit(cache=True, error_model="numpy", inline="always")
+def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
+               target, q0, known, q_out, row, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best):
+    """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into row ``row`` of ``q_out``
+    (N, nq) (no view of the row is made: each would cost a reference count); returns
+    (iterations over all starts, stop code, restarts used, whether ``q``, ``tip`` and ``jac`` end holding the
+    answer and its kinematics). ``known``: they already hold q0 and its kinematics (a trajectory's previous
+    answer), which are then not computed again. The chain's arrays, ``cs`` = (tip joint, tip angle, tip offset),
+    the settings' arrays and scalars ``ss`` (:func:`flat_settings`) and the scratch come one by one (see above). The
+    current and candidate postures and Jacobians live in two buffers each; a taken candidate is copied over the
+    current one."""
+    tol, max_iterations, patience, a, b, floor, mu0, mu_min, up, down, null_gain = ss
     n = q0.shape[0]
-    q, q_n, jac, jac_n = wk.q, wk.q_n, wk.jac, wk.jac_n
-    for j in range(n):
-        q[j] = min(max(q0[j], s.lower[j]), s.upper[j])
-    fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
-    ex, ey, err = _error(target, wk.tip)
-    mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, CONVERGED
+    if known:
+        ex, ey = target[0] - tip[0], target[1] - tip[1]
+        err = math.sqrt(ex * ex + ey * ey)
+    else:
+        for j in range(n):
+            q[j] = min(max(q0[j], lower[j]), upper[j])
+        ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
+    mu, it, local, stall, used, code = mu0, 0, 0, 0, 0, CONVERGED
     best_err = math.inf
-    while err > s.tol:
-        candidate_into(s, q, ex, ey, err, jac, mu, wk.w, wk.dq, q_n, wk.z)
-        fk_jacobian_into(chain, q_n, wk.frames, wk.tip_n, jac_n)
-        nex, ney, nerr = _error(target, wk.tip_n)
+    tip_joint, tip_angle, tip_offset = cs
+    tx, ty = target[0], target[1]
+    while err > tol:
+        # step_into and _tip_error written out: each inlined call binds its array arguments anew (a reference
+        # count each), and calling them through those two helpers cost about 30 % more per iteration
+        weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq)
+        if _freeze_blocked(q, dq, lower, upper, w):
+            damped_step_into(jac, w, ex, ey, dq)
+        if null_gain > 0.0:
+            null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z)
+        for j in range(n):
+            q_n[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
+        fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q_n, frames, tip_n,
+                       jac_n)
+        nex, ney = tx - tip_n[0], ty - tip_n[1]
+        nerr = math.sqrt(nex * nex + ney * ney)
         it += 1
         local += 1
         if nerr < err:
             stall = stall + 1 if err - nerr < 1e-3 * err else 0
-            q, q_n = q_n, q
-            jac, jac_n = jac_n, jac
+            _take(q, tip, jac, q_n, tip_n, jac_n)
             ex, ey, err = nex, ney, nerr
-            mu = max(mu * s.down, s.mu_min)
+            mu = max(mu * down, mu_min)
         else:
             stall += 1
-            mu = min(mu * s.up, MU_MAX)
-        if (stall >= s.patience or local >= s.max_iterations) and err > s.tol:
-            if err < best_err:
-                wk.best[:] = q
-                best_err = err
-            if used < s.starts.shape[0]:
-                q[:] = s.starts[used]
-                used += 1
-                fk_jacobian_into(chain, q, wk.frames, wk.tip, jac)
-                ex, ey, err = _error(target, wk.tip)
-                mu, local, stall = 1.0, 0, 0
-            else:
-                code = MAX_ITERATIONS if local >= s.max_iterations else STALLED
+            mu = min(mu * up, MU_MAX)
+        if (stall >= patience or local >= max_iterations) and err > tol:
+            best_err = _keep_best(q, err, best, best_err)
+            if used == starts.shape[0]:
+                code = MAX_ITERATIONS if local >= max_iterations else STALLED
                 break
-    out[:] = wk.best if best_err < err else q
-    return it, code, used
+            q[:] = starts[used]
+            used += 1
+            ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
+            mu, local, stall = mu0, 0, 0
+    current = not best_err < err
+    _write_row(q_out, row, q if current else best)
+    return it, code, used, current
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _write_row(q_out, row, answer):
+    """``answer`` (nq,) into row ``row`` of q_out (N, nq)."""
+    for j in range(answer.shape[0]):
+        q_out[row, j] = answer[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _keep_best(q, err, best, best_err):
+    """q into ``best`` if its error is below ``best_err``; the best error."""
+    if err < best_err:
+        best[:] = q
+        return err
+    return best_err
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _take(q, tip, jac, q_n, tip_n, jac_n):
+    """The candidate becomes the current posture: q, tip and Jacobian copied over."""
+    tip[0], tip[1] = tip_n[0], tip_n[1]
+    for j in range(q.shape[0]):
+        q[j] = q_n[j]
+        jac[0, j] = jac_n[0, j]
+        jac[1, j] = jac_n[1, j]
+
+
+class StartTable(NamedTuple):
+    """Answers on a grid of targets, the start of independent targets (:func:`table_start_into`). Node (i, k) is
+    the target (x0 + i h, y0 + k h) m; ``q`` (G, G, nq) rad its answer, ``reached`` (G, G) whether it was
+    reached within the tolerance; ``grid`` = (x0, y0, 1 / h)."""
+
+    q: np.ndarray
+    reached: np.ndarray
+    grid: tuple
+
+
+#: Corners of a cell whose answers differ by more than this (rad, any joint) are not interpolated: they lie on
+#: different branches of the self-motion, and their mean is no answer at all.
+TABLE_SPREAD = 0.5
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def table_start_into(table_q, reached, grid, centre, tx, ty, start):
+    """The start of target (tx, ty) m from the table into ``start`` (nq,): the bilinear interpolation of the
+    answers at the four nodes around it when all four were reached and agree within :data:`TABLE_SPREAD`, else
+    the answer of the reached corner nearest to it (the largest bilinear weight), else the comfort ``centre``
+    (no corner reached, or the target off the grid)."""
+    g = table_q.shape[0]
+    fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
+    i, k = int(math.floor(fx)), int(math.floor(fy))
+    start[:] = centre
+    if not (0 <= i < g - 1 and 0 <= k < g - 1):
+        return
+    u, v = fx - i, fy - k
+    weights = ((1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v)
+    corners = ((i, k), (i + 1, k), (i, k + 1), (i + 1, k + 1))
+    best, best_w, spread = -1, -1.0, 0.0
+    for c in range(4):
+        ci, ck = corners[c]
+        if not reached[ci, ck]:
+            spread = math.inf
+            continue
+        if weights[c] > best_w:
+            best, best_w = c, weights[c]
+        for j in range(start.shape[0]):
+            spread = max(spread, abs(table_q[ci, ck, j] - table_q[i, k, j]))
+    if best < 0:
+        return
+    if spread <= TABLE_SPREAD:
+        for j in range(start.shape[0]):
+            start[j] = (weights[0] * table_q[i, k, j] + weights[1] * table_q[i + 1, k, j]
+                        + weights[2] * table_q[i, k + 1, j] + weights[3] * table_q[i + 1, k + 1, j])
+    else:
+        start[:] = table_q[corners[best][0], corners[best][1]]
+
+
+@njit(cache=True, error_model="numpy")
+def lmdls_batch_table(chain, s, table, targets, q_out, iterations, codes, restarts):
+    """Independent targets (N, 2) m, each from its start in the table (:func:`table_start_into`). Fills q_out
+    (N, nq), iterations (N,), codes (N,) and restarts (N,)."""
+    _solve_all(chain, s, targets, s.centre.reshape(1, -1), q_out, iterations, codes, restarts, False, table)
+
+
+@njit(cache=True, error_model="numpy")
+def lmdls_sequence_table(chain, s, table, targets, q_out, iterations, codes, restarts):
+    """:func:`lmdls_sequence` with the first sample from its start in the table (:func:`table_start_into`)."""
+    _solve_all(chain, s, targets, s.centre.reshape(1, -1), q_out, iterations, codes, restarts, True, table)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, table=None):
+    """:func:`lmdls_flat` on the chain and settings tuples (and an optional table)."""
+    if table is None:
+        table = StartTable(np.empty((0, 0, q0.shape[1])), np.empty((0, 0), dtype=np.bool_), (0.0, 0.0, 0.0))
+        use_table = False
+    else:
+        use_table = True
+    lmdls_flat(*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, use_table, targets, q0,
+               q_out, iterations, codes, restarts, warm)
+
+
+@njit(cache=True)
+def flat_chain(chain):
+    """The chain's fields in :func:`lmdls_flat`'s order (parents, offsets, angles, signs, levers, tip joint, tip
+    angle, tip offset)."""
+    return (chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
+            chain.tip_angle, chain.tip_offset)
+
+
+@njit(cache=True)
+def flat_settings(s):
+    """The settings' arrays and their scalars as one tuple, in :func:`lmdls_flat`'s order."""
+    return (s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts,
+            (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain))
+
+
+@njit(cache=True, error_model="numpy")
+def lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm):
+    """The kernels' one loop, on the chain's and settings' fields one by one (:func:`flat_chain`,
+    :func:`flat_settings`: a call with the tuples spends tens of microseconds typing them, more with cold caches).
+    Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in the
+    table when ``use_table``), else from its start in the table when ``use_table``, else target i from q0[i] (or
+    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch."""
+    cs = (tip_joint, tip_angle, tip_offset)
+    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = _work(q0.shape[1])
+    shared = q0.shape[0] == 1
+    known = False
+    start, target = np.empty(q0.shape[1]), np.empty(2)     # scratch rows: no views made per target
+    start[:] = q0[0]
+    for i in range(targets.shape[0]):
+        target[0], target[1] = targets[i, 0], targets[i, 1]
+        if use_table and (i == 0 or not warm):
+            table_start_into(table_q, table_reached, grid, centre, target[0], target[1], start)
+        elif not shared and not warm:
+            for j in range(start.shape[0]):
+                start[j] = q0[i, j]
+        iterations[i], codes[i], restarts[i], current = solve_into(
+            parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
+            target, start, known, q_out, i, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
+        if warm:
+            for j in range(start.shape[0]):
+                start[j] = q_out[i, j]
+            known = current
 
 
 @njit(cache=True, error_model="numpy")
 def lmdls_solve(chain, s, target, q0):
     """One target (2,) m from q0 (nq,) rad: (q (nq,) rad, iterations, stop code, restarts used)."""
-    out = np.empty(q0.shape[0])
-    it, code, used = solve_into(chain, s, target, q0, out, _work(q0.shape[0]))
-    return out, it, code, used
+    out = np.empty((1, q0.shape[0]))
+    it, code, used = np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64)
+    _solve_all(chain, s, target.reshape(1, 2), q0.reshape(1, -1), out, it, code, used, False)
+    return out[0], it[0], code[0], used[0]
 
 
 @njit(cache=True, error_model="numpy")
 def lmdls_sequence(chain, s, targets, q0, q_out, iterations, codes, restarts):
-    """A trajectory: targets (N, 2) m in order, the first from q0 (nq,) rad, each next one from the previous answer.
-    Fills q_out (N, nq), iterations (N,), codes (N,) and restarts (N,)."""
-    wk = _work(q0.shape[0])
-    start = q0
-    for i in range(targets.shape[0]):
-        iterations[i], codes[i], restarts[i] = solve_into(chain, s, targets[i], start, q_out[i], wk)
-        start = q_out[i]
+    """A trajectory: targets (N, 2) m in order, the first from q0 (nq,) rad, each next one from the previous answer
+    (whose tip and Jacobian are not computed again). Fills q_out (N, nq), iterations (N,), codes (N,) and
+    restarts (N,)."""
+    _solve_all(chain, s, targets, q0.reshape(1, -1), q_out, iterations, codes, restarts, True)
 
 
 @njit(cache=True, error_model="numpy")
 def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
     """Independent targets (N, 2) m, target i from q0[i] ((N, nq) rad, or (1, nq): the same start for all). Fills
     q_out (N, nq), iterations (N,), codes (N,) and restarts (N,); O(nq) scratch, no temporaries of size N."""
-    wk = _work(q0.shape[1])
-    shared = q0.shape[0] == 1
-    for i in range(targets.shape[0]):
-        iterations[i], codes[i], restarts[i] = solve_into(chain, s, targets[i], q0[0] if shared else q0[i],
-                                                          q_out[i], wk)
+    _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, False)
 
 
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
@@ -291,3 +503,7 @@ def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     lmdls_solve(chain, s, t[0], q0[0])
     lmdls_sequence(chain, s, t, q0[0], out, *ints)
     lmdls_batch(chain, s, t, q0, out, *ints)
+    table = StartTable(np.tile(s.centre, (2, 2, 1)), np.ones((2, 2), dtype=np.bool_), (0.0, 0.0, 1.0))
+    lmdls_batch_table(chain, s, table, t, out, *ints)
+    lmdls_sequence_table(chain, s, table, t, out, *ints)
+    table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])

@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk
+from ..kernels.planar import planar_fk, tip_errors_flat
 from ..leg import Leg, check_leg
 from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -81,13 +81,37 @@ class RawSolution(NamedTuple):
     message: str = ""
 
 
+class ReasonCodes(NamedTuple):
+    """N stop reasons as small integers: reason i is ``table[codes[i]]`` (``codes`` (N,) ints, ``table`` a tuple
+    of :class:`StopReason`), the form a compiled kernel reports them in; :meth:`as_list` gives the list."""
+
+    codes: Any
+    table: tuple
+
+    def as_list(self) -> list:
+        """The N reasons as a list of :class:`StopReason`, in O(N) list operations plus one Python step per
+        target whose reason is not the first target's."""
+        codes = np.asarray(self.codes)
+        if not len(codes):
+            return []
+        first = int(codes[0])
+        out = [StopReason(self.table[first])] * len(codes)
+        other = np.flatnonzero(codes != first)
+        if other.size:
+            members = [StopReason(r) for r in self.table]
+            for i, c in zip(other.tolist(), codes[other].tolist()):
+                out[i] = members[c]
+        return out
+
+
 class RawBatch(NamedTuple):
     """A method's answers for N targets, before the verdict: ``q`` (N, nq), ``iterations`` (N,), ``reasons``
-    (N StopReasons), ``extra`` (name -> (N,) arrays, or None), ``messages`` (N strings, or None: all "")."""
+    (N StopReasons, or their :class:`ReasonCodes`), ``extra`` (name -> (N,) arrays, or None), ``messages`` (N
+    strings, or None: all "")."""
 
     q: Any
     iterations: Any
-    reasons: list
+    reasons: list | ReasonCodes
     extra: dict | None = None
     messages: list | None = None
 
@@ -173,12 +197,27 @@ class Task:
             self.fk, self.jacobian = leg.position, leg.jacobian3
         self.reach = chain_reach(leg, dim)
         self._planar = leg.planar_chain if dim == 2 else None
+        c = self._planar
+        self._planar_fields = None if c is None else (c.parents, c.offsets, c.angles, c.signs, c.levers, c.tip_joint,
+                                                      c.tip_offset, c.tip_angle)
 
     def error(self, q, target) -> np.ndarray:
         """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one; the square
         root of the sum of squared components, in order (as :meth:`error_one`)."""
         d = self.fk(q) - target
         return np.sqrt(np.einsum("...i,...i->...", d, d))
+
+    def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+        """On a planar chain with 2-D targets, the verdict's numbers in one compiled pass
+        (:func:`pinleg.kernels.planar.tip_errors_flat`): (error (N,) m, inside (N,) bool: lower <= q <= upper,
+        rows with a non-finite angle). None elsewhere."""
+        if self._planar_fields is None:
+            return None
+        q = np.ascontiguousarray(q, dtype=float)
+        error, inside = np.empty(len(q)), np.empty(len(q), dtype=bool)
+        bad = tip_errors_flat(*self._planar_fields, q, np.ascontiguousarray(targets, dtype=float), lower, upper,
+                              error, inside)
+        return error, inside, bad
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
@@ -219,7 +258,8 @@ class Solver:
         self.options = build_options(self.Options, self.name, options)
         self.setup_time_s = 0.0
         self._tasks: dict[int, Task] = {}
-        self._lower, self._upper = (leg.lower - 1e-9).tolist(), (leg.upper + 1e-9).tolist()
+        self._lower_array, self._upper_array = leg.lower - 1e-9, leg.upper + 1e-9
+        self._lower, self._upper = self._lower_array.tolist(), self._upper_array.tolist()
 
     @property
     def tol(self) -> float:
@@ -346,6 +386,8 @@ def check_targets(targets) -> np.ndarray:
                           f"give targets.T, of shape {arr.shape[::-1]}")
     if arr.ndim != 2 or arr.shape[1] not in (2, 3) or arr.shape[0] < 1:
         raise TargetError(f"targets must have shape (N, 2) or (N, 3) with N >= 1, got {arr.shape}")
+    if -MAX_TARGET_M <= arr.min() and arr.max() <= MAX_TARGET_M:   # two passes; NaN fails both comparisons
+        return arr
     if not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
         raise TargetError(f"targets have NaN or infinite values at rows {bad[:10].tolist()}")

@@ -16,8 +16,8 @@ that step pinleg adds what the paper leaves out to keep every iterate inside the
 
 - projection: joints at a limit whose step points out of the box are frozen (their rows and columns of the
   system dropped) and the step is solved again on the free joints, then clipped into [q_min, q_max];
-- step acceptance: a step is taken only if it lowers the tip error; mu is multiplied by ``down`` after a taken
-  step (not below ``mu_min``) and by ``up`` after a refused one;
+- step acceptance: a step is taken only if it lowers the tip error; mu starts at ``mu0`` at each start, is
+  multiplied by ``down`` after a taken step (not below ``mu_min``) and by ``up`` after a refused one;
 - restarts: a target whose relative error decrease stays below 1e-3 for ``patience`` iterations, or whose
   ``max_iterations`` run out, restarts from the next of ``restarts`` configurations drawn inside the limits with
   ``seed`` (deterministic, the same for every target); the answer is the best posture over all starts.
@@ -48,6 +48,7 @@ batch to the hybrid nn+lmdls method.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,13 +58,15 @@ from ..errors import ConfigurationError
 from ..kernels import lmdls as kernel
 from . import register
 from ._common import clip
-from .base import RawBatch, RawSolution, StopReason, Task, TrajectoryResult, check_targets
-from .batch import BatchSolver
+from .base import RawBatch, RawSolution, ReasonCodes, StopReason, Task, TrajectoryResult, check_targets
+from .batch import BatchSolver, as_reasons
 from .costs import comfort_grad, log_barrier_grad, normalised_offset
 from .options import SolverOptions, integer, real
 
 #: Why a target stopped, by the kernels' stop code (0 is not used: every target ends with one of the others).
 _REASONS = (StopReason.MAX_ITERATIONS, StopReason.CONVERGED, StopReason.MAX_ITERATIONS, StopReason.STALLED)
+#: Nodes per side of the start table of independent targets (:meth:`LMDLSSolver.start_table`).
+TABLE_NODES = 128
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,7 @@ class LMDLSOptions(SolverOptions):
     a: float = real(1e-2, at_least=0.0, doc="scale of the per-joint damping")
     b: float = real(2.0, at_least=0.0, doc="exponent of the per-joint damping")
     floor: float = real(1e-4, above=0.0, doc="floor of the per-joint damping")
+    mu0: float = real(1e-3, above=0.0, doc="adaptive factor at each start")
     mu_min: float = real(1e-8, above=0.0, doc="least adaptive factor")
     up: float = real(10.0, above=1.0, doc="factor of mu after a refused step")
     down: float = real(0.3, above=0.0, below=1.0, doc="factor of mu after a taken step")
@@ -107,9 +111,9 @@ def dls_step(jac: np.ndarray, w: np.ndarray, e: np.ndarray) -> np.ndarray:
 class LMDLSSolver(BatchSolver):
     """Levenberg-Marquardt damped least squares with per-joint damping D(lambda), inside the joint limits.
 
-    Options (defaults): ``tol`` (1e-10 m), ``max_iterations`` (100 per start), ``a`` (1e-2), ``b`` (2.0) and
-    ``floor`` (1e-4) of the damping lambda_i, ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of the adaptive
-    factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
+    Options (defaults): ``tol`` (1e-10 m), ``max_iterations`` (100 per start), ``a`` (1e-2), ``b`` (2.0) and ``floor``
+    (1e-4) of the damping lambda_i, ``mu0`` (1e-3: at each start), ``mu_min`` (1e-8), ``up`` (10) and ``down`` (0.3) of
+    the adaptive factor, ``restarts`` (10), ``seed`` (0), ``patience`` (10 iterations without a 1e-3 relative decrease),
     ``null_gain`` (0.01 rad: a comfort motion in the null space of J of at most that per iteration, see
     :meth:`null_motion`; 0: off, the paper's iteration).
     ``iterations`` counts every step over all starts; ``extra["restarts"]`` the restarts used.
@@ -127,13 +131,16 @@ class LMDLSSolver(BatchSolver):
         self._range = leg.upper - leg.lower
         self._a4 = 4.0 * self.options.a / self._range**2
         self._chain = leg.planar_chain
+        self._table: kernel.StartTable | None = None
         #: The compiled kernels' constants (:class:`pinleg.kernels.lmdls.LMDLSSettings`), for direct kernel calls.
         o = self.options
         self.kernel_settings = kernel.lmdls_settings(
             leg, self.starts, tol=o.tol, max_iterations=o.max_iterations, patience=o.patience, a=o.a, b=o.b,
-            floor=o.floor, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
+            floor=o.floor, mu0=o.mu0, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
         if self._chain is not None:
             kernel.warmup(self._chain, self.kernel_settings)
+            self._flat = kernel.flat_chain(self._chain) + kernel.flat_settings(self.kernel_settings)
+            self._no_table = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -151,7 +158,7 @@ class LMDLSSolver(BatchSolver):
         if q0.shape[0] not in (1, len(targets)):
             raise ConfigurationError(f"q0 must have {len(targets)} rows, one per target, got {q0.shape[0]}")
         raw = self._solve_batch(task, targets, q0)
-        return raw.q, raw.iterations, raw.reasons
+        return raw.q, raw.iterations, as_reasons(raw.reasons)
 
     # ------------------------------------------------------------------ the reference loop (numpy, Pinocchio)
     def _weights(self, q: np.ndarray, mu: float) -> np.ndarray:
@@ -207,7 +214,7 @@ class LMDLSSolver(BatchSolver):
 
         q = clip(leg, q0)
         e, err, jac = kin(q)
-        mu, it, local, stall, used, code = 1.0, 0, 0, 0, 0, kernel.CONVERGED
+        mu, it, local, stall, used, code = self.options.mu0, 0, 0, 0, 0, kernel.CONVERGED
         best, best_err = q, math.inf
         while err > self.tol:
             qn = self.reference_step(q, e, jac, mu)
@@ -227,7 +234,7 @@ class LMDLSSolver(BatchSolver):
                     q = self.starts[used].copy()
                     used += 1
                     e, err, jac = kin(q)
-                    mu, local, stall = 1.0, 0, 0
+                    mu, local, stall = self.options.mu0, 0, 0
                 else:
                     code = kernel.MAX_ITERATIONS if local >= self.max_iterations else kernel.STALLED
                     break
@@ -235,7 +242,12 @@ class LMDLSSolver(BatchSolver):
 
     # ------------------------------------------------------------------ the three calls
     def _solve(self, task, target, q0):
-        """One target: the compiled kernel where it applies, else the reference loop (:meth:`solve_reference`)."""
+        """One target: the compiled kernel where it applies (q0 None: from the table), else the reference loop
+        (:meth:`solve_reference`)."""
+        if self._compiled(task) and q0 is None:
+            raw = self._table_batch(target[None])
+            return RawSolution(raw.q[0], int(raw.iterations[0]), _REASONS[raw.reasons.codes[0]],
+                               {"restarts": int(raw.extra["restarts"][0])})
         if self._compiled(task):
             q, it, code, used = kernel.lmdls_solve(self._chain, self.kernel_settings,
                                                    np.ascontiguousarray(target, float), np.ascontiguousarray(q0, float))
@@ -244,24 +256,26 @@ class LMDLSSolver(BatchSolver):
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
-        start), the verdict for all samples at the end (:meth:`finish_many`)."""
+        start, for 2-D targets on a planar chain the first sample's start in the table as :meth:`solve` takes it),
+        the verdict for all samples at the end (:meth:`finish_many`)."""
         targets = check_targets(targets)
         task = self.task(targets.shape[1])
         q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
         if self._compiled(task):
-            raw = self._kernel_sequence(targets, q)
+            raw = self._kernel_sequence(targets, None if q0 is None else q)
         else:
             raw = self._reference_sequence(task, targets, q)
         return self.finish_many(task, targets, raw)
 
-    def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray) -> RawBatch:
-        """The compiled trajectory: targets (n, 2) m from q (nq,) rad, in one call."""
+    def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray | None) -> RawBatch:
+        """The compiled trajectory: targets (n, 2) m from q (nq,) rad (None: the first sample's start in the table),
+        in one call."""
         n = len(targets)
         q_out = np.empty((n, self.leg.nq))
         iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-        kernel.lmdls_sequence(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
-                              np.array(q, dtype=float), q_out, iterations, codes, used)
-        return RawBatch(q_out, iterations, np.array(_REASONS, dtype=object)[codes].tolist())
+        q0 = self.default_start()[None] if q is None else np.array(q, dtype=float)[None]
+        self._run(targets, q0, q_out, iterations, codes, used, warm=True, table=q is None)
+        return RawBatch(q_out, iterations, ReasonCodes(codes, _REASONS))
 
     def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:
         """The trajectory by :meth:`solve_reference`, each target from the previous answer (the first from q)."""
@@ -272,6 +286,117 @@ class LMDLSSolver(BatchSolver):
             iterations.append(it)
             reasons.append(reason)
         return RawBatch(np.array(q_out, dtype=float), iterations, reasons)
+
+    # ------------------------------------------------------------------ independent targets: the start table
+    def solve(self, target, q0=None):
+        """One target (d,) m from q0 (None: its start in the table, as in :meth:`solve_many`, for 2-D targets on a
+        planar chain; else the comfort centre)."""
+        if q0 is None:
+            task, target = self.task_for(target)
+            if self._compiled(task):
+                return self.finish(task, target, self._solve(task, target, None))
+        return super().solve(target, q0)
+
+    def solve_many(self, targets, q0=None) -> TrajectoryResult:
+        """Independent targets (N, d), each from q0 ((nq,), (N, nq), or None: for 2-D targets on a planar chain each
+        target's start in the table (:meth:`start_table`), else the comfort centre)."""
+        if q0 is None:
+            task, targets = self.batch_task(targets)
+            if self._compiled(task):
+                t0 = time.perf_counter()
+                raw = self._table_batch(targets)
+                return self.finish_many(task, targets, raw, time.perf_counter() - t0)
+        return super().solve_many(targets, q0)
+
+    def start_table(self) -> kernel.StartTable:
+        """The start of independent targets (2-D, planar chain), made on first use (:meth:`_build_table`). A target
+        starts from the bilinear interpolation of the answers at the four nodes around it
+        (:func:`pinleg.kernels.lmdls.table_start_into`)."""
+        if self._table is None:
+            self._table = self._build_table()
+        return self._table
+
+    def table_start(self, target) -> np.ndarray:
+        """The start (nq,) rad of one 2-D target (m) in the table (:func:`pinleg.kernels.lmdls.table_start_into`)."""
+        table, start = self.start_table(), np.empty(self.leg.nq)
+        kernel.table_start_into(table.q, table.reached, table.grid, self.kernel_settings.centre, float(target[0]),
+                                float(target[1]), start)
+        return start
+
+    def _build_table(self) -> kernel.StartTable:
+        """Answers at the nodes of a :data:`TABLE_NODES` x :data:`TABLE_NODES` grid over the square around the hip
+        that holds the reach: this solver's iteration without restarts, first from the comfort centre, then, for
+        the nodes it did not reach, from the answer of a reached neighbour, sweep after sweep until no node is
+        added (the table grows from the comfortable answers into the rest of the workspace). A node outside the
+        reach, or never reached within the tolerance, is marked so."""
+        reach, g = self.task(2).reach, TABLE_NODES
+        x0, y0 = reach.origin[0] - reach.max_m, reach.origin[1] - reach.max_m
+        h = 2.0 * reach.max_m / (g - 1)
+        ix, iy = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+        nodes = np.stack([x0 + h * ix, y0 + h * iy], axis=-1)
+        d = np.hypot(nodes[..., 0] - reach.origin[0], nodes[..., 1] - reach.origin[1])
+        todo = (d >= reach.min_m) & (d <= reach.max_m)
+        table_q = np.tile(self.default_start(), (g, g, 1))
+        reached = np.zeros((g, g), dtype=bool)
+        self._table_pass(nodes, todo, table_q, reached, table_q)
+        while True:
+            starts, fresh = self._neighbour_starts(table_q, reached, todo)
+            if not fresh.any() or not self._table_pass(nodes, fresh, table_q, reached, starts):
+                break
+            todo &= ~fresh
+        return kernel.StartTable(table_q, reached, (x0, y0, 1.0 / h))
+
+    @staticmethod
+    def _neighbour_starts(table_q, reached, todo):
+        """For the nodes still to try next to a reached node (4-neighbourhood): that neighbour's answer as the
+        start; (starts (G, G, nq), which nodes)."""
+        starts = table_q.copy()
+        fresh = np.zeros_like(reached)
+        for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
+            near = np.roll(reached, shift, axis=axis)
+            edge = [slice(None)] * 2
+            edge[axis] = 0 if shift == 1 else -1
+            near[tuple(edge)] = False                      # np.roll wraps around: no neighbour across the edge
+            new = near & todo & ~reached & ~fresh
+            starts[new] = np.roll(table_q, shift, axis=axis)[new]
+            fresh |= new
+        return starts, fresh
+
+    def _table_pass(self, nodes, which, table_q, reached, starts) -> bool:
+        """The iteration without restarts at the nodes ``which`` from ``starts`` (G, G, nq); answers and reached
+        flags in place. Whether any node was reached."""
+        if not which.any():
+            return False
+        plain = self.kernel_settings._replace(starts=np.empty((0, self.leg.nq)))
+        n = int(which.sum())
+        q = np.empty((n, self.leg.nq))
+        it, codes, used = np.empty(n, np.int64), np.empty(n, np.int8), np.empty(n, np.int64)
+        kernel.lmdls_batch(self._chain, plain, np.ascontiguousarray(nodes[which]), np.ascontiguousarray(starts[which]),
+                           q, it, codes, used)
+        ok = codes == kernel.CONVERGED
+        sel = np.argwhere(which)[ok]
+        table_q[sel[:, 0], sel[:, 1]] = q[ok]
+        reached[sel[:, 0], sel[:, 1]] = True
+        return bool(ok.any())
+
+    def _table_batch(self, targets: np.ndarray) -> RawBatch:
+        """Independent 2-D targets, each from its start in the table: the batch kernel in one call."""
+        n = len(targets)
+        q_out = np.empty((n, self.leg.nq))
+        it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
+        self._run(targets, self.default_start()[None], q_out, it, codes, used, warm=False, table=True)
+        return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
+
+    def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool) -> None:
+        """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
+        warm-started or not, the first (or every) start from the table or not; fills the output arrays."""
+        if table:
+            t = self.start_table()
+            table_args = (t.q, t.reached, t.grid, True)
+        else:
+            table_args = self._no_table
+        kernel.lmdls_flat(*self._flat, *table_args, np.ascontiguousarray(targets, dtype=float),
+                          np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for
@@ -288,10 +413,8 @@ class LMDLSSolver(BatchSolver):
         if self._compiled(task):
             q_out = np.empty((n, self.leg.nq))
             it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-            kernel.lmdls_batch(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
-                               np.ascontiguousarray(q0, float), q_out, it, codes, used)
-            reasons = np.array(_REASONS, dtype=object)[codes].tolist()
-            return RawBatch(q_out, it, reasons, {"restarts": used})
+            self._run(targets, q0, q_out, it, codes, used, warm=False, table=False)
+            return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
         parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
                         [p.reason for p in parts], {"restarts": np.array([p.extra["restarts"] for p in parts])})

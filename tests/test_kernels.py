@@ -100,3 +100,15 @@ def test_tip_errors_are_the_distances_and_the_limits(leg):
     np.testing.assert_array_equal(inside[good], leg.within_limits(q[good]))
     assert np.isnan(error[7]) and not inside[7]
     assert not inside[50] and not inside[51] and inside[52]
+    # the success flags: within the tolerance and, where the limits count, inside them
+    from pinleg.kernels.planar import tip_errors_flat
+
+    targets[:7], targets[8:20] = leg.fk(q[:7]), leg.fk(q[8:20])            # reached (row 7 is not finite)
+    ok = np.empty(len(q), dtype=bool)
+    for limits in (True, False):
+        bad, failed = tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers,
+                                      chain.tip_joint, chain.tip_offset, chain.tip_angle, q, targets,
+                                      leg.lower - 1e-9, leg.upper + 1e-9, 1e-9, limits, error, inside, ok)
+        want_ok = (error <= 1e-9) & (inside | (not limits))
+        np.testing.assert_array_equal(ok, want_ok)
+        assert bad == 1 and failed == int((~want_ok).sum()) and ok[:7].all() and not ok[7]

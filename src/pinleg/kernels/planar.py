@@ -210,21 +210,24 @@ def tip_errors_into(chain, q, targets, lower, upper, error, inside):
     |x(q_i) - target_i| (m) into ``error`` (N,) and whether lower <= q_i <= upper (every joint) into ``inside``
     (N,) bool. A row with a non-finite angle gets error NaN and inside False. Returns the number of such rows.
     (:func:`tip_errors_flat` on the chain's fields.)"""
+    ok = np.empty(q.shape[0], dtype=np.bool_)
     return tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-                           chain.tip_offset, chain.tip_angle, q, targets, lower, upper, error, inside)
+                           chain.tip_offset, chain.tip_angle, q, targets, lower, upper, 0.0, False, error, inside,
+                           ok)[0]
 
 
 @njit(cache=True, error_model="numpy")
 def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, targets, lower,
-                    upper, error, inside):
+                    upper, tol, limits, error, inside, ok):
     """:func:`tip_errors_into` with the chain's fields one by one (a call with the :class:`PlanarChain` spends
-    microseconds typing it: the verdict calls this one)."""
+    microseconds typing it: the verdict calls this one), and the success of each answer into ``ok`` (N,) bool:
+    error <= ``tol`` and, where ``limits``, inside. Returns (rows with a non-finite angle, answers not ok)."""
     m, n = q.shape
     frames = np.empty((n, 3))
     jac = np.empty((2, n))
     tip = np.empty(2)
     qi = np.empty(n)                                  # a scratch row: no view of q made per answer
-    bad = 0
+    bad, failed = 0, 0
     for i in range(m):
         finite, within = True, True
         for j in range(n):
@@ -232,15 +235,18 @@ def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offs
             finite = finite and math.isfinite(v)
             within = within and lower[j] <= v <= upper[j]
         if not finite:
-            error[i], inside[i] = math.nan, False
+            error[i], inside[i], ok[i] = math.nan, False, False
             bad += 1
+            failed += 1
             continue
         fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, qi, frames, tip,
                        jac)
         dx, dy = tip[0] - targets[i, 0], tip[1] - targets[i, 1]
-        error[i] = math.sqrt(dx * dx + dy * dy)
+        error[i] = e = math.sqrt(dx * dx + dy * dy)
         inside[i] = within
-    return bad
+        ok[i] = e <= tol and (within or not limits)
+        failed += not ok[i]
+    return bad, failed
 
 
 def warmup(chain: PlanarChain) -> None:
@@ -252,5 +258,5 @@ def warmup(chain: PlanarChain) -> None:
     planar_fk_jacobian_batch(chain, q)
     tip_errors_into(chain, q, np.zeros((1, 2)), q[0], q[0], np.empty(1), np.empty(1, dtype=np.bool_))
     tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-                    chain.tip_offset, chain.tip_angle, q, np.zeros((1, 2)), q[0], q[0], np.empty(1),
-                    np.empty(1, dtype=np.bool_))
+                    chain.tip_offset, chain.tip_angle, q, np.zeros((1, 2)), q[0], q[0], 1e-10, True, np.empty(1),
+                    np.empty(1, dtype=np.bool_), np.empty(1, dtype=np.bool_))

@@ -207,17 +207,19 @@ class Task:
         d = self.fk(q) - target
         return np.sqrt(np.einsum("...i,...i->...", d, d))
 
-    def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float,
+                   limits: bool):
         """On a planar chain with 2-D targets, the verdict's numbers in one compiled pass
         (:func:`pinleg.kernels.planar.tip_errors_flat`): (error (N,) m, inside (N,) bool: lower <= q <= upper,
-        rows with a non-finite angle). None elsewhere."""
+        ok (N,) bool: error <= tol and, where ``limits``, inside; rows with a non-finite angle, answers not ok).
+        None elsewhere."""
         if self._planar_fields is None:
             return None
         q = np.ascontiguousarray(q, dtype=float)
-        error, inside = np.empty(len(q)), np.empty(len(q), dtype=bool)
-        bad = tip_errors_flat(*self._planar_fields, q, np.ascontiguousarray(targets, dtype=float), lower, upper,
-                              error, inside)
-        return error, inside, bad
+        error, inside, ok = np.empty(len(q)), np.empty(len(q), dtype=bool), np.empty(len(q), dtype=bool)
+        bad, failed = tip_errors_flat(*self._planar_fields, q, np.ascontiguousarray(targets, dtype=float), lower,
+                                      upper, tol, limits, error, inside, ok)
+        return error, inside, ok, bad, failed
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled

@@ -85,7 +85,11 @@ class BatchSolver(Solver):
         q = np.array(raw.q, dtype=float)
         reasons = as_reasons(raw.reasons)
         messages = list(raw.messages) if raw.messages is not None else [""] * len(q)
-        error, inside = self._errors_and_limits(task, q, targets, reasons)
+        fast = task.tip_errors(q, targets, self._lower_array, self._upper_array, self.options.tol,
+                               self.respects_limits)
+        if fast is not None and not fast[3] and not fast[4]:      # all finite and all successful: nothing to correct
+            return self._result(q, fast[0], fast[2], raw, reasons, messages, elapsed)
+        error, inside = self._errors_and_limits(task, q, targets, reasons, fast)
         ok = error <= self.options.tol
         if self.respects_limits and not inside.all():
             out = ok & ~inside
@@ -93,16 +97,19 @@ class BatchSolver(Solver):
                 reasons[i] = StopReason.LEFT_LIMITS
             ok &= inside
         self._failures(task, targets, ok, reasons, messages)
+        return self._result(q, error, ok, raw, reasons, messages, elapsed)
+
+    def _result(self, q, error, ok, raw: RawBatch, reasons: list, messages: list, elapsed: float) -> TrajectoryResult:
         return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(raw.iterations, dtype=int),
                                 reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s,
                                 messages=messages)
 
-    def _errors_and_limits(self, task: Task, q: np.ndarray, targets: np.ndarray, reasons: list):
+    def _errors_and_limits(self, task: Task, q: np.ndarray, targets: np.ndarray, reasons: list, fast):
         """The tip errors (N,) m of the answers q and whether each is inside the limits (to 1e-9 rad, as
         ``Leg.within_limits``): one compiled pass on a planar chain; a non-finite q is first replaced, in place,
-        by its clip into the limits (NaN as 0) and its reason set to DIVERGED."""
-        fast = task.tip_errors(q, targets, self._lower_array, self._upper_array)
-        if fast is not None and not fast[2]:
+        by its clip into the limits (NaN as 0) and its reason set to DIVERGED. ``fast``: the compiled pass's
+        numbers (:meth:`~pinleg.solvers.base.Task.tip_errors`), or None."""
+        if fast is not None and not fast[3]:
             return fast[0], fast[1]
         bad = ~np.all(np.isfinite(q), axis=1)
         if np.any(bad):

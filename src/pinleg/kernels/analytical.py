@@ -102,7 +102,7 @@ class Planar3R(NamedTuple):
     max_evaluations: int
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _wrap(q, mid):
     """The 2 pi representative of q nearest ``mid`` (rad)."""
     return q - TWO_PI * math.floor((q - mid + math.pi) / TWO_PI)
@@ -162,7 +162,7 @@ def cost_at(k, tx, ty, phi, branch, q):
     return posture_cost(k, q)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _rates(k, dx, dy, ddx, ddy, l3cw, l3sw, sb):
     """First and second derivatives along phi of the chain's angles from the ankle D = (dx, dy) (m, from the hip)
     and its rate dD = (ddx, ddy) (d2D = l3 (cos w, sin w) = (l3cw, l3sw)): returns (dkappa, d2kappa, dgamma1,
@@ -234,7 +234,7 @@ def inside_at(k, tx, ty, phi, branch, q):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def inside_fast(k, tx, ty, phi, bi):
     """Whether the closed form of branch ``k.branches[bi]`` at foot angle phi is strictly inside the limits, as
     :func:`inside_at` but without the joint angles (one cosine and sine, no inverse trigonometry), for chains whose
@@ -413,14 +413,14 @@ def newton_root(k, tx, ty, branch, lo, hi, x, q):
     return x, g, h, count
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _hermite(gl, ml, gr, mr):
     """Coefficients (a, b, c) of the cubic Hermite interpolant p(t) = ((a t + b) t + c) t + gl on [0, 1] of the
     slope with p(0) = gl, p'(0) = ml, p(1) = gr, p'(1) = mr."""
     return 2.0 * gl + ml - 2.0 * gr + mr, -3.0 * gl - 2.0 * ml + 3.0 * gr - mr, ml
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _hidden_turn(gl, ml, gr, mr, margin):
     """Between two points with slopes gl, gr (rates ml, mr on [0, 1]): where the slope's Hermite cubic has more
     roots in (0, 1) than the ends show (two more: a valley and a hump between them), the t in (0, 1) of its turn
@@ -458,7 +458,7 @@ def _hidden_turn(gl, ml, gr, mr, margin):
     return best_t
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _root_guess(xl, gl, hl, xr, gr, hr):
     """A first guess of the slope's root in [xl, xr] (gl < 0 < gr, curvatures hl, hr; an interval's end has an
     infinite slope): the root of the Hermite cubic where both ends are finite (Newton steps on the cubic from the
@@ -566,7 +566,7 @@ def _refine_bracket(k, tx, ty, branch, a, b, pts, j, q):
     return newton_root(k, tx, ty, branch, xl, xr, a + half * (1.0 - math.cos(t0)), q)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _as_point(a, b, x, g, h):
     """A point of the slope in phi (x, slope g, curvature h) in the Chebyshev angle of [a, b] (th, dC/dth,
     d2C/dth2; :func:`_slope_in_angle`)."""

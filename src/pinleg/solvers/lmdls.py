@@ -24,7 +24,7 @@ that step pinleg adds what the paper leaves out to keep every iterate inside the
 
 Comfort (``null_gain`` k, default 0.01; 0 is the paper's iteration): a motion in the null space of J,
 k (I - J^+ J) (-grad C(q)) with C the analytical method's posture cost (log barrier + range-normalised distance to
-the comfort centre), normalised to at most k rad and faded by min(1, ||e|| / 1 mm); it does not move the tip to
+the comfort centre), normalised to at most k rad and faded by min(1, ||e|| / 1 mm)^2; it does not move the tip to
 first order and keeps a warm-started path away from the limits (without it the paper path straightens the knee
 onto its 0 limit, where the comfort index is infinite; docs/methods.md has the measurements behind the default).
 
@@ -139,6 +139,9 @@ class LMDLSSolver(BatchSolver):
             floor=o.floor, mu0=o.mu0, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
         if self._chain is not None:
             kernel.warmup(self._chain, self.kernel_settings)
+            fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(self.kernel_settings))
+            self._flat: tuple = fields
+            self._no_table: tuple = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -186,14 +189,14 @@ class LMDLSSolver(BatchSolver):
     def null_motion(self, jac, q, e):
         """The comfort motion in the null space of J (gradient projection, Liegeois 1977), (nq,):
         k f (I - J^+ J) z / max(1, ||(I - J^+ J) z||) with z = -grad C(q), C = b(q) + sum_i (2 (q_i - q_c,i) /
-        (q_max,i - q_min,i))^2 (posture_cost), k = null_gain and f = min(1, ||e|| / 1 mm), which fades it as the
+        (q_max,i - q_min,i))^2 (posture_cost), k = null_gain and f = min(1, ||e|| / 1 mm)^2, which fades it as the
         tip converges; a gradient step, at most k rad long, that vanishes at the null-space optimum."""
         leg = self.leg
         inner = np.clip(q, leg.lower + kernel.BARRIER_INSET, leg.upper - kernel.BARRIER_INSET)
         z = -(log_barrier_grad(leg, inner) + comfort_grad(leg, q))
         dn = z - np.linalg.pinv(jac) @ (jac @ z)
         fade = min(1.0, float(np.linalg.norm(e)) / kernel.NULL_FADE_M)
-        return dn * (self.options.null_gain * fade / max(1.0, float(np.linalg.norm(dn))))
+        return dn * (self.options.null_gain * (fade * fade) / max(1.0, float(np.linalg.norm(dn))))
 
     def solve_reference(self, task, target, q0):
         """One target on any chain, 2-D or 3-D: ``pin.computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) gives the tip and
@@ -271,13 +274,8 @@ class LMDLSSolver(BatchSolver):
         n = len(targets)
         q_out = np.empty((n, self.leg.nq))
         iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-        targets = np.ascontiguousarray(targets, float)
-        if q is None:
-            kernel.lmdls_sequence_table(self._chain, self.kernel_settings, self.start_table(), targets, q_out,
-                                        iterations, codes, used)
-        else:
-            kernel.lmdls_sequence(self._chain, self.kernel_settings, targets, np.array(q, dtype=float), q_out,
-                                  iterations, codes, used)
+        q0 = self.default_start()[None] if q is None else np.array(q, dtype=float)[None]
+        self._run(targets, q0, q_out, iterations, codes, used, warm=True, table=q is None)
         return RawBatch(q_out, iterations, ReasonCodes(codes, _REASONS))
 
     def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:
@@ -387,9 +385,20 @@ class LMDLSSolver(BatchSolver):
         n = len(targets)
         q_out = np.empty((n, self.leg.nq))
         it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-        kernel.lmdls_batch_table(self._chain, self.kernel_settings, self.start_table(),
-                                 np.ascontiguousarray(targets, float), q_out, it, codes, used)
+        self._run(targets, self.default_start()[None], q_out, it, codes, used, warm=False, table=True)
         return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
+
+    def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool) -> None:
+        """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
+        warm-started or not, the first (or every) start from the table or not; fills the output arrays."""
+        if table:
+            t = self.start_table()
+            table_args = (t.q, t.reached, t.grid, True)
+        else:
+            table_args = self._no_table
+        args = (*self._flat, *table_args, np.ascontiguousarray(targets, dtype=float),
+                np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
+        kernel.lmdls_flat(*args)
 
     def batch_start(self, q0, n: int) -> np.ndarray:
         """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for
@@ -406,8 +415,7 @@ class LMDLSSolver(BatchSolver):
         if self._compiled(task):
             q_out = np.empty((n, self.leg.nq))
             it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-            kernel.lmdls_batch(self._chain, self.kernel_settings, np.ascontiguousarray(targets, float),
-                               np.ascontiguousarray(q0, float), q_out, it, codes, used)
+            self._run(targets, q0, q_out, it, codes, used, warm=False, table=False)
             return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
         parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),

@@ -47,6 +47,10 @@ NEWTON_TOL = 1e-10
 MAX_SPLITS = 8
 #: A turn of the slope's Hermite cubic this close to zero (relative to the segment's end slopes) is looked at.
 HIDDEN_MARGIN = 0.25
+#: Where, after the sample angles (3 grid), :func:`search_work` keeps the cost of a search's second lowest minimum.
+SECOND_COST = 3 * MAX_BREAKPOINTS + 4
+#: Newton's answer from the start table is taken where |slope| <= TABLE_SLOPE_TOL curvature (1 + |phi|).
+TABLE_SLOPE_TOL = 1e-8
 
 
 class Planar3R(NamedTuple):
@@ -347,8 +351,9 @@ def search_work(m):
     """Scratch for :func:`comfort_search_into` with ``m`` slope samples per interval, allocated once per batch: one
     flat array holding the sample angles th_i = pi (i + 1/2) / m with their cosines and sines (3 m), the
     breakpoints, the intervals' ends and the breakpoints' scratch (MAX_BREAKPOINTS each), the best minimum (4), a
-    posture (3) and the points of the slope (``m + MAX_SPLITS + 2`` rows of 4)."""
-    work = np.empty(3 * m + 3 * MAX_BREAKPOINTS + 7 + 4 * (m + MAX_SPLITS + 2))
+    posture (3) and the points of the slope (``m + MAX_SPLITS + 2`` rows of 4). After a search, work[SECOND_COST
+    + 3 m] holds the cost of its second lowest minimum (+inf where it found one or none)."""
+    work = np.empty(3 * m + 3 * MAX_BREAKPOINTS + 8 + 4 * (m + MAX_SPLITS + 2))
     for i in range(m):
         th = math.pi * (i + 0.5) / m
         work[i], work[m + i], work[2 * m + i] = th, math.cos(th), math.sin(th)
@@ -595,8 +600,8 @@ def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
     at hidden valleys' points (:func:`_sample_slopes`); in every bracket where the slope turns from negative to
     positive, Newton's method (:func:`_refine_bracket`), its root then a point (row flag 2) of the slope as well, so
     that a valley hidden next to it is looked for (:func:`_turn_beside`, :func:`_grow`) and refined in turn.
-    ``best`` (4,): (cost, phi, branch, evaluations) of the lowest minimum so far, with its posture in ``best_q``
-    (3,), updated in place."""
+    ``best`` (5,): (cost, phi, branch, evaluations) of the lowest minimum so far, with its posture in ``best_q``
+    (3,), and the cost of the second lowest minimum, updated in place."""
     n = _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q)
     j = 0
     while j < n - 1:
@@ -609,8 +614,11 @@ def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
             continue
         f = posture_cost(k, q)
         if f < best[0]:
+            best[4] = best[0]
             best[0], best[1], best[2], best[3] = f, x, branch, count
             best_q[0], best_q[1], best_q[2] = q[0], q[1], q[2]
+        elif f < best[4]:
+            best[4] = f
         if n + 1 >= pts.shape[0]:
             break
         th, gt, ht = _as_point(a, b, x, g, h)
@@ -633,11 +641,11 @@ def comfort_search_into(k, tx, ty, q, work):
     bp = rest[:MAX_BREAKPOINTS]
     ends = rest[MAX_BREAKPOINTS:2 * MAX_BREAKPOINTS]
     alphas = rest[2 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS]
-    best = rest[3 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS + 4]
-    scratch = rest[3 * MAX_BREAKPOINTS + 4:3 * MAX_BREAKPOINTS + 7]
-    pts = rest[3 * MAX_BREAKPOINTS + 7:].reshape((-1, 4))
+    best = rest[3 * MAX_BREAKPOINTS:3 * MAX_BREAKPOINTS + 5]
+    scratch = rest[3 * MAX_BREAKPOINTS + 5:3 * MAX_BREAKPOINTS + 8]
+    pts = rest[3 * MAX_BREAKPOINTS + 8:].reshape((-1, 4))
     nb = breakpoints_into(k, tx, ty, bp, alphas)
-    best[0], best[1], best[2], best[3] = math.inf, 0.0, k.first_branch, 0.0
+    best[0], best[1], best[2], best[3], best[4] = math.inf, 0.0, k.first_branch, 0.0, math.inf
     for bi in range(k.n_branches):
         branch = k.branches[bi]
         for i in range(_in_limit_intervals(k, tx, ty, bi, bp, nb, ends, scratch)):
@@ -680,6 +688,54 @@ def analytical_given_foot_angle(k, targets, phi, q_out, branch_out, found):
                 branch_out[i] = b
                 q_out[i] = q
         found[i] = best < math.inf
+
+
+@njit(cache=True, error_model="numpy")
+def table_nodes(k, targets, phi_out, branch_out, cost_out, second_out):
+    """The full search (:func:`comfort_search`) at the start table's nodes, targets (N, 2) m: the optimal foot angle
+    phi_out (N,) rad and branch (N,), its cost and the cost of the second lowest minimum (N,) (+inf: none; cost
+    +inf where no closed form is inside the limits)."""
+    work, q = search_work(k.grid), np.empty(3)
+    for i in range(targets.shape[0]):
+        phi_out[i], branch_out[i], _, found = comfort_search_into(k, targets[i, 0], targets[i, 1], q, work)
+        cost_out[i] = posture_cost(k, q) if found else math.inf
+        second_out[i] = work[3 * k.grid + SECOND_COST]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _table_newton(k, phi_nodes, cells, grid, tx, ty, q):
+    """Newton's method on the slope from the start table (:class:`pinleg.solvers.analytical.StartTable`) for tip
+    (tx, ty) m: in a safe cell (branch != 0), from the bilinear interpolation of the nodes' optimal foot angles,
+    within the cell's bracket. Returns (phi, branch, evaluations), phi nan where the cell is not safe or Newton did
+    not converge strictly inside the bracket to a minimum inside the limits; the posture in ``q``."""
+    fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
+    i, j = int(math.floor(fx)), int(math.floor(fy))
+    if not (0 <= i < cells.shape[0] and 0 <= j < cells.shape[1]) or cells[i, j, 0] == 0.0:
+        return math.nan, 0.0, 0
+    u, v = fx - i, fy - j
+    phi0 = ((1.0 - u) * ((1.0 - v) * phi_nodes[i, j] + v * phi_nodes[i, j + 1])
+            + u * ((1.0 - v) * phi_nodes[i + 1, j] + v * phi_nodes[i + 1, j + 1]))
+    branch, lo, hi = cells[i, j, 0], cells[i, j, 1], cells[i, j, 2]
+    x, g, h, count = newton_root(k, tx, ty, branch, lo, hi, phi0, q)
+    if not (lo < x < hi and h > 0.0 and abs(g) <= TABLE_SLOPE_TOL * h * (1.0 + abs(x))):
+        return math.nan, 0.0, count
+    if not posture_cost(k, q) < math.inf:
+        return math.nan, 0.0, count
+    return x, branch, count
+
+
+@njit(cache=True, error_model="numpy")
+def analytical_batch_table(k, phi_nodes, cells, grid, targets, q_out, phi_out, branch_out, evaluations, found):
+    """:func:`analytical_batch` with the start table: per target Newton's method from the table
+    (:func:`_table_newton`) where its cell is safe and Newton converges there, else the full search."""
+    work = search_work(k.grid)
+    for i in range(targets.shape[0]):
+        tx, ty = targets[i, 0], targets[i, 1]
+        x, b, count = _table_newton(k, phi_nodes, cells, grid, tx, ty, q_out[i])
+        if x == x:
+            phi_out[i], branch_out[i], evaluations[i], found[i] = x, b, count, True
+        else:
+            phi_out[i], branch_out[i], evaluations[i], found[i] = comfort_search_into(k, tx, ty, q_out[i], work)
 
 
 def warmup(k: Planar3R) -> None:

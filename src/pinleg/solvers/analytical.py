@@ -93,6 +93,26 @@ class ClosedForm(NamedTuple):
 
 #: Grid of the fallback for targets with no in-limit closed form (the start of the bounded least squares).
 _FALLBACK_GRID = 360
+#: Nodes per side of the start table (:meth:`AnalyticalSolver.start_table`).
+TABLE_NODES = 128
+#: Batches of at least this many targets use the start table (a single target or a small batch never makes it).
+TABLE_MIN_BATCH = 256
+#: A cell is safe where, at each of its corners, the second lowest minimum's cost exceeds the lowest by this much.
+TABLE_MARGIN = 0.05
+#: ... and the corners' optimal foot angles (same branch) lie within this many rad of each other.
+TABLE_SPREAD = 0.2
+#: A safe cell's Newton bracket: the corners' foot angles widened by this many rad on each side.
+TABLE_PAD = 0.05
+
+
+class StartTable(NamedTuple):
+    """The analytical search's start table: the full search's optimal foot angles ``phi`` (G, G) rad at the nodes
+    of a square grid, per cell ``cells`` (G - 1, G - 1, 3): (branch, 0 where not safe; bracket low, high, rad), and
+    ``grid`` (x0, y0, 1 / spacing) (m, m, 1/m)."""
+
+    phi: np.ndarray
+    cells: np.ndarray
+    grid: tuple
 
 
 @dataclass(frozen=True)
@@ -134,6 +154,7 @@ class AnalyticalSolver(BatchSolver):
         self._k = self._constants()
         self._live = tuple(b for b in self.branches if self._branch_can_fit(b))
         self.kernel_constants = self._kernel_constants()
+        self._table: StartTable | None = None
         kernel.warmup(self.kernel_constants)
 
     # ------------------------------------------------------------------ geometry from the model
@@ -391,13 +412,51 @@ class AnalyticalSolver(BatchSolver):
         n = len(targets)
         q, phi, branch = np.empty((n, 3)), np.empty(n), np.empty(n)
         evaluations, feasible = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool)
-        kernel.analytical_batch(self.kernel_constants, targets, q, phi, branch, evaluations, feasible)
+        if n >= TABLE_MIN_BATCH:
+            t = self.start_table()
+            kernel.analytical_batch_table(self.kernel_constants, t.phi, t.cells, t.grid, targets, q, phi, branch,
+                                          evaluations, feasible)
+        else:
+            kernel.analytical_batch(self.kernel_constants, targets, q, phi, branch, evaluations, feasible)
         none = np.flatnonzero(~feasible)
         if none.size:
             k = self.kernel_constants
             grid = self._grid_chunk(targets[none], k.lo, k.hi, _FALLBACK_GRID, k.full)
             q[none], phi[none], branch[none] = grid["q"], grid["phi"], grid["branch"]
         return q, phi, branch, feasible, evaluations.astype(int)
+
+    # ------------------------------------------------------------------ the start table of batches
+    def start_table(self) -> StartTable:
+        """The start table of batches (:class:`StartTable`), made on first use by :meth:`_build_table`."""
+        if self._table is None:
+            self._table = self._build_table()
+        return self._table
+
+    def _build_table(self) -> StartTable:
+        """The full search at the nodes of a :data:`TABLE_NODES` x :data:`TABLE_NODES` grid over the square around
+        the hip that holds the reach (:func:`~pinleg.kernels.analytical.table_nodes`). A cell is safe where all four
+        corners have an in-limit optimum of the same branch, their foot angles within :data:`TABLE_SPREAD`, and no
+        other minimum within :data:`TABLE_MARGIN` of the optimum's cost (its valley is the one that wins all over
+        the cell); its bracket is the corners' foot angles widened by :data:`TABLE_PAD`."""
+        reach, g = self.task(2).reach, TABLE_NODES
+        x0, y0 = reach.origin[0] - reach.max_m, reach.origin[1] - reach.max_m
+        h = 2.0 * reach.max_m / (g - 1)
+        ix, iy = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+        nodes = np.ascontiguousarray(np.stack([x0 + h * ix, y0 + h * iy], axis=-1).reshape(-1, 2))
+        phi, branch, cost, second = (np.empty(g * g) for _ in range(4))
+        kernel.table_nodes(self.kernel_constants, nodes, phi, branch, cost, second)
+        phi, branch = phi.reshape(g, g), branch.reshape(g, g)
+        with np.errstate(invalid="ignore"):  # no minimum at all: inf - inf
+            ok = (np.isfinite(cost) & (second - cost > TABLE_MARGIN)).reshape(g, g)
+
+        def corners(a):
+            return np.stack([a[:-1, :-1], a[1:, :-1], a[:-1, 1:], a[1:, 1:]])
+
+        cp, cb = corners(phi), corners(branch)
+        lo, hi = cp.min(0), cp.max(0)
+        safe = corners(ok).all(0) & (cb == cb[0]).all(0) & (hi - lo <= TABLE_SPREAD)
+        cells = np.stack([np.where(safe, cb[0], 0.0), lo - TABLE_PAD, hi + TABLE_PAD], axis=-1)
+        return StartTable(phi, np.ascontiguousarray(cells), (float(x0), float(y0), float(1.0 / h)))
 
     def _clipped_errors(self, targets, q):
         """Tip distances (n, K) of the candidates q (n, K, 3) clipped into the limits, to targets (n, 2)."""

@@ -10,6 +10,7 @@ from scipy.optimize import least_squares
 
 import pinleg
 from pinleg.errors import OptionError
+from pinleg.kernels import analytical as kernel
 from pinleg.solvers.analytical import AnalyticalSolver
 from pinleg.solvers.base import Task
 from pinleg.solvers.costs import posture_cost
@@ -156,3 +157,43 @@ def test_closed_form_on_a_chain_with_offsets_and_signs(human_leg):
     for qi, target in zip(res.q, human_leg.fk(q)):
         pin.framesForwardKinematics(human_leg.model, human_leg.data, qi)
         np.testing.assert_allclose(human_leg.data.oMf[human_leg.tip_id].translation[:2], target, atol=1e-12)
+
+
+def _full_search(solver, targets):
+    """The full comfort search (no start table) per target: postures (N, 3) and found (N,)."""
+    n = len(targets)
+    q, found = np.empty((n, 3)), np.empty(n, dtype=bool)
+    kernel.analytical_batch(solver.kernel_constants, np.ascontiguousarray(targets), q, np.empty(n), np.empty(n),
+                            np.empty(n, dtype=np.int64), found)
+    return q, found
+
+
+@pytest.mark.parametrize("which", ["leg", "human_leg"])
+def test_start_table_keeps_the_global_optimum(which, request):
+    """A batch (through the start table) finds, on 1e5 seeded targets in the reach and 1e5 anywhere in the square
+    around it, the same targets and never a posture of higher comfort cost than the full search."""
+    chain = request.getfixturevalue(which)
+    s = AnalyticalSolver(chain, fallback=False)          # no least squares for the square's unreachable targets
+    reach = s.task(2).reach
+    rng = np.random.default_rng(5)
+    square = reach.origin[:2] + rng.uniform(-reach.max_m, reach.max_m, (100_000, 2))
+    for targets in (chain.fk(chain.random_configurations(100_000, seed=13)), square):
+        res = s.solve_many(targets)
+        q_full, found = _full_search(s, targets)
+        np.testing.assert_array_equal(res.success, found)
+        cost, cost_full = posture_cost(chain, res.q[found]), posture_cost(chain, q_full[found])
+        assert np.all(cost - cost_full <= 1e-9 * np.maximum(1.0, np.abs(cost_full)))
+        assert res.error[found].max() < 1e-12
+        assert np.all(chain.within_limits(res.q[found]))
+    cells = s.start_table().cells
+    assert np.mean(cells[..., 0] != 0.0) > 0.1          # the table is used: many safe cells
+
+
+def test_start_table_is_made_for_batches_only(leg):
+    s = AnalyticalSolver(leg)
+    targets = leg.fk(leg.random_configurations(10, seed=4))
+    s.solve(targets[0])
+    s.solve_many(targets)
+    assert s._table is None
+    s.solve_many(leg.fk(leg.random_configurations(300, seed=4)))
+    assert s._table is not None

@@ -79,9 +79,9 @@ AMPLITUDE_DRAWS = 2
 #: recording taken as comfortable walking, 1.3 m/s), every factor times its own uniform 1 +- SPEED_JITTER.
 SPEED_DRAWS = 2
 SPEED_RANGE = (0.4, 2.1)
-SPEED_JITTER = 0.1
+SPEED_JITTER = 0.2
 #: d_out / d_in of the comfort blend (d_in: the 99th percentile of training features' distance to the stored ones).
-NOVELTY_SPAN = 1.7
+NOVELTY_SPAN = 1.5
 #: A sample of a path counts as novel on its own when its distance exceeds LOCAL_FACTOR times the thresholds.
 LOCAL_FACTOR = 2.0
 #: Rotations of a novel path about the hip (deg) tried in search of its frame: rotating a toe path about the hip

@@ -494,17 +494,17 @@ def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
 
 
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
-    """Compile (or load from numba's disk cache) the solver's LMDLS kernels (one target, sequence, batch) for these
-    types, outside any timed call."""
+    """Compile (or load from numba's disk cache) what the solver calls, outside any timed call: the loop
+    :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into` and
+    the field tuples. The tuple-taking entry points (:func:`lmdls_solve`, :func:`lmdls_sequence`,
+    :func:`lmdls_batch` and their table forms) compile on their first call (their inlined copies of the loop
+    took most of the compile time)."""
     nq = len(s.lower)
     t = np.zeros((1, 2))
     q0 = np.ascontiguousarray(s.centre)[None]
     out = np.empty((1, nq))
     ints = (np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64))
-    lmdls_solve(chain, s, t[0], q0[0])
-    lmdls_sequence(chain, s, t, q0[0], out, *ints)
-    lmdls_batch(chain, s, t, q0, out, *ints)
     table = StartTable(np.tile(s.centre, (2, 2, 1)), np.ones((2, 2), dtype=np.bool_), (0.0, 0.0, 1.0))
-    lmdls_batch_table(chain, s, table, t, out, *ints)
-    lmdls_sequence_table(chain, s, table, t, out, *ints)
+    args = (*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, True, t, q0, out, *ints, False)
+    lmdls_flat(*args)
     table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])

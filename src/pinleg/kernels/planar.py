@@ -256,7 +256,6 @@ def warmup(chain: PlanarChain) -> None:
     planar_fk_jacobian(chain, q[0])
     planar_fk_batch(chain, q)
     planar_fk_jacobian_batch(chain, q)
-    tip_errors_into(chain, q, np.zeros((1, 2)), q[0], q[0], np.empty(1), np.empty(1, dtype=np.bool_))
     tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
                     chain.tip_offset, chain.tip_angle, q, np.zeros((1, 2)), q[0], q[0], 1e-10, True, np.empty(1),
                     np.empty(1, dtype=np.bool_), np.empty(1, dtype=np.bool_))

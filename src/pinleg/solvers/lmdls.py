@@ -245,14 +245,10 @@ class LMDLSSolver(BatchSolver):
     def _solve(self, task, target, q0):
         """One target: the compiled kernel where it applies (q0 None: from the table), else the reference loop
         (:meth:`solve_reference`)."""
-        if self._compiled(task) and q0 is None:
-            raw = self._table_batch(target[None])
+        if self._compiled(task):
+            raw = self._table_batch(target[None]) if q0 is None else self._solve_batch(task, target[None], q0[None])
             return RawSolution(raw.q[0], int(raw.iterations[0]), _REASONS[raw.reasons.codes[0]],
                                {"restarts": int(raw.extra["restarts"][0])})
-        if self._compiled(task):
-            q, it, code, used = kernel.lmdls_solve(self._chain, self.kernel_settings,
-                                                   np.ascontiguousarray(target, float), np.ascontiguousarray(q0, float))
-            return RawSolution(q, it, _REASONS[code], {"restarts": used})
         return self.solve_reference(task, target, q0)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
@@ -372,8 +368,8 @@ class LMDLSSolver(BatchSolver):
         n = int(which.sum())
         q = np.empty((n, self.leg.nq))
         it, codes, used = np.empty(n, np.int64), np.empty(n, np.int8), np.empty(n, np.int64)
-        kernel.lmdls_batch(self._chain, plain, np.ascontiguousarray(nodes[which]), np.ascontiguousarray(starts[which]),
-                           q, it, codes, used)
+        fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(plain))
+        self._run(nodes[which], starts[which], q, it, codes, used, warm=False, table=False, fields=fields)
         ok = codes == kernel.CONVERGED
         sel = np.argwhere(which)[ok]
         table_q[sel[:, 0], sel[:, 1]] = q[ok]
@@ -388,15 +384,17 @@ class LMDLSSolver(BatchSolver):
         self._run(targets, self.default_start()[None], q_out, it, codes, used, warm=False, table=True)
         return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
 
-    def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool) -> None:
+    def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool,
+             fields: tuple | None = None) -> None:
         """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
-        warm-started or not, the first (or every) start from the table or not; fills the output arrays."""
+        warm-started or not, the first (or every) start from the table or not; fills the output arrays. ``fields``:
+        the chain's and settings' fields (None: this solver's)."""
         if table:
             t = self.start_table()
             table_args = (t.q, t.reached, t.grid, True)
         else:
             table_args = self._no_table
-        args = (*self._flat, *table_args, np.ascontiguousarray(targets, dtype=float),
+        args = (*(self._flat if fields is None else fields), *table_args, np.ascontiguousarray(targets, dtype=float),
                 np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
         kernel.lmdls_flat(*args)
 

@@ -445,18 +445,18 @@ class AnalyticalSolver(BatchSolver):
         nodes = np.ascontiguousarray(np.stack([x0 + h * ix, y0 + h * iy], axis=-1).reshape(-1, 2))
         phi, branch, cost, second = (np.empty(g * g) for _ in range(4))
         kernel.table_nodes(self.kernel_constants, nodes, phi, branch, cost, second)
-        phi, branch = phi.reshape(g, g), branch.reshape(g, g)
         with np.errstate(invalid="ignore"):  # no minimum at all: inf - inf
-            ok = (np.isfinite(cost) & (second - cost > TABLE_MARGIN)).reshape(g, g)
-
-        def corners(a):
-            return np.stack([a[:-1, :-1], a[1:, :-1], a[:-1, 1:], a[1:, 1:]])
-
-        cp, cb = corners(phi), corners(branch)
+            ok = np.isfinite(cost) & (second - cost > TABLE_MARGIN)
+        cp, cb = (self._corners(a.reshape(g, g)) for a in (phi, branch))
         lo, hi = cp.min(0), cp.max(0)
-        safe = corners(ok).all(0) & (cb == cb[0]).all(0) & (hi - lo <= TABLE_SPREAD)
+        safe = self._corners(ok.reshape(g, g)).all(0) & (cb == cb[0]).all(0) & (hi - lo <= TABLE_SPREAD)
         cells = np.stack([np.where(safe, cb[0], 0.0), lo - TABLE_PAD, hi + TABLE_PAD], axis=-1)
-        return StartTable(phi, np.ascontiguousarray(cells), (float(x0), float(y0), float(1.0 / h)))
+        return StartTable(phi.reshape(g, g), np.ascontiguousarray(cells), (float(x0), float(y0), float(1.0 / h)))
+
+    @staticmethod
+    def _corners(a: np.ndarray) -> np.ndarray:
+        """The values (4, G - 1, G - 1) of a node array (G, G) at each cell's four corners."""
+        return np.stack([a[:-1, :-1], a[1:, :-1], a[:-1, 1:], a[1:, 1:]])
 
     def _clipped_errors(self, targets, q):
         """Tip distances (n, K) of the candidates q (n, K, 3) clipped into the limits, to targets (n, 2)."""

@@ -10,7 +10,8 @@ samples, its stance time-warped, the path in the other frame of the hip angle (r
 and the speed stress test: its excursions changed as pinleg.gait.SPEED_MODEL says walking at 0.5, 0.8, 1.7 and
 2.0 m/s changes them (modelling assumptions, docs/human.md). ``--group walker`` holds out every recording of a
 walker at once (both legs of a trial, both group curves). Slow methods run with pinleg.realism.FAST_OPTIONS.
-Prints markdown tables (RMS deviation over the joints, deg, per case and method) and writes them to --out.
+Prints markdown tables (RMS deviation over the joints, deg, per case and method) and writes them to --out;
+``--figure PNG`` draws one held-out cycle (the worst ``human`` case on the reference leg), every method.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from fit_human_prior import convert  # noqa: E402
 
 import pinleg  # noqa: E402
 from pinleg.gait import SPEED_MODEL, Recording, change_speed, resample_cycle  # noqa: E402
-from pinleg.realism import FAST_OPTIONS, Case, run_case, table_markdown  # noqa: E402
+from pinleg.realism import FAST_OPTIONS, Case, first_cycle, plot_realism, run_case, table_markdown  # noqa: E402
 from pinleg.solvers.human import fit_prior, save_prior  # noqa: E402
 
 
@@ -92,6 +93,10 @@ def main(argv=None) -> int:
     ap.add_argument("--priors", type=Path, default=None,
                     help="keep the fold priors in this folder and reuse those already there (default: a temporary "
                          "folder); a folder is only valid for one recipe and seed")
+    ap.add_argument("--figure", type=Path, default=None,
+                    help="also draw one held-out cycle (the worst human case on the reference leg, or --figure-of), "
+                         "every method against the recording, to this PNG")
+    ap.add_argument("--figure-of", default=None, help="the recording drawn by --figure")
     ap.add_argument("--group", choices=("recording", "walker"), default="recording",
                     help="hold out one recording, or every recording of its walker (both legs of a trial; "
                          "both group curves)")
@@ -101,7 +106,9 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="pinleg-cv-") as tmp:
         if args.priors:
             args.priors.mkdir(parents=True, exist_ok=True)
-        text = evaluate(args, methods, recs, Path(tmp), args.priors or Path(tmp))
+        text, cases = evaluate(args, methods, recs, Path(tmp), args.priors or Path(tmp))
+        if args.figure:
+            draw(args, methods, recs, cases, args.priors or Path(tmp))
     print(text)
     if args.out:
         from pinleg._io import write_atomic
@@ -110,8 +117,29 @@ def main(argv=None) -> int:
     return 0
 
 
-def evaluate(args, methods, recs, tmp: Path, priors: Path) -> str:
-    """The folds (leg files in tmp, fold priors in priors): the markdown tables."""
+def prior_file(args, priors: Path, held: Recording) -> Path:
+    """Where the prior fitted without ``held`` (its recording or, with ``--group walker``, its walker) is kept."""
+    return priors / f"prior-{walker(held) if args.group == 'walker' else held.name}.npz"
+
+
+def draw(args, methods, recs, cases: list[Case], priors: Path) -> None:
+    """``--figure``: the first cycle (100 samples) of one held-out recording on the reference leg, each method
+    (``human`` with that fold's prior) against the recording (pinleg.realism.plot_realism)."""
+    human = [c for c in cases if c.method == "human" and c.leg == "reference"]
+    name = args.figure_of or max(human or cases, key=lambda c: c.rms_all_deg).recording
+    held = next((r for r in recs if r.name == name), None)
+    if held is None:
+        raise SystemExit(f"validate_human: --figure-of {name!r} is not a recording ({[r.name for r in recs]})")
+    cycle, leg = first_cycle(held, 100), pinleg.Leg.from_urdf()
+    drawn = [run_case(cycle, leg, "reference", m, **({"prior": str(prior_file(args, priors, held))}
+                                                     if m == "human" else FAST_OPTIONS.get(m, {})))
+             for m in methods]
+    plot_realism(drawn, cycle, leg, args.figure)
+    print(f"figure of {name}'s first cycle held out: {args.figure}")
+
+
+def evaluate(args, methods, recs, tmp: Path, priors: Path) -> tuple[str, list[Case]]:
+    """The folds (leg files in tmp, fold priors in priors): the markdown tables, and the held-out cases."""
     all_legs = {k: v for k, v in legs(tmp).items() if args.legs == "all" or k == "reference"}
     cases: list[Case] = []
     extra: list[Case] = []
@@ -119,7 +147,7 @@ def evaluate(args, methods, recs, tmp: Path, priors: Path) -> str:
     for held in recs:
         if args.only and held.name not in args.only.split(","):
             continue
-        prior_path = priors / f"prior-{walker(held) if args.group == 'walker' else held.name}.npz"
+        prior_path = prior_file(args, priors, held)
         if "human" in methods and not prior_path.exists():
             save_prior(fit_prior([r for r in recs if walker(r) != walker(held)] if args.group == "walker"
                                  else [r for r in recs if r is not held], seed=args.seed), prior_path)
@@ -142,7 +170,7 @@ def evaluate(args, methods, recs, tmp: Path, priors: Path) -> str:
                  "(0.5-2.0 m/s) variants\n\n" + table_markdown(extra))
         text += summary(cases, extra)
     print(f"{time.perf_counter() - t0:.0f} s")
-    return text
+    return text, cases
 
 
 if __name__ == "__main__":

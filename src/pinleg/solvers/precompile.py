@@ -4,7 +4,8 @@ numba compiles a kernel on its first call and keeps the machine code in its disk
 process loads it in a fraction of a second. Building a solver compiles or loads its kernels (each solver warms its
 kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per method on
 the reference leg, so that a run can show the compile time apart from any method's set-up or solve time: on a
-fresh machine (empty cache) it is about 40 s of one core for all methods, on a warm cache well under a second.
+fresh machine (empty cache) it took 85-87 s of one core for all methods (AMD EPYC, quiet machine), on a warm
+cache about a second.
 
 Methods that train a network at construction (``nn``, ``nn+lmdls``) are not built by :func:`precompile`: their
 kernels are the ones ``lmdls`` and ``analytical`` compile, and their training is set-up, not compiling. On two

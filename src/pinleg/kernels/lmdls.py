@@ -113,32 +113,24 @@ def _work(nq):
 # half the time of an iteration.
 
 @njit(cache=True, error_model="numpy", inline="always")
-def joint_weights_into(q, centre, a4, span, a, b, floor, mu, w):
-    """W_jj = 1 / D_jj = (1 / mu) / (a |2 (q_j - q_c,j) / (q_max,j - q_min,j)|^b + floor) into ``w`` (nq,);
-    for b = 2 as (1 / mu) / (A_j (q_j - q_c,j)^2 + floor) with A_j = ``a4`` = 4 a / (q_max,j - q_min,j)^2."""
-    inv = 1.0 / mu
-    for j in range(q.shape[0]):
-        u = q[j] - centre[j]
-        if b == 2.0:
-            d = a4[j] * (u * u) + floor
-        else:
-            d = a * abs(2.0 * u / span[j]) ** b + floor
-        w[j] = inv / d
+def joint_weight(u, a4j, spanj, a, b, floor, inv_mu):
+    """W_jj = 1 / D_jj = (1 / mu) / (a |2 u / (q_max,j - q_min,j)|^b + floor) for u = q_j - q_c,j (rad), ``inv_mu`` =
+    1 / mu; for b = 2 as (1 / mu) / (A_j u^2 + floor) with A_j = ``a4j`` = 4 a / (q_max,j - q_min,j)^2. Scalars only
+    (no reference counts when inlined)."""
+    if b == 2.0:
+        return inv_mu / (a4j * (u * u) + floor)
+    return inv_mu / (a * abs(2.0 * u / spanj) ** b + floor)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq):
-    """:func:`joint_weights_into` then :func:`damped_step_into` in one pass over the joints for the 2x2 system
-    (one inlined call: each binds its array arguments with a reference count)."""
+    """The per-joint weights (:func:`joint_weight`) into ``w`` (nq,) and the damped step of
+    :func:`damped_step_into` into ``dq``, in one pass over the joints for the 2x2 system (one inlined call: each
+    binds its array arguments with a reference count)."""
     inv = 1.0 / mu
     a11, a12, a22 = 1.0, 0.0, 1.0
     for j in range(q.shape[0]):
-        u = q[j] - centre[j]
-        if b == 2.0:
-            d = a4[j] * (u * u) + floor
-        else:
-            d = a * abs(2.0 * u / span[j]) ** b + floor
-        w[j] = wj = inv / d
+        w[j] = wj = joint_weight(q[j] - centre[j], a4[j], span[j], a, b, floor, inv)
         wx, wy = wj * jac[0, j], wj * jac[1, j]
         a11 += wx * jac[0, j]
         a12 += wx * jac[1, j]
@@ -234,8 +226,7 @@ def step_into(q, ex, ey, err, jac, mu, lower, upper, centre, a4, span, grad_scal
     """The next candidate q_n = clip(q + dq) (module docstring): the damped step with per-joint weights, joints at
     a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on
     (``z`` (nq,) its scratch)."""
-    joint_weights_into(q, centre, a4, span, a, b, floor, mu, w)
-    damped_step_into(jac, w, ex, ey, dq)
+    weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq)
     if _freeze_blocked(q, dq, lower, upper, w):
         damped_step_into(jac, w, ex, ey, dq)
     if null_gain > 0.0:

@@ -246,7 +246,7 @@ def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monke
 
     import pinleg.reproduce
 
-    def compile_interrupted(names):
+    def compile_interrupted(names, helper=None):
         def callback():
             raise KeyboardInterrupt
         ctypes.CFUNCTYPE(None)(callback)()  # swallowed, as inside numba's cache writer

@@ -271,14 +271,80 @@ def test_the_repository_docs_hold_every_region_once():
 
 
 def test_networks_train_in_a_child_process_into_the_cache(tmp_path):
-    """The child of train_networks fills the network cache (the parent then loads, not trains) and reports the
-    fitting time; options that are not plain JSON, or no network method, start nothing."""
+    """The helper fills the network cache (the parent then loads, not trains) and reports the fitting time;
+    options that are not plain JSON, a network kept in memory, or no network and no kernels to share start
+    nothing."""
     from pinleg.solvers import precompile as pc
 
-    assert pc.train_networks({"lmdls": {}}) is None
-    assert pc.train_networks({"nn": {"cache_dir": tmp_path}}) is None   # a Path is not plain JSON
+    assert pc.start_helper(["lmdls"], {"lmdls": {}}) is None
+    assert pc.start_helper(["nn"], {"nn": {"cache_dir": tmp_path}}) is None   # a Path is not plain JSON
+    assert pc.start_helper(["nn"], {"nn": {"cache": False}}) is None
     opts = {"samples": 400, "max_iter": 5, "seed": 3, "cache_dir": str(tmp_path)}
-    times = pc.training_times(pc.train_networks({"nn": opts}))
+    helper = pc.start_helper(["nn"], {"nn": opts})
+    assert helper.compile == [] and helper.wait_compiled() == {}
+    times = helper.training_times()
     assert set(times) == {"nn"} and times["nn"] > 0
     solver = pinleg.make_solver(pinleg.Leg.from_urdf(), "nn", **opts)
     assert not solver.trained and list(tmp_path.glob("nn-*.npz"))
+
+
+def test_the_schedule_compiles_each_kernel_set_once():
+    """Every method's kernels are compiled by exactly one of the two processes; the helper starts with the
+    analytical kernels that the analytical training set needs, and nn+lmdls's network is a plain nn network
+    (its refinement's options are not the network's)."""
+    from pinleg.solvers import precompile as pc
+
+    nets = pc.network_jobs({"nn": {"seed": 0}, "nn+lmdls": {"seed": 0, "tol": 1e-9, "restarts": 2}, "ccd": {}})
+    assert nets == {"nn": {"training": "uniform", "seed": 0}, "nn+lmdls": {"training": "analytical", "seed": 0}}
+    mine, theirs = pc.schedule(METHODS, nets)
+    assert sorted(mine + theirs) == sorted(pc.kernel_methods(METHODS)) and not set(mine) & set(theirs)
+    assert theirs[0] == "analytical" and "human" not in mine + theirs and "nn" not in mine + theirs
+    assert pc.schedule(["nn+lmdls"], nets)[1][0] == "analytical"   # compiled for the training set only
+    assert pc.schedule(["lmdls", "ccd"], {}) == (["lmdls"], ["ccd"])
+
+
+def test_the_helper_builds_its_share_then_only_the_networks(monkeypatch, capsys):
+    from pinleg.solvers import precompile as pc
+
+    built = []
+    monkeypatch.setattr(pc, "make_solver", lambda leg, method, **o: built.append((method, o)))
+    pc._work({"compile": ["analytical", "ccd"], "train": pc.network_jobs({"nn+lmdls": {"seed": 1, "tol": 1e-9}})})
+    assert built == [("analytical", {}), ("ccd", {}), ("nn", {"training": "analytical", "seed": 1})]
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [m.get("compiled") for m in lines[:2]] == ["analytical", "ccd"] and lines[2]["trained"] == {"nn+lmdls": 0.0}
+
+
+def test_a_failed_helper_leaves_its_share_to_this_process(monkeypatch):
+    """A helper that dies before reporting its share: this process compiles it (the run goes on)."""
+    import sys
+
+    from pinleg.solvers import precompile as pc
+
+    built = []
+    monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append(method))
+    helper = pc.Helper(["ccd", "mppi"], {"nn": {}}, command=[sys.executable, "-c", "raise SystemExit(3)"])
+    assert pc.precompile(["lmdls", "ccd", "mppi", "human"], helper) >= 0
+    assert built == ["analytical", "lmdls", "ccd", "mppi"]   # its own longest first, then the share left
+    assert helper.training_times() == {}
+
+
+def test_the_helper_is_killed_when_the_run_fails(tmp_path, monkeypatch):
+    import sys
+
+    from pinleg.solvers import precompile as pc
+
+    started = []
+
+    def helper(names, jobs):
+        started.append(pc.Helper(["ccd"], {}, command=[sys.executable, "-c", "import time; time.sleep(60)"]))
+        return started[0]
+
+    def fail(names, helper):
+        raise RuntimeError("compiler broke")
+
+    monkeypatch.setattr(reproduce, "start_helper", helper)
+    monkeypatch.setattr(reproduce, "precompile", fail)
+    with pytest.raises(RuntimeError, match="compiler broke"):
+        reproduce.run(tmp_path / "run", samples=12, methods=["ccd"], repeats=1, progress=False, animations=False)
+    assert started[0].process.poll() is not None   # ended, not left running
+    assert list(tmp_path.iterdir()) == []

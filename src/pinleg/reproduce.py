@@ -49,7 +49,7 @@ from .errors import OptionError
 from .leg import Leg
 from .reproduce_docs import num, share
 from .solvers import make_solver, solve_trajectory, solver_class
-from .solvers.precompile import precompile, train_networks, training_times
+from .solvers.precompile import precompile, start_helper
 from .trajectory import PAPER_SAMPLES, paper_trajectory
 from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
@@ -289,15 +289,15 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
     default_leg, leg = leg is None, leg or Leg.from_urdf()
     traj = paper_trajectory(int(samples))
 
-    trainer = None
+    helper = None
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
         steps: dict[str, float] = {}
-        trainer = train_networks({n: {**_options_for(n, seed), **(options.get(n) or {})} for n in names}
-                                 ) if default_leg and (os.cpu_count() or 1) > 1 else None
+        helper = start_helper(names, {n: {**_options_for(n, seed), **(options.get(n) or {})} for n in names}
+                              ) if default_leg and (os.cpu_count() or 1) > 1 else None
         with _ticker("compiling kernels (numba, first use on this machine)", progress):
-            steps["_compile"] = precompile(names)
-        background = _wait_for_networks(trainer, steps, progress)
+            steps["_compile"] = precompile(names, helper)
+        background = _wait_for_networks(helper, steps, progress)
         results = _run_methods(leg, names, traj, seed, repeats, progress, options, steps)
         for name, fit_s in background.items():  # networks trained by the child: their fitting time is theirs
             if fit_s > 0 and name in results:
@@ -326,21 +326,23 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         write_atomic(tmp / "results.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
         _swap(tmp, out)
     except BaseException:
-        if trainer is not None:
-            trainer.kill()
+        if helper is not None:
+            helper.kill()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return doc
 
 
-def _wait_for_networks(trainer, steps: dict, progress: bool) -> dict[str, float]:
-    """Wait for the networks trained in the background (the time not hidden behind compiling is the step
-    ``_networks``); their fitting times by method."""
-    if trainer is None:
+def _wait_for_networks(helper, steps: dict, progress: bool) -> dict[str, float]:
+    """Wait for the helper process to end; with networks to train there, that wait (the training not hidden
+    behind compiling) is the step ``_networks``. The networks' fitting times by method."""
+    if helper is None:
         return {}
+    if not helper.train:
+        return helper.training_times()
     t0 = time.perf_counter()
     with _ticker("training the networks (second process)", progress):
-        times = training_times(trainer)
+        times = helper.training_times()
     steps["_networks"] = time.perf_counter() - t0
     return times
 

@@ -1,16 +1,21 @@
-"""Compile the methods' numba kernels ahead of use, as a step of its own.
+"""Compile the methods' numba kernels ahead of use, as a step of its own, on both cores.
 
 numba compiles a kernel on its first call and keeps the machine code in its disk cache (``cache=True``); a later
 process loads it in a fraction of a second. Building a solver compiles or loads its kernels (each solver warms its
-kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per method on
-the reference leg, so that a run can show the compile time apart from any method's set-up or solve time: on a
-fresh machine (empty cache) it took 85-87 s of one core for all methods (AMD EPYC, quiet machine), on a warm
-cache about a second.
+kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per set of
+kernels (:func:`kernel_methods`: ``human`` runs the analytical method's kernels, ``nn+lmdls`` refines with
+``lmdls``'s, ``nn`` has none), so that a run can show the compile time apart from any method's set-up or solve
+time. On a fresh machine (empty cache) the kernels of all methods take about 85-97 s of one core (AMD EPYC); on a
+warm cache loading them takes about a second.
 
-Methods that train a network at construction (``nn``, ``nn+lmdls``) are not built by :func:`precompile`: their
-kernels are the ones ``lmdls`` and ``analytical`` compile, and their training is set-up, not compiling. On two
-cores :func:`train_networks` trains them in a child process meanwhile (numba's compiler and the network's L-BFGS
-fit both keep one core busy), filling the network cache that the methods then load.
+With two cores a :class:`Helper` child process takes part of the work: :func:`schedule` gives it the analytical
+kernels first when a network trains on the analytical method's answers, then shares the other kernel sets out
+longest first (:data:`COMPILE_S`) to whichever of the two has less work so far, the helper's network fitting
+(:data:`FIT_S`, done after its compiling) counted as its work. The helper compiles its share into numba's disk
+cache and then trains the networks of ``nn`` and ``nn+lmdls`` into the network cache (plain :class:`NNSolver`
+networks: ``nn+lmdls`` would build an LMDLS refiner, whose kernels this process compiles). This process compiles
+the rest, waits for the helper's share and loads it from the cache; whatever the helper did not report done (it
+failed or was killed) is compiled here, so a failed helper costs time, never the run.
 """
 
 from __future__ import annotations
@@ -23,57 +28,165 @@ from collections.abc import Iterable
 
 from .. import _interrupt as interrupt
 from ..leg import Leg
-from . import make_solver
+from . import make_solver, solver_class
 
 #: Methods whose construction trains a network (set-up, not compiling).
 TRAINED = frozenset({"nn", "nn+lmdls"})
+#: The method whose solver compiles a method's kernels where that is another one (None: no kernels of its own).
+KERNELS_OF: dict[str, str | None] = {"human": "analytical", "nn+lmdls": "lmdls", "nn": None}
+#: Cold compile time of each kernel set (s, one core, empty numba cache, the reference leg's kinematics already
+#: compiled): the weights of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`.
+COMPILE_S = {"analytical": 26.0, "optimization": 22.5, "moga": 21.6, "lmdls": 17.0, "ccd": 7.0, "mppi": 5.5}
+DEFAULT_COMPILE_S = 10.0
+#: Fitting time of one network of the paper's size (s, one core): the helper's work after its compiling.
+FIT_S = 14.0
+#: Options of ``nn+lmdls`` that belong to its refinement, not to its network (not in the network's cache key).
+REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 
 
-def precompile(methods: Iterable[str]) -> float:
-    """Compile (or load from numba's disk cache) the kernels of ``methods``; the wall time it took (s)."""
+def kernel_methods(methods: Iterable[str]) -> list[str]:
+    """The methods whose solvers compile the kernels of ``methods``, each once, in order."""
+    return [m for m in dict.fromkeys(KERNELS_OF.get(m, m) for m in methods) if m is not None]
+
+
+def network_jobs(jobs: dict[str, dict]) -> dict[str, dict]:
+    """The plain networks (``nn`` options) that the trained methods of ``jobs`` (method -> options) load from
+    the network cache: a method's options without its refinement's (:data:`REFINEMENT_OPTIONS`), its default
+    training set made explicit (the cache file is the same: its key holds the network's options only). Methods
+    with ``cache=False`` are left out (their network lives in the solver that trains it)."""
+    out = {}
+    for method, options in jobs.items():
+        if method in TRAINED and options.get("cache", True):   # a network kept in memory only: trained there
+            kept = {k: v for k, v in options.items() if k not in REFINEMENT_OPTIONS}
+            out[method] = {"training": solver_class(method).defaults["training"], **kept}
+    return out
+
+
+def schedule(methods: Iterable[str], networks: dict[str, dict]) -> tuple[list[str], list[str]]:
+    """The kernel sets of ``methods`` split between this process and the helper, each list longest first:
+    ``(mine, helper's)``. The helper gets the analytical kernels first when one of ``networks``
+    (:func:`network_jobs`) trains on the analytical method's answers, then each set in turn (longest first, by
+    :data:`COMPILE_S`) goes to whichever has less work so far, the helper's work counting :data:`FIT_S` per
+    network."""
+    todo = kernel_methods(methods)
+    helper: list[str] = []
+    if any(o.get("training") == "analytical" for o in networks.values()):
+        helper.append("analytical")
+    mine: list[str] = []
+    loads = [0.0, FIT_S * len(networks) + sum(map(_weight, helper))]
+    for m in sorted((m for m in todo if m not in helper), key=_weight, reverse=True):
+        lane = 0 if loads[0] <= loads[1] else 1
+        (mine, helper)[lane].append(m)
+        loads[lane] += _weight(m)
+    return mine, helper
+
+
+def _weight(method: str) -> float:
+    return COMPILE_S.get(method, DEFAULT_COMPILE_S)
+
+
+class Helper:
+    """A child process (``python -m pinleg.solvers.precompile PLAN``: nothing of the caller's program is
+    re-imported or forked) that builds the solvers of ``compile`` (their kernels go into numba's disk cache),
+    writing one line as each is done, then trains the networks of ``train`` (method -> ``nn`` options) into the
+    network cache and writes their fitting times. ``command`` replaces the child's command line (tests)."""
+
+    def __init__(self, compile: list[str], train: dict[str, dict], command: list[str] | None = None):
+        self.compile, self.train = list(compile), dict(train)
+        plan = json.dumps({"compile": self.compile, "train": self.train})
+        self.process = subprocess.Popen(command or [sys.executable, "-m", __name__, plan], stdout=subprocess.PIPE,
+                                        stderr=subprocess.DEVNULL, text=True)
+        #: Kernel sets the helper reported compiled, with the time each took there (s).
+        self.compiled: dict[str, float] = {}
+        self._trained: dict[str, float] | None = None
+
+    def wait_compiled(self) -> dict[str, float]:
+        """Wait until the helper has compiled its share (or ended without it); what it compiled (s each)."""
+        while self._trained is None and len(self.compiled) < len(self.compile):
+            if not self._read():
+                break
+        return self.compiled
+
+    def training_times(self) -> dict[str, float]:
+        """Wait for the helper to end; each network's fitting time in it (s; 0.0: it was loaded). Empty if it
+        failed: this process then trains what the cache lacks."""
+        while self._trained is None and self._read():
+            pass
+        self.process.wait()
+        return self._trained if self._trained is not None and self.process.returncode == 0 else {}
+
+    def kill(self) -> None:
+        """End the helper (on an error or Ctrl-C in this process)."""
+        self.process.kill()
+        self.process.wait()
+
+    def _read(self) -> bool:
+        """One line of the helper's report; False at its end."""
+        assert self.process.stdout is not None
+        line = self.process.stdout.readline()
+        if not line:
+            return False
+        try:
+            msg = json.loads(line)
+            if "compiled" in msg:
+                self.compiled[str(msg["compiled"])] = float(msg["s"])
+            elif "trained" in msg:
+                self._trained = {str(m): float(t) for m, t in msg["trained"].items()}
+        except (ValueError, TypeError, KeyError, AttributeError):
+            return False
+        return True
+
+
+def start_helper(methods: Iterable[str], jobs: dict[str, dict]) -> Helper | None:
+    """A :class:`Helper` for its share (:func:`schedule`) of the kernels of ``methods`` and for the networks of
+    ``jobs`` (method -> options). None when it would have nothing to do; networks whose options are not plain
+    JSON values are left to this process (it then trains them as usual)."""
+    networks = network_jobs(jobs)
+    try:
+        json.dumps(networks)
+    except TypeError:
+        networks = {}
+    theirs = schedule(methods, networks)[1]
+    return Helper(theirs, networks) if theirs or networks else None
+
+
+def precompile(methods: Iterable[str], helper: Helper | None = None) -> float:
+    """Compile (or load from numba's disk cache) the kernels of ``methods``; the wall time it took (s). With a
+    ``helper``, this process builds the sets the helper does not (longest first), then waits for the helper's
+    share and loads it from the cache; what the helper did not report done is compiled here."""
     t0 = time.perf_counter()
     leg = Leg.from_urdf()
-    for method in dict.fromkeys(methods):
-        if method not in TRAINED:
-            make_solver(leg, method)
-            interrupt.check()  # a Ctrl-C while numba wrote its cache was swallowed there: raise it here
+    todo = kernel_methods(methods)
+    if helper is not None:
+        mine = sorted((m for m in todo if m not in helper.compile), key=_weight, reverse=True)
+        _build(leg, mine)
+        helper.wait_compiled()
+        todo = [m for m in todo if m not in mine]
+    _build(leg, todo)
     return time.perf_counter() - t0
 
 
-def train_networks(jobs: dict[str, dict]) -> subprocess.Popen | None:
-    """Start a child process that trains (or loads) the network of each method of ``jobs`` (method -> options)
-    on the reference leg into the network cache, while this process compiles the kernels on the other core.
-
-    A plain child (``python -m pinleg.solvers.precompile JOBS``): nothing of the caller's program is re-imported
-    or forked. None when there is nothing to train or the options are not plain JSON values (this process then
-    trains as usual)."""
-    jobs = {m: o for m, o in jobs.items() if m in TRAINED}
-    try:
-        text = json.dumps(jobs)
-    except TypeError:
-        return None
-    if not jobs:
-        return None
-    return subprocess.Popen([sys.executable, "-m", __name__, text], stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, text=True)
+def _build(leg: Leg, methods: list[str]) -> None:
+    for method in methods:
+        make_solver(leg, method)
+        interrupt.check()  # a Ctrl-C while numba wrote its cache was swallowed there: raise it here
 
 
-def training_times(child: subprocess.Popen) -> dict[str, float]:
-    """Wait for a child of :func:`train_networks`; each network's fitting time in it (s; 0.0: it was loaded).
-    Empty if the child failed: this process then trains what the cache lacks."""
-    out, _ = child.communicate()
-    if child.returncode != 0:
-        return {}
-    try:
-        return {str(m): float(t) for m, t in json.loads(out).items()}
-    except (ValueError, AttributeError):
-        return {}
+def _say(msg: dict) -> None:
+    print(json.dumps(msg), flush=True)
 
 
-def _train(jobs: dict[str, dict]) -> dict[str, float]:
+def _work(plan: dict) -> None:
+    """The helper's side: build each solver of ``plan["compile"]`` (a line each), then train the networks of
+    ``plan["train"]`` (one line with their fitting times)."""
     leg = Leg.from_urdf()
-    return {m: float(getattr(make_solver(leg, m, **o), "training_time_s", 0.0)) for m, o in jobs.items()}
+    for method in plan["compile"]:
+        t0 = time.perf_counter()
+        make_solver(leg, method)
+        _say({"compiled": method, "s": time.perf_counter() - t0})
+    _say({"trained": {m: float(getattr(make_solver(leg, "nn", **o), "training_time_s", 0.0))
+                      for m, o in plan["train"].items()}})
 
 
 if __name__ == "__main__":
-    print(json.dumps(_train(json.loads(sys.argv[1]))))
+    _work(json.loads(sys.argv[1]))

@@ -61,6 +61,8 @@ def check_target(target, dim: int | None = None) -> np.ndarray:
         want = f"({dim},)" if dim else "(2,) or (3,)"
         raise TargetError(f"target must have shape {want}, got {arr.shape}")
     values = arr.tolist()
+    if sum(map(abs, values)) <= MAX_TARGET_M:  # every coordinate finite and within bounds (NaN fails it): done
+        return arr
     if not all(map(math.isfinite, values)):
         raise TargetError(f"target has NaN or infinite values: {arr}")
     if max(map(abs, values)) > MAX_TARGET_M:

@@ -249,6 +249,27 @@ def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offs
     return bad, failed
 
 
+@njit(cache=True, error_model="numpy")
+def tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, tx, ty, lower,
+                     upper):
+    """The verdict's numbers of :func:`tip_errors_flat` for one answer q (nq,) rad and the target (tx, ty) m, in
+    the same operations (so the same values): (the tip error (m), NaN where q has a non-finite angle; whether
+    lower <= q <= upper). Two floats in, two values out: the one-target verdict's single compiled call."""
+    n = q.shape[0]
+    within = True
+    for j in range(n):
+        v = q[j]
+        if not math.isfinite(v):
+            return math.nan, False
+        within = within and lower[j] <= v <= upper[j]
+    frames = np.empty((n, 3))
+    jac = np.empty((2, n))
+    tip = np.empty(2)
+    fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, frames, tip, jac)
+    dx, dy = tip[0] - tx, tip[1] - ty
+    return math.sqrt(dx * dx + dy * dy), within
+
+
 def warmup(chain: PlanarChain) -> None:
     """Compile (or load from numba's disk cache) the kinematics for this chain's types, outside any timed call."""
     q = np.zeros((1, len(chain.signs)))
@@ -259,3 +280,5 @@ def warmup(chain: PlanarChain) -> None:
     tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
                     chain.tip_offset, chain.tip_angle, q, np.zeros((1, 2)), q[0], q[0], 1e-10, True, np.empty(1),
                     np.empty(1, dtype=np.bool_), np.empty(1, dtype=np.bool_))
+    tip_verdict_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
+                     chain.tip_offset, chain.tip_angle, q[0], 0.0, 0.0, q[0], q[0])

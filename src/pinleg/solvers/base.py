@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk, tip_errors_flat
+from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_flat
 from ..leg import Leg, check_leg
 from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -221,6 +221,15 @@ class Task:
                                       upper, tol, limits, error, inside, ok)
         return error, inside, ok, bad, failed
 
+    def verdict_one(self, q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+        """On a planar chain with a 2-D target, the verdict's numbers for one contiguous float q (nq,) in one compiled
+        call (:func:`pinleg.kernels.planar.tip_verdict_flat`, the same values as :meth:`tip_errors`): (error m, NaN
+        where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
+        if self._planar_fields is None:
+            return None
+        tx, ty = target.tolist()
+        return tip_verdict_flat(*self._planar_fields, q, tx, ty, lower, upper)
+
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
         FK (:func:`pinleg.kernels.planar.planar_fk`, tested equal to Pinocchio to 1e-12 m), else :meth:`error`."""
@@ -344,8 +353,21 @@ class Solver:
         LEFT_LIMITS, a "converged" above tolerance ABOVE_TOL, and any failure on a target beyond the leg's reach
         OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason)."""
         q = np.ascontiguousarray(raw.q, dtype=float)
+        reason = raw.reason if type(raw.reason) is StopReason else StopReason(raw.reason)
+        fast = task.verdict_one(q, target, self._lower_array, self._upper_array)
+        if fast is None or fast[0] != fast[0]:  # not a planar 2-D task, or a non-finite q (its error is NaN)
+            return self._finish_checked(task, target, raw, q, reason)
+        error, inside = fast
+        ok = error <= self.options.tol
+        if ok and self.respects_limits and not inside:
+            ok, reason = False, StopReason.LEFT_LIMITS
+        return self._one_result(task, target, raw, q, error, ok, reason)
+
+    def _finish_checked(self, task: Task, target: np.ndarray, raw: RawSolution, q: np.ndarray,
+                        reason: StopReason) -> IKResult:
+        """:meth:`finish` on any task, in Python: a non-finite q replaced by its clip (NaN as 0) and DIVERGED, then
+        the error by :meth:`Task.error_one` and the limits by :meth:`_inside`."""
         values = q.tolist()
-        reason, message = StopReason(raw.reason), raw.message
         if not all(map(math.isfinite, values)):
             q = np.clip(np.nan_to_num(q, nan=0.0), self.leg.lower, self.leg.upper)
             values, reason = q.tolist(), StopReason.DIVERGED
@@ -353,10 +375,15 @@ class Solver:
         ok = error <= self.options.tol
         if ok and self.respects_limits and not self._inside(values):
             ok, reason = False, StopReason.LEFT_LIMITS
+        return self._one_result(task, target, raw, q, error, ok, reason)
+
+    def _one_result(self, task: Task, target: np.ndarray, raw: RawSolution, q: np.ndarray, error: float,
+                    ok: bool, reason: StopReason) -> IKResult:
+        """The IKResult of :meth:`finish`; a failure's reason and message by :func:`failure`."""
+        message = raw.message
         if not ok:
             reason, message = failure(task.reach, task.reach.distance(target), reason, message)
-        return IKResult(q=q, success=ok, iterations=int(raw.iterations), error=error, reason=reason,
-                        method=self.name, extra=raw.extra or {}, message=message)
+        return IKResult(q, ok, int(raw.iterations), error, reason, self.name, raw.extra or {}, message)
 
     def _inside(self, values: list) -> bool:
         """Whether the joint angles ``values`` are inside the limits (to 1e-9 rad, as ``Leg.within_limits``)."""

@@ -142,6 +142,7 @@ class LMDLSSolver(BatchSolver):
             fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(self.kernel_settings))
             self._flat: tuple = fields
             self._no_table: tuple = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
+            self._centre_row = np.array(self.default_start()[None], dtype=float)  # the table path's q0 (read only)
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -246,10 +247,24 @@ class LMDLSSolver(BatchSolver):
         """One target: the compiled kernel where it applies (q0 None: from the table), else the reference loop
         (:meth:`solve_reference`)."""
         if self._compiled(task):
-            raw = self._table_batch(target[None]) if q0 is None else self._solve_batch(task, target[None], q0[None])
-            return RawSolution(raw.q[0], int(raw.iterations[0]), _REASONS[raw.reasons.codes[0]],
-                               {"restarts": int(raw.extra["restarts"][0])})
+            return self._kernel_one(target, q0)
         return self.solve_reference(task, target, q0)
+
+    def _kernel_one(self, target: np.ndarray, q0: np.ndarray | None) -> RawSolution:
+        """One 2-D target (m) from q0 (nq,) rad (None: its start in the table): the batch kernel on a batch of one,
+        called directly (new output arrays each call: a solver shared by threads keeps no scratch)."""
+        q_out = np.empty((1, self.leg.nq))
+        it, codes, used = np.empty(1, dtype=np.int64), np.empty(1, dtype=np.int8), np.empty(1, dtype=np.int64)
+        if q0 is None:
+            table = self.start_table()
+            table_args: tuple = (table.q, table.reached, table.grid, True)
+            start = self._centre_row
+        else:
+            table_args, start = self._no_table, np.ascontiguousarray(q0[None], dtype=float)
+        args = (*self._flat, *table_args, np.ascontiguousarray(target[None], dtype=float), start, q_out, it, codes,
+                used, False)
+        kernel.lmdls_flat(*args)
+        return RawSolution(q_out[0], int(it[0]), _REASONS[codes[0]], {"restarts": int(used[0])})
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default

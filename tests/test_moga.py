@@ -72,6 +72,22 @@ def test_kernel_survival_is_nsga2s_rank_and_crowding():
             assert all(cv[i] >= max(cv[j] for j in kept if cv[j] > 0) for i in worse)
 
 
+def test_kernel_sort_is_numpys_stable_lexicographic_argsort():
+    """The survival's merge sort against numpy: (k1, k2) lexicographic, ties kept in input order, both signs."""
+    rng = np.random.default_rng(11)
+    for n in (0, 1, 2, 7, 8, 9, 16, 33, 80, 161):
+        k1 = np.round(rng.standard_normal(n), 1)                  # rounded: many ties
+        k1[rng.random(n) < 0.1] = np.inf
+        k2 = np.round(rng.standard_normal(n), 1)
+        idx = rng.permutation(n + 3)[:n].astype(np.int64) % max(n, 1)
+        for sign in (1.0, -1.0):
+            got = idx.copy()
+            nsga2.sort_indices(got, n, k1, k2, sign, np.empty(n, dtype=np.int64))
+            by_k2 = idx[np.argsort(k2[idx], kind="stable")]
+            want = by_k2[np.argsort(sign * k1[by_k2], kind="stable")]
+            np.testing.assert_array_equal(got, want)
+
+
 def test_kernel_operators_stay_in_the_box_and_are_seeded(leg):
     lower, upper = leg.lower.copy(), leg.upper.copy()
     x = np.vstack([leg.random_configurations(2, seed=1), np.empty((2, 3))])   # parents 0, 1; children 2, 3

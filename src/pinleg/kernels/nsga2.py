@@ -41,7 +41,7 @@ P_CROSS, P_CROSS_VAR, P_MUTATE = 0.9, 0.5, 0.9
 MARGIN = 1e-6
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seeded(seed):
     """The state (2,) uint64 of the xorshift128+ generator (Vigna 2014) for an integer seed >= 0, both words drawn
     by splitmix64 from the seed (so that nearby seeds give unrelated streams)."""
@@ -57,7 +57,7 @@ def seeded(seed):
     return state
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def uniform(state):
     """A uniform draw in [0, 1) from the xorshift128+ state (2,) uint64 (advanced in place): the top 53 bits."""
     s1, s0 = state[0], state[1]
@@ -67,51 +67,57 @@ def uniform(state):
     return float((state[1] + s0) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal(state):
     """A standard normal draw (Box-Muller) from the state (2,) uint64."""
     u = 1.0 - uniform(state)                    # in (0, 1]: log(u) is finite
     return math.sqrt(-2.0 * math.log(u)) * math.cos(2.0 * math.pi * uniform(state))
 
 
-@njit(cache=True)
-def tip_error(chain, x, i, target):
-    """||FK(x[i]) - target|| (m), x (n, nq) rad, for a serial planar chain (joint j's parent j - 1, the tip on the
-    last joint): the tip alone, t = p_(nq-1) + R(A_(nq-1)) tip_offset with p_0 = offsets_0,
-    p_j = p_(j-1) + R(A_(j-1)) offsets_j and A_j = A_(j-1) + angles_j + s_j x_j, the recursion of
-    :func:`~pinleg.kernels.planar.fk_jacobian_into` without the Jacobian (the GA needs no derivative)."""
-    px, py = chain.offsets[0, 0], chain.offsets[0, 1]
-    a = chain.angles[0] + chain.signs[0] * x[i, 0]
-    for j in range(1, x.shape[1]):
+@njit(cache=True, error_model="numpy")
+def _tip_errors(chain, target, x, start, stop, error):
+    """||FK(x[i]) - target|| (m) into error[i] for rows start .. stop - 1 of x (n, nq) rad, for a serial planar
+    chain (joint j's parent j - 1, the tip on the last joint): the tip alone, t = p_(nq-1) + R(A_(nq-1)) tip_offset
+    with p_0 = offsets_0, p_j = p_(j-1) + R(A_(j-1)) offsets_j and A_j = A_(j-1) + angles_j + s_j x_j, the recursion
+    of :func:`~pinleg.kernels.planar.fk_jacobian_into` without the Jacobian (the GA needs no derivative). One loop
+    over the rows: no array crosses a call per member (each would be reference-counted)."""
+    offsets, angles, signs, tip = chain.offsets, chain.angles, chain.signs, chain.tip_offset
+    for i in range(start, stop):
+        px, py = offsets[0, 0], offsets[0, 1]
+        a = angles[0] + signs[0] * x[i, 0]
+        for j in range(1, x.shape[1]):
+            c, s = math.cos(a), math.sin(a)
+            px += c * offsets[j, 0] - s * offsets[j, 1]
+            py += s * offsets[j, 0] + c * offsets[j, 1]
+            a += angles[j] + signs[j] * x[i, j]
         c, s = math.cos(a), math.sin(a)
-        px += c * chain.offsets[j, 0] - s * chain.offsets[j, 1]
-        py += s * chain.offsets[j, 0] + c * chain.offsets[j, 1]
-        a += chain.angles[j] + chain.signs[j] * x[i, j]
-    c, s = math.cos(a), math.sin(a)
-    px += c * chain.tip_offset[0] - s * chain.tip_offset[1]
-    py += s * chain.tip_offset[0] + c * chain.tip_offset[1]
-    return math.hypot(px - target[0], py - target[1])
+        px += c * tip[0] - s * tip[1]
+        py += s * tip[0] + c * tip[1]
+        error[i] = math.hypot(px - target[0], py - target[1])
 
 
-@njit(cache=True)
-def evaluate(chain, lower, upper, target, cap, x, i):
-    """(tip error (m), F2 = barrier 1e-6 rad inside the box, constraint violation max(0, error - cap) (m)) of the
-    posture x[i] (x (n, nq) rad)."""
-    error = tip_error(chain, x, i, target)
-    prod = 1.0                                   # b = -log of the product of the distances: one logarithm
-    for j in range(x.shape[1]):
-        v = min(max(x[i, j], lower[j] + MARGIN), upper[j] - MARGIN)
-        prod *= (upper[j] - v) * (v - lower[j])
-    return error, -math.log(prod), max(0.0, error - cap)
+@njit(cache=True, error_model="numpy")
+def _objectives(lower, upper, cap, x, start, stop, error, f1, f2, cv):
+    """For rows start .. stop - 1 of x (n, nq) rad with their tip errors in ``error``: f1 = log(error + 1e-15),
+    f2 = the barrier 1e-6 rad inside the box (minus the log of one product of distances) and the constraint
+    violation cv = max(0, error - cap) (m)."""
+    for i in range(start, stop):
+        prod = 1.0
+        for j in range(x.shape[1]):
+            v = min(max(x[i, j], lower[j] + MARGIN), upper[j] - MARGIN)
+            prod *= (upper[j] - v) * (v - lower[j])
+        f1[i] = math.log(error[i] + 1e-15)
+        f2[i] = -math.log(prod)
+        cv[i] = max(0.0, error[i] - cap)
 
 
-@njit(cache=True)
-def dominates(f1, f2, a, b):
-    """True when member a dominates member b on the objectives (f1, f2) (both minimised)."""
-    return f1[a] <= f1[b] and f2[a] <= f2[b] and (f1[a] < f1[b] or f2[a] < f2[b])
+@njit(cache=True, error_model="numpy")
+def _dominates(a1, a2, b1, b2):
+    """True when objectives (a1, a2) dominate (b1, b2) (both minimised)."""
+    return a1 <= b1 and a2 <= b2 and (a1 < b1 or a2 < b2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def crowding(f1, f2, members, count, out):
     """Crowding distances of the front ``members[:count]`` (ordered by increasing f1, so by decreasing f2: a front
     of two objectives is a staircase) into ``out[members]``: the two ends infinite, an inner member the gap between
@@ -137,7 +143,7 @@ def crowding(f1, f2, members, count, out):
         out[i] = d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def shuffled(n, out, rng):
     """A random permutation of 0 .. n-1 into ``out[:n]`` (Fisher-Yates, draws from ``rng``)."""
     for i in range(n):
@@ -147,24 +153,75 @@ def shuffled(n, out, rng):
         out[i], out[j] = out[j], out[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _before(a1, a2, b1, b2):
+    """True when the key (a1, a2) sorts before (b1, b2): lexicographic, strictly."""
+    return a1 < b1 or (a1 == b1 and a2 < b2)
+
+
+@njit(cache=True, error_model="numpy")
+def sort_indices(idx, count, k1, k2, sign, buf):
+    """Sorts idx[:count] stably by the key (sign * k1[i], k2[i]) (sign +-1; finite or infinite keys, no NaN), with
+    ``buf`` (>= count,) int64 as scratch: insertion sort of runs of 8, then bottom-up merges (O(n log n)). The order
+    of numpy's stable argsort on k2 followed by a stable argsort on sign * k1."""
+    run = 8
+    for lo in range(0, count, run):
+        for i in range(lo + 1, min(lo + run, count)):
+            v, j = idx[i], i
+            while j > lo and _before(sign * k1[v], k2[v], sign * k1[idx[j - 1]], k2[idx[j - 1]]):
+                idx[j] = idx[j - 1]
+                j -= 1
+            idx[j] = v
+    src, dst, in_buf = idx, buf, False
+    width = run
+    while width < count:
+        for lo in range(0, count, 2 * width):
+            mid, hi = min(lo + width, count), min(lo + 2 * width, count)
+            i, j = lo, mid
+            for k in range(lo, hi):     # the right run's member first only when it sorts strictly before
+                if j < hi and (i >= mid or _before(sign * k1[src[j]], k2[src[j]], sign * k1[src[i]], k2[src[i]])):
+                    dst[k] = src[j]
+                    j += 1
+                else:
+                    dst[k] = src[i]
+                    i += 1
+        src, dst, in_buf = dst, src, not in_buf
+        width *= 2
+    if in_buf:
+        idx[:count] = buf[:count]
+
+
+#: Rows of the survival's int64 scratch (:func:`survive_into`): feasible members (then sorted by (f1, f2)),
+#: infeasible ones, the feasible ones grouped by front, the splitting front's candidates, a random
+#: permutation, the sort's buffer, the fronts' starts.
+_ORDER, _INFEASIBLE, _BY_FRONT, _CANDIDATES, _TIE, _BUFFER, _STARTS, _INT_ROWS = 0, 1, 2, 3, 4, 5, 6, 7
+
+
+@njit(cache=True, error_model="numpy")
 def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
+    """:func:`survive_into` with its scratch allocated here."""
+    ints = np.empty((_INT_ROWS, n + 1), dtype=np.int64)
+    floats = np.empty((2, max(n, 1)))
+    survive_into(f1, f2, cv, n, n_survive, keep, rank, crowd, rng, ints, floats)
+
+
+@njit(cache=True, error_model="numpy")
+def survive_into(f1, f2, cv, n, n_survive, keep, rank, crowd, rng, ints, floats):
     """NSGA-II survival of the n members (objectives f1, f2, violation cv): the indices of the n_survive survivors
     into ``keep``; ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding distance
-    within the front) for the members ranked. Non-dominated sorting of two objectives by one sweep: the feasible
-    members sorted by (f1, f2); each joins the first front none of whose members dominates it, which is the first
-    front whose least f2 so far is above its f2 (or equal, from a duplicate of the same f1)."""
-    feasible = np.empty(n, dtype=np.int64)
-    infeasible = np.empty(n, dtype=np.int64)
-    nf, ni = _split_feasible(cv, n, feasible, infeasible)
-    feasible = feasible[:nf]
-    by_f2 = feasible[np.argsort(f2[feasible], kind="mergesort")]
-    order = by_f2[np.argsort(f1[by_f2], kind="mergesort")]        # lexicographic (f1, f2)
-    n_fronts = _rank_fronts(f1, f2, order, rank)
-    kept = _keep_fronts(f1, f2, order, rank, crowd, n_fronts, n_survive, keep, rng)
+    within the front) for the members ranked. ``ints`` (7, >= n + 1) int64 and ``floats`` (2, >= n) are scratch.
+    Non-dominated sorting of two objectives by one sweep: the feasible members sorted by (f1, f2) (a stable merge
+    sort); each joins the first front none of whose members dominates it, which is the first front whose least f2
+    so far is above its f2 (or equal, from a duplicate of the same f1)."""
+    order, infeasible = ints[_ORDER], ints[_INFEASIBLE]
+    nf, ni = _split_feasible(cv, n, order, infeasible)
+    sort_indices(order, nf, f1, f2, 1.0, ints[_BUFFER])          # lexicographic (f1, f2)
+    n_fronts = _rank_fronts(f1, f2, order, nf, rank, floats[0], floats[1])
+    kept = _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints)
     if kept < n_survive:                        # the infeasible ones by increasing violation
-        worst = infeasible[:ni][np.argsort(cv[infeasible[:ni]], kind="mergesort")]
-        for i in worst:
+        sort_indices(infeasible, ni, cv, cv, 1.0, ints[_BUFFER])
+        for k in range(ni):
+            i = infeasible[k]
             rank[i] = n
             crowd[i] = 0.0
             if kept < n_survive:
@@ -172,7 +229,7 @@ def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
                 kept += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _split_feasible(cv, n, feasible, infeasible):
     """The indices of the first n members with cv <= 0 into ``feasible``, the others into ``infeasible``, each in
     increasing order. Returns (their counts)."""
@@ -187,14 +244,14 @@ def _split_feasible(cv, n, feasible, infeasible):
     return nf, ni
 
 
-@njit(cache=True)
-def _rank_fronts(f1, f2, order, rank):
-    """The front of each member of ``order`` (sorted by (f1, f2)) into ``rank``: the first front whose least f2 so
-    far is above its f2 (or equal with a smaller f1). Returns the number of fronts."""
-    nf = order.shape[0]
-    min_f2, min_f1 = np.empty(nf), np.empty(nf)
+@njit(cache=True, error_model="numpy")
+def _rank_fronts(f1, f2, order, nf, rank, min_f2, min_f1):
+    """The front of each member of ``order[:nf]`` (sorted by (f1, f2)) into ``rank``: the first front whose least
+    f2 so far is above its f2 (or equal with a smaller f1); ``min_f2``, ``min_f1`` (>= nf,) scratch. Returns the
+    number of fronts."""
     n_fronts = 0
-    for i in order:
+    for m in range(nf):
+        i = order[m]
         k = 0
         while k < n_fronts and (min_f2[k] < f2[i] or (min_f2[k] == f2[i] and min_f1[k] < f1[i])):
             k += 1
@@ -205,60 +262,84 @@ def _rank_fronts(f1, f2, order, rank):
     return n_fronts
 
 
-@njit(cache=True)
-def _keep_fronts(f1, f2, order, rank, crowd, n_fronts, n_survive, keep, rng):
+@njit(cache=True, error_model="numpy")
+def _group_fronts(order, nf, rank, n_fronts, by_front, starts):
+    """``order[:nf]`` grouped by front into ``by_front`` (a stable counting sort: each front in increasing f1),
+    front k in by_front[starts[k]:starts[k + 1]]."""
+    starts[:n_fronts + 1] = 0
+    for m in range(nf):
+        starts[rank[order[m]] + 1] += 1
+    for k in range(n_fronts):
+        starts[k + 1] += starts[k]
+    for m in range(nf):                         # starts[k] walks to the end of front k, then is set back
+        i = order[m]
+        by_front[starts[rank[i]]] = i
+        starts[rank[i]] += 1
+    for k in range(n_fronts, 0, -1):
+        starts[k] = starts[k - 1]
+    starts[0] = 0
+
+
+@njit(cache=True, error_model="numpy")
+def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints):
     """Whole fronts, best first, into ``keep`` while they fit in n_survive; of the front that does not fit, its
     largest crowding distances (ties at random). Sets ``crowd`` of the fronts looked at. Returns how many kept."""
-    nf = order.shape[0]
-    members = np.empty(max(nf, 1), dtype=np.int64)
-    key = np.empty(max(nf, 1))
-    tie = np.empty(max(nf, 1), dtype=np.int64)
+    by_front, starts = ints[_BY_FRONT], ints[_STARTS]
+    _group_fronts(order, nf, rank, n_fronts, by_front, starts)
     kept = 0
     for level in range(n_fronts):
         if kept >= n_survive:
             break
-        size = 0
-        for i in order:                                         # the front in increasing f1
-            if rank[i] == level:
-                members[size] = i
-                size += 1
+        first, size = starts[level], starts[level + 1] - starts[level]
+        members = by_front[first:first + size]                 # the front in increasing f1
         crowding(f1, f2, members, size, crowd)
         if kept + size <= n_survive:
-            for k in range(size):
-                keep[kept] = members[k]
-                kept += 1
+            keep[kept:kept + size] = members
+            kept += size
         else:                                   # the splitting front: largest crowding first, ties at random
+            tie, candidates = ints[_TIE], ints[_CANDIDATES]
             shuffled(size, tie, rng)
             for k in range(size):
-                key[k] = -crowd[members[tie[k]]]
-            best = np.argsort(key[:size], kind="mergesort")
-            for k in range(n_survive - kept):
-                keep[kept] = members[tie[best[k]]]
-                kept += 1
+                candidates[k] = members[tie[k]]
+            sort_indices(candidates, size, crowd, crowd, -1.0, ints[_BUFFER])
+            keep[kept:n_survive] = candidates[:n_survive - kept]
+            kept = n_survive
     return kept
 
 
-@njit(cache=True)
-def tournament(f1, f2, cv, rank, crowd, a, b, rng):
-    """The winner of a binary tournament between members a and b (see the module docstring)."""
-    if cv[a] > 0.0 or cv[b] > 0.0:
-        if cv[a] < cv[b]:
-            return a
-        if cv[b] < cv[a]:
-            return b
-        return a if uniform(rng) < 0.5 else b
-    if dominates(f1, f2, a, b):
-        return a
-    if dominates(f1, f2, b, a):
-        return b
-    if crowd[a] > crowd[b]:
-        return a
-    if crowd[b] > crowd[a]:
-        return b
-    return a if uniform(rng) < 0.5 else b
+@njit(cache=True, error_model="numpy")
+def _tournament(a1, a2, a_cv, a_crowd, b1, b2, b_cv, b_crowd):
+    """The binary tournament between members a and b (objectives, violation, crowding distance; see the module
+    docstring): -1 when a wins, 1 when b wins, 0 for a tie (decided at random by the caller)."""
+    if a_cv > 0.0 or b_cv > 0.0:
+        if a_cv < b_cv:
+            return -1
+        if b_cv < a_cv:
+            return 1
+        return 0
+    if _dominates(a1, a2, b1, b2):
+        return -1
+    if _dominates(b1, b2, a1, a2):
+        return 1
+    if a_crowd > b_crowd:
+        return -1
+    if b_crowd > a_crowd:
+        return 1
+    return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _tournaments(f1, f2, cv, crowd, perm, winners, rng):
+    """winners[t] = the winner of the tournament between members perm[2 t] and perm[2 t + 1], for each t."""
+    for t in range(winners.shape[0]):
+        a, b = perm[2 * t], perm[2 * t + 1]
+        result = _tournament(f1[a], f2[a], cv[a], crowd[a], f1[b], f2[b], cv[b], crowd[b])
+        if result == 0:
+            result = -1 if uniform(rng) < 0.5 else 1
+        winners[t] = a if result < 0 else b
+
+
+@njit(cache=True, error_model="numpy")
 def power(x, e):
     """x ** e for x >= 0, by multiplications when e is a whole number below 64 (the distribution indices
     eta + 1 usually are), else by pow."""
@@ -273,7 +354,7 @@ def power(x, e):
     return x ** e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sbx_beta(beta, u, eta):
     """The SBX spread factor for the bound-aware beta and the uniform draw u."""
     alpha = 2.0 - 1.0 / power(beta, eta + 1.0)
@@ -282,7 +363,7 @@ def _sbx_beta(beta, u, eta):
     return (1.0 / (2.0 - u * alpha)) ** (1.0 / (eta + 1.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sbx(x, p1, p2, c1, c2, lower, upper, eta, rng):
     """Simulated binary crossover (bounded form, as pymoo's) of parents x[p1], x[p2] (rows of x (n, nq), rad) into
     children x[c1], x[c2]; each variable crossed with probability 0.5, the children clamped into the box."""
@@ -302,7 +383,7 @@ def sbx(x, p1, p2, c1, c2, lower, upper, eta, rng):
         x[c2, j] = min(max(hi_child, lower[j]), upper[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polynomial_mutation(x, i, lower, upper, eta, rng):
     """Polynomial mutation (as pymoo's) of row i of x (n, nq) rad in place, each variable with probability 1/nq."""
     n = x.shape[1]
@@ -320,7 +401,7 @@ def polynomial_mutation(x, i, lower, upper, eta, rng):
         x[i, j] = min(max(x[i, j] + dq * span, lower[j]), upper[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, max_generations, eta_c, eta_m,
               seed, pop):
     """NSGA-II for one target (2,) m. ``warm`` True: the first population is q0 (nq,) and Gaussian draws of
@@ -338,9 +419,10 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     keep = np.empty(pop_size, dtype=np.int64)
     x_new, scratch, int_scratch = np.empty((pop_size, nq)), np.empty(pop_size), np.empty(pop_size, dtype=np.int64)
     perm, winners = np.empty(2 * pop_size, dtype=np.int64), np.empty(pop_size, dtype=np.int64)
+    ints, floats = np.empty((_INT_ROWS, n2 + 1), dtype=np.int64), np.empty((2, n2))     # survival's scratch
     _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng)
     _evaluate_rows(chain, lower, upper, target, cap, x, 0, pop_size, error, f1, f2, cv)
-    survive(f1, f2, cv, pop_size, pop_size, keep, rank, crowd, rng)
+    survive_into(f1, f2, cv, pop_size, pop_size, keep, rank, crowd, rng, ints, floats)
     generations = 1
     converged = False
     while True:
@@ -354,16 +436,16 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
             break
         if generations >= max_generations:
             break
-        _offspring(x, f1, f2, cv, rank, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
+        _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
         _evaluate_rows(chain, lower, upper, target, cap, x, pop_size, n2, error, f1, f2, cv)
-        survive(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng)
+        survive_into(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng, ints, floats)
         generations += 1
     pop[:] = x[:pop_size]
     best = _answer(error, f2, pop_size, tol)
     return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), rank[:pop_size].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng):
     """The first pop_size rows of x: q0 and Gaussian draws around it (``warm``), or uniform in the box; clipped."""
     for i in range(pop_size):
@@ -375,15 +457,14 @@ def _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng):
             x[i, j] = min(max(v, lower[j]), upper[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _evaluate_rows(chain, lower, upper, target, cap, x, start, stop, error, f1, f2, cv):
-    """:func:`evaluate` for rows start .. stop - 1 of x into error, f2, cv, with f1 = log(error + 1e-15)."""
-    for i in range(start, stop):
-        error[i], f2[i], cv[i] = evaluate(chain, lower, upper, target, cap, x, i)
-        f1[i] = math.log(error[i] + 1e-15)
+    """The tip errors (:func:`_tip_errors`) and objectives (:func:`_objectives`) of rows start .. stop - 1 of x."""
+    _tip_errors(chain, target, x, start, stop, error)
+    _objectives(lower, upper, cap, x, start, stop, error, f1, f2, cv)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _gather(values, keep, scratch):
     """values[:len(keep)] = values[keep] (rows for a 2-D array), through ``scratch``."""
     for k in range(keep.shape[0]):
@@ -391,7 +472,7 @@ def _gather(values, keep, scratch):
     values[:keep.shape[0]] = scratch
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _least(values, count):
     """The least of values[:count]."""
     least = math.inf
@@ -400,8 +481,8 @@ def _least(values, count):
     return least
 
 
-@njit(cache=True)
-def _offspring(x, f1, f2, cv, rank, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng):
+@njit(cache=True, error_model="numpy")
+def _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng):
     """Rows pop_size .. 2 pop_size - 1 of x: children of binary-tournament winners among the first pop_size rows
     (two permutations give pop_size tournaments, whose winners pair up into pop_size / 2 matings: SBX with
     probability P_CROSS, else copies), each then mutated with probability P_MUTATE."""
@@ -409,8 +490,7 @@ def _offspring(x, f1, f2, cv, rank, crowd, pop_size, perm, winners, lower, upper
     n2 = 2 * pop_size
     shuffled(pop_size, perm, rng)
     shuffled(pop_size, perm[pop_size:], rng)
-    for t in range(pop_size):
-        winners[t] = tournament(f1, f2, cv, rank, crowd, perm[2 * t], perm[2 * t + 1], rng)
+    _tournaments(f1, f2, cv, crowd, perm, winners, rng)
     child = pop_size
     for mate in range(pop_size // 2):
         a, b = winners[2 * mate], winners[2 * mate + 1]
@@ -428,7 +508,7 @@ def _offspring(x, f1, f2, cv, rank, crowd, pop_size, perm, winners, lower, upper
             polynomial_mutation(x, i, lower, upper, eta_m, rng)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _answer(error, f2, pop_size, tol):
     """The index of the least-barrier (f2) member within tol among the first pop_size, else the least-error one."""
     best = -1
@@ -443,7 +523,7 @@ def _answer(error, f2, pop_size, tol):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_path(chain, lower, upper, targets, q0, warm, pop_size, sigma, cap, tol, max_generations, eta_c, eta_m,
                seed, sequence, q_out, generations, converged, barriers):
     """:func:`solve_one` for each row of targets (N, 2) m: the answers into q_out (N, nq) rad, generations,

@@ -129,3 +129,24 @@ def test_bad_targets_through_the_front_door(leg, method):
     view = np.array([[0.3, 9.0], [-0.7, 9.0]])[:, 0]
     assert not view.flags.c_contiguous
     same_result(pinleg.solve(leg, view, method), pinleg.solve(leg, view.copy(), method))
+
+
+@pytest.mark.parametrize("which", ["reference", "human"])
+def test_analytical_packed_constants_are_the_constants(leg, human_leg, which):
+    """The one-target search takes the constants packed in one array: unpacked they are the named tuple (values
+    and numba types), and the search on them gives comfort_search's answer bit for bit."""
+    from numba import typeof
+
+    from pinleg.kernels import analytical as kernel
+
+    chain = leg if which == "reference" else human_leg
+    k = pinleg.make_solver(chain, "analytical").kernel_constants
+    back = kernel.unpacked(kernel.packed(k))
+    assert back == k and typeof(back) == typeof(k)
+    for t in list(chain.fk(chain.random_configurations(20, seed=1))) + [np.array([2.0, 0.0])]:
+        q1, q2 = np.zeros(3), np.zeros(3)
+        a = kernel.comfort_search(k, float(t[0]), float(t[1]), q1)
+        b = kernel.comfort_search_packed(kernel.packed(k), float(t[0]), float(t[1]), q2)
+        assert a == b
+        if a[3]:
+            np.testing.assert_array_equal(q1, q2)

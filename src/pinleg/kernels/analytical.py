@@ -106,6 +106,25 @@ class Planar3R(NamedTuple):
     max_evaluations: int
 
 
+def packed(k: Planar3R) -> np.ndarray:
+    """k's fields in order as one float64 array (a tuple field's members in a row; ints and bools as 0/1 floats):
+    the form :func:`comfort_search_packed` takes, one array to cross the call instead of 37 fields (typing the
+    named tuple at each call cost several microseconds). :func:`unpacked` gives k back."""
+    return np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in k])
+
+
+@njit(cache=True, error_model="numpy")
+def unpacked(a):
+    """The :class:`Planar3R` that :func:`packed` made ``a`` from (the sizes of its tuple fields as documented
+    there: 3 per joint, radii2, knee_c2 and hip_knees 4, the others 2), its ints and bools restored."""
+    return Planar3R((a[0], a[1], a[2]), a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13],
+                    a[14], (a[15], a[16], a[17]), (a[18], a[19], a[20]), (a[21], a[22], a[23]),
+                    (a[24], a[25], a[26]), (a[27], a[28], a[29]), (a[30], a[31], a[32], a[33]), int(a[34]),
+                    (a[35], a[36], a[37], a[38]), (a[39], a[40]), a[41], (a[42], a[43]), a[44], a[45] != 0.0,
+                    (a[46], a[47], a[48], a[49]), (a[50], a[51]), (a[52], a[53]), (a[54], a[55]), int(a[56]), a[57],
+                    a[58], a[59], a[60] != 0.0, int(a[61]), int(a[62]))
+
+
 @njit(cache=True, error_model="numpy")
 def _wrap(q, mid):
     """The 2 pi representative of q nearest ``mid`` (rad)."""
@@ -662,6 +681,14 @@ def comfort_search(k, tx, ty, q):
 
 
 @njit(cache=True, error_model="numpy")
+def comfort_search_packed(a, tx, ty, q):
+    """:func:`comfort_search` on the constants :func:`packed` into ``a``: the one-target call (one array and two
+    floats cross it)."""
+    k = unpacked(a)
+    return comfort_search_into(k, tx, ty, q, search_work(k.grid))
+
+
+@njit(cache=True, error_model="numpy")
 def analytical_batch(k, targets, q_out, phi_out, branch_out, evaluations, found):
     """:func:`comfort_search` for targets (N, 2) m: postures q_out (N, 3) rad, foot angles phi_out (N,) rad, branches
     (N,), evaluations of the winning refinement (N,), found (N,) (False: no closed form inside the limits)."""
@@ -746,3 +773,4 @@ def warmup(k: Planar3R) -> None:
     q = np.empty((1, 3))
     analytical_batch(k, t, q, np.empty(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_))
     analytical_given_foot_angle(k, t, one, q, np.empty(1), np.empty(1, np.bool_))
+    comfort_search_packed(packed(k), 0.5, 0.1, q[0])

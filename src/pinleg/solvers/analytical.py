@@ -154,6 +154,7 @@ class AnalyticalSolver(BatchSolver):
         self._k = self._constants()
         self._live = tuple(b for b in self.branches if self._branch_can_fit(b))
         self.kernel_constants = self._kernel_constants()
+        self._packed = kernel.packed(self.kernel_constants)   # the one-target call's form of them
         self._table: StartTable | None = None
         kernel.warmup(self.kernel_constants)
 
@@ -338,13 +339,13 @@ class AnalyticalSolver(BatchSolver):
         """One target: the compiled search (or the closed form at the given theta0) called directly; a target with no
         in-limit closed form takes the batch path (its fallback)."""
         if task.dim == 2:
-            k, q = self.kernel_constants, np.empty(3)
-            tx, ty = float(target[0]), float(target[1])
+            q = np.empty(3)
+            tx, ty = target.tolist()
             if self.options.theta0 is None:
-                phi, branch, evaluations, found = kernel.comfort_search(k, tx, ty, q)
+                phi, branch, evaluations, found = kernel.comfort_search_packed(self._packed, tx, ty, q)
             else:
                 phi, evaluations = np.pi / 2 - self.options.theta0, 0
-                branch, found = self._given_one(k, tx, ty, phi, q)
+                branch, found = self._given_one(self.kernel_constants, tx, ty, phi, q)
             if found:
                 extra = {"theta0": np.pi / 2 - phi, "branch": int(branch), "foot_angle": phi, "q_closed_form": q.copy()}
                 return RawSolution(q, int(evaluations), StopReason.CONVERGED, extra)

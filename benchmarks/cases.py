@@ -291,7 +291,10 @@ def first_call(ctx: Context) -> Section:
             "`solve_trajectory(leg, path, method=m)` twice. The numba cache (NUMBA_CACHE_DIR) is a new empty folder "
             "for the first process, and the one it filled for the second. Compile: the difference of the two "
             "first calls. A network (nn, nn+lmdls) loads from pinleg's own cache (or trains into it) in the first "
-            "call. None of this is in any timed figure above.")
+            "call. None of this is in any timed figure above. `pinleg reproduce` compiles the kernels of all its "
+            "methods as a step of its own (`_compile`), on two cores when the machine has them: a helper process "
+            "compiles part of them into the numba cache and then trains the networks, while the run compiles the "
+            "rest and then loads the helper's part (`pinleg.solvers.precompile`; docs/results.md has a cold run).")
     headers = ["method", "import", "first call, empty numba cache", "first call, numba cache on disk",
                "second call", "compile"]
     return Section("First call and compile time", text, [Table(headers, rows)], [], data)

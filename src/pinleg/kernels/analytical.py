@@ -713,7 +713,8 @@ def analytical_given_foot_angle(k, targets, phi, q_out, branch_out, found):
             if c < best:
                 best = c
                 branch_out[i] = b
-                q_out[i] = q
+                for j in range(3):
+                    q_out[i, j] = q[j]
         found[i] = best < math.inf
 
 

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_jacobian_into
+from .planar import PlanarChain, copy_into, fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
@@ -222,7 +222,7 @@ def restore(chain, lower, upper, target, q, max_steps, ctol, xtol):
                                         tip, jac)
         if alpha * dnorm <= xtol:
             return k, False
-        q[:] = trial
+        copy_into(q, trial)
         c[0], c[1] = tx, ty
         cnorm = math.hypot(tx, ty)
     return max_steps, cnorm <= ctol
@@ -314,7 +314,7 @@ def newton_kkt(chain, lower, upper, centre, target, q, starts, w_b, w_c, max_ite
     total, status = newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol)
     if status == CONVERGED:
         return total, status
-    first[:] = q
+    copy_into(first, q)
     first_status = status
     for k in range(-1, starts.shape[0]):
         for j in range(n):
@@ -327,7 +327,7 @@ def newton_kkt(chain, lower, upper, centre, target, q, starts, w_b, w_c, max_ite
             total += steps
             if status == CONVERGED:
                 return total, status
-    q[:] = first
+    copy_into(q, first)
     return total, first_status
 
 
@@ -362,9 +362,11 @@ def newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gto
         if not accepted:                           # restore the state at q and stop: no decrease found
             _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
             return it + 1, STALLED
-        q[:] = trial
+        copy_into(q, trial)
         phi, cnorm = t_phi, t_cn
-        c[:], grad[:], hess[:] = t_c, t_grad, t_hess
+        copy_into(c, t_c)
+        copy_into(grad, t_grad)
+        copy_into(hess, t_hess)
         lam[0] += alpha * (sol[n] - lam[0])
         lam[1] += alpha * (sol[n + 1] - lam[1])
         if alpha * dnorm <= xtol:
@@ -488,12 +490,12 @@ def solve_path(chain, lower, upper, centre, targets, q0, starts, comfort, max_it
     q = np.empty(q_out.shape[1])
     for i in range(targets.shape[0]):
         if warm:
-            q[:] = q0[0] if i == 0 else q_out[i - 1]
+            copy_into(q, q0[0] if i == 0 else q_out[i - 1])
         else:
-            q[:] = q0[i]
+            copy_into(q, q0[i])
         iterations[i], status[i] = solve_one(chain, lower, upper, centre, targets[i], q, starts, comfort,
                                              max_iterations, gtol, xtol)
-        q_out[i] = q
+        copy_into(q_out[i], q)
 
 
 def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray, centre: np.ndarray,

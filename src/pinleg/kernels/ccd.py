@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_jacobian_into, planar_chain
+from .planar import PlanarChain, copy_into, fk_jacobian_into, planar_chain
 
 #: Sweeps between two recomputations of the levers from the kinematics.
 REFRESH = 25
@@ -111,14 +111,14 @@ def solve_one(chain, lower, upper, target, q, starts, tol, max_sweeps, stall, re
         error = new
         if error < best_error:
             best_error = error
-            best[:] = q
+            copy_into(best, q)
         out = local >= max_sweeps and error > tol and not stalled
         if out and error <= restart_above:
             status = MAX_ITERATIONS
             break
         if stalled or out:
             if used < starts.shape[0]:
-                q[:] = starts[used]
+                copy_into(q, starts[used])
                 used += 1
                 local = 0
                 error = _restart(chain, target, q, levers, d, frames, jac)
@@ -126,7 +126,7 @@ def solve_one(chain, lower, upper, target, q, starts, tol, max_sweeps, stall, re
             status = MAX_ITERATIONS if local >= max_sweeps else STALLED
             break
     if best_error < error:
-        q[:] = best
+        copy_into(q, best)
     return iterations, status, used
 
 
@@ -139,12 +139,12 @@ def solve_path(chain, lower, upper, targets, q0, starts, tol, max_sweeps, stall,
     q = np.empty(q_out.shape[1])
     for i in range(targets.shape[0]):
         if warm:
-            q[:] = q0[0] if i == 0 else q_out[i - 1]
+            copy_into(q, q0[0] if i == 0 else q_out[i - 1])
         else:
-            q[:] = q0[i]
+            copy_into(q, q0[i])
         iterations[i], status[i], used[i] = solve_one(chain, lower, upper, targets[i], q, starts, tol, max_sweeps,
                                                       stall, restart_above)
-        q_out[i] = q
+        copy_into(q_out[i], q)
 
 
 def serial_chain(leg) -> PlanarChain | None:

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_arrays_into
+from .planar import PlanarChain, copy_into, fk_arrays_into
 
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
@@ -304,7 +304,7 @@ def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre
             if used == starts.shape[0]:
                 code = MAX_ITERATIONS if local >= max_iterations else STALLED
                 break
-            q[:] = starts[used]
+            copy_into(q, starts[used])
             used += 1
             ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
             mu, local, stall = mu0, 0, 0
@@ -324,7 +324,8 @@ def _write_row(q_out, row, answer):
 def _keep_best(q, err, best, best_err):
     """q into ``best`` if its error is below ``best_err``; the best error."""
     if err < best_err:
-        best[:] = q
+        for j in range(q.shape[0]):
+            best[j] = q[j]
         return err
     return best_err
 
@@ -363,7 +364,7 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
     g = table_q.shape[0]
     fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
     i, k = int(math.floor(fx)), int(math.floor(fy))
-    start[:] = centre
+    copy_into(start, centre)
     if not (0 <= i < g - 1 and 0 <= k < g - 1):
         return
     u, v = fx - i, fy - k
@@ -386,7 +387,7 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
             start[j] = (weights[0] * table_q[i, k, j] + weights[1] * table_q[i + 1, k, j]
                         + weights[2] * table_q[i, k + 1, j] + weights[3] * table_q[i + 1, k + 1, j])
     else:
-        start[:] = table_q[corners[best][0], corners[best][1]]
+        copy_into(start, table_q[corners[best][0], corners[best][1]])
 
 
 @njit(cache=True, error_model="numpy")
@@ -443,7 +444,7 @@ def lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, ti
     shared = q0.shape[0] == 1
     known = False
     start, target = np.empty(q0.shape[1]), np.empty(2)     # scratch rows: no views made per target
-    start[:] = q0[0]
+    copy_into(start, q0[0])
     for i in range(targets.shape[0]):
         target[0], target[1] = targets[i, 0], targets[i, 1]
         if use_table and (i == 0 or not warm):

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_jacobian_into
+from .planar import PlanarChain, copy_into, fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
@@ -115,11 +115,11 @@ def solve_path(chain, targets, q0, tol, max_iterations, max_step, rcond, warm, q
     q = np.empty(q_out.shape[1])
     for i in range(targets.shape[0]):
         if warm:
-            q[:] = q0[0] if i == 0 else q_out[i - 1]
+            copy_into(q, q0[0] if i == 0 else q_out[i - 1])
         else:
-            q[:] = q0[i]
+            copy_into(q, q0[i])
         iterations[i], status[i] = solve_one(chain, targets[i], q, tol, max_iterations, max_step, rcond)
-        q_out[i] = q
+        copy_into(q_out[i], q)
 
 
 def warmup(chain: PlanarChain) -> None:

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain
+from .planar import PlanarChain, copy_into
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = 5
@@ -188,7 +188,8 @@ def sort_indices(idx, count, k1, k2, sign, buf):
         src, dst, in_buf = dst, src, not in_buf
         width *= 2
     if in_buf:
-        idx[:count] = buf[:count]
+        for j in range(count):
+            idx[j] = buf[j]
 
 
 #: Rows of the survival's int64 scratch (:func:`survive_into`): feasible members (then sorted by (f1, f2)),
@@ -294,7 +295,8 @@ def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng,
         members = by_front[first:first + size]                 # the front in increasing f1
         crowding(f1, f2, members, size, crowd)
         if kept + size <= n_survive:
-            keep[kept:kept + size] = members
+            for j in range(size):
+                keep[kept + j] = members[j]
             kept += size
         else:                                   # the splitting front: largest crowding first, ties at random
             tie, candidates = ints[_TIE], ints[_CANDIDATES]
@@ -302,7 +304,8 @@ def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng,
             for k in range(size):
                 candidates[k] = members[tie[k]]
             sort_indices(candidates, size, crowd, crowd, -1.0, ints[_BUFFER])
-            keep[kept:n_survive] = candidates[:n_survive - kept]
+            for j in range(n_survive - kept):
+                keep[kept + j] = candidates[j]
             kept = n_survive
     return kept
 
@@ -427,7 +430,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     converged = False
     while True:
         # the survivors become rows 0 .. pop_size - 1
-        _gather(x, keep, x_new)
+        _gather_rows(x, keep, x_new)
         for values in (error, f1, f2, cv, crowd):
             _gather(values, keep, scratch)
         _gather(rank, keep, int_scratch)
@@ -440,7 +443,8 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
         _evaluate_rows(chain, lower, upper, target, cap, x, pop_size, n2, error, f1, f2, cv)
         survive_into(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng, ints, floats)
         generations += 1
-    pop[:] = x[:pop_size]
+    for r in range(pop_size):
+        copy_into(pop[r], x[r])
     best = _answer(error, f2, pop_size, tol)
     return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), rank[:pop_size].copy()
 
@@ -466,10 +470,23 @@ def _evaluate_rows(chain, lower, upper, target, cap, x, start, stop, error, f1, 
 
 @njit(cache=True, error_model="numpy")
 def _gather(values, keep, scratch):
-    """values[:len(keep)] = values[keep] (rows for a 2-D array), through ``scratch``."""
+    """values[:len(keep)] = values[keep] for a 1-D array, through ``scratch``."""
     for k in range(keep.shape[0]):
         scratch[k] = values[keep[k]]
-    values[:keep.shape[0]] = scratch
+    for k in range(keep.shape[0]):
+        values[k] = scratch[k]
+
+
+@njit(cache=True, error_model="numpy")
+def _gather_rows(values, keep, scratch):
+    """values[:len(keep)] = values[keep] for the rows of a 2-D array, through ``scratch``, element by element
+    (a row assignment compiles numpy's shape check and its error message)."""
+    for k in range(keep.shape[0]):
+        for j in range(values.shape[1]):
+            scratch[k, j] = values[keep[k], j]
+    for k in range(keep.shape[0]):
+        for j in range(values.shape[1]):
+            values[k, j] = scratch[k, j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -535,15 +552,15 @@ def solve_path(chain, lower, upper, targets, q0, warm, pop_size, sigma, cap, tol
     start = np.empty(nq)
     for i in range(targets.shape[0]):
         if sequence:
-            start[:] = q0[0] if i == 0 else q_out[i - 1]
+            copy_into(start, q0[0] if i == 0 else q_out[i - 1])
             here_warm = warm or i > 0
         else:
-            start[:] = q0[i]
+            copy_into(start, q0[i])
             here_warm = warm
         best, generations[i], converged[i], _, bar, _ = solve_one(chain, lower, upper, targets[i], start, here_warm,
                                                                   pop_size, sigma, cap, tol, max_generations, eta_c,
                                                                   eta_m, seed, pop)
-        q_out[i] = pop[best]
+        copy_into(q_out[i], pop[best])
         barriers[i] = bar[best]
 
 

@@ -157,6 +157,15 @@ def fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offse
     return pa + tip_angle
 
 
+@njit(cache=True)
+def copy_into(dst, src):
+    """dst[:] = src for two 1-D arrays of one length, as a loop. A slice assignment of an array compiles numpy's
+    shape check with its error message (string formatting: seconds of compile in each process that compiles it,
+    none of it cached), the loop a fraction of that; the kernels copy rows with this instead."""
+    for j in range(dst.shape[0]):
+        dst[j] = src[j]
+
+
 @njit(cache=True, error_model="numpy")
 def planar_fk(chain, q):
     """Tip position x(q) (2,) m in the plane for one configuration q (nq,) rad."""

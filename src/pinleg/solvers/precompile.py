@@ -38,8 +38,9 @@ KERNELS_OF: dict[str, str | None] = {"human": "analytical", "nn+lmdls": "lmdls",
 #: compiled): the weights of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`.
 COMPILE_S = {"analytical": 26.0, "optimization": 22.5, "moga": 21.6, "lmdls": 17.0, "ccd": 7.0, "mppi": 5.5}
 DEFAULT_COMPILE_S = 10.0
-#: Fitting time of one network of the paper's size (s, one core): the helper's work after its compiling.
-FIT_S = 14.0
+#: Training time of one network of the paper's size (s, one core; nn's about 14 s, nn+lmdls's with its
+#: analytical training set about 1.4 times that): the helper's work after its compiling.
+FIT_S = 17.0
 #: Options of ``nn+lmdls`` that belong to its refinement, not to its network (not in the network's cache key).
 REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 

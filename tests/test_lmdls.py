@@ -156,3 +156,72 @@ def test_null_space_comfort_motion(leg):
     assert np.all(np.isfinite(pinleg.barrier(leg, comfy.q)))     # the comfort motion keeps it off every limit
     default = pinleg.solve_trajectory(leg, tr.position, "lmdls")
     assert default.rmse <= 1e-9 and np.isfinite(pinleg.comfort_index(leg, default.q, tr.t).value)
+
+
+def test_start_table_answers_reach_their_nodes(leg):
+    """The start table holds, at each reached node, an answer inside the limits that reaches that node; each
+    level keeps every node the coarser one reached (every other node of a level is a node of the one before)."""
+    from pinleg.solvers.lmdls import TABLE_LEVELS, TABLE_NODES
+
+    s = LMDLSSolver(leg)
+    table = s.start_table()
+    assert table.q.shape == (TABLE_NODES, TABLE_NODES, leg.nq) and TABLE_LEVELS[-1] == TABLE_NODES
+    assert all(2 * (a - 1) == b - 1 for a, b in zip(TABLE_LEVELS, TABLE_LEVELS[1:]))
+    nodes, inside, _ = s._table_grid(TABLE_NODES)
+    q = table.q[table.reached]
+    assert table.reached.sum() > 0.2 * inside.sum() and not (table.reached & ~inside).any()
+    assert np.all(leg.within_limits(q))
+    assert np.linalg.norm(leg.fk(q) - nodes[table.reached], axis=1).max() <= s.tol
+    coarse = s._grown_table(TABLE_LEVELS[0], None)
+    for g in TABLE_LEVELS[1:]:
+        fine = s._grown_table(g, coarse)
+        assert np.all(fine.reached[::2, ::2][coarse.reached])
+        coarse = fine
+    np.testing.assert_array_equal(coarse.q, table.q)
+
+
+def test_start_table_reaches_the_bent_knee_side_of_the_fold(leg):
+    """Near the fold of the workspace (targets about 0.72 m from the hip, the knee straight and the ankle at its
+    limit) the growth from the comfortable answers cannot pass to the targets reached only with the knee bent;
+    the nodes next to the grown part are tried with the restarts, and the table grows on from them: on 20,000
+    random reachable targets fewer than 0.2 % need a restart (1.3 % with the growth alone on one 128 x 128 grid),
+    every one solved."""
+    from pinleg.solvers.lmdls import TABLE_LEVELS
+
+    coarsest = TABLE_LEVELS[0]
+    s = LMDLSSolver(leg)
+    targets = leg.fk(leg.random_configurations(20_000, seed=20240501))
+    res = s.solve_many(targets)
+    assert res.success.all() and res.error.max() <= s.tol
+    restarted = np.array([r > 0 for r in s._table_batch(targets).extra["restarts"]])
+    assert restarted.mean() < 0.002
+    nodes, inside, _ = s._table_grid(coarsest)
+    grown = np.zeros_like(inside)
+    table_q = np.tile(s.default_start(), (coarsest, coarsest, 1))
+    s._table_pass(nodes, inside, table_q, grown, table_q, None)
+    s._grow(nodes, inside & ~grown, table_q, grown)
+    assert s._grown_table(coarsest, None).reached.sum() > grown.sum()
+
+
+def test_edge_cell_targets_equal_the_reference_loop_from_their_table_start(leg):
+    """Targets in cells of the table with a corner not reached start from the nearest reached corner's answer:
+    the compiled batch equals the numpy loop on Pinocchio from that start."""
+    s = LMDLSSolver(leg, null_gain=0.0)
+    table = s.start_table()
+    x0, y0, inv_h = table.grid
+    targets = leg.fk(leg.random_configurations(20_000, seed=4))
+    i = np.floor((targets[:, 0] - x0) * inv_h).astype(int)
+    k = np.floor((targets[:, 1] - y0) * inv_h).astype(int)
+    corners = table.reached[i, k] & table.reached[i + 1, k] & table.reached[i, k + 1] & table.reached[i + 1, k + 1]
+    edge = targets[~corners][:30]
+    assert len(edge) == 30
+    batch = s.solve_many(edge)
+    task = Task(leg, 2)
+    cells = zip(i[~corners][:30], k[~corners][:30])
+    for t, q, it, (a, b) in zip(edge, batch.q, batch.iterations, cells):
+        start = s.table_start(t)
+        answers = [table.q[c] for c in ((a, b), (a + 1, b), (a, b + 1), (a + 1, b + 1)) if table.reached[c]]
+        assert any(np.array_equal(start, c) for c in answers)      # a reached corner's answer
+        ref = s.solve_reference(task, t, start)
+        np.testing.assert_allclose(q, ref.q, atol=1e-9)
+        assert it == ref.iterations

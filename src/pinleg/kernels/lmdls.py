@@ -25,13 +25,15 @@ Stop codes: :data:`CONVERGED` (1), :data:`MAX_ITERATIONS` (2), :data:`STALLED` (
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .planar import PlanarChain, fk_arrays_into
 
+#: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`).
+NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
 #: Cap of the adaptive factor mu: keeps D finite whatever ``patience`` is.
@@ -87,7 +89,8 @@ def lmdls_settings(leg, starts: np.ndarray, *, tol: float, max_iterations: int, 
 
 
 class _Work(NamedTuple):
-    """Scratch arrays of one solve, allocated once per kernel call."""
+    """Scratch arrays of one kernel call (the fields in :func:`lmdls_loop`'s order): the kinematics, postures and
+    step of the iteration, the best posture so far, a target's start and the target."""
 
     frames: np.ndarray
     tip: np.ndarray
@@ -96,16 +99,18 @@ class _Work(NamedTuple):
     jac_n: np.ndarray
     q: np.ndarray
     q_n: np.ndarray
-    best: np.ndarray
     w: np.ndarray
     dq: np.ndarray
     z: np.ndarray
+    best: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
 def _work(nq):
     return _Work(np.empty((nq, 3)), np.empty(2), np.empty((2, nq)), np.empty(2), np.empty((2, nq)), np.empty(nq),
-                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq))
+                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(2))
 
 
 # The hot loop passes arrays and scalars, never the settings, chain or work tuples: every array taken out of a
@@ -304,13 +309,28 @@ def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre
             if used == starts.shape[0]:
                 code = MAX_ITERATIONS if local >= max_iterations else STALLED
                 break
-            q[:] = starts[used]
+            _set_row(q, starts, used)
             used += 1
             ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
             mu, local, stall = mu0, 0, 0
     current = not best_err < err
     _write_row(q_out, row, q if current else best)
     return it, code, used, current
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _copy(dst, src):
+    """src (nq,) into dst (nq,), element by element (see :func:`_set_row`)."""
+    for j in range(dst.shape[0]):
+        dst[j] = src[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _set_row(dst, src, row):
+    """Row ``row`` of src (R, nq) into dst (nq,), element by element (a slice assignment may copy through a
+    temporary array: an allocation, which :func:`lmdls_loop` cannot make)."""
+    for j in range(dst.shape[0]):
+        dst[j] = src[row, j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -324,7 +344,7 @@ def _write_row(q_out, row, answer):
 def _keep_best(q, err, best, best_err):
     """q into ``best`` if its error is below ``best_err``; the best error."""
     if err < best_err:
-        best[:] = q
+        _copy(best, q)
         return err
     return best_err
 
@@ -363,7 +383,7 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
     g = table_q.shape[0]
     fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
     i, k = int(math.floor(fx)), int(math.floor(fy))
-    start[:] = centre
+    _copy(start, centre)
     if not (0 <= i < g - 1 and 0 <= k < g - 1):
         return
     u, v = fx - i, fy - k
@@ -386,7 +406,8 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
             start[j] = (weights[0] * table_q[i, k, j] + weights[1] * table_q[i + 1, k, j]
                         + weights[2] * table_q[i, k + 1, j] + weights[3] * table_q[i + 1, k + 1, j])
     else:
-        start[:] = table_q[corners[best][0], corners[best][1]]
+        ci, ck = corners[best]
+        _set_row(start, table_q[ci], ck)
 
 
 @njit(cache=True, error_model="numpy")
@@ -437,26 +458,39 @@ def lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, ti
     :func:`flat_settings`: a call with the tuples spends tens of microseconds typing them, more with cold caches).
     Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in the
     table when ``use_table``), else from its start in the table when ``use_table``, else target i from q0[i] (or
-    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch."""
+    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch,
+    allocated here for :func:`lmdls_loop`."""
+    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target = _work(q0.shape[1])
+    lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target)
+
+
+# The loop runs without numba's reference counting (the private ``_nrt=False`` flag of ``njit``): every array it
+# touches is an argument that its caller holds for the whole call, and it allocates nothing (no np.empty, no slice
+# assignment, which may copy through a temporary). With the counts on, the arrays each inlined helper binds cost
+# an atomic increment and decrement apiece: about 190 ns a target (two thirds of a target that needs no step) and
+# a third of a batch's time on random targets, measured with ``perf``; the answers are the same, bit for bit.
+@njit(cache=True, error_model="numpy", **NO_REFCOUNTS)
+def lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target):
+    """:func:`lmdls_flat` with its scratch given (:class:`_Work`)."""
     cs = (tip_joint, tip_angle, tip_offset)
-    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = _work(q0.shape[1])
     shared = q0.shape[0] == 1
     known = False
-    start, target = np.empty(q0.shape[1]), np.empty(2)     # scratch rows: no views made per target
-    start[:] = q0[0]
+    _set_row(start, q0, 0)
     for i in range(targets.shape[0]):
         target[0], target[1] = targets[i, 0], targets[i, 1]
         if use_table and (i == 0 or not warm):
             table_start_into(table_q, table_reached, grid, centre, target[0], target[1], start)
         elif not shared and not warm:
-            for j in range(start.shape[0]):
-                start[j] = q0[i, j]
+            _set_row(start, q0, i)
         iterations[i], codes[i], restarts[i], current = solve_into(
             parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
             target, start, known, q_out, i, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
         if warm:
-            for j in range(start.shape[0]):
-                start[j] = q_out[i, j]
+            _set_row(start, q_out, i)
             known = current
 
 

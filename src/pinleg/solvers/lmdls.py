@@ -65,8 +65,10 @@ from .options import SolverOptions, integer, real
 
 #: Why a target stopped, by the kernels' stop code (0 is not used: every target ends with one of the others).
 _REASONS = (StopReason.MAX_ITERATIONS, StopReason.CONVERGED, StopReason.MAX_ITERATIONS, StopReason.STALLED)
-#: Nodes per side of the start table of independent targets (:meth:`LMDLSSolver.start_table`).
-TABLE_NODES = 128
+#: Nodes per side of the start tables of independent targets (:meth:`LMDLSSolver.start_table`), coarse to fine:
+#: each grid holds the nodes of the one before and the midpoints between them; the last is the start table.
+TABLE_LEVELS = (33, 65, 129, 257)
+TABLE_NODES = TABLE_LEVELS[-1]
 
 
 @dataclass(frozen=True)
@@ -322,26 +324,74 @@ class LMDLSSolver(BatchSolver):
 
     def _build_table(self) -> kernel.StartTable:
         """Answers at the nodes of a :data:`TABLE_NODES` x :data:`TABLE_NODES` grid over the square around the hip
-        that holds the reach: this solver's iteration without restarts, first from the comfort centre, then, for
-        the nodes it did not reach, from the answer of a reached neighbour, sweep after sweep until no node is
-        added (the table grows from the comfortable answers into the rest of the workspace). A node outside the
-        reach, or never reached within the tolerance, is marked so."""
-        reach, g = self.task(2).reach, TABLE_NODES
+        that holds the reach, grown on the coarsest grid of :data:`TABLE_LEVELS` and refined level by level
+        (:meth:`_grown_table`). A node outside the reach, or never reached within the tolerance, is marked so."""
+        table = self._grown_table(TABLE_LEVELS[0], None)
+        for g in TABLE_LEVELS[1:]:
+            table = self._grown_table(g, table)
+        return table
+
+    def _grown_table(self, g: int, coarse: kernel.StartTable | None) -> kernel.StartTable:
+        """The table on a g x g grid: this solver's iteration without restarts at the nodes in the reach, from
+        the comfort centre (``coarse`` None) or from their start in the coarser table, then, for the nodes it did
+        not reach, from the answer of a reached neighbour, sweep after sweep until no node is added (the table
+        grows from the comfortable answers into the rest of the workspace). On the coarsest grid the nodes still
+        unreached next to a reached one are then tried with the restarts, and the sweeps go on from those reached
+        (a part of the workspace that the growth cannot enter: beyond the fold where the knee straightens, the
+        targets reached only with the knee bent). From a coarser table only the nodes in its cells with a reached
+        corner are started there (the others would start from the comfort centre: the sweeps reach them if
+        anything does)."""
+        nodes, inside, grid = self._table_grid(g)
+        table_q = np.tile(self.default_start(), (g, g, 1))
+        reached = np.zeros((g, g), dtype=bool)
+        first = inside if coarse is None else inside & self._covered(coarse, g)
+        self._table_pass(nodes, first, table_q, reached, table_q, coarse)
+        self._grow(nodes, inside & ~reached, table_q, reached)
+        if coarse is None:
+            frontier = self._frontier(reached, inside)
+            if self._table_pass(nodes, frontier, table_q, reached, table_q, None, restarts=True):
+                self._grow(nodes, inside & ~reached & ~frontier, table_q, reached)
+        return kernel.StartTable(table_q, reached, grid)
+
+    def _table_grid(self, g: int):
+        """The g x g nodes (g, g, 2) m over the square around the hip that holds the reach, which of them lie in
+        the reach, and the grid (x0, y0, 1 / h)."""
+        reach = self.task(2).reach
         x0, y0 = reach.origin[0] - reach.max_m, reach.origin[1] - reach.max_m
         h = 2.0 * reach.max_m / (g - 1)
         ix, iy = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
         nodes = np.stack([x0 + h * ix, y0 + h * iy], axis=-1)
         d = np.hypot(nodes[..., 0] - reach.origin[0], nodes[..., 1] - reach.origin[1])
-        todo = (d >= reach.min_m) & (d <= reach.max_m)
-        table_q = np.tile(self.default_start(), (g, g, 1))
-        reached = np.zeros((g, g), dtype=bool)
-        self._table_pass(nodes, todo, table_q, reached, table_q)
+        return nodes, (d >= reach.min_m) & (d <= reach.max_m), (x0, y0, 1.0 / h)
+
+    def _grow(self, nodes, todo, table_q, reached) -> None:
+        """The sweeps: the nodes of ``todo`` next to a reached node, from that neighbour's answer, until a sweep
+        adds none; ``todo`` loses the nodes tried, ``table_q`` and ``reached`` gain the answers (in place)."""
         while True:
             starts, fresh = self._neighbour_starts(table_q, reached, todo)
-            if not fresh.any() or not self._table_pass(nodes, fresh, table_q, reached, starts):
+            if not fresh.any() or not self._table_pass(nodes, fresh, table_q, reached, starts, None):
                 break
             todo &= ~fresh
-        return kernel.StartTable(table_q, reached, (x0, y0, 1.0 / h))
+
+    @staticmethod
+    def _covered(coarse: kernel.StartTable, g: int):
+        """The nodes (g, g) of the fine grid (twice as dense) in a cell of the coarse table with a reached corner:
+        those that start from a node's answer there (the others, from the comfort centre, are left to the
+        sweeps)."""
+        r = coarse.reached
+        cell = r[:-1, :-1] | r[1:, :-1] | r[:-1, 1:] | r[1:, 1:]
+        index = np.minimum(np.arange(g) // 2, len(cell) - 1)
+        return cell[np.ix_(index, index)]
+
+    @staticmethod
+    def _frontier(reached, inside):
+        """The nodes of ``inside`` not reached next to a reached node (4-neighbourhood)."""
+        near = np.zeros_like(reached)
+        near[1:] |= reached[:-1]
+        near[:-1] |= reached[1:]
+        near[:, 1:] |= reached[:, :-1]
+        near[:, :-1] |= reached[:, 1:]
+        return near & inside & ~reached
 
     @staticmethod
     def _neighbour_starts(table_q, reached, todo):
@@ -359,17 +409,21 @@ class LMDLSSolver(BatchSolver):
             fresh |= new
         return starts, fresh
 
-    def _table_pass(self, nodes, which, table_q, reached, starts) -> bool:
-        """The iteration without restarts at the nodes ``which`` from ``starts`` (G, G, nq); answers and reached
-        flags in place. Whether any node was reached."""
+    def _table_pass(self, nodes, which, table_q, reached, starts, coarse: kernel.StartTable | None,
+                    restarts: bool = False) -> bool:
+        """The iteration (without restarts, unless ``restarts``) at the nodes ``which`` from ``starts`` (G, G, nq),
+        or from their start in the table ``coarse``; answers and reached flags in place. Whether any node was
+        reached."""
         if not which.any():
             return False
-        plain = self.kernel_settings._replace(starts=np.empty((0, self.leg.nq)))
+        s = self.kernel_settings if restarts else self.kernel_settings._replace(starts=np.empty((0, self.leg.nq)))
         n = int(which.sum())
         q = np.empty((n, self.leg.nq))
         it, codes, used = np.empty(n, np.int64), np.empty(n, np.int8), np.empty(n, np.int64)
-        fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(plain))
-        self._run(nodes[which], starts[which], q, it, codes, used, warm=False, table=False, fields=fields)
+        fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(s))
+        table_args = self._no_table if coarse is None else (coarse.q, coarse.reached, coarse.grid, True)
+        self._run(nodes[which], starts[which], q, it, codes, used, warm=False, table=False, fields=fields,
+                  table_args=table_args)
         ok = codes == kernel.CONVERGED
         sel = np.argwhere(which)[ok]
         table_q[sel[:, 0], sel[:, 1]] = q[ok]
@@ -385,14 +439,15 @@ class LMDLSSolver(BatchSolver):
         return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
 
     def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool,
-             fields: tuple | None = None) -> None:
+             fields: tuple | None = None, table_args: tuple | None = None) -> None:
         """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
         warm-started or not, the first (or every) start from the table or not; fills the output arrays. ``fields``:
-        the chain's and settings' fields (None: this solver's)."""
+        the chain's and settings' fields (None: this solver's); ``table_args``: another table's fields, when not
+        ``table`` (None: no table)."""
         if table:
             t = self.start_table()
             table_args = (t.q, t.reached, t.grid, True)
-        else:
+        elif table_args is None:
             table_args = self._no_table
         args = (*(self._flat if fields is None else fields), *table_args, np.ascontiguousarray(targets, dtype=float),
                 np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)

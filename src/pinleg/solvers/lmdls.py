@@ -251,19 +251,13 @@ class LMDLSSolver(BatchSolver):
         return self.solve_reference(task, target, q0)
 
     def _kernel_one(self, target: np.ndarray, q0: np.ndarray | None) -> RawSolution:
-        """One 2-D target (m) from q0 (nq,) rad (None: its start in the table): the batch kernel on a batch of one,
-        called directly (new output arrays each call: a solver shared by threads keeps no scratch)."""
+        """One 2-D target (m) from q0 (nq,) rad (None: its start in the table): the batch kernel on a batch of one
+        (:meth:`_run`), its answer as a RawSolution (new output arrays each call: a solver shared by threads keeps
+        no scratch)."""
         q_out = np.empty((1, self.leg.nq))
         it, codes, used = np.empty(1, dtype=np.int64), np.empty(1, dtype=np.int8), np.empty(1, dtype=np.int64)
-        if q0 is None:
-            table = self.start_table()
-            table_args: tuple = (table.q, table.reached, table.grid, True)
-            start = self._centre_row
-        else:
-            table_args, start = self._no_table, np.ascontiguousarray(q0[None], dtype=float)
-        args = (*self._flat, *table_args, np.ascontiguousarray(target[None], dtype=float), start, q_out, it, codes,
-                used, False)
-        kernel.lmdls_flat(*args)
+        start = self._centre_row if q0 is None else q0[None]
+        self._run(target[None], start, q_out, it, codes, used, False, q0 is None)
         return RawSolution(q_out[0], int(it[0]), _REASONS[codes[0]], {"restarts": int(used[0])})
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

@@ -153,3 +153,25 @@ def test_a_chain_that_is_not_planar_learns_3d_targets(human_leg_3d):
     assert r.success == (r.error <= s.tol)
     with pytest.raises(TargetError):
         s.solve([0.1, 0.2])
+
+
+def test_compiled_forward_pass_equals_numpy(net, net_analytical, leg):
+    """The compiled forward pass (kernels.mlp.forward_into, what predict runs) equals the numpy network and its
+    clip into the limits, targets inside and outside the workspace alike."""
+    targets = np.vstack([pinleg.paper_trajectory().position, np.random.default_rng(5).uniform(-1.5, 1.5, (300, 2))])
+    for s in (net, net_analytical):
+        want = np.clip(s.network.predict(targets), leg.lower, leg.upper)
+        np.testing.assert_allclose(s.predict(targets), want, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.predict(targets[3]), want[3:4], rtol=0, atol=1e-12)
+
+
+def test_hybrid_refines_the_network_guess(leg, cache, net_analytical):
+    """nn+lmdls is the network's guess refined by LMDLS for every target: the refiner from the guesses gives the
+    same answers, iterations and reasons."""
+    hybrid = NNLMDLSSolver(leg, cache_dir=cache, **SMALL)  # loads net_analytical's file
+    path = pinleg.paper_trajectory().position[::7]
+    res = pinleg.solve_trajectory(leg, path, solver=hybrid)
+    q, iterations, reasons = hybrid.refiner.refine_many(None, path, hybrid.predict(path))
+    np.testing.assert_array_equal(res.q, q)
+    assert res.iterations.tolist() == iterations.tolist() and res.reasons == reasons
+    assert res.success.all() and (res.iterations >= 1).all()

@@ -161,8 +161,13 @@ class LMDLSSolver(BatchSolver):
         q0 = clip(self.leg, q0[None] if q0.ndim == 1 else q0)
         if q0.shape[0] not in (1, len(targets)):
             raise ConfigurationError(f"q0 must have {len(targets)} rows, one per target, got {q0.shape[0]}")
-        raw = self._solve_batch(task, targets, q0)
+        raw = self.refine_batch(task, targets, q0)
         return raw.q, raw.iterations, as_reasons(raw.reasons)
+
+    def refine_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray) -> RawBatch:
+        """:meth:`refine_many`'s batch as a :class:`RawBatch` (the reasons as the kernel's codes where it ran),
+        for targets (N, d) already checked and starts q0 (N, nq) or (1, nq) already inside the limits."""
+        return self._solve_batch(task, targets, q0)
 
     # ------------------------------------------------------------------ the reference loop (numpy, Pinocchio)
     def _weights(self, q: np.ndarray, mu: float) -> np.ndarray:

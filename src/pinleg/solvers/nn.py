@@ -53,6 +53,7 @@ from threadpoolctl import threadpool_limits
 
 from .._io import write_atomic
 from ..errors import CacheError, OptionError, TargetError
+from ..kernels.mlp import forward_into
 from ..workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 from . import register
 from ._common import clip
@@ -112,12 +113,21 @@ class _Network:
 
     def __init__(self, **arrays):
         for k in self.ARRAYS:
-            setattr(self, k, np.asarray(arrays[k], dtype=float))
+            setattr(self, k, np.ascontiguousarray(arrays[k], dtype=float))
 
     def predict(self, targets: np.ndarray) -> np.ndarray:
-        """q (N, nq) = de-standardised W2 s(W1 u + b1) + b2 for targets (N, d)."""
+        """q (N, nq) = de-standardised W2 s(W1 u + b1) + b2 for targets (N, d): the numpy form, the reference of
+        :meth:`predict_clipped`."""
         u = (targets - self.x_mean) / self.x_scale
         return (expit(u @ self.w1 + self.b1) @ self.w2 + self.b2) * self.y_scale + self.y_mean
+
+    def predict_clipped(self, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """:meth:`predict` clipped into [lower, upper], for contiguous float targets (N, d): one compiled call
+        (:func:`pinleg.kernels.mlp.forward_into`)."""
+        out = np.empty((len(targets), len(self.b2)))
+        forward_into(targets, self.w1, self.b1, self.w2, self.b2, self.x_mean, self.x_scale, self.y_mean,
+                     self.y_scale, lower, upper, out)
+        return out
 
     def to_bytes(self, meta: dict) -> bytes:
         buf = io.BytesIO()
@@ -198,6 +208,8 @@ class NNSolver(BatchSolver):
                 except OSError as exc:
                     raise CacheError(f"cannot write the network cache {self.cache_path}: {exc.strerror or exc}; "
                                      "give another cache_dir (or cache=False)") from None
+        self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
+        self.predict(np.zeros((1, self.dim)))      # compiles (or loads) the forward pass, outside any timed call
         self.setup_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ training and cache
@@ -277,8 +289,9 @@ class NNSolver(BatchSolver):
 
     # ------------------------------------------------------------------ inference
     def predict(self, targets) -> np.ndarray:
-        """The network's joint angles (N, nq), clipped into the limits, for targets (N, d)."""
-        return clip(self.leg, self.network.predict(np.atleast_2d(np.asarray(targets, dtype=float))))
+        """The network's joint angles (N, nq), clipped into the limits, for targets (N, d) (or one (d,))."""
+        targets = np.ascontiguousarray(np.atleast_2d(targets), dtype=float)
+        return self.network.predict_clipped(targets, self._limits[0], self._limits[1])
 
     def _check_dim(self, task: Task):
         if task.dim != self.dim:
@@ -294,6 +307,11 @@ class NNSolver(BatchSolver):
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory's samples are independent for the network: one batched pass (q0 is not used)."""
         return self.solve_many(targets, None)
+
+    def batch_start(self, q0, n: int) -> np.ndarray:
+        """The network takes no start: q0 None gives one row (the default start, not used), not n; a given q0 is
+        checked as for any batch method (and not used)."""
+        return self.default_start()[None] if q0 is None else super().batch_start(q0, n)
 
 
 @register
@@ -317,6 +335,8 @@ class NNLMDLSSolver(NNSolver):
                                    restarts=self.options.restarts, seed=self.options.seed)
 
     def _solve_batch(self, task, targets, q0):
+        """Every target from the network's guess (inside the limits), refined by the LMDLS batch core
+        (:meth:`LMDLSSolver.refine_batch <pinleg.solvers.lmdls.LMDLSSolver.refine_batch>`)."""
         self._check_dim(task)
-        q, iterations, reasons = self.refiner.refine_many(task, targets, self.predict(targets))
-        return RawBatch(q, np.asarray(iterations, dtype=int), list(reasons))
+        raw = self.refiner.refine_batch(task, targets, self.predict(targets))
+        return RawBatch(raw.q, raw.iterations, raw.reasons)

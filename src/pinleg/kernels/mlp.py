@@ -1,0 +1,38 @@
+"""The forward pass of the networks of ``nn`` and ``nn+lmdls`` (:mod:`pinleg.solvers.nn`), compiled with numba:
+a perceptron with one hidden layer of logistic units and linear outputs,
+
+    q = clip((W2^T s(W1^T u + b1) + b2) * y_scale + y_mean, q_min, q_max),   u = (x - x_mean) / x_scale,
+
+s(z) = 1 / (1 + exp(-z)), for each target x (d,) m, in one call for N targets (one pass per target, O(h)
+scratch); the numpy form (``_Network.predict`` and a clip) is its reference (tested equal). One call instead of
+the half dozen numpy operations of the batched form, each of which costs tens of microseconds when the caches are
+cold (as after a garbage collection)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, error_model="numpy")
+def forward_into(targets, w1, b1, w2, b2, x_mean, x_scale, y_mean, y_scale, lower, upper, out):
+    """The network's clipped answers (N, nq) rad into ``out`` for targets (N, d) m; w1 (d, h), b1 (h,), w2 (h, nq),
+    b2 (nq,), the standardisations x_mean, x_scale (d,) and y_mean, y_scale (nq,), the limits (nq,) rad."""
+    n, d = targets.shape
+    h, m = w2.shape
+    hidden, u = np.empty(h), np.empty(d)
+    for i in range(n):
+        for c in range(d):
+            u[c] = (targets[i, c] - x_mean[c]) / x_scale[c]
+        for k in range(h):
+            z = 0.0
+            for c in range(d):
+                z += u[c] * w1[c, k]
+            hidden[k] = 1.0 / (1.0 + math.exp(-(z + b1[k])))
+        for j in range(m):
+            v = 0.0
+            for k in range(h):
+                v += hidden[k] * w2[k, j]
+            out[i, j] = min(max((v + b2[j]) * y_scale[j] + y_mean[j], lower[j]), upper[j])

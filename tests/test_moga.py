@@ -108,6 +108,10 @@ def test_kernel_operators_stay_in_the_box_and_are_seeded(leg):
     assert nsga2.uniform(again) == nsga2.uniform(nsga2.seeded(5)) != nsga2.uniform(other)
     assert nsga2.power(1.7, 6.0) == pytest.approx(1.7**6, rel=1e-15)
     assert nsga2.power(0.3, 2.5) == pytest.approx(0.3**2.5, rel=1e-15)
+    for x in (0.0, 1e-300, 1e-9, 0.37, 1.0, 1.9, 1e6):      # the operators' roots x ** (1 / (eta + 1))
+        for r in (1.0 / 6.0, 1.0 / 21.0, 1.0):
+            rel = 4.5e-16 * (1.0 + abs(r * np.log(x))) if x > 0 else 0.0
+            assert nsga2.root(x, r) == pytest.approx(x**r, rel=rel, abs=0.0)
 
 
 def test_random_reachable_targets_from_a_uniform_population(leg):

@@ -88,6 +88,57 @@ def test_kernel_sort_is_numpys_stable_lexicographic_argsort():
             np.testing.assert_array_equal(got, want)
 
 
+def test_kernel_survival_of_presorted_parents_equals_a_full_sort():
+    """Survivors come out feasible first in increasing (f1, f2); given as the first members of the next survival
+    (presorted) they give the same survivors, ranks and crowding as sorting everything."""
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        n, keep_n = 40, 20
+        f = np.round(rng.standard_normal((n, 2)), 1)
+        cv = np.where(rng.random(n) < 0.2, rng.random(n), 0.0)
+        keep = np.empty(keep_n, dtype=np.int64)
+        nsga2.survive(f[:, 0].copy(), f[:, 1].copy(), cv, n, keep_n, keep, np.zeros(n, dtype=np.int64), np.zeros(n),
+                      nsga2.seeded(2))
+        fk, cvk = f[keep], cv[keep]
+        p = int(np.sum(cvk <= 0))
+        assert np.all(cvk[:p] <= 0) and np.all(cvk[p:] > 0)
+        assert np.all(np.diff(cvk[p:]) >= 0)
+        lex = np.lexsort((fk[:p, 1], fk[:p, 0]))
+        np.testing.assert_array_equal(lex, np.arange(p))       # increasing (f1, f2)
+        g = np.vstack([fk, np.round(rng.standard_normal((keep_n, 2)), 1)])       # parents, then children
+        gcv = np.concatenate([cvk, np.where(rng.random(keep_n) < 0.2, rng.random(keep_n), 0.0)])
+        out = []
+        for presorted in (0, p):
+            ints, floats = np.empty((nsga2._INT_ROWS, 2 * keep_n + 1), dtype=np.int64), np.empty((2, 2 * keep_n))
+            k2, r2, c2 = np.empty(keep_n, dtype=np.int64), np.zeros(2 * keep_n, dtype=np.int64), np.zeros(2 * keep_n)
+            nsga2.survive_into(g[:, 0].copy(), g[:, 1].copy(), gcv, 2 * keep_n, keep_n, presorted, k2, r2, c2,
+                               nsga2.seeded(4), ints, floats)
+            out.append((k2, r2[k2], c2[k2]))
+        for a, b in zip(*out):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_kernel_kth_smallest_is_the_sorted_value():
+    rng = np.random.default_rng(9)
+    for n in (1, 2, 3, 5, 17, 80):
+        v = np.round(rng.standard_normal(n), 1)
+        v[rng.random(n) < 0.1] = np.inf
+        for k in range(n):
+            assert nsga2._kth_smallest(v.copy(), n, k) == np.sort(v)[k]
+
+
+def test_kernel_split_front_keeps_the_largest_crowding_and_draws_among_ties():
+    crowd = np.array([np.inf, 0.5, 0.2, 0.5, 0.5, np.inf, 0.1])
+    members = np.arange(7, dtype=np.int64)
+    counts = np.zeros(7)
+    for seed in range(300):
+        chosen = np.full(7, -1, dtype=np.int64)
+        nsga2._choose(members, 7, 3, crowd, chosen, np.empty(7), nsga2.seeded(seed))
+        assert chosen.sum() == 3 and chosen[0] == chosen[5] == 1 and chosen[[2, 6]].sum() == 0
+        counts += chosen
+    assert counts[[1, 3, 4]].sum() == 300 and counts[[1, 3, 4]].min() > 60     # one of the three ties, at random
+
+
 def test_kernel_operators_stay_in_the_box_and_are_seeded(leg):
     lower, upper = leg.lower.copy(), leg.upper.copy()
     x = np.vstack([leg.random_configurations(2, seed=1), np.empty((2, 3))])   # parents 0, 1; children 2, 3

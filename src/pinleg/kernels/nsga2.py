@@ -17,6 +17,13 @@ NSGA-II (Deb, Pratap, Agarwal and Meyarivan 2002) with the operators pymoo's ``N
 - survival from parents + children: the feasible members by non-dominated fronts, the splitting front by crowding
   distance (largest first, ties at random), then the infeasible ones by increasing violation.
 
+How, for speed: no array crosses a call per member (numba reference-counts each array argument of a call that
+is not inlined, an atomic operation: the tip errors, objectives and tournaments run in loops over the rows);
+survival allocates nothing and keeps its survivors in increasing (F1, F2), so that the next generation's
+non-dominated sort sorts only the children and merges them in; the splitting front's cut is found by
+quickselect. The order of a population's rows does not change the algorithm (the tournaments pair members by
+random permutations).
+
 Random numbers come from a xorshift128+ generator (:func:`uniform`) seeded with ``seed`` at the start of each
 target's solve, so a target gets the same numbers alone or in a sequence (not pymoo's stream: the same algorithm,
 other draws).
@@ -192,33 +199,40 @@ def sort_indices(idx, count, k1, k2, sign, buf):
         idx[:count] = buf[:count]
 
 
-#: Rows of the survival's int64 scratch (:func:`survive_into`): feasible members (then sorted by (f1, f2)),
-#: infeasible ones, the feasible ones grouped by front, the splitting front's candidates, a random
-#: permutation, the sort's buffer, the fronts' starts.
-_ORDER, _INFEASIBLE, _BY_FRONT, _CANDIDATES, _TIE, _BUFFER, _STARTS, _INT_ROWS = 0, 1, 2, 3, 4, 5, 6, 7
+#: Rows of the survival's int64 scratch (:func:`survive_into`): the feasible members sorted by (f1, f2), the new
+#: feasible members (then merged in), the infeasible ones, the feasible ones grouped by front, the sort's buffer,
+#: the fronts' starts, the splitting front's chosen members.
+_ORDER, _FRESH, _INFEASIBLE, _BY_FRONT, _BUFFER, _STARTS, _CHOSEN, _INT_ROWS = 0, 1, 2, 3, 4, 5, 6, 7
 
 
 @njit(cache=True, error_model="numpy")
 def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
-    """:func:`survive_into` with its scratch allocated here."""
+    """:func:`survive_into` with its scratch allocated here and no member known sorted."""
     ints = np.empty((_INT_ROWS, n + 1), dtype=np.int64)
     floats = np.empty((2, max(n, 1)))
-    survive_into(f1, f2, cv, n, n_survive, keep, rank, crowd, rng, ints, floats)
+    return survive_into(f1, f2, cv, n, n_survive, 0, keep, rank, crowd, rng, ints, floats)
 
 
 @njit(cache=True, error_model="numpy")
-def survive_into(f1, f2, cv, n, n_survive, keep, rank, crowd, rng, ints, floats):
+def survive_into(f1, f2, cv, n, n_survive, presorted, keep, rank, crowd, rng, ints, floats):
     """NSGA-II survival of the n members (objectives f1, f2, violation cv): the indices of the n_survive survivors
-    into ``keep``; ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding distance
-    within the front) for the members ranked. ``ints`` (7, >= n + 1) int64 and ``floats`` (2, >= n) are scratch.
-    Non-dominated sorting of two objectives by one sweep: the feasible members sorted by (f1, f2) (a stable merge
-    sort); each joins the first front none of whose members dominates it, which is the first front whose least f2
+    into ``keep``, the feasible ones first in increasing (f1, f2), then the infeasible ones by increasing violation;
+    ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding distance within the front)
+    for the members ranked. Members 0 .. presorted - 1 are feasible and already in increasing (f1, f2) (the
+    survivors of the previous generation, in this order): only the others are sorted, then merged in.
+    ``ints`` (7, >= n + 1) int64 and ``floats`` (2, >= n) are scratch. Returns the number of feasible survivors.
+    Non-dominated sorting of two objectives by one sweep: the feasible members in increasing (f1, f2) (ties by
+    index); each joins the first front none of whose members dominates it, which is the first front whose least f2
     so far is above its f2 (or equal, from a duplicate of the same f1)."""
-    order, infeasible = ints[_ORDER], ints[_INFEASIBLE]
-    nf, ni = _split_feasible(cv, n, order, infeasible)
-    sort_indices(order, nf, f1, f2, 1.0, ints[_BUFFER])          # lexicographic (f1, f2)
+    order, fresh, infeasible = ints[_ORDER], ints[_FRESH], ints[_INFEASIBLE]
+    for i in range(presorted):
+        order[i] = i
+    n_fresh, ni = _split_feasible(cv, presorted, n, fresh, infeasible)
+    sort_indices(fresh, n_fresh, f1, f2, 1.0, ints[_BUFFER])
+    nf = _merge(order, presorted, fresh, n_fresh, f1, f2, ints[_BUFFER])
     n_fronts = _rank_fronts(f1, f2, order, nf, rank, floats[0], floats[1])
-    kept = _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints)
+    kept = _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints, floats[0])
+    feasible_kept = kept
     if kept < n_survive:                        # the infeasible ones by increasing violation
         sort_indices(infeasible, ni, cv, cv, 1.0, ints[_BUFFER])
         for k in range(ni):
@@ -228,14 +242,15 @@ def survive_into(f1, f2, cv, n, n_survive, keep, rank, crowd, rng, ints, floats)
             if kept < n_survive:
                 keep[kept] = i
                 kept += 1
+    return feasible_kept
 
 
 @njit(cache=True, error_model="numpy")
-def _split_feasible(cv, n, feasible, infeasible):
-    """The indices of the first n members with cv <= 0 into ``feasible``, the others into ``infeasible``, each in
-    increasing order. Returns (their counts)."""
+def _split_feasible(cv, start, n, feasible, infeasible):
+    """The indices start .. n - 1 of the members with cv <= 0 into ``feasible``, the others into ``infeasible``,
+    each in increasing order. Returns (their counts)."""
     nf, ni = 0, 0
-    for i in range(n):
+    for i in range(start, n):
         if cv[i] <= 0.0:
             feasible[nf] = i
             nf += 1
@@ -243,6 +258,22 @@ def _split_feasible(cv, n, feasible, infeasible):
             infeasible[ni] = i
             ni += 1
     return nf, ni
+
+
+@njit(cache=True, error_model="numpy")
+def _merge(order, n_order, fresh, n_fresh, f1, f2, buf):
+    """order[:n_order] and fresh[:n_fresh], each in increasing (f1, f2) and every index of ``order`` below those of
+    ``fresh``, merged into order[:n_order + n_fresh] (on ties order's first: a stable merge). Returns the count."""
+    i, j = 0, 0
+    for k in range(n_order + n_fresh):
+        if j < n_fresh and (i >= n_order or _before(f1[fresh[j]], f2[fresh[j]], f1[order[i]], f2[order[i]])):
+            buf[k] = fresh[j]
+            j += 1
+        else:
+            buf[k] = order[i]
+            i += 1
+    order[:n_order + n_fresh] = buf[:n_order + n_fresh]
+    return n_order + n_fresh
 
 
 @njit(cache=True, error_model="numpy")
@@ -282,30 +313,86 @@ def _group_fronts(order, nf, rank, n_fronts, by_front, starts):
 
 
 @njit(cache=True, error_model="numpy")
-def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints):
-    """Whole fronts, best first, into ``keep`` while they fit in n_survive; of the front that does not fit, its
-    largest crowding distances (ties at random). Sets ``crowd`` of the fronts looked at. Returns how many kept."""
-    by_front, starts = ints[_BY_FRONT], ints[_STARTS]
+def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints, values):
+    """Into ``keep`` in the order of ``order[:nf]``: the members of whole fronts, best first, while they fit in
+    n_survive, and of the front that does not fit its members of largest crowding distance (:func:`_choose`).
+    Sets ``crowd`` of the fronts looked at; ``values`` (>= nf,) scratch. Returns how many kept."""
+    by_front, starts, chosen = ints[_BY_FRONT], ints[_STARTS], ints[_CHOSEN]
     _group_fronts(order, nf, rank, n_fronts, by_front, starts)
-    kept = 0
+    # the fronts below ``split`` are kept whole; of front ``split``, when ``partial``, its chosen members
+    kept, split, partial = 0, n_fronts, False
     for level in range(n_fronts):
-        if kept >= n_survive:
-            break
         first, size = starts[level], starts[level + 1] - starts[level]
         members = by_front[first:first + size]                 # the front in increasing f1
         crowding(f1, f2, members, size, crowd)
-        if kept + size <= n_survive:
-            keep[kept:kept + size] = members
-            kept += size
-        else:                                   # the splitting front: largest crowding first, ties at random
-            tie, candidates = ints[_TIE], ints[_CANDIDATES]
-            shuffled(size, tie, rng)
-            for k in range(size):
-                candidates[k] = members[tie[k]]
-            sort_indices(candidates, size, crowd, crowd, -1.0, ints[_BUFFER])
-            keep[kept:n_survive] = candidates[:n_survive - kept]
-            kept = n_survive
+        if kept + size > n_survive:
+            _choose(members, size, n_survive - kept, crowd, chosen, values, rng)
+            split, partial = level, True
+            break
+        kept += size
+        if kept == n_survive:
+            split = level + 1
+            break
+    kept = 0
+    for m in range(nf):
+        i = order[m]
+        if rank[i] < split or (partial and rank[i] == split and chosen[i]):
+            keep[kept] = i
+            kept += 1
     return kept
+
+
+@njit(cache=True, error_model="numpy")
+def _choose(members, size, count, crowd, chosen, values, rng):
+    """chosen[i] = 1 for the ``count`` members of ``members[:size]`` with the largest crowding distances, 0 for the
+    others; of the members tied at the cut, a uniformly random subset (selection sampling, one draw per tied member
+    while the choice is open). ``values`` (>= size,) scratch."""
+    for k in range(size):
+        values[k] = crowd[members[k]]
+    cut = _kth_smallest(values, size, size - count)          # the count-th largest
+    above, tied = 0, 0
+    for k in range(size):
+        above += crowd[members[k]] > cut
+        tied += crowd[members[k]] == cut
+    need = count - above                        # of the tied members
+    for k in range(size):
+        i = members[k]
+        chosen[i] = crowd[i] > cut
+        if crowd[i] == cut:
+            if 0 < need < tied:
+                chosen[i] = uniform(rng) * tied < need
+            else:
+                chosen[i] = need > 0
+            need -= chosen[i]
+            tied -= 1
+
+
+@njit(cache=True, error_model="numpy")
+def _kth_smallest(values, count, k):
+    """The k-th smallest (0-based) of values[:count] (no NaN), reordering them: quickselect, the pivot the median of
+    the first, middle and last values."""
+    lo, hi = 0, count - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        a, b, c = values[lo], values[mid], values[hi]
+        pivot = max(min(a, b), min(max(a, b), c))
+        i, j = lo, hi
+        while i <= j:                           # Hoare partition: values[lo:i] <= pivot <= values[j + 1:hi + 1]
+            while values[i] < pivot:
+                i += 1
+            while values[j] > pivot:
+                j -= 1
+            if i <= j:
+                values[i], values[j] = values[j], values[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            return values[k]
+    return values[k]
 
 
 @njit(cache=True, error_model="numpy")
@@ -430,7 +517,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     ints, floats = np.empty((_INT_ROWS, n2 + 1), dtype=np.int64), np.empty((2, n2))     # survival's scratch
     _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng)
     _evaluate_rows(chain, lower, upper, target, cap, x, 0, pop_size, error, f1, f2, cv)
-    survive_into(f1, f2, cv, pop_size, pop_size, keep, rank, crowd, rng, ints, floats)
+    presorted = survive_into(f1, f2, cv, pop_size, pop_size, 0, keep, rank, crowd, rng, ints, floats)
     generations = 1
     converged = False
     while True:
@@ -446,7 +533,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
             break
         _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
         _evaluate_rows(chain, lower, upper, target, cap, x, pop_size, n2, error, f1, f2, cv)
-        survive_into(f1, f2, cv, n2, pop_size, keep, rank, crowd, rng, ints, floats)
+        presorted = survive_into(f1, f2, cv, n2, pop_size, presorted, keep, rank, crowd, rng, ints, floats)
         generations += 1
     pop[:] = x[:pop_size]
     best = _answer(error, f2, pop_size, tol)

@@ -150,3 +150,21 @@ def test_analytical_packed_constants_are_the_constants(leg, human_leg, which):
         assert a == b
         if a[3]:
             np.testing.assert_array_equal(q1, q2)
+
+
+@pytest.mark.parametrize("method", ["ccd", "mppi"])
+def test_one_target_kernel_on_the_chain_fields_equals_the_named_tuple(leg, method):
+    """ccd's and mppi's one-target call takes the chain as a plain tuple: the same answer bit for bit."""
+    from pinleg.kernels import ccd, mppi
+
+    s = pinleg.make_solver(leg, method)
+    kernel = ccd if method == "ccd" else mppi
+    extra = (*s._limits,) if method == "ccd" else ()
+    tail = (s._starts, *s._scalars) if method == "ccd" else s._scalars
+    for t in TARGETS:
+        target = np.array(t)
+        q1, q2 = leg.comfort_centre.copy(), leg.comfort_centre.copy()
+        a = kernel.solve_one(s._chain, *extra, target, q1, *tail)
+        b = kernel.solve_one_fields(tuple(s._chain), *extra, target, q2, *tail)
+        assert a == b
+        np.testing.assert_array_equal(q1, q2)

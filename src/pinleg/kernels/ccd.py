@@ -154,11 +154,20 @@ def serial_chain(leg) -> PlanarChain | None:
     return chain if chain is not None and chain.serial else None
 
 
+@njit(cache=True)
+def solve_one_fields(fields, lower, upper, target, q, starts, tol, max_sweeps, stall, restart_above):
+    """:func:`solve_one` on the chain's fields as a plain tuple (``tuple(chain)``): the one-target call (numba types
+    a plain tuple in C, the :class:`~pinleg.kernels.planar.PlanarChain` named tuple in Python, at a microsecond or
+    more a call)."""
+    return solve_one(PlanarChain(*fields), lower, upper, target, q, starts, tol, max_sweeps, stall, restart_above)
+
+
 def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray, starts: np.ndarray) -> None:
     """Compile (or load from numba's disk cache) the CCD kernels for these types, outside any timed call."""
     nq = len(chain.signs)
     q = np.ascontiguousarray(lower, dtype=float).copy()
     t = np.zeros((1, 2))
     solve_one(chain, lower, upper, t[0], q, starts, 1e-9, 1, 0.0, 0.0)
+    solve_one_fields(tuple(chain), lower, upper, t[0], q, starts, 1e-9, 1, 0.0, 0.0)
     ints = [np.empty(1, dtype=np.int64) for _ in range(3)]
     solve_path(chain, lower, upper, t, q[None].copy(), starts, 1e-9, 1, 0.0, 0.0, True, np.empty((1, nq)), *ints)

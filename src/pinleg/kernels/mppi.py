@@ -122,10 +122,19 @@ def solve_path(chain, targets, q0, tol, max_iterations, max_step, rcond, warm, q
         q_out[i] = q
 
 
+@njit(cache=True)
+def solve_one_fields(fields, target, q, tol, max_iterations, max_step, rcond):
+    """:func:`solve_one` on the chain's fields as a plain tuple (``tuple(chain)``): the one-target call (numba types
+    a plain tuple in C, the :class:`~pinleg.kernels.planar.PlanarChain` named tuple in Python, at a microsecond or
+    more a call)."""
+    return solve_one(PlanarChain(*fields), target, q, tol, max_iterations, max_step, rcond)
+
+
 def warmup(chain: PlanarChain) -> None:
     """Compile (or load from numba's disk cache) the MPPI kernels for these types, outside any timed call."""
     nq = len(chain.signs)
     t = np.zeros((1, 2))
     solve_one(chain, t[0], np.zeros(nq), 1e-10, 1, 0.5, 1e-10)
+    solve_one_fields(tuple(chain), t[0], np.zeros(nq), 1e-10, 1, 0.5, 1e-10)
     ints = [np.empty(1, dtype=np.int64) for _ in range(2)]
     solve_path(chain, t, np.zeros((1, nq)), 1e-10, 1, 0.5, 1e-10, True, np.empty((1, nq)), *ints)

@@ -97,6 +97,7 @@ class CCDSolver(BatchSolver):
             self._root = p["offsets"][0]       # the first joint's position in the plane (its parent is fixed)
             self._signs = p["signs"]
         self._chain = kernel.serial_chain(leg)   # the compiled kernel's chain, None where it does not apply
+        self._chain_fields = None if self._chain is None else tuple(self._chain)   # the one-target call's form
         o = self.options
         self._starts = leg.random_configurations(o.restarts, seed=o.seed)   # the k-th restart of every target
         self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
@@ -120,8 +121,9 @@ class CCDSolver(BatchSolver):
         if self._chain is None or task.dim != 2:
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
-        iterations, status, used = kernel.solve_one(self._chain, *self._limits, np.ascontiguousarray(target), q,
-                                                    self._starts, *self._scalars)
+        iterations, status, used = kernel.solve_one_fields(self._chain_fields, *self._limits,
+                                                           np.ascontiguousarray(target), q, self._starts,
+                                                           *self._scalars)
         return RawSolution(q, iterations, _REASONS[status], {"restarts": used})
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

@@ -60,6 +60,7 @@ class MPPISolver(BatchSolver):
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         self._chain = chain_kernel.serial_chain(leg)   # None where the kernel does not apply
+        self._chain_fields = None if self._chain is None else tuple(self._chain)   # the one-target call's form
         self._scalars = (self.tol, self.max_iterations, self.options.max_step, self.options.rcond)
         if self._chain is not None:            # compile or load the kernels here, never in a timed call
             kernel.warmup(self._chain)
@@ -79,7 +80,8 @@ class MPPISolver(BatchSolver):
         if self._chain is None or task.dim != 2:
             return super()._solve(task, target, q0)
         q = np.array(q0, dtype=float)
-        iterations, status = kernel.solve_one(self._chain, np.ascontiguousarray(target), q, *self._scalars)
+        iterations, status = kernel.solve_one_fields(self._chain_fields, np.ascontiguousarray(target), q,
+                                                     *self._scalars)
         return RawSolution(q, iterations, _REASONS[status])
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:

@@ -22,15 +22,15 @@ def forward_into(targets, w1, b1, w2, b2, x_mean, x_scale, y_mean, y_scale, lowe
     b2 (nq,), the standardisations x_mean, x_scale (d,) and y_mean, y_scale (nq,), the limits (nq,) rad."""
     n, d = targets.shape
     h, m = w2.shape
-    hidden, u = np.empty(h), np.empty(d)
+    hidden = np.empty(h)
     for i in range(n):
-        for c in range(d):
-            u[c] = (targets[i, c] - x_mean[c]) / x_scale[c]
+        hidden[:] = 0.0
+        for c in range(d):                            # W1^T u, one input at a time (contiguous rows of W1)
+            u = (targets[i, c] - x_mean[c]) / x_scale[c]
+            for k in range(h):
+                hidden[k] += u * w1[c, k]
         for k in range(h):
-            z = 0.0
-            for c in range(d):
-                z += u[c] * w1[c, k]
-            hidden[k] = 1.0 / (1.0 + math.exp(-(z + b1[k])))
+            hidden[k] = 1.0 / (1.0 + math.exp(-(hidden[k] + b1[k])))
         for j in range(m):
             v = 0.0
             for k in range(h):

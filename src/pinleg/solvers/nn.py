@@ -290,7 +290,11 @@ class NNSolver(BatchSolver):
     # ------------------------------------------------------------------ inference
     def predict(self, targets) -> np.ndarray:
         """The network's joint angles (N, nq), clipped into the limits, for targets (N, d) (or one (d,))."""
-        targets = np.ascontiguousarray(np.atleast_2d(targets), dtype=float)
+        targets = np.asarray(targets, dtype=float)
+        if targets.ndim == 1:
+            targets = targets[None]
+        if not targets.flags.c_contiguous:
+            targets = np.ascontiguousarray(targets)
         return self.network.predict_clipped(targets, self._limits[0], self._limits[1])
 
     def _check_dim(self, task: Task):

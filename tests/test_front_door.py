@@ -96,7 +96,10 @@ def test_lmdls_one_target_kernel_call_equals_the_batch_row(leg, start):
     q0 = None if start is None else leg.random_configurations(1, seed=2)[0]
     batch = s._table_batch(targets) if q0 is None else s._solve_batch(task, targets, q0[None])
     for i, t in enumerate(targets):
-        one = s._solve(task, t, q0)
+        one, verdict = s._kernel_one(t, q0)
+        assert verdict == task.verdict_one(one.q, t, s._lower_array, s._upper_array)   # the kernel's verdict
+        if q0 is None:
+            same_result(s.solve(t), s.finish(task, t, one))
         np.testing.assert_array_equal(one.q, batch.q[i])
         assert (one.iterations, one.reason, one.extra["restarts"]) == (batch.iterations[i],
                                                                       batch.reasons.as_list()[i],

@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, fk_arrays_into
+from .planar import PlanarChain, fk_arrays_into, tip_verdict_flat
 
 #: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`).
 NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
@@ -518,12 +518,57 @@ def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
     _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, False)
 
 
+def one_target_constants(chain: PlanarChain, s: LMDLSSettings, lower: np.ndarray,
+                         upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What :func:`lmdls_one` takes of the chain, the settings and the verdict's limits ``lower``, ``upper`` (nq,)
+    rad: one float array (the chain's offsets, angles, signs, levers, tip offset and tip angle; the settings'
+    lower, upper, centre, a4, span, grad_scale, starts and scalars in :func:`flat_settings`'s order; then
+    ``lower`` and ``upper``) and one int array (the chain's parents, its tip joint, the number of starts)."""
+    scalars = (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
+    parts = (chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_offset, (chain.tip_angle,), s.lower,
+             s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts, scalars, lower, upper)
+    floats = np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in parts])
+    ints = np.concatenate([chain.parents, (chain.tip_joint, len(s.starts))]).astype(np.int64)
+    return floats, ints
+
+
+@njit(cache=True, error_model="numpy")
+def lmdls_one(floats, ints, table_q, table_reached, grid, use_table, tx, ty, q0, q_out):
+    """One target (tx, ty) m by :func:`lmdls_flat` from q0 (1, nq) rad (or its start in the table when
+    ``use_table``), on the constants of :func:`one_target_constants` (two arrays cross the call, not the loop's 27
+    arguments, which numba types and unboxes at every call), and the verdict's numbers of the answer
+    (:func:`pinleg.kernels.planar.tip_verdict_flat`). Fills q_out (1, nq); returns (iterations, stop code, restarts
+    used, tip error m (NaN for a non-finite answer), whether lower <= q <= upper)."""
+    n = ints.shape[0] - 2
+    parents, tip_joint, m = ints[:n], ints[n], ints[n + 1]
+    offsets = floats[:2 * n].reshape((n, 2))
+    angles, signs, levers = floats[2 * n:3 * n], floats[3 * n:4 * n], floats[4 * n:5 * n]
+    tip_offset, tip_angle = floats[5 * n:5 * n + 2], floats[5 * n + 2]
+    o = 5 * n + 3
+    lower, upper, centre = floats[o:o + n], floats[o + n:o + 2 * n], floats[o + 2 * n:o + 3 * n]
+    a4, span, grad_scale = floats[o + 3 * n:o + 4 * n], floats[o + 4 * n:o + 5 * n], floats[o + 5 * n:o + 6 * n]
+    o += 6 * n
+    starts = floats[o:o + m * n].reshape((m, n))
+    c = floats[o + m * n:o + m * n + 11]
+    ss = (c[0], int(c[1]), int(c[2]), c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10])
+    o += m * n + 11
+    targets = np.empty((1, 2))
+    targets[0, 0], targets[0, 1] = tx, ty
+    iterations, codes, restarts = np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64)
+    warm = n < 0   # False as a runtime bool: a literal False would compile a second copy of lmdls_flat
+    lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm)
+    error, inside = tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle,
+                                     q_out[0], tx, ty, floats[o:o + n], floats[o + n:o + 2 * n])
+    return iterations[0], codes[0], restarts[0], error, inside
+
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     """Compile (or load from numba's disk cache) what the solver calls, outside any timed call: the loop
-    :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into` and
-    the field tuples. The tuple-taking entry points (:func:`lmdls_solve`, :func:`lmdls_sequence`,
-    :func:`lmdls_batch` and their table forms) compile on their first call (their inlined copies of the loop
-    took most of the compile time)."""
+    :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into`, the
+    field tuples and the one-target call :func:`lmdls_one`. The tuple-taking entry points (:func:`lmdls_solve`,
+    :func:`lmdls_sequence`, :func:`lmdls_batch` and their table forms) compile on their first call (their inlined
+    copies of the loop took most of the compile time)."""
     nq = len(s.lower)
     t = np.zeros((1, 2))
     q0 = np.ascontiguousarray(s.centre)[None]
@@ -533,3 +578,5 @@ def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     args = (*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, True, t, q0, out, *ints, False)
     lmdls_flat(*args)
     table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])
+    lmdls_one(*one_target_constants(chain, s, s.lower, s.upper), table.q, table.reached, table.grid, True, 0.0, 0.0,
+              q0, out)

@@ -346,15 +346,17 @@ class Solver:
         return TrajectoryResult.of(results, time.perf_counter() - t0, self.name, self.setup_time_s)
 
     # ------------------------------------------------------------------ the verdict
-    def finish(self, task: Task, target: np.ndarray, raw: RawSolution) -> IKResult:
+    def finish(self, task: Task, target: np.ndarray, raw: RawSolution,
+               verdict: tuple[float, bool] | None = None) -> IKResult:
         """The verdict on one raw answer: error from FK of q; success only within tolerance (and inside the limits
         where the method claims to respect them); the reason corrected where the answer contradicts it: a
         non-finite q (replaced by the start's clip: never NaN) is DIVERGED, an answer outside the limits
         LEFT_LIMITS, a "converged" above tolerance ABOVE_TOL, and any failure on a target beyond the leg's reach
-        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason)."""
+        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason). ``verdict``: the
+        numbers of :meth:`Task.verdict_one` for raw.q where a method's kernel computed them with its answer."""
         q = np.ascontiguousarray(raw.q, dtype=float)
         reason = raw.reason if type(raw.reason) is StopReason else StopReason(raw.reason)
-        fast = task.verdict_one(q, target, self._lower_array, self._upper_array)
+        fast = task.verdict_one(q, target, self._lower_array, self._upper_array) if verdict is None else verdict
         if fast is None or fast[0] != fast[0]:  # not a planar 2-D task, or a non-finite q (its error is NaN)
             return self._finish_checked(task, target, raw, q, reason)
         error, inside = fast

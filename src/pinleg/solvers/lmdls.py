@@ -145,6 +145,8 @@ class LMDLSSolver(BatchSolver):
             self._flat: tuple = fields
             self._no_table: tuple = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
             self._centre_row = np.array(self.default_start()[None], dtype=float)  # the table path's q0 (read only)
+            self._one = kernel.one_target_constants(self._chain, self.kernel_settings, self._lower_array,
+                                                    self._upper_array)   # what the one-target call takes
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -249,18 +251,25 @@ class LMDLSSolver(BatchSolver):
         """One target: the compiled kernel where it applies (q0 None: from the table), else the reference loop
         (:meth:`solve_reference`)."""
         if self._compiled(task):
-            return self._kernel_one(target, q0)
+            return self._kernel_one(target, q0)[0]
         return self.solve_reference(task, target, q0)
 
-    def _kernel_one(self, target: np.ndarray, q0: np.ndarray | None) -> RawSolution:
-        """One 2-D target (m) from q0 (nq,) rad (None: its start in the table): the batch kernel on a batch of one
-        (:meth:`_run`), its answer as a RawSolution (new output arrays each call: a solver shared by threads keeps
-        no scratch)."""
+    def _kernel_one(self, target: np.ndarray, q0: np.ndarray | None) -> tuple[RawSolution, tuple[float, bool]]:
+        """One 2-D target (m) from q0 (nq,) rad (None: its start in the table) in one compiled call
+        (:func:`pinleg.kernels.lmdls.lmdls_one`: the batch loop on a batch of one, and the verdict's numbers of the
+        answer). Returns the RawSolution and those numbers (error m, inside the limits) for :meth:`finish`. The
+        answer's array is new at each call: a solver shared by threads keeps no scratch."""
         q_out = np.empty((1, self.leg.nq))
-        it, codes, used = np.empty(1, dtype=np.int64), np.empty(1, dtype=np.int8), np.empty(1, dtype=np.int64)
-        start = self._centre_row if q0 is None else q0[None]
-        self._run(target[None], start, q_out, it, codes, used, False, q0 is None)
-        return RawSolution(q_out[0], int(it[0]), _REASONS[codes[0]], {"restarts": int(used[0])})
+        if q0 is None:
+            table = self.start_table()
+            table_args: tuple = (table.q, table.reached, table.grid, True)
+            start = self._centre_row
+        else:
+            table_args, start = self._no_table, np.ascontiguousarray(q0[None], dtype=float)
+        tx, ty = target.tolist()
+        args = (*self._one, *table_args, tx, ty, start, q_out)
+        it, code, used, error, inside = kernel.lmdls_one(*args)
+        return RawSolution(q_out[0], int(it), _REASONS[code], {"restarts": int(used)}), (error, inside)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
         """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
@@ -302,7 +311,7 @@ class LMDLSSolver(BatchSolver):
         if q0 is None:
             task, target = self.task_for(target)
             if self._compiled(task):
-                return self.finish(task, target, self._solve(task, target, None))
+                return self.finish(task, target, *self._kernel_one(target, None))
         return super().solve(target, q0)
 
     def solve_many(self, targets, q0=None) -> TrajectoryResult:

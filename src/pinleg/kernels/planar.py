@@ -270,6 +270,23 @@ def tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_off
     return math.sqrt(dx * dx + dy * dy), within
 
 
+def verdict_constants(chain: PlanarChain) -> tuple[np.ndarray, np.ndarray]:
+    """What :func:`tip_verdict_packed` takes of the chain: its ints (parents, then the tip joint) and its floats
+    (offsets, angles, signs, levers, tip offset, tip angle) as one array each."""
+    parts = (chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_offset, (chain.tip_angle,))
+    floats = np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in parts])
+    return np.concatenate([chain.parents, (chain.tip_joint,)]).astype(np.int64), floats
+
+
+@njit(cache=True, error_model="numpy")
+def tip_verdict_packed(ints, floats, q, tx, ty, lower, upper):
+    """:func:`tip_verdict_flat` on the chain as :func:`verdict_constants` packed it: seven arguments cross the call
+    instead of thirteen (numba types and unboxes each at every call)."""
+    n = ints.shape[0] - 1
+    return tip_verdict_flat(ints[:n], floats[:2 * n].reshape((n, 2)), floats[2 * n:3 * n], floats[3 * n:4 * n],
+                            floats[4 * n:5 * n], ints[n], floats[5 * n:5 * n + 2], floats[5 * n + 2], q, tx, ty,
+                            lower, upper)
+
 def warmup(chain: PlanarChain) -> None:
     """Compile (or load from numba's disk cache) the kinematics for this chain's types, outside any timed call."""
     q = np.zeros((1, len(chain.signs)))
@@ -282,3 +299,4 @@ def warmup(chain: PlanarChain) -> None:
                     np.empty(1, dtype=np.bool_), np.empty(1, dtype=np.bool_))
     tip_verdict_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
                      chain.tip_offset, chain.tip_angle, q[0], 0.0, 0.0, q[0], q[0])
+    tip_verdict_packed(*verdict_constants(chain), q[0], 0.0, 0.0, q[0], q[0])

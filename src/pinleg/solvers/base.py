@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_flat
+from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_packed, verdict_constants
 from ..leg import Leg, check_leg
 from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -200,6 +200,7 @@ class Task:
         c = self._planar
         self._planar_fields = None if c is None else (c.parents, c.offsets, c.angles, c.signs, c.levers, c.tip_joint,
                                                       c.tip_offset, c.tip_angle)
+        self._verdict_constants = None if c is None else verdict_constants(c)
 
     def error(self, q, target) -> np.ndarray:
         """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one; the square
@@ -223,12 +224,13 @@ class Task:
 
     def verdict_one(self, q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray):
         """On a planar chain with a 2-D target, the verdict's numbers for one contiguous float q (nq,) in one compiled
-        call (:func:`pinleg.kernels.planar.tip_verdict_flat`, the same values as :meth:`tip_errors`): (error m, NaN
-        where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
-        if self._planar_fields is None:
+        call (:func:`pinleg.kernels.planar.tip_verdict_packed`, the same values as :meth:`tip_errors`): (error m,
+        NaN where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
+        if self._verdict_constants is None:
             return None
         tx, ty = target.tolist()
-        return tip_verdict_flat(*self._planar_fields, q, tx, ty, lower, upper)
+        ints, floats = self._verdict_constants
+        return tip_verdict_packed(ints, floats, q, tx, ty, lower, upper)
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled

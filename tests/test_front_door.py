@@ -171,3 +171,22 @@ def test_one_target_kernel_on_the_chain_fields_equals_the_named_tuple(leg, metho
         b = kernel.solve_one_fields(tuple(s._chain), *extra, target, q2, *tail)
         assert a == b
         np.testing.assert_array_equal(q1, q2)
+
+
+@pytest.mark.parametrize("theta0", [None, 0.3])
+def test_analytical_one_target_call_and_its_verdict(leg, theta0):
+    """The search's call hands back the verdict's numbers of its answer (those of Task.verdict_one); the given
+    foot angle's call (no numbers) and the fallback for a target with no closed form give what the batch gives."""
+    s = pinleg.make_solver(leg, "analytical", theta0=theta0)
+    task = s.task(2)
+    targets = np.array(TARGETS + [tuple(p) for p in leg.fk(leg.random_configurations(20, seed=6))])
+    batch = s.finish_many(task, targets, s._solve_batch(task, targets, None))
+    for i, t in enumerate(targets):
+        raw, verdict = s._solve_one(task, t, None)
+        if verdict is not None:
+            assert theta0 is None
+            assert verdict == task.verdict_one(raw.q, t, s._lower_array, s._upper_array)
+        one = s.solve(t)
+        same_result(one, s.finish(task, t, raw))
+        np.testing.assert_allclose(one.q, batch.q[i], atol=1e-12)
+        assert (one.success, one.reason) == (bool(batch.success[i]), batch.reasons[i])

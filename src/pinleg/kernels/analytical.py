@@ -38,6 +38,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .planar import tip_verdict_packed
+
 TWO_PI = 2.0 * math.pi
 #: Most breakpoints a target can have: 2 per circle (4 radii, 2 hip limits, 2 ankle limits) and the window's ends.
 MAX_BREAKPOINTS = 18
@@ -689,6 +691,34 @@ def comfort_search_packed(a, tx, ty, q):
 
 
 @njit(cache=True, error_model="numpy")
+def comfort_search_verdict(a, ints, floats, lower, upper, tx, ty, q):
+    """:func:`comfort_search_packed` and, where a closed form is inside the limits, the verdict's numbers of its
+    posture (:func:`pinleg.kernels.planar.tip_verdict_packed` on the chain ``ints``, ``floats`` and the limits
+    ``lower``, ``upper``), in one call: (phi, branch, evaluations, found, tip error m, inside); error NaN and
+    inside False where none is found."""
+    phi, branch, evaluations, found = comfort_search_packed(a, tx, ty, q)
+    error, inside = math.nan, False
+    if found:
+        error, inside = tip_verdict_packed(ints, floats, q, tx, ty, lower, upper)
+    return phi, branch, evaluations, found, error, inside
+
+
+@njit(cache=True, error_model="numpy")
+def given_foot_angle_packed(a, tx, ty, phi, q):
+    """At the foot angle phi (rad), the live branch of lower comfort cost (:func:`cost_at`) on the constants
+    :func:`packed` into ``a``, its posture into q (3,): (branch, found: whether any live branch is inside the
+    limits; where none is, q is not set and branch is the first)."""
+    k = unpacked(a)
+    best, branch, qb = math.inf, k.first_branch, np.empty(3)
+    for i in range(k.n_branches):
+        c = cost_at(k, tx, ty, phi, k.branches[i], qb)
+        if c < best:
+            best, branch = c, k.branches[i]
+            q[:] = qb
+    return branch, best < math.inf
+
+
+@njit(cache=True, error_model="numpy")
 def analytical_batch(k, targets, q_out, phi_out, branch_out, evaluations, found):
     """:func:`comfort_search` for targets (N, 2) m: postures q_out (N, 3) rad, foot angles phi_out (N,) rad, branches
     (N,), evaluations of the winning refinement (N,), found (N,) (False: no closed form inside the limits)."""
@@ -774,3 +804,4 @@ def warmup(k: Planar3R) -> None:
     analytical_batch(k, t, q, np.empty(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.bool_))
     analytical_given_foot_angle(k, t, one, q, np.empty(1), np.empty(1, np.bool_))
     comfort_search_packed(packed(k), 0.5, 0.1, q[0])
+    given_foot_angle_packed(packed(k), 0.5, 0.1, 0.0, q[0])

@@ -335,31 +335,37 @@ class AnalyticalSolver(BatchSolver):
         return any(max(v0, k["lo"][1] + TWO_PI * m) < min(v1, k["hi"][1] + TWO_PI * m) for m in range(-3, 4))
 
     # ------------------------------------------------------------------ the solve
+    def solve(self, target, q0=None):
+        """One target (2,) m (q0, if given, is checked as everywhere; a closed form needs no start): the search and
+        the verdict's numbers of its answer in one compiled call (:meth:`_solve_one`)."""
+        task, target = self.task_for(target)
+        if q0 is not None:
+            q0 = self.check_start(q0)
+        return self.finish(task, target, *self._solve_one(task, target, q0))
+
     def _solve(self, task, target, q0):
-        """One target: the compiled search (or the closed form at the given theta0) called directly; a target with no
+        return self._solve_one(task, target, q0)[0]
+
+    def _solve_one(self, task, target, q0) -> tuple[RawSolution, tuple[float, bool] | None]:
+        """One target: the compiled search with the verdict's numbers of its answer
+        (:func:`~pinleg.kernels.analytical.comfort_search_verdict`), or the closed form at the given theta0
+        (:func:`~pinleg.kernels.analytical.given_foot_angle_packed`; the numbers then None); a target with no
         in-limit closed form takes the batch path (its fallback)."""
         if task.dim == 2:
-            q = np.empty(3)
+            q, verdict = np.empty(3), None
             tx, ty = target.tolist()
-            if self.options.theta0 is None:
-                phi, branch, evaluations, found = kernel.comfort_search_packed(self._packed, tx, ty, q)
+            if self.options.theta0 is None:   # a planar 3R chain: the task has its verdict constants
+                ints, floats = task.verdict_constants
+                phi, branch, evaluations, found, error, inside = kernel.comfort_search_verdict(
+                    self._packed, ints, floats, self._lower_array, self._upper_array, tx, ty, q)
+                verdict = (error, inside)
             else:
                 phi, evaluations = np.pi / 2 - self.options.theta0, 0
-                branch, found = self._given_one(self.kernel_constants, tx, ty, phi, q)
+                branch, found = kernel.given_foot_angle_packed(self._packed, tx, ty, phi, q)
             if found:
                 extra = {"theta0": np.pi / 2 - phi, "branch": int(branch), "foot_angle": phi, "q_closed_form": q.copy()}
-                return RawSolution(q, int(evaluations), StopReason.CONVERGED, extra)
-        return super()._solve(task, target, q0)
-
-    @staticmethod
-    def _given_one(k, tx, ty, phi, q):
-        """The live branch of lower cost at foot angle phi (posture into q): (branch, found)."""
-        best, branch, qb = np.inf, k.first_branch, np.empty(3)
-        for b in k.branches[:k.n_branches]:
-            c = kernel.cost_at(k, tx, ty, phi, b, qb)
-            if c < best:
-                best, branch, q[:] = c, b, qb
-        return branch, bool(best < np.inf)
+                return RawSolution(q, int(evaluations), StopReason.CONVERGED, extra), verdict
+        return super()._solve(task, target, self.check_start(None) if q0 is None else q0), None
 
     def _solve_batch(self, task, targets, q0):
         if task.dim != 2:

@@ -200,7 +200,9 @@ class Task:
         c = self._planar
         self._planar_fields = None if c is None else (c.parents, c.offsets, c.angles, c.signs, c.levers, c.tip_joint,
                                                       c.tip_offset, c.tip_angle)
-        self._verdict_constants = None if c is None else verdict_constants(c)
+        #: The chain as :func:`pinleg.kernels.planar.verdict_constants` packs it for the one-target verdict (None: not
+        #: a planar 2-D task).
+        self.verdict_constants = None if c is None else verdict_constants(c)
 
     def error(self, q, target) -> np.ndarray:
         """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one; the square
@@ -226,10 +228,10 @@ class Task:
         """On a planar chain with a 2-D target, the verdict's numbers for one contiguous float q (nq,) in one compiled
         call (:func:`pinleg.kernels.planar.tip_verdict_packed`, the same values as :meth:`tip_errors`): (error m,
         NaN where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
-        if self._verdict_constants is None:
+        if self.verdict_constants is None:
             return None
         tx, ty = target.tolist()
-        ints, floats = self._verdict_constants
+        ints, floats = self.verdict_constants
         return tip_verdict_packed(ints, floats, q, tx, ty, lower, upper)
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:

@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_flat
+from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_packed, verdict_constants
 from ..leg import Leg, check_leg
 from ..reach import Reach, chain_reach
 from ..workspace import MAX_TARGET_M, check_target
@@ -200,6 +200,9 @@ class Task:
         c = self._planar
         self._planar_fields = None if c is None else (c.parents, c.offsets, c.angles, c.signs, c.levers, c.tip_joint,
                                                       c.tip_offset, c.tip_angle)
+        #: The chain as :func:`pinleg.kernels.planar.verdict_constants` packs it for the one-target verdict (None: not
+        #: a planar 2-D task).
+        self.verdict_constants = None if c is None else verdict_constants(c)
 
     def error(self, q, target) -> np.ndarray:
         """|FK(q) - target| (m): (N,) for q (N, nq) and targets (N, d), a float array () for one; the square
@@ -223,12 +226,13 @@ class Task:
 
     def verdict_one(self, q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray):
         """On a planar chain with a 2-D target, the verdict's numbers for one contiguous float q (nq,) in one compiled
-        call (:func:`pinleg.kernels.planar.tip_verdict_flat`, the same values as :meth:`tip_errors`): (error m, NaN
-        where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
-        if self._planar_fields is None:
+        call (:func:`pinleg.kernels.planar.tip_verdict_packed`, the same values as :meth:`tip_errors`): (error m,
+        NaN where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
+        if self.verdict_constants is None:
             return None
         tx, ty = target.tolist()
-        return tip_verdict_flat(*self._planar_fields, q, tx, ty, lower, upper)
+        ints, floats = self.verdict_constants
+        return tip_verdict_packed(ints, floats, q, tx, ty, lower, upper)
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
@@ -346,15 +350,17 @@ class Solver:
         return TrajectoryResult.of(results, time.perf_counter() - t0, self.name, self.setup_time_s)
 
     # ------------------------------------------------------------------ the verdict
-    def finish(self, task: Task, target: np.ndarray, raw: RawSolution) -> IKResult:
+    def finish(self, task: Task, target: np.ndarray, raw: RawSolution,
+               verdict: tuple[float, bool] | None = None) -> IKResult:
         """The verdict on one raw answer: error from FK of q; success only within tolerance (and inside the limits
         where the method claims to respect them); the reason corrected where the answer contradicts it: a
         non-finite q (replaced by the start's clip: never NaN) is DIVERGED, an answer outside the limits
         LEFT_LIMITS, a "converged" above tolerance ABOVE_TOL, and any failure on a target beyond the leg's reach
-        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason)."""
+        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason). ``verdict``: the
+        numbers of :meth:`Task.verdict_one` for raw.q where a method's kernel computed them with its answer."""
         q = np.ascontiguousarray(raw.q, dtype=float)
         reason = raw.reason if type(raw.reason) is StopReason else StopReason(raw.reason)
-        fast = task.verdict_one(q, target, self._lower_array, self._upper_array)
+        fast = task.verdict_one(q, target, self._lower_array, self._upper_array) if verdict is None else verdict
         if fast is None or fast[0] != fast[0]:  # not a planar 2-D task, or a non-finite q (its error is NaN)
             return self._finish_checked(task, target, raw, q, reason)
         error, inside = fast

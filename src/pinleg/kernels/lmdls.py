@@ -25,13 +25,15 @@ Stop codes: :data:`CONVERGED` (1), :data:`MAX_ITERATIONS` (2), :data:`STALLED` (
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, copy_into, fk_arrays_into
+from .planar import PlanarChain, fk_arrays_into, tip_verdict_flat
 
+#: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`).
+NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
 #: Cap of the adaptive factor mu: keeps D finite whatever ``patience`` is.
@@ -87,7 +89,8 @@ def lmdls_settings(leg, starts: np.ndarray, *, tol: float, max_iterations: int, 
 
 
 class _Work(NamedTuple):
-    """Scratch arrays of one solve, allocated once per kernel call."""
+    """Scratch arrays of one kernel call (the fields in :func:`lmdls_loop`'s order): the kinematics, postures and
+    step of the iteration, the best posture so far, a target's start and the target."""
 
     frames: np.ndarray
     tip: np.ndarray
@@ -96,16 +99,18 @@ class _Work(NamedTuple):
     jac_n: np.ndarray
     q: np.ndarray
     q_n: np.ndarray
-    best: np.ndarray
     w: np.ndarray
     dq: np.ndarray
     z: np.ndarray
+    best: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
 def _work(nq):
     return _Work(np.empty((nq, 3)), np.empty(2), np.empty((2, nq)), np.empty(2), np.empty((2, nq)), np.empty(nq),
-                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq))
+                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(2))
 
 
 # The hot loop passes arrays and scalars, never the settings, chain or work tuples: every array taken out of a
@@ -304,13 +309,28 @@ def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre
             if used == starts.shape[0]:
                 code = MAX_ITERATIONS if local >= max_iterations else STALLED
                 break
-            copy_into(q, starts[used])
+            _set_row(q, starts, used)
             used += 1
             ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
             mu, local, stall = mu0, 0, 0
     current = not best_err < err
     _write_row(q_out, row, q if current else best)
     return it, code, used, current
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _copy(dst, src):
+    """src (nq,) into dst (nq,), element by element (see :func:`_set_row`)."""
+    for j in range(dst.shape[0]):
+        dst[j] = src[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _set_row(dst, src, row):
+    """Row ``row`` of src (R, nq) into dst (nq,), element by element (a slice assignment may copy through a
+    temporary array: an allocation, which :func:`lmdls_loop` cannot make)."""
+    for j in range(dst.shape[0]):
+        dst[j] = src[row, j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -324,8 +344,7 @@ def _write_row(q_out, row, answer):
 def _keep_best(q, err, best, best_err):
     """q into ``best`` if its error is below ``best_err``; the best error."""
     if err < best_err:
-        for j in range(q.shape[0]):
-            best[j] = q[j]
+        _copy(best, q)
         return err
     return best_err
 
@@ -364,7 +383,7 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
     g = table_q.shape[0]
     fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
     i, k = int(math.floor(fx)), int(math.floor(fy))
-    copy_into(start, centre)
+    _copy(start, centre)
     if not (0 <= i < g - 1 and 0 <= k < g - 1):
         return
     u, v = fx - i, fy - k
@@ -387,7 +406,8 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
             start[j] = (weights[0] * table_q[i, k, j] + weights[1] * table_q[i + 1, k, j]
                         + weights[2] * table_q[i, k + 1, j] + weights[3] * table_q[i + 1, k + 1, j])
     else:
-        copy_into(start, table_q[corners[best][0], corners[best][1]])
+        ci, ck = corners[best]
+        _set_row(start, table_q[ci], ck)
 
 
 @njit(cache=True, error_model="numpy")
@@ -438,26 +458,39 @@ def lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, ti
     :func:`flat_settings`: a call with the tuples spends tens of microseconds typing them, more with cold caches).
     Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in the
     table when ``use_table``), else from its start in the table when ``use_table``, else target i from q0[i] (or
-    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch."""
+    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch,
+    allocated here for :func:`lmdls_loop`."""
+    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target = _work(q0.shape[1])
+    lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target)
+
+
+# The loop runs without numba's reference counting (the private ``_nrt=False`` flag of ``njit``): every array it
+# touches is an argument that its caller holds for the whole call, and it allocates nothing (no np.empty, no slice
+# assignment, which may copy through a temporary). With the counts on, the arrays each inlined helper binds cost
+# an atomic increment and decrement apiece: about 190 ns a target (two thirds of a target that needs no step) and
+# a third of a batch's time on random targets, measured with ``perf``; the answers are the same, bit for bit.
+@njit(cache=True, error_model="numpy", **NO_REFCOUNTS)
+def lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target):
+    """:func:`lmdls_flat` with its scratch given (:class:`_Work`)."""
     cs = (tip_joint, tip_angle, tip_offset)
-    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best = _work(q0.shape[1])
     shared = q0.shape[0] == 1
     known = False
-    start, target = np.empty(q0.shape[1]), np.empty(2)     # scratch rows: no views made per target
-    copy_into(start, q0[0])
+    _set_row(start, q0, 0)
     for i in range(targets.shape[0]):
         target[0], target[1] = targets[i, 0], targets[i, 1]
         if use_table and (i == 0 or not warm):
             table_start_into(table_q, table_reached, grid, centre, target[0], target[1], start)
         elif not shared and not warm:
-            for j in range(start.shape[0]):
-                start[j] = q0[i, j]
+            _set_row(start, q0, i)
         iterations[i], codes[i], restarts[i], current = solve_into(
             parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
             target, start, known, q_out, i, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
         if warm:
-            for j in range(start.shape[0]):
-                start[j] = q_out[i, j]
+            _set_row(start, q_out, i)
             known = current
 
 
@@ -485,12 +518,57 @@ def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
     _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, False)
 
 
+def one_target_constants(chain: PlanarChain, s: LMDLSSettings, lower: np.ndarray,
+                         upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What :func:`lmdls_one` takes of the chain, the settings and the verdict's limits ``lower``, ``upper`` (nq,)
+    rad: one float array (the chain's offsets, angles, signs, levers, tip offset and tip angle; the settings'
+    lower, upper, centre, a4, span, grad_scale, starts and scalars in :func:`flat_settings`'s order; then
+    ``lower`` and ``upper``) and one int array (the chain's parents, its tip joint, the number of starts)."""
+    scalars = (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
+    parts = (chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_offset, (chain.tip_angle,), s.lower,
+             s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts, scalars, lower, upper)
+    floats = np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in parts])
+    ints = np.concatenate([chain.parents, (chain.tip_joint, len(s.starts))]).astype(np.int64)
+    return floats, ints
+
+
+@njit(cache=True, error_model="numpy")
+def lmdls_one(floats, ints, table_q, table_reached, grid, use_table, tx, ty, q0, q_out):
+    """One target (tx, ty) m by :func:`lmdls_flat` from q0 (1, nq) rad (or its start in the table when
+    ``use_table``), on the constants of :func:`one_target_constants` (two arrays cross the call, not the loop's 27
+    arguments, which numba types and unboxes at every call), and the verdict's numbers of the answer
+    (:func:`pinleg.kernels.planar.tip_verdict_flat`). Fills q_out (1, nq); returns (iterations, stop code, restarts
+    used, tip error m (NaN for a non-finite answer), whether lower <= q <= upper)."""
+    n = ints.shape[0] - 2
+    parents, tip_joint, m = ints[:n], ints[n], ints[n + 1]
+    offsets = floats[:2 * n].reshape((n, 2))
+    angles, signs, levers = floats[2 * n:3 * n], floats[3 * n:4 * n], floats[4 * n:5 * n]
+    tip_offset, tip_angle = floats[5 * n:5 * n + 2], floats[5 * n + 2]
+    o = 5 * n + 3
+    lower, upper, centre = floats[o:o + n], floats[o + n:o + 2 * n], floats[o + 2 * n:o + 3 * n]
+    a4, span, grad_scale = floats[o + 3 * n:o + 4 * n], floats[o + 4 * n:o + 5 * n], floats[o + 5 * n:o + 6 * n]
+    o += 6 * n
+    starts = floats[o:o + m * n].reshape((m, n))
+    c = floats[o + m * n:o + m * n + 11]
+    ss = (c[0], int(c[1]), int(c[2]), c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10])
+    o += m * n + 11
+    targets = np.empty((1, 2))
+    targets[0, 0], targets[0, 1] = tx, ty
+    iterations, codes, restarts = np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64)
+    warm = n < 0   # False as a runtime bool: a literal False would compile a second copy of lmdls_flat
+    lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
+               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
+               codes, restarts, warm)
+    error, inside = tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle,
+                                     q_out[0], tx, ty, floats[o:o + n], floats[o + n:o + 2 * n])
+    return iterations[0], codes[0], restarts[0], error, inside
+
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     """Compile (or load from numba's disk cache) what the solver calls, outside any timed call: the loop
-    :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into` and
-    the field tuples. The tuple-taking entry points (:func:`lmdls_solve`, :func:`lmdls_sequence`,
-    :func:`lmdls_batch` and their table forms) compile on their first call (their inlined copies of the loop
-    took most of the compile time)."""
+    :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into`, the
+    field tuples and the one-target call :func:`lmdls_one`. The tuple-taking entry points (:func:`lmdls_solve`,
+    :func:`lmdls_sequence`, :func:`lmdls_batch` and their table forms) compile on their first call (their inlined
+    copies of the loop took most of the compile time)."""
     nq = len(s.lower)
     t = np.zeros((1, 2))
     q0 = np.ascontiguousarray(s.centre)[None]
@@ -500,3 +578,5 @@ def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     args = (*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, True, t, q0, out, *ints, False)
     lmdls_flat(*args)
     table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])
+    lmdls_one(*one_target_constants(chain, s, s.lower, s.upper), table.q, table.reached, table.grid, True, 0.0, 0.0,
+              q0, out)

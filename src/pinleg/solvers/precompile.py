@@ -5,8 +5,8 @@ process loads it in a fraction of a second. Building a solver compiles or loads 
 kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per set of
 kernels (:func:`kernel_methods`: ``human`` runs the analytical method's kernels, ``nn+lmdls`` refines with
 ``lmdls``'s, ``nn`` has none), so that a run can show the compile time apart from any method's set-up or solve
-time. On a fresh machine (empty cache) the kernels of all methods take about 85-97 s of one core (AMD EPYC); on a
-warm cache loading them takes about a second.
+time. On a fresh machine (empty cache) the kernels of all methods take most of a minute and a half of one core
+(docs/benchmarks.md, "First call and compile time"); on a warm cache loading them takes about a second.
 
 With two cores a :class:`Helper` child process takes part of the work: :func:`schedule` gives it the analytical
 kernels first when a network trains on the analytical method's answers, then shares the other kernel sets out

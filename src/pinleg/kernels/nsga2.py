@@ -225,9 +225,16 @@ def survive_into(f1, f2, cv, n, n_survive, presorted, keep, rank, crowd, rng, in
     index); each joins the first front none of whose members dominates it, which is the first front whose least f2
     so far is above its f2 (or equal, from a duplicate of the same f1)."""
     order, fresh, infeasible = ints[_ORDER], ints[_FRESH], ints[_INFEASIBLE]
-    for i in range(presorted):
-        order[i] = i
-    n_fresh, ni = _split_feasible(cv, presorted, n, fresh, infeasible)
+    n_fresh, ni = 0, 0
+    for i in range(n):                          # the others in increasing index, feasible and infeasible apart
+        if i < presorted:
+            order[i] = i
+        elif cv[i] <= 0.0:
+            fresh[n_fresh] = i
+            n_fresh += 1
+        else:
+            infeasible[ni] = i
+            ni += 1
     sort_indices(fresh, n_fresh, f1, f2, 1.0, ints[_BUFFER])
     nf = _merge(order, presorted, fresh, n_fresh, f1, f2, ints[_BUFFER])
     n_fronts = _rank_fronts(f1, f2, order, nf, rank, floats[0], floats[1])
@@ -243,21 +250,6 @@ def survive_into(f1, f2, cv, n, n_survive, presorted, keep, rank, crowd, rng, in
                 keep[kept] = i
                 kept += 1
     return feasible_kept
-
-
-@njit(cache=True, error_model="numpy")
-def _split_feasible(cv, start, n, feasible, infeasible):
-    """The indices start .. n - 1 of the members with cv <= 0 into ``feasible``, the others into ``infeasible``,
-    each in increasing order. Returns (their counts)."""
-    nf, ni = 0, 0
-    for i in range(start, n):
-        if cv[i] <= 0.0:
-            feasible[nf] = i
-            nf += 1
-        else:
-            infeasible[ni] = i
-            ni += 1
-    return nf, ni
 
 
 @njit(cache=True, error_model="numpy")
@@ -512,32 +504,37 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     error, f1, f2, cv = np.empty(n2), np.empty(n2), np.empty(n2), np.empty(n2)
     rank, crowd = np.empty(n2, dtype=np.int64), np.empty(n2)
     keep = np.empty(pop_size, dtype=np.int64)
-    x_new, scratch, int_scratch = np.empty((pop_size, nq)), np.empty(pop_size), np.empty(pop_size, dtype=np.int64)
+    x_new, scratch = np.empty((pop_size, nq)), np.empty(pop_size)
     perm, winners = np.empty(2 * pop_size, dtype=np.int64), np.empty(pop_size, dtype=np.int64)
     ints, floats = np.empty((_INT_ROWS, n2 + 1), dtype=np.int64), np.empty((2, n2))     # survival's scratch
     _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng)
-    _evaluate_rows(chain, lower, upper, target, cap, x, 0, pop_size, error, f1, f2, cv)
-    presorted = survive_into(f1, f2, cv, pop_size, pop_size, 0, keep, rank, crowd, rng, ints, floats)
-    generations = 1
+    # rows first .. count - 1 are new: the first pass ranks the initial population alone, the later ones add the
+    # children. np.int64(0), not 0: numba compiles a function called with a literal 0 once more, for that literal
+    first, count, presorted = np.int64(0), pop_size, np.int64(0)
+    generations = 0
     converged = False
     while True:
+        _tip_errors(chain, target, x, first, count, error)
+        _objectives(lower, upper, cap, x, first, count, error, f1, f2, cv)
+        presorted = survive_into(f1, f2, cv, count, pop_size, presorted, keep, rank, crowd, rng, ints, floats)
+        generations += 1
         # the survivors become rows 0 .. pop_size - 1
         _gather(x, keep, x_new)
         for values in (error, f1, f2, cv, crowd):
             _gather(values, keep, scratch)
-        _gather(rank, keep, int_scratch)
         if generations >= MIN_GENERATIONS and _least(error, pop_size) <= tol:
             converged = True
             break
         if generations >= max_generations:
             break
         _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
-        _evaluate_rows(chain, lower, upper, target, cap, x, pop_size, n2, error, f1, f2, cv)
-        presorted = survive_into(f1, f2, cv, n2, pop_size, presorted, keep, rank, crowd, rng, ints, floats)
-        generations += 1
+        first, count = pop_size, n2
     pop[:] = x[:pop_size]
     best = _answer(error, f2, pop_size, tol)
-    return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), rank[:pop_size].copy()
+    ranks = np.empty(pop_size, dtype=np.int64)  # the survivors' fronts (the generations need none)
+    for k in range(pop_size):
+        ranks[k] = rank[keep[k]]
+    return best, generations, converged, error[:pop_size].copy(), f2[:pop_size].copy(), ranks
 
 
 @njit(cache=True, error_model="numpy")
@@ -550,13 +547,6 @@ def _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng):
             else:
                 v = lower[j] + uniform(rng) * (upper[j] - lower[j])
             x[i, j] = min(max(v, lower[j]), upper[j])
-
-
-@njit(cache=True, error_model="numpy")
-def _evaluate_rows(chain, lower, upper, target, cap, x, start, stop, error, f1, f2, cv):
-    """The tip errors (:func:`_tip_errors`) and objectives (:func:`_objectives`) of rows start .. stop - 1 of x."""
-    _tip_errors(chain, target, x, start, stop, error)
-    _objectives(lower, upper, cap, x, start, stop, error, f1, f2, cv)
 
 
 @njit(cache=True, error_model="numpy")

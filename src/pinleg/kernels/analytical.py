@@ -714,7 +714,7 @@ def given_foot_angle_packed(a, tx, ty, phi, q):
         c = cost_at(k, tx, ty, phi, k.branches[i], qb)
         if c < best:
             best, branch = c, k.branches[i]
-            q[:] = qb
+            q[0], q[1], q[2] = qb[0], qb[1], qb[2]
     return branch, best < math.inf
 
 
@@ -743,7 +743,8 @@ def analytical_given_foot_angle(k, targets, phi, q_out, branch_out, found):
             if c < best:
                 best = c
                 branch_out[i] = b
-                q_out[i] = q
+                for j in range(3):
+                    q_out[i, j] = q[j]
         found[i] = best < math.inf
 
 

@@ -5,8 +5,8 @@ process loads it in a fraction of a second. Building a solver compiles or loads 
 kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per set of
 kernels (:func:`kernel_methods`: ``human`` runs the analytical method's kernels, ``nn+lmdls`` refines with
 ``lmdls``'s, ``nn`` has none), so that a run can show the compile time apart from any method's set-up or solve
-time. On a fresh machine (empty cache) the kernels of all methods take about 85-97 s of one core (AMD EPYC); on a
-warm cache loading them takes about a second.
+time. On a fresh machine (empty cache) the kernels of all methods take most of a minute and a half of one core
+(docs/benchmarks.md, "First call and compile time"); on a warm cache loading them takes about a second.
 
 With two cores a :class:`Helper` child process takes part of the work: :func:`schedule` gives it the analytical
 kernels first when a network trains on the analytical method's answers, then shares the other kernel sets out
@@ -38,8 +38,9 @@ KERNELS_OF: dict[str, str | None] = {"human": "analytical", "nn+lmdls": "lmdls",
 #: compiled): the weights of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`.
 COMPILE_S = {"analytical": 26.0, "optimization": 22.5, "moga": 21.6, "lmdls": 17.0, "ccd": 7.0, "mppi": 5.5}
 DEFAULT_COMPILE_S = 10.0
-#: Fitting time of one network of the paper's size (s, one core): the helper's work after its compiling.
-FIT_S = 14.0
+#: Training time of one network of the paper's size (s, one core; nn's about 14 s, nn+lmdls's with its
+#: analytical training set about 1.4 times that): the helper's work after its compiling.
+FIT_S = 17.0
 #: Options of ``nn+lmdls`` that belong to its refinement, not to its network (not in the network's cache key).
 REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 

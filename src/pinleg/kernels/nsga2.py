@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, sincos
+from .planar import PlanarChain, copy_into, sincos
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = 5
@@ -196,7 +196,8 @@ def sort_indices(idx, count, k1, k2, sign, buf):
         src, dst, in_buf = dst, src, not in_buf
         width *= 2
     if in_buf:
-        idx[:count] = buf[:count]
+        for j in range(count):
+            idx[j] = buf[j]
 
 
 #: Rows of the survival's int64 scratch (:func:`survive_into`): the feasible members sorted by (f1, f2), the new
@@ -264,7 +265,8 @@ def _merge(order, n_order, fresh, n_fresh, f1, f2, buf):
         else:
             buf[k] = order[i]
             i += 1
-    order[:n_order + n_fresh] = buf[:n_order + n_fresh]
+    for k in range(n_order + n_fresh):
+        order[k] = buf[k]
     return n_order + n_fresh
 
 
@@ -519,7 +521,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
         presorted = survive_into(f1, f2, cv, count, pop_size, presorted, keep, rank, crowd, rng, ints, floats)
         generations += 1
         # the survivors become rows 0 .. pop_size - 1
-        _gather(x, keep, x_new)
+        _gather_rows(x, keep, x_new)
         for values in (error, f1, f2, cv, crowd):
             _gather(values, keep, scratch)
         if generations >= MIN_GENERATIONS and _least(error, pop_size) <= tol:
@@ -529,7 +531,8 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
             break
         _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
         first, count = pop_size, n2
-    pop[:] = x[:pop_size]
+    for r in range(pop_size):
+        copy_into(pop[r], x[r])
     best = _answer(error, f2, pop_size, tol)
     ranks = np.empty(pop_size, dtype=np.int64)  # the survivors' fronts (the generations need none)
     for k in range(pop_size):
@@ -551,10 +554,23 @@ def _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng):
 
 @njit(cache=True, error_model="numpy")
 def _gather(values, keep, scratch):
-    """values[:len(keep)] = values[keep] (rows for a 2-D array), through ``scratch``."""
+    """values[:len(keep)] = values[keep] for a 1-D array, through ``scratch``."""
     for k in range(keep.shape[0]):
         scratch[k] = values[keep[k]]
-    values[:keep.shape[0]] = scratch
+    for k in range(keep.shape[0]):
+        values[k] = scratch[k]
+
+
+@njit(cache=True, error_model="numpy")
+def _gather_rows(values, keep, scratch):
+    """values[:len(keep)] = values[keep] for the rows of a 2-D array, through ``scratch``, element by element
+    (a row assignment compiles numpy's shape check and its error message)."""
+    for k in range(keep.shape[0]):
+        for j in range(values.shape[1]):
+            scratch[k, j] = values[keep[k], j]
+    for k in range(keep.shape[0]):
+        for j in range(values.shape[1]):
+            values[k, j] = scratch[k, j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -620,15 +636,15 @@ def solve_path(chain, lower, upper, targets, q0, warm, pop_size, sigma, cap, tol
     start = np.empty(nq)
     for i in range(targets.shape[0]):
         if sequence:
-            start[:] = q0[0] if i == 0 else q_out[i - 1]
+            copy_into(start, q0[0] if i == 0 else q_out[i - 1])
             here_warm = warm or i > 0
         else:
-            start[:] = q0[i]
+            copy_into(start, q0[i])
             here_warm = warm
         best, generations[i], converged[i], _, bar, _ = solve_one(chain, lower, upper, targets[i], start, here_warm,
                                                                   pop_size, sigma, cap, tol, max_generations, eta_c,
                                                                   eta_m, seed, pop)
-        q_out[i] = pop[best]
+        copy_into(q_out[i], pop[best])
         barriers[i] = bar[best]
 
 

@@ -324,7 +324,7 @@ def test_a_failed_helper_leaves_its_share_to_this_process(monkeypatch):
     monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append(method))
     helper = pc.Helper(["ccd", "mppi"], {"nn": {}}, command=[sys.executable, "-c", "raise SystemExit(3)"])
     assert pc.precompile(["lmdls", "ccd", "mppi", "human"], helper) >= 0
-    assert built == ["lmdls", "analytical", "ccd", "mppi"]   # its own longest first, then the share left
+    assert built == ["analytical", "lmdls", "ccd", "mppi"]   # its own longest first, then the share left
     assert helper.training_times() == {}
 
 

@@ -34,13 +34,13 @@ from . import make_solver, solver_class
 TRAINED = frozenset({"nn", "nn+lmdls"})
 #: The method whose solver compiles a method's kernels where that is another one (None: no kernels of its own).
 KERNELS_OF: dict[str, str | None] = {"human": "analytical", "nn+lmdls": "lmdls", "nn": None}
-#: Cold compile time of each kernel set and training time of one network (s; wall times of a cold
-#: ``pinleg reproduce`` on the 2-core reference machine at load 2-3, where only their ratios matter): the weights
+#: Cold compile time of each kernel set and training time of one network (s; wall times in a cold
+#: ``pinleg reproduce`` on the 2-core reference machine at load 1.7, where only their ratios matter): the weights
 #: of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`; :data:`FIT_S` is the mean of the
-#: two networks (nn about 21 s, nn+lmdls's, with its analytical training set, about 42 s).
-COMPILE_S = {"lmdls": 47.0, "optimization": 44.0, "analytical": 37.0, "moga": 26.0, "ccd": 9.0, "mppi": 4.0}
+#: two networks (nn about 16 s, nn+lmdls's, with its analytical training set, about 22 s).
+COMPILE_S = {"optimization": 25.8, "analytical": 21.9, "lmdls": 21.3, "moga": 17.8, "ccd": 7.1, "mppi": 3.2}
 DEFAULT_COMPILE_S = 10.0
-FIT_S = 31.0
+FIT_S = 19.0
 #: Options of ``nn+lmdls`` that belong to its refinement, not to its network (not in the network's cache key).
 REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 

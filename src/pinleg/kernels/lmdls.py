@@ -29,11 +29,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.core.cpu import CPUTargetOptions
 
 from .planar import PlanarChain, fk_arrays_into, tip_verdict_flat
 
-#: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`).
-NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
+#: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`). ``_nrt`` is a private option of
+#: numba's CPU target: where a numba release lacks it, the loop compiles with the counts (same answers, slower).
+NO_REFCOUNTS: dict[str, Any] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
 #: Cap of the adaptive factor mu: keeps D finite whatever ``patience`` is.

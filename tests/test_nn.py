@@ -175,3 +175,12 @@ def test_hybrid_refines_the_network_guess(leg, cache, net_analytical):
     np.testing.assert_array_equal(res.q, q)
     assert res.iterations.tolist() == iterations.tolist() and res.reasons == reasons
     assert res.success.all() and (res.iterations >= 1).all()
+
+
+def test_predict_refuses_targets_of_another_dimension(net):
+    """The compiled forward pass reads as many inputs as a target has: targets of another dimension than the
+    network's are refused by name (not read past the first layer's weights)."""
+    for bad in (np.zeros((4, 3)), np.zeros(3), np.zeros((2, 1)), np.zeros((1, 2, 2))):
+        with pytest.raises(TargetError, match="2-D targets"):
+            net.predict(bad)
+    assert net.predict(np.zeros((0, 2))).shape == (0, 3)

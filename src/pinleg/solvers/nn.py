@@ -289,10 +289,14 @@ class NNSolver(BatchSolver):
 
     # ------------------------------------------------------------------ inference
     def predict(self, targets) -> np.ndarray:
-        """The network's joint angles (N, nq), clipped into the limits, for targets (N, d) (or one (d,))."""
+        """The network's joint angles (N, nq), clipped into the limits, for targets (N, d) (or one (d,)); targets
+        of another shape, a :class:`TargetError` (the compiled pass would read past the first layer)."""
         targets = np.asarray(targets, dtype=float)
         if targets.ndim == 1:
             targets = targets[None]
+        if targets.ndim != 2 or targets.shape[1] != self.dim:
+            raise TargetError(f"the {self.name} network maps {self.dim}-D targets (N, {self.dim}); got shape "
+                              f"{targets.shape}")
         if not targets.flags.c_contiguous:
             targets = np.ascontiguousarray(targets)
         return self.network.predict_clipped(targets, self._limits[0], self._limits[1])

@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import tip_verdict_packed
+from .planar import packed_floats, tip_verdict_packed
 
 TWO_PI = 2.0 * math.pi
 #: Most breakpoints a target can have: 2 per circle (4 radii, 2 hip limits, 2 ankle limits) and the window's ends.
@@ -112,7 +112,7 @@ def packed(k: Planar3R) -> np.ndarray:
     """k's fields in order as one float64 array (a tuple field's members in a row; ints and bools as 0/1 floats):
     the form :func:`comfort_search_packed` takes, one array to cross the call instead of 37 fields (typing the
     named tuple at each call cost several microseconds). :func:`unpacked` gives k back."""
-    return np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in k])
+    return packed_floats(k)
 
 
 @njit(cache=True, error_model="numpy")

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 from numba.core.cpu import CPUTargetOptions
 
-from .planar import PlanarChain, fk_arrays_into, tip_verdict_flat
+from .planar import PlanarChain, fk_arrays_into, packed_floats, tip_verdict_flat, verdict_constants
 
 #: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`). ``_nrt`` is a private option of
 #: numba's CPU target: where a numba release lacks it, the loop compiles with the counts (same answers, slower).
@@ -527,11 +527,10 @@ def one_target_constants(chain: PlanarChain, s: LMDLSSettings, lower: np.ndarray
     lower, upper, centre, a4, span, grad_scale, starts and scalars in :func:`flat_settings`'s order; then
     ``lower`` and ``upper``) and one int array (the chain's parents, its tip joint, the number of starts)."""
     scalars = (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
-    parts = (chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_offset, (chain.tip_angle,), s.lower,
-             s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts, scalars, lower, upper)
-    floats = np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in parts])
-    ints = np.concatenate([chain.parents, (chain.tip_joint, len(s.starts))]).astype(np.int64)
-    return floats, ints
+    chain_ints, chain_floats = verdict_constants(chain)
+    floats = packed_floats((chain_floats, s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts, scalars,
+                            lower, upper))
+    return floats, np.concatenate([chain_ints, (len(s.starts),)]).astype(np.int64)
 
 
 @njit(cache=True, error_model="numpy")

@@ -279,12 +279,17 @@ def tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_off
     return math.sqrt(dx * dx + dy * dy), within
 
 
+def packed_floats(parts) -> np.ndarray:
+    """Numbers, arrays and tuples of them, flattened in order into one float64 array (the packed constants of the
+    one-target calls)."""
+    return np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in parts])
+
+
 def verdict_constants(chain: PlanarChain) -> tuple[np.ndarray, np.ndarray]:
     """What :func:`tip_verdict_packed` takes of the chain: its ints (parents, then the tip joint) and its floats
     (offsets, angles, signs, levers, tip offset, tip angle) as one array each."""
     parts = (chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_offset, (chain.tip_angle,))
-    floats = np.concatenate([np.ravel(np.asarray(v, dtype=np.float64)) for v in parts])
-    return np.concatenate([chain.parents, (chain.tip_joint,)]).astype(np.int64), floats
+    return np.concatenate([chain.parents, (chain.tip_joint,)]).astype(np.int64), packed_floats(parts)
 
 
 @njit(cache=True, error_model="numpy")

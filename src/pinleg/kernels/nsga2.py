@@ -439,7 +439,8 @@ def power(x, e):
 @njit(cache=True, error_model="numpy")
 def root(x, r):
     """x ** r for x >= 0 and 0 < r <= 1 (the operators' 1 / (eta + 1)) as exp(r log x), 0 for x = 0: relative error
-    about (1 + |r ln x|) 2^-52 (tested), a little cheaper than pow (about 14 against 16 ns a call in a loop)."""
+    about (1 + |r ln x|) 2^-52 (tested), a little cheaper than pow (12.8 against 14.5 ns a call: medians of 11
+    loops of 1e6 calls, load 1.3-1.8)."""
     return math.exp(r * math.log(x))
 
 

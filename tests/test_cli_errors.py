@@ -239,6 +239,29 @@ def test_ctrl_c_leaves_the_earlier_run_intact(tmp_path, phase):
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.parametrize("cause, status", [(KeyboardInterrupt, 130), (ValueError, None)])
+def test_a_system_error_from_ctrl_c_in_c_code_is_an_interruption(monkeypatch, tmp_path, capsys, cause, status):
+    """Ctrl-C while C code runs (numba loading a cached kernel) can surface as a SystemError caused by the
+    KeyboardInterrupt: the command stops as interrupted; a SystemError of any other cause is not hidden."""
+    import pinleg.reproduce
+
+    def compile_interrupted(names, helper=None):
+        try:
+            raise cause
+        except BaseException as exc:
+            raise SystemError("<built-in method> returned a result with an exception set") from exc
+
+    monkeypatch.setattr(pinleg.reproduce, "precompile", compile_interrupted)
+    argv = ["reproduce", "--out", str(tmp_path / "run"), "--methods", "mppi"] + QUICK_RUN[2:]
+    if status is None:
+        with pytest.raises(SystemError):
+            main(argv)
+    else:
+        assert main(argv) == status
+        assert capsys.readouterr().err == "pinleg reproduce: interrupted\n"
+    assert leftovers(tmp_path) == []
+
+
 def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monkeypatch, tmp_path):
     """numba's compiler calls back into Python through ctypes; a Ctrl-C that lands there is reported as
     "Exception ignored" instead of raised. The run must still stop before it replaces the earlier one."""

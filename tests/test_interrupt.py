@@ -42,3 +42,21 @@ def test_nothing_is_kept_outside_the_block(monkeypatch):
         pass
     _from_c(KeyboardInterrupt())
     interrupt.check()  # the interrupt went to the usual hook, not to pinleg
+
+
+def _system_error_from(cause: BaseException) -> SystemError:
+    """The SystemError CPython raises when a C function returns with ``cause`` pending."""
+    try:
+        try:
+            raise cause
+        except BaseException as exc:
+            raise SystemError("<built-in method> returned a result with an exception set") from exc
+    except SystemError as err:
+        return err
+
+
+def test_an_error_caused_by_an_interrupt_is_an_interrupt():
+    assert interrupt.is_interrupt(KeyboardInterrupt())
+    assert interrupt.is_interrupt(_system_error_from(KeyboardInterrupt()))
+    assert not interrupt.is_interrupt(_system_error_from(ValueError("bad")))
+    assert not interrupt.is_interrupt(SystemError("alone"))

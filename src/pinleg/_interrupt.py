@@ -9,6 +9,10 @@ then finish its work and replace an earlier run that the user meant to keep.
 :func:`keeping_interrupts` installs a hook that remembers such an interrupt (and prints nothing for it);
 :func:`check` raises it again. The points that commit work (a file's rename, a run folder's swap) call
 :func:`check` first, so an interrupted command leaves nothing half done behind.
+
+An interrupt that lands while C code runs can also come out as a ``SystemError`` ("returned a result with an
+exception set") whose cause is the ``KeyboardInterrupt``: numba loading a kernel from its disk cache is one such
+place. :func:`is_interrupt` tells such an error from a real one.
 """
 
 from __future__ import annotations
@@ -46,3 +50,16 @@ def check() -> None:
     if _lost:
         _lost.clear()
         raise KeyboardInterrupt
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is a ``KeyboardInterrupt`` or an error that a ``KeyboardInterrupt`` caused (its chain of
+    ``__cause__`` / ``__context__``, e.g. the ``SystemError`` of a C function interrupted by Ctrl-C)."""
+    seen: set[int] = set()
+    link: BaseException | None = exc
+    while link is not None and id(link) not in seen:
+        if isinstance(link, KeyboardInterrupt):
+            return True
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
+    return False

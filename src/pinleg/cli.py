@@ -392,6 +392,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"pinleg {args.command}: interrupted", file=sys.stderr)
         return 130
+    except SystemError as exc:  # Ctrl-C inside a C function (numba's cache loader) surfaces as this
+        if not interrupt.is_interrupt(exc):
+            raise
+        print(f"pinleg {args.command}: interrupted", file=sys.stderr)
+        return 130
     except OSError as exc:
         print(f"pinleg {args.command}: error: {exc}", file=sys.stderr)
         return 2

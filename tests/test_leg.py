@@ -297,3 +297,11 @@ def test_human_leg_in_one_call_moves_the_toe_with_the_ankle():
     assert result.success and np.linalg.norm(leg.fk(result.q) - target) < 1e-9
     with pytest.raises(pinleg.ModelError, match="side must be"):
         pinleg.Leg.human(side="middle")
+
+
+def test_a_leg_built_without_warm_up_gives_the_same_kinematics():
+    """``warm=False`` only defers compiling the planar kinematics to their first use: same FK and Jacobian."""
+    cold, warm = pinleg.Leg.from_urdf(warm=False), pinleg.Leg.from_urdf()
+    q = warm.random_configurations(5, seed=3)
+    np.testing.assert_array_equal(cold.fk(q), warm.fk(q))
+    np.testing.assert_array_equal(cold.jacobian(q), warm.jacobian(q))

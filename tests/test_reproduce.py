@@ -300,7 +300,8 @@ def test_the_schedule_compiles_each_kernel_set_once():
     assert sorted(mine + theirs) == sorted(pc.kernel_methods(METHODS)) and not set(mine) & set(theirs)
     assert theirs[0] == "analytical" and "human" not in mine + theirs and "nn" not in mine + theirs
     assert pc.schedule(["nn+lmdls"], nets)[1][0] == "analytical"   # compiled for the training set only
-    assert pc.schedule(["lmdls", "ccd"], {}) == (["lmdls"], ["ccd"])
+    # this process starts with the leg's own kinematics (LEG_S), so the longest set goes to the idle helper
+    assert pc.schedule(["lmdls", "ccd"], {}) == (["ccd"], ["lmdls"])
 
 
 def test_the_helper_builds_its_share_then_only_the_networks(monkeypatch, capsys):
@@ -324,7 +325,8 @@ def test_a_failed_helper_leaves_its_share_to_this_process(monkeypatch):
     monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append(method))
     helper = pc.Helper(["ccd", "mppi"], {"nn": {}}, command=[sys.executable, "-c", "raise SystemExit(3)"])
     assert pc.precompile(["lmdls", "ccd", "mppi", "human"], helper) >= 0
-    assert built == ["analytical", "lmdls", "ccd", "mppi"]   # its own longest first, then the share left
+    own = sorted(["analytical", "lmdls"], key=pc._weight, reverse=True)   # its own longest first (COMPILE_S)
+    assert built == own + ["ccd", "mppi"]                                  # then the share the helper left
     assert helper.training_times() == {}
 
 

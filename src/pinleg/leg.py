@@ -46,10 +46,11 @@ class Leg:
     ``comfort_centre`` (rad, eq. 3), ``tip`` (frame name), ``plane`` (indices of the two world axes of the
     sagittal plane, or None for a chain that is not planar), ``planar`` (bool), ``frames`` (the frames that can
     carry a marker; ``frame_position``/``frame_jacobian`` and their relatives give their kinematics).
+    ``warm`` (True): compile the planar kinematics at construction (see :meth:`from_urdf`).
     """
 
     def __init__(self, model: pin.Model, visual_model=None, tip: str = "toe", comfort=None, urdf_path=None,
-                 comfort_share: float | None = None):
+                 comfort_share: float | None = None, warm: bool = True):
         if model.nq == 0:
             raise ModelError("the chain has no movable joint")
         if model.nq != model.nv:
@@ -80,7 +81,7 @@ class Leg:
         self.planar = self._planar is not None
         #: The compiled planar kinematics' constants (:mod:`pinleg.kernels.planar`), None for a chain not planar.
         self.planar_chain = planar_chain(self) if self.planar else None
-        if self.planar_chain is not None:   # compiled (or loaded from numba's cache) here, never in a timed call
+        if self.planar_chain is not None and warm:  # compiled (or loaded from numba's cache) here, not in a timed call
             planar_warmup(self.planar_chain)
 
     # ------------------------------------------------------------------ construction
@@ -89,7 +90,7 @@ class Leg:
                   comfort: Mapping[str, tuple[float, float]] | None = None,
                   package_dirs: Iterable[str | os.PathLike] | None = None, comfort_share: float | None = None,
                   tip_offset: Sequence[float] | np.ndarray | None = None, tip_name: str | None = None,
-                  points: Mapping[str, tuple[str, Sequence[float]]] | None = None) -> Leg:
+                  points: Mapping[str, tuple[str, Sequence[float]]] | None = None, warm: bool = True) -> Leg:
         """Load a chain from a URDF file or from URDF text.
 
         ``path``: a .urdf file, the URDF text itself (a string starting with ``<``, as ``build_leg_urdf`` returns),
@@ -104,6 +105,10 @@ class Leg:
         Comfort zones (rad), first found: ``comfort`` (joint name -> (lower, upper)); ``comfort_share`` (the 35 %
         rule, forced); the URDF's ``<pinleg:comfort>`` elements; ``NAME.comfort.json`` beside a URDF file; the
         35 % rule around the middle of each range. A joint without a zone from the chosen source gets the rule.
+
+        ``warm`` (True): compile (or load from numba's disk cache) the planar kinematics now; False leaves that to
+        their first use (a process with other compiling to do first, as the compile helper of ``pinleg
+        reproduce``).
         """
         source = _urdf_source(path)
         tip, joints = _check_tip_and_joints(tip, joints)
@@ -115,7 +120,8 @@ class Leg:
         if tip_offset is not None:
             tip = _add_tip_frame(model, tip, tip_offset, tip_name)
         zones = _choose_comfort(source, keep, comfort, comfort_share)
-        leg = cls(model, visual, tip=tip, comfort=zones, urdf_path=source.path, comfort_share=comfort_share)
+        leg = cls(model, visual, tip=tip, comfort=zones, urdf_path=source.path, comfort_share=comfort_share,
+                  warm=warm)
         _check_joints_move_tip(leg)
         return leg
 

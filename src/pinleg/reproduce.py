@@ -286,15 +286,16 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
     if unknown:
         raise OptionError(f"options given for methods not run: {sorted(unknown)}")
     out = _check_out(out)
-    default_leg, leg = leg is None, leg or Leg.from_urdf()
     traj = paper_trajectory(int(samples))
 
     helper = None
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
         steps: dict[str, float] = {}
+        # the helper starts first: it compiles its share while this process builds the leg (its kinematics)
         helper = start_helper(names, {n: {**_options_for(n, seed), **(options.get(n) or {})} for n in names}
-                              ) if default_leg and (os.cpu_count() or 1) > 1 else None
+                              ) if leg is None and (os.cpu_count() or 1) > 1 else None
+        leg = leg or Leg.from_urdf()
         with _ticker("compiling kernels (numba, first use on this machine)", progress):
             steps["_compile"] = precompile(names, helper)
         background = _wait_for_networks(helper, steps, progress)

@@ -14,7 +14,8 @@ longest first (:data:`COMPILE_S`) to whichever of the two has less work so far, 
 (:data:`FIT_S`, done after its compiling) counted as its work. The helper compiles its share into numba's disk
 cache and then trains the networks of ``nn`` and ``nn+lmdls`` into the network cache (plain :class:`NNSolver`
 networks: ``nn+lmdls`` would build an LMDLS refiner, whose kernels this process compiles). This process compiles
-the rest, waits for the helper's share and loads it from the cache; whatever the helper did not report done (it
+the rest, waits for the helper's share and loads it from the cache (``pinleg reproduce`` starts the helper before
+it builds the leg, so the leg's own kinematics compile here while the helper begins its share, :data:`LEG_S`); whatever the helper did not report done (it
 failed or was killed) is compiled here, so a failed helper costs time, never the run.
 """
 
@@ -35,12 +36,14 @@ TRAINED = frozenset({"nn", "nn+lmdls"})
 #: The method whose solver compiles a method's kernels where that is another one (None: no kernels of its own).
 KERNELS_OF: dict[str, str | None] = {"human": "analytical", "nn+lmdls": "lmdls", "nn": None}
 #: Cold compile time of each kernel set and training time of one network (s; wall times in a cold
-#: ``pinleg reproduce`` on the 2-core reference machine at load 1.7, where only their ratios matter): the weights
-#: of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`; :data:`FIT_S` is the mean of the
-#: two networks (nn about 16 s, nn+lmdls's, with its analytical training set, about 22 s).
-COMPILE_S = {"optimization": 25.8, "analytical": 21.9, "lmdls": 21.3, "moga": 17.8, "ccd": 7.1, "mppi": 3.2}
+#: ``pinleg reproduce`` on the 2-core reference machine at load about 1, where only their ratios matter): the
+#: weights of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`; :data:`FIT_S` is the mean of
+#: the two networks (nn 12.9 s, nn+lmdls's, with its analytical training set, 21.6 s); :data:`LEG_S` is the leg's
+#: own kinematics, which this process compiles while the helper starts on its share.
+COMPILE_S = {"optimization": 20.3, "lmdls": 19.1, "analytical": 17.8, "moga": 16.7, "mppi": 4.5, "ccd": 4.2}
 DEFAULT_COMPILE_S = 10.0
-FIT_S = 19.0
+FIT_S = 17.25
+LEG_S = 8.6
 #: Options of ``nn+lmdls`` that belong to its refinement, not to its network (not in the network's cache key).
 REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 
@@ -68,13 +71,13 @@ def schedule(methods: Iterable[str], networks: dict[str, dict]) -> tuple[list[st
     ``(mine, helper's)``. The helper gets the analytical kernels first when one of ``networks``
     (:func:`network_jobs`) trains on the analytical method's answers, then each set in turn (longest first, by
     :data:`COMPILE_S`) goes to whichever has less work so far, the helper's work counting :data:`FIT_S` per
-    network."""
+    network and this process's counting :data:`LEG_S`."""
     todo = kernel_methods(methods)
     helper: list[str] = []
     if any(o.get("training") == "analytical" for o in networks.values()):
         helper.append("analytical")
     mine: list[str] = []
-    loads = [0.0, FIT_S * len(networks) + sum(map(_weight, helper))]
+    loads = [LEG_S, FIT_S * len(networks) + sum(map(_weight, helper))]
     for m in sorted((m for m in todo if m not in helper), key=_weight, reverse=True):
         lane = 0 if loads[0] <= loads[1] else 1
         (mine, helper)[lane].append(m)
@@ -140,13 +143,15 @@ class Helper:
 
 def start_helper(methods: Iterable[str], jobs: dict[str, dict]) -> Helper | None:
     """A :class:`Helper` for its share (:func:`schedule`) of the kernels of ``methods`` and for the networks of
-    ``jobs`` (method -> options). None when it would have nothing to do; networks whose options are not plain
-    JSON values are left to this process (it then trains them as usual)."""
+    ``jobs`` (method -> options). None when it would have nothing to do, or only one kernel set and no network;
+    networks whose options are not plain JSON values are left to this process (it then trains them as usual)."""
     networks = network_jobs(jobs)
     try:
         json.dumps(networks)
     except TypeError:
         networks = {}
+    if not networks and len(kernel_methods(methods)) < 2:
+        return None   # one kernel set and no network: a helper would add its start-up and share out nothing
     theirs = schedule(methods, networks)[1]
     return Helper(theirs, networks) if theirs or networks else None
 
@@ -180,7 +185,7 @@ def _say(msg: dict) -> None:
 def _work(plan: dict) -> None:
     """The helper's side: build each solver of ``plan["compile"]`` (a line each), then train the networks of
     ``plan["train"]`` (one line with their fitting times)."""
-    leg = Leg.from_urdf()
+    leg = Leg.from_urdf(warm=False)  # the run compiles the leg's kinematics meanwhile; they load from the cache
     for method in plan["compile"]:
         t0 = time.perf_counter()
         make_solver(leg, method)

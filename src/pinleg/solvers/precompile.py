@@ -15,8 +15,9 @@ longest first (:data:`COMPILE_S`) to whichever of the two has less work so far, 
 cache and then trains the networks of ``nn`` and ``nn+lmdls`` into the network cache (plain :class:`NNSolver`
 networks: ``nn+lmdls`` would build an LMDLS refiner, whose kernels this process compiles). This process compiles
 the rest, waits for the helper's share and loads it from the cache (``pinleg reproduce`` starts the helper before
-it builds the leg, so the leg's own kinematics compile here while the helper begins its share, :data:`LEG_S`); whatever the helper did not report done (it
-failed or was killed) is compiled here, so a failed helper costs time, never the run.
+it builds the leg, so the leg's own kinematics compile here while the helper begins its share, :data:`LEG_S`);
+whatever the helper did not report done (it failed or was killed) is compiled here, so a failed helper costs
+time, never the run.
 """
 
 from __future__ import annotations

@@ -293,8 +293,8 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
     try:
         steps: dict[str, float] = {}
         # the helper starts first: it compiles its share while this process builds the leg (its kinematics)
-        helper = start_helper(names, {n: {**_options_for(n, seed), **(options.get(n) or {})} for n in names}
-                              ) if leg is None and (os.cpu_count() or 1) > 1 else None
+        jobs = {n: {**_options_for(n, seed), **(options.get(n) or {})} for n in names}  # each method's options
+        helper = start_helper(names, jobs) if leg is None and (os.cpu_count() or 1) > 1 else None
         leg = leg or Leg.from_urdf()
         with _ticker("compiling kernels (numba, first use on this machine)", progress):
             steps["_compile"] = precompile(names, helper)
@@ -314,8 +314,7 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         _write_figures(tmp, leg, traj, results, seed, workspace_samples, progress)
         steps["_figures"] = time.perf_counter() - t0
         t0 = time.perf_counter()  # realism: each method on recorded gait, beside Table 5 (pinleg.realism)
-        real = realism.write_outputs(tmp, leg, names, {n: {**_options_for(n, seed), **(options.get(n) or {})}
-                                                       for n in names})
+        real = realism.write_outputs(tmp, leg, names, jobs)
         doc["realism"] = real.numbers
         write_atomic(tmp / "table5.md", table_markdown(doc) + "\n" + real.markdown)
         steps["_realism"] = time.perf_counter() - t0

@@ -389,10 +389,7 @@ def main(argv=None) -> int:
     except PinlegError as exc:
         print(f"pinleg {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"pinleg {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except SystemError as exc:  # Ctrl-C inside a C function (numba's cache loader) surfaces as this
+    except (KeyboardInterrupt, SystemError) as exc:  # Ctrl-C inside C code (numba's cache loader): SystemError
         if not interrupt.is_interrupt(exc):
             raise
         print(f"pinleg {args.command}: interrupted", file=sys.stderr)

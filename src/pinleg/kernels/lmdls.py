@@ -16,9 +16,9 @@ mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max); mu is ``mu0`` at each
 error decrease stays below 1e-3 for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the
 next of the ``starts`` (drawn once, inside the limits); the answer is the best posture over all starts.
 
-:func:`lmdls_solve` solves one target, :func:`lmdls_sequence` a trajectory (each sample from the previous
-answer), :func:`lmdls_batch` independent targets; all three run the same per-target loop
-(:func:`solve_into`), so a target gets the same answer alone, in a sequence from the same start, or in a batch.
+:func:`lmdls_flat` solves independent targets (each from its start) or a trajectory (each sample from the
+previous answer), :func:`lmdls_one` one target; all run the same per-target loop (:func:`solve_into`), so a
+target gets the same answer alone, in a sequence from the same start, or in a batch.
 Stop codes: :data:`CONVERGED` (1), :data:`MAX_ITERATIONS` (2), :data:`STALLED` (3).
 """
 
@@ -412,31 +412,6 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
         _set_row(start, table_q[ci], ck)
 
 
-@njit(cache=True, error_model="numpy")
-def lmdls_batch_table(chain, s, table, targets, q_out, iterations, codes, restarts):
-    """Independent targets (N, 2) m, each from its start in the table (:func:`table_start_into`). Fills q_out
-    (N, nq), iterations (N,), codes (N,) and restarts (N,)."""
-    _solve_all(chain, s, targets, s.centre.reshape(1, -1), q_out, iterations, codes, restarts, False, table)
-
-
-@njit(cache=True, error_model="numpy")
-def lmdls_sequence_table(chain, s, table, targets, q_out, iterations, codes, restarts):
-    """:func:`lmdls_sequence` with the first sample from its start in the table (:func:`table_start_into`)."""
-    _solve_all(chain, s, targets, s.centre.reshape(1, -1), q_out, iterations, codes, restarts, True, table)
-
-
-@njit(cache=True, error_model="numpy")
-def _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, warm, table=None):
-    """:func:`lmdls_flat` on the chain and settings tuples (and an optional table)."""
-    if table is None:
-        table = StartTable(np.empty((0, 0, q0.shape[1])), np.empty((0, 0), dtype=np.bool_), (0.0, 0.0, 0.0))
-        use_table = False
-    else:
-        use_table = True
-    lmdls_flat(*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, use_table, targets, q0,
-               q_out, iterations, codes, restarts, warm)
-
-
 @njit(cache=True)
 def flat_chain(chain):
     """The chain's fields in :func:`lmdls_flat`'s order (parents, offsets, angles, signs, levers, tip joint, tip
@@ -496,30 +471,6 @@ def lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, ti
             known = current
 
 
-@njit(cache=True, error_model="numpy")
-def lmdls_solve(chain, s, target, q0):
-    """One target (2,) m from q0 (nq,) rad: (q (nq,) rad, iterations, stop code, restarts used)."""
-    out = np.empty((1, q0.shape[0]))
-    it, code, used = np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64)
-    _solve_all(chain, s, target.reshape(1, 2), q0.reshape(1, -1), out, it, code, used, False)
-    return out[0], it[0], code[0], used[0]
-
-
-@njit(cache=True, error_model="numpy")
-def lmdls_sequence(chain, s, targets, q0, q_out, iterations, codes, restarts):
-    """A trajectory: targets (N, 2) m in order, the first from q0 (nq,) rad, each next one from the previous answer
-    (whose tip and Jacobian are not computed again). Fills q_out (N, nq), iterations (N,), codes (N,) and
-    restarts (N,)."""
-    _solve_all(chain, s, targets, q0.reshape(1, -1), q_out, iterations, codes, restarts, True)
-
-
-@njit(cache=True, error_model="numpy")
-def lmdls_batch(chain, s, targets, q0, q_out, iterations, codes, restarts):
-    """Independent targets (N, 2) m, target i from q0[i] ((N, nq) rad, or (1, nq): the same start for all). Fills
-    q_out (N, nq), iterations (N,), codes (N,) and restarts (N,); O(nq) scratch, no temporaries of size N."""
-    _solve_all(chain, s, targets, q0, q_out, iterations, codes, restarts, False)
-
-
 def one_target_constants(chain: PlanarChain, s: LMDLSSettings, lower: np.ndarray,
                          upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """What :func:`lmdls_one` takes of the chain, the settings and the verdict's limits ``lower``, ``upper`` (nq,)
@@ -567,9 +518,7 @@ def lmdls_one(floats, ints, table_q, table_reached, grid, use_table, tx, ty, q0,
 def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
     """Compile (or load from numba's disk cache) what the solver calls, outside any timed call: the loop
     :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into`, the
-    field tuples and the one-target call :func:`lmdls_one`. The tuple-taking entry points (:func:`lmdls_solve`,
-    :func:`lmdls_sequence`, :func:`lmdls_batch` and their table forms) compile on their first call (their inlined
-    copies of the loop took most of the compile time)."""
+    field tuples and the one-target call :func:`lmdls_one`."""
     nq = len(s.lower)
     t = np.zeros((1, 2))
     q0 = np.ascontiguousarray(s.centre)[None]

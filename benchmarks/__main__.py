@@ -7,7 +7,7 @@ import json
 import sys
 import time
 
-from pinleg._io import write_atomic
+from pinleg.io.atomic import write_atomic
 
 from . import registry, report
 from .runner import load_average, machine

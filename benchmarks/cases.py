@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 import pinleg
-from pinleg.reproduce import PAPER_TABLE5, VARIANTS
+from pinleg.app.reproduce import PAPER_TABLE5, VARIANTS
 
 from . import peers
 from .registry import Context, Goal, Section, Table, case

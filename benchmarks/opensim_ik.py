@@ -1,8 +1,8 @@
 """Marker IK: ``pinleg.solve_markers`` against OpenSim's ``InverseKinematicsTool``, on the same model and markers.
 
-The model is the .osim pinleg writes from its reference leg (:func:`pinleg.opensim_model.write_osim`); the
+The model is the .osim pinleg writes from its reference leg (:func:`pinleg.io.opensim_model.write_osim`); the
 markers are the right hip, knee, ankle, heel and toe of the three recorded trials shipped in examples/data (TRC,
-lab axes to R0 by :func:`pinleg.lab.markers_to_r0`), and a synthetic trial (FK of a known smooth motion plus 5 mm
+lab axes to R0 by :func:`pinleg.io.lab.markers_to_r0`), and a synthetic trial (FK of a known smooth motion plus 5 mm
 noise, seed 0). Per trial: the largest joint-angle difference (deg), pinleg's RMS marker error, and the time per
 frame of pinleg (its solve loop, after a warm-up call that compiles it), of OpenSim's
 ``InverseKinematicsTool.run()`` (model, TRC read and .mot write included, as a user runs it) and of OpenSim's
@@ -16,9 +16,9 @@ import numpy as np
 import pinocchio as pin
 
 import pinleg
-from pinleg.lab import markers_to_r0
-from pinleg.opensim_model import run_opensim_ik
-from pinleg.readers import read_trc
+from pinleg.io.lab import markers_to_r0
+from pinleg.io.opensim_model import run_opensim_ik
+from pinleg.io.readers import read_trc
 
 from .registry import Context, Goal, Section, Table, case
 from .runner import ROOT
@@ -78,7 +78,7 @@ def opensim_ik(ctx: Context) -> Section:
                     f"{r['tool_us']:.0f}", f"{r['solver_us']:.0f}", f"{r['solver_us'] / r['pinleg_us']:.0f}x"]
                    for name, r in rows.items()])
     text = ("pinleg's `solve_markers` and OpenSim's `InverseKinematicsTool` on the same planar model (the `.osim` "
-            "that `pinleg.opensim_model.write_osim` builds from the reference leg) and the same markers (the "
+            "that `pinleg.io.opensim_model.write_osim` builds from the reference leg) and the same markers (the "
             "recorded trials' right hip, knee, ankle, heel and toe on the frames of the same names, weight 1 each; "
             f"OpenSim {opensim.__version__}, its default accuracy 1e-5). Times per frame: OpenSim's best of "
             f"{repeats} runs, pinleg's best of {10 * repeats} (after a warm-up call that compiles it). The tool's "

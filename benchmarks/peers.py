@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 
 import pinleg
-from pinleg.leg import REFERENCE_URDF
+from pinleg.model.leg import REFERENCE_URDF
 
 #: The sagittal mask of rtb's ik_LM: weights of (x, y, z, rx, ry, rz) in E = 1/2 e^T diag(mask) e.
 RTB_MASK_XY = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.0])

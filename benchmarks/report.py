@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from pinleg._io import rewrite_regions
+from pinleg.io.atomic import rewrite_regions
 
 from .registry import Goal, Section, Table
 from .runner import ROOT

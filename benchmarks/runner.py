@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from pinleg.reproduce import cpu_name
+from pinleg.app.reproduce import cpu_name
 
 from .peers import PeerRun
 

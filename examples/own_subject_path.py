@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import pinleg
-from pinleg import jointfiles, readers
+from pinleg.io import jointfiles, readers
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("outdir", nargs="?", default=os.environ.get("PINLEG_EXAMPLES_OUT"))

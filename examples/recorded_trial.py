@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 import pinleg
-from pinleg import lab, readers, viz
+from pinleg import viz
+from pinleg.io import lab, readers
 
 DATA = Path(__file__).resolve().parent / "data"
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("PINLEG_EXAMPLES_OUT") or tempfile.mkdtemp())

@@ -3,15 +3,15 @@ for the reference subject (Winter 2009, 1.75 m, 75 kg)."""
 
 import json
 
-from pinleg._io import write_atomic
-from pinleg.anthropometry import (
+from pinleg.io.atomic import write_atomic
+from pinleg.model.anthropometry import (
     COMFORT_ZONES_DEG,
     REFERENCE_HEIGHT_M,
     REFERENCE_MASS_KG,
     build_leg_urdf,
     comfort_zones_rad,
 )
-from pinleg.leg import MODELS_DIR
+from pinleg.model.leg import MODELS_DIR
 
 write_atomic(MODELS_DIR / "leg.urdf", build_leg_urdf(REFERENCE_HEIGHT_M, REFERENCE_MASS_KG))
 # the same zones as the URDF's <pinleg:comfort> elements, for tools that read the older sidecar file

@@ -1,7 +1,7 @@
 """Check pinleg's coordinate mapping against an OpenSim gait model file: signs right means constant segment offsets.
 
 For random postures q of the reference leg inside its limits, the mapped coordinates
-(pinleg.jointfiles.to_opensim) are set on the OpenSim model (every other coordinate at 0) and the sagittal angle
+(pinleg.io.jointfiles.to_opensim) are set on the OpenSim model (every other coordinate at 0) and the sagittal angle
 of each segment is compared with pinleg's: thigh (hip -> knee), shank (knee -> ankle) and foot (ankle -> toe),
 measured from "down" toward "forward". With the right signs the difference is a constant per segment (the two
 models' different anatomy at zero angles) up to the few degrees the OpenSim knee's coupled translations make;
@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 import pinleg
-from pinleg.jointfiles import OPENSIM_MODELS, to_opensim
+from pinleg.io.jointfiles import OPENSIM_MODELS, to_opensim
 
 #: the bodies whose origins are the hip, knee, ankle and toe joint centres in both models
 BODIES = ("femur_r", "tibia_r", "talus_r", "toes_r")

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pinleg._io import write_atomic
-from pinleg.gait import Recording, clinical_to_q, cycle_position, sagittal_angles
+from pinleg.io.atomic import write_atomic
+from pinleg.motion.gait import Recording, clinical_to_q, cycle_position, sagittal_angles
 from pinleg.solvers.human import fit_prior, save_prior
 
 MODELS = Path(__file__).resolve().parents[1] / "src" / "pinleg" / "models"

@@ -27,7 +27,7 @@ def per_call_us(fn, calls: int, repeats: int) -> float:
 
 def cold_start_s(repeats: int) -> float:
     """Median wall time (s) of ``pinleg solve 0.8 0.2`` in a new Python process."""
-    code = "import sys; from pinleg.cli import main; sys.argv = ['pinleg', 'solve', '0.8', '0.2']; main()"
+    code = "import sys; from pinleg.app.cli import main; sys.argv = ['pinleg', 'solve', '0.8', '0.2']; main()"
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()

@@ -9,7 +9,7 @@ trial, one stride (or 1.5 s where no stride is annotated) of the hip, knee, ankl
   Z up);
 
 and ``fukuchi2018_healthy_rtoe.csv``: the right toe of the healthy trial as a path in R0 (``t,x,y``, metres,
-relative to the right hip), through :func:`pinleg.lab.markers_to_r0`.
+relative to the right hip), through :func:`pinleg.io.lab.markers_to_r0`.
 
     python scripts/make_excerpts.py FOLDER_WITH_THE_JSON_TRIALS [--out examples/data]
 """
@@ -75,9 +75,9 @@ def main() -> None:
     parser.add_argument("trials", type=Path, help="folder with the recorded JSON trials")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "examples" / "data")
     args = parser.parse_args()
-    from pinleg._io import write_atomic
-    from pinleg.lab import markers_to_r0
-    from pinleg.readers import read_trc
+    from pinleg.io.atomic import write_atomic
+    from pinleg.io.lab import markers_to_r0
+    from pinleg.io.readers import read_trc
 
     args.out.mkdir(parents=True, exist_ok=True)
     for stem in WINDOWS:

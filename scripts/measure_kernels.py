@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import pinleg
-from pinleg._io import rewrite_regions
+from pinleg.io.atomic import rewrite_regions
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "methods.md"
 GAINS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)

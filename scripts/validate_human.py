@@ -5,11 +5,11 @@
 For each recording (each leg of each trial, and each group curve; scripts/fit_human_prior.py's conversion of
 DIR): the prior is fitted on all the other recordings (same seed, same recipe as the shipped prior), then each
 method solves that recording's toe path alone on the reference leg and on build_leg_urdf legs of 1.60 m / 55 kg
-and 1.90 m / 90 kg (pinleg.realism's protocol). Also (``human`` only): the held-out cycle resampled to 100 and 500
+and 1.90 m / 90 kg (as in pinleg.analysis.realism). Also (``human`` only): the held-out cycle resampled to 100, 500
 samples, its stance time-warped, the path in the other frame of the hip angle (rotated by 10 deg about the hip),
-and the speed stress test: its excursions changed as pinleg.gait.SPEED_MODEL says walking at 0.5, 0.8, 1.7 and
+and the speed stress test: its excursions changed as pinleg.motion.gait.SPEED_MODEL says walking at 0.5, 0.8, 1.7 and
 2.0 m/s changes them (modelling assumptions, docs/human.md). ``--group walker`` holds out every recording of a
-walker at once (both legs of a trial, both group curves). Slow methods run with pinleg.realism.FAST_OPTIONS.
+walker at once (both legs of a trial, both group curves). Slow methods run with pinleg.analysis.realism.FAST_OPTIONS.
 Prints markdown tables (RMS deviation over the joints, deg, per case and method) and writes them to --out;
 ``--figure PNG`` draws one held-out cycle (the worst ``human`` case on the reference leg), every method.
 """
@@ -29,8 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fit_human_prior import convert  # noqa: E402
 
 import pinleg  # noqa: E402
-from pinleg.gait import SPEED_MODEL, Recording, change_speed, resample_cycle  # noqa: E402
-from pinleg.realism import FAST_OPTIONS, Case, first_cycle, plot_realism, run_case, table_markdown  # noqa: E402
+from pinleg.analysis.realism import FAST_OPTIONS, Case, first_cycle, plot_realism, run_case, table_markdown  # noqa: E402
+from pinleg.motion.gait import SPEED_MODEL, Recording, change_speed, resample_cycle  # noqa: E402
 from pinleg.solvers.human import fit_prior, save_prior  # noqa: E402
 
 
@@ -111,7 +111,7 @@ def main(argv=None) -> int:
             draw(args, methods, recs, cases, args.priors or Path(tmp))
     print(text)
     if args.out:
-        from pinleg._io import write_atomic
+        from pinleg.io.atomic import write_atomic
 
         write_atomic(args.out, text.encode())
     return 0
@@ -124,7 +124,7 @@ def prior_file(args, priors: Path, held: Recording) -> Path:
 
 def draw(args, methods, recs, cases: list[Case], priors: Path) -> None:
     """``--figure``: the first cycle (100 samples) of one held-out recording on the reference leg, each method
-    (``human`` with that fold's prior) against the recording (pinleg.realism.plot_realism)."""
+    (``human`` with that fold's prior) against the recording (pinleg.analysis.realism.plot_realism)."""
     human = [c for c in cases if c.method == "human" and c.leg == "reference"]
     name = args.figure_of or max(human or cases, key=lambda c: c.rms_all_deg).recording
     held = next((r for r in recs if r.name == name), None)

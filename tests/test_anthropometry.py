@@ -8,9 +8,9 @@ import pytest
 import yourdfpy
 
 import pinleg
-from pinleg import anthropometry as anth
-from pinleg.leg import COMFORT_SHARE, REFERENCE_URDF
-from pinleg.trajectory import paper_trajectory
+from pinleg.model import anthropometry as anth
+from pinleg.model.leg import COMFORT_SHARE, REFERENCE_URDF
+from pinleg.motion.trajectory import paper_trajectory
 
 TABLE2_LOWER = [15.75, 0.0, 77.75]
 TABLE2_UPPER = [39.55, 39.55, 103.3]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.cli import main
+from pinleg.app.cli import main
 
 
 def _one_line_error(capsys, argv, code=None):
@@ -115,13 +115,14 @@ def _root():
 def test_solve_imports_only_what_one_solve_needs():
     """`pinleg solve X Y` from a cold process imports the one method asked for, not the plotting, learning,
     viewer, optimisation or progress-bar libraries (the cold start stays short; timing itself is not tested)."""
-    code = ("import json, sys\nfrom pinleg.cli import main\nrc = main(['solve', '0.8', '0.1'])\n"
+    code = ("import json, sys\nfrom pinleg.app.cli import main\nrc = main(['solve', '0.8', '0.1'])\n"
             "print(json.dumps([rc, sorted(sys.modules)]))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     rc, modules = json.loads(proc.stdout.strip().splitlines()[-1])
     assert rc == 0, proc.stderr
     heavy = ("matplotlib", "sklearn", "meshcat", "scipy.optimize", "scipy.spatial", "pymoo", "tqdm", "opensim",
-             "ezc3d", "pinleg.reproduce", "pinleg.plots", "pinleg.viz", "pinleg.solvers.nn", "pinleg.solvers.moga")
+             "ezc3d", "pinleg.app.reproduce", "pinleg.viz.plots", "pinleg.viz", "pinleg.solvers.nn",
+             "pinleg.solvers.moga")
     loaded = [m for m in modules if m.startswith(heavy)]
     assert loaded == [], loaded
     assert "pinleg.solvers.lmdls" in modules
@@ -130,7 +131,7 @@ def test_solve_imports_only_what_one_solve_needs():
 def test_reproduce_progress_on_a_pipe_is_plain_lines(tmp_path):
     """Off a terminal (a log file, CI) the progress of `pinleg reproduce` is plain lines, not tqdm's carriage
     returns and cursor codes; each bar ends with one line."""
-    proc = subprocess.run([sys.executable, "-m", "pinleg.cli", "reproduce", "--out", str(tmp_path / "r"),
+    proc = subprocess.run([sys.executable, "-m", "pinleg.app.cli", "reproduce", "--out", str(tmp_path / "r"),
                            "--methods", "analytical", "--samples", "12", "--repeats", "1", "--workspace-samples",
                            "100", "--no-animations"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr

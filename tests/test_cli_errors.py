@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from pinleg.cli import main
-from pinleg.reproduce import run
+from pinleg.app.cli import main
+from pinleg.app.reproduce import run
 
 SUBCOMMANDS = ("reproduce", "solve", "animate")
 #: A quick reproduce: one fast method, few samples, a small workspace figure, no animations.
@@ -168,7 +168,7 @@ def test_console_entry_point_gives_one_line(tmp_path):
     """The module entry point as a user runs it: one line on stderr, status 2, no traceback."""
     for argv, status in ((["solve", "0.8", "0.1", "--method", "nope"], 2), (["solve", "x", "0.1"], 2),
                          (["reproduce", "--out", str(tmp_path / "r"), "--methods", "a,,b"], 2)):
-        proc = subprocess.run([sys.executable, "-m", "pinleg.cli", *argv], capture_output=True, text=True,
+        proc = subprocess.run([sys.executable, "-m", "pinleg.app.cli", *argv], capture_output=True, text=True,
                               timeout=120)
         assert proc.returncode == status, proc.stderr
         assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr and proc.stdout == ""
@@ -199,7 +199,7 @@ def test_rerun_replaces_an_earlier_run_cleanly(capsys, tmp_path):
 
 def _interrupt(argv, cwd: Path, wait_for) -> subprocess.CompletedProcess:
     """Start ``pinleg ARGV``, send SIGINT once ``wait_for()`` is true (the run is under way), and collect it."""
-    proc = subprocess.Popen([sys.executable, "-m", "pinleg.cli", *argv], cwd=cwd, stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "pinleg.app.cli", *argv], cwd=cwd, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not wait_for() and proc.poll() is None and time.monotonic() < deadline:
@@ -243,7 +243,7 @@ def test_ctrl_c_leaves_the_earlier_run_intact(tmp_path, phase):
 def test_a_system_error_from_ctrl_c_in_c_code_is_an_interruption(monkeypatch, tmp_path, capsys, cause, status):
     """Ctrl-C while C code runs (numba loading a cached kernel) can surface as a SystemError caused by the
     KeyboardInterrupt: the command stops as interrupted; a SystemError of any other cause is not hidden."""
-    import pinleg.reproduce
+    import pinleg.app.reproduce
 
     def compile_interrupted(names, helper=None):
         try:
@@ -251,7 +251,7 @@ def test_a_system_error_from_ctrl_c_in_c_code_is_an_interruption(monkeypatch, tm
         except BaseException as exc:
             raise SystemError("<built-in method> returned a result with an exception set") from exc
 
-    monkeypatch.setattr(pinleg.reproduce, "precompile", compile_interrupted)
+    monkeypatch.setattr(pinleg.app.reproduce, "precompile", compile_interrupted)
     argv = ["reproduce", "--out", str(tmp_path / "run"), "--methods", "mppi"] + QUICK_RUN[2:]
     if status is None:
         with pytest.raises(SystemError):
@@ -267,7 +267,7 @@ def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monke
     "Exception ignored" instead of raised. The run must still stop before it replaces the earlier one."""
     import ctypes
 
-    import pinleg.reproduce
+    import pinleg.app.reproduce
 
     def compile_interrupted(names, helper=None):
         def callback():
@@ -279,7 +279,7 @@ def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monke
     assert main(["reproduce", "--out", str(out)] + QUICK_RUN) == 0
     before = snapshot(out)
     capsys.readouterr()
-    monkeypatch.setattr(pinleg.reproduce, "precompile", compile_interrupted)
+    monkeypatch.setattr(pinleg.app.reproduce, "precompile", compile_interrupted)
     assert main(["reproduce", "--out", str(out), "--methods", "mppi"] + QUICK_RUN[2:]) == 130
     assert capsys.readouterr().err == "pinleg reproduce: interrupted\n"
     assert snapshot(out) == before

@@ -14,10 +14,10 @@ import pytest
 from conftest import HUMAN_JOINTS_3D, HUMAN_TOE_OFFSET, human_urdf_path
 
 import pinleg
-from pinleg.cli import main
-from pinleg.jointfiles import read_csv, read_mot
-from pinleg.lab import markers_to_r0
-from pinleg.readers import read_markers, read_path_csv
+from pinleg.app.cli import main
+from pinleg.io.jointfiles import read_csv, read_mot
+from pinleg.io.lab import markers_to_r0
+from pinleg.io.readers import read_markers, read_path_csv
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 CSV = DATA / "fukuchi2018_healthy_rtoe.csv"
@@ -197,13 +197,13 @@ def test_marker_ik_bad_arguments(capsys, tmp_path, argv, match):
 # ------------------------------------------------------------------------------------------------ progress
 def test_progress_on_a_pipe_is_plain_lines(tmp_path):
     out = tmp_path / "a.mot"
-    proc = subprocess.run([sys.executable, "-m", "pinleg.cli", "solve", "--path", str(CSV), "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "pinleg.app.cli", "solve", "--path", str(CSV), "--out", str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.splitlines()
     assert "\r" not in proc.stderr and "\x1b" not in proc.stderr
     assert 1 <= len(lines) <= 40 and lines[-1] == "lmdls: solving: 164/164 targets (100 %)"
-    quiet = subprocess.run([sys.executable, "-m", "pinleg.cli", "solve", "--path", str(CSV), "--out", str(out),
+    quiet = subprocess.run([sys.executable, "-m", "pinleg.app.cli", "solve", "--path", str(CSV), "--out", str(out),
                             "--quiet"], capture_output=True, text=True, timeout=120)
     assert quiet.returncode == 0 and quiet.stderr == ""
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg import comfort
-from pinleg.trajectory import min_jerk
+from pinleg.analysis import comfort
+from pinleg.motion.trajectory import min_jerk
 
 
 def test_barrier_formula_and_infinite_at_limits(leg):

@@ -137,7 +137,7 @@ def test_every_method_reports_out_of_reach(leg, method):
 
 def test_the_reach_bounds_every_posture(human_leg_3d):
     """The reach is a true bound: no posture's tip is farther from the hip (3-D chain, any q in the box)."""
-    from pinleg.reach import chain_reach
+    from pinleg.model.reach import chain_reach
 
     leg = human_leg_3d
     reach = chain_reach(leg, 3)

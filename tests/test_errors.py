@@ -361,7 +361,7 @@ def test_files_are_written_whole_or_not_at_all(tmp_path, monkeypatch):
     leaves no temporary file behind (every writer of pinleg goes through one atomic write)."""
     import os
 
-    from pinleg.jointfiles import read_csv, write_csv
+    from pinleg.io.jointfiles import read_csv, write_csv
 
     path = tmp_path / "results.csv"
     q = np.zeros((3, 3))

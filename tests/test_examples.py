@@ -96,7 +96,7 @@ def test_own_subject_writes_mot_files_that_opensim_reads(runs):
 
 
 def test_own_subject_takes_a_path_from_a_csv(runs):
-    from pinleg import jointfiles
+    from pinleg.io import jointfiles
 
     code, stdout, stderr, _, out = runs["own_subject_path.py --csv"]
     assert code == 0, stderr[-3000:]

@@ -1,10 +1,10 @@
-"""pinleg.gait: sagittal angles from 3-D landmarks, heel strikes, the shipped excerpt."""
+"""pinleg.motion.gait: sagittal angles from 3-D landmarks, heel strikes, the shipped excerpt."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from pinleg.gait import (
+from pinleg.motion.gait import (
     SPEED_MODEL,
     SpeedChange,
     change_speed,

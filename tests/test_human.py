@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import pinleg
+from pinleg.analysis.realism import deviation, recorded_path
 from pinleg.errors import OptionError, TargetError
-from pinleg.gait import load_recordings, resample_cycle
-from pinleg.realism import deviation, recorded_path
+from pinleg.motion.gait import load_recordings, resample_cycle
 from pinleg.solvers.human import MIN_SAMPLES, fit_prior, load_prior, path_features, save_prior
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pinleg import ConfigurationError
-from pinleg.jointfiles import (
+from pinleg.io.jointfiles import (
     OPENSIM_MODELS,
     read_csv,
     read_mot,
@@ -168,7 +168,7 @@ def test_opensim_reads_mapped_mot(tmp_path, motion, model):
 
 
 def test_opensim_reads_every_mot_of_reproduce(tmp_path):
-    from pinleg import reproduce
+    from pinleg.app import reproduce
 
     out = tmp_path / "run"
     reproduce.run(out, samples=12, methods=["analytical"], repeats=1, progress=False, workspace_samples=100,
@@ -224,7 +224,7 @@ def test_mapping_refuses_unknown_models_and_joints():
 def test_opensim_reads_the_mot_files_of_pinleg_solve(tmp_path, capsys):
     from pathlib import Path
 
-    from pinleg.cli import main
+    from pinleg.app.cli import main
 
     data = Path(__file__).resolve().parents[1] / "examples" / "data"
     runs = {"markers": ["--markers", str(data / "fukuchi2018_healthy.trc"),

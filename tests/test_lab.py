@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pinleg.errors import DataError
-from pinleg.lab import MAX_LEG, markers_to_r0, parse_axis, to_r0
-from pinleg.readers import read_c3d, read_markers, read_trc
+from pinleg.io.lab import MAX_LEG, markers_to_r0, parse_axis, to_r0
+from pinleg.io.readers import read_c3d, read_markers, read_trc
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 LEG = ["RKnee", "RAnkle", "RHeel", "RToe"]
@@ -86,7 +86,7 @@ def test_given_axes():
 
 
 def test_to_r0_formula():
-    from pinleg.lab import SagittalFrame
+    from pinleg.io.lab import SagittalFrame
 
     frame = SagittalFrame(np.array([0.0, 0, 1]), np.array([0.0, -1, 0]), "given", "given")
     hip = np.array([[1.0, 2.0, 1.0]])

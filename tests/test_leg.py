@@ -7,8 +7,8 @@ import pytest
 import yourdfpy
 
 import pinleg
-from pinleg import anthropometry as anth
-from pinleg.leg import REFERENCE_URDF
+from pinleg.model import anthropometry as anth
+from pinleg.model.leg import REFERENCE_URDF
 
 L1, L2, L3 = (s.length for s in anth.segments())
 
@@ -170,7 +170,7 @@ def test_bad_q_raises_configuration_error(leg):
 
 
 def test_installed_package_ships_the_model():
-    from pinleg.leg import MODELS_DIR
+    from pinleg.model.leg import MODELS_DIR
 
     assert (MODELS_DIR / "leg.urdf").is_file() and (MODELS_DIR / "leg.comfort.json").is_file()
 

@@ -203,7 +203,7 @@ def test_the_human_models_leg_in_2d_and_3d():
 
 
 def test_a_chain_that_is_not_planar_takes_3d_markers():
-    from pinleg.leg import HUMAN_TOE_OFFSET, human_urdf_path
+    from pinleg.model.leg import HUMAN_TOE_OFFSET, human_urdf_path
 
     joints = ["left_hip_X", "left_hip_Y", "left_hip_Z", "left_knee_Z", "left_ankle_Z"]
     leg3 = pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", tip_offset=HUMAN_TOE_OFFSET, tip_name="left_toe",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.comfort import barrier
+from pinleg.analysis.comfort import barrier
 from pinleg.errors import OptionError
 from pinleg.kernels import nsga2
 from pinleg.solvers.moga import MOGASolver

@@ -11,9 +11,9 @@ import pytest
 
 import pinleg
 from pinleg import ModelError
-from pinleg.lab import markers_to_r0
-from pinleg.opensim_model import markers_in_ground, osim_xml, r0_to_ground, run_opensim_ik, write_osim
-from pinleg.readers import read_trc
+from pinleg.io.lab import markers_to_r0
+from pinleg.io.opensim_model import markers_in_ground, osim_xml, r0_to_ground, run_opensim_ik, write_osim
+from pinleg.io.readers import read_trc
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 TRIALS = ("fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke")
@@ -171,8 +171,8 @@ def test_run_opensim_ik_keeps_its_files_when_asked(leg, tmp_path):
 
 @pytest.mark.parametrize("model", ["pinleg", "gait2392", "rajagopal2016"])
 def test_one_command_from_a_trc_to_opensim_ready_angles(tmp_path, capsys, model):
-    from pinleg.cli import main
-    from pinleg.jointfiles import OPENSIM_MODELS
+    from pinleg.app.cli import main
+    from pinleg.io.jointfiles import OPENSIM_MODELS
 
     out, osim = tmp_path / "walk.mot", tmp_path / "leg.osim"
     argv = ["solve", "--markers", str(DATA / "fukuchi2018_healthy.trc"), "--map",
@@ -201,7 +201,7 @@ def test_one_command_from_a_trc_to_opensim_ready_angles(tmp_path, capsys, model)
 
 def test_the_scaled_leg_from_the_command_line_loads_in_opensim(tmp_path, capsys):
     """``--scale --osim``: the .osim is the scaled leg (its heel marker off the foot axis where pinleg's heel is)."""
-    from pinleg.cli import main
+    from pinleg.app.cli import main
 
     out, osim = tmp_path / "walk.mot", tmp_path / "scaled.osim"
     assert main(["solve", "--markers", str(DATA / "physionet_parkinson.trc"), "--map",
@@ -223,7 +223,7 @@ def test_the_scaled_leg_from_the_command_line_loads_in_opensim(tmp_path, capsys)
 
 
 def test_opensim_options_need_a_file_out(capsys):
-    from pinleg.cli import main
+    from pinleg.app.cli import main
 
     assert main(["solve", "0.8", "0.1", "--opensim", "gait2392"]) != 0
     assert "--opensim and --osim are for a --path or --markers file" in capsys.readouterr().err

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.comfort import barrier
+from pinleg.analysis.comfort import barrier
 from pinleg.errors import OptionError
 from pinleg.kernels import barrier as kernel
 from pinleg.kernels.planar import fk_jacobian_into, planar_chain

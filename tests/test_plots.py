@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from pinleg import plots
+from pinleg.viz import plots
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

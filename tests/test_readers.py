@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pinleg.errors import DataError
-from pinleg.readers import MAX_GAP, fill_gaps, read_c3d, read_markers, read_path_csv, read_trc
+from pinleg.io.readers import MAX_GAP, fill_gaps, read_c3d, read_markers, read_path_csv, read_trc
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 TRIALS = ["fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke"]

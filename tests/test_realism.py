@@ -1,4 +1,4 @@
-"""pinleg.realism: recorded gait -> toe path -> method -> RMS angle deviation, and reproduce's realism outputs."""
+"""pinleg.analysis.realism: recorded gait -> toe path -> method -> RMS angle deviation; reproduce's realism outputs."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 import pinleg
-from pinleg.gait import load_recordings
-from pinleg.realism import deviation, first_cycle, recorded_path, run_case, write_outputs
+from pinleg.analysis.realism import deviation, first_cycle, recorded_path, run_case, write_outputs
+from pinleg.motion.gait import load_recordings
 
 
 def test_deviation_is_rms_in_degrees():

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg import OptionError, reproduce
-from pinleg.jointfiles import read_csv, read_mot
+from pinleg import OptionError
+from pinleg.app import reproduce
+from pinleg.io.jointfiles import read_csv, read_mot
 
 #: every method; the networks train on a small in-memory set here (their full training has its own tests)
 METHODS = list(pinleg.METHODS)
@@ -188,7 +189,7 @@ def test_docs_regions_are_rewritten_from_the_run(run_dir, tmp_path):
     """--docs: the marked regions of results.md and methods.md hold this run's numbers; the prose is kept."""
     from pathlib import Path
 
-    from pinleg import reproduce_docs
+    from pinleg.app import reproduce_docs
 
     _, doc = run_dir
     repo_docs = Path(__file__).resolve().parents[1] / "docs"
@@ -214,7 +215,7 @@ def test_docs_rewrite_the_readme_table_beside_the_docs_folder(run_dir, tmp_path)
     """--docs also rewrites the README's run and Table 5 regions (the README sits beside docs/); its prose is kept."""
     from pathlib import Path
 
-    from pinleg import reproduce_docs
+    from pinleg.app import reproduce_docs
 
     _, doc = run_dir
     repo = Path(__file__).resolve().parents[1]
@@ -233,14 +234,14 @@ def test_docs_rewrite_the_readme_table_beside_the_docs_folder(run_dir, tmp_path)
 
 
 def test_shares_keep_a_decimal_unless_exact():
-    from pinleg.reproduce_docs import share
+    from pinleg.app.reproduce_docs import share
 
     assert share(499 / 501) == "99.6 %" and share(1.0) == "100 %" and share(0.0) == "0 %"
     assert share(0.9999) == "100.0 %"
 
 
 def test_docs_needs_a_full_run_and_marked_files(tmp_path, capsys):
-    from pinleg.cli import main
+    from pinleg.app.cli import main
 
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--docs", str(tmp_path), "--methods", "lmdls"]) == 2
     assert "--docs publishes a full run" in capsys.readouterr().err
@@ -265,7 +266,7 @@ def test_realism_beside_table5(run_dir):
 def test_the_repository_docs_hold_every_region_once():
     from pathlib import Path
 
-    from pinleg.reproduce_docs import check_docs
+    from pinleg.app.reproduce_docs import check_docs
 
     check_docs(Path(__file__).resolve().parents[1] / "docs")  # an OptionError names a region lost in an edit
 

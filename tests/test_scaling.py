@@ -8,11 +8,11 @@ import pytest
 
 import pinleg
 from pinleg import TargetError
-from pinleg import anthropometry as anth
-from pinleg.cli import main
-from pinleg.jointfiles import read_mot
-from pinleg.lab import markers_to_r0
-from pinleg.readers import read_trc
+from pinleg.app.cli import main
+from pinleg.io.jointfiles import read_mot
+from pinleg.io.lab import markers_to_r0
+from pinleg.io.readers import read_trc
+from pinleg.model import anthropometry as anth
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
 TRIALS = ("fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke")

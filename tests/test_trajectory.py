@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import pinleg
-from pinleg.trajectory import PAPER_END, PAPER_START, jerk_cost, min_jerk, paper_trajectory
+from pinleg.motion.trajectory import PAPER_END, PAPER_START, jerk_cost, min_jerk, paper_trajectory
 
 
 def test_paper_trajectory_boundary_conditions():

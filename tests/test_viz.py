@@ -14,7 +14,7 @@ from PIL import Image
 from scipy.optimize import least_squares
 
 import pinleg
-from pinleg import cli
+from pinleg.app import cli
 from pinleg.viz import (
     LegScene,
     SceneRecorder,

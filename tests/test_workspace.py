@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.trajectory import paper_trajectory
-from pinleg.workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
+from pinleg.analysis.workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
+from pinleg.motion.trajectory import paper_trajectory
 
 
 def test_paper_sample_count_inside_limits_and_seeded(leg):

@@ -1,5 +1,5 @@
 """The compiled marker-IK loop of a planar chain (numba): the bounded Levenberg-Marquardt of
-:mod:`pinleg.markers`, frame after frame, with the kinematics of several frames written out.
+:mod:`pinleg.solvers.markers`, frame after frame, with the kinematics of several frames written out.
 
 The chain is a :class:`~pinleg.kernels.planar.PlanarChain` (joints 0-based, parent -1 the world): absolute angles
 A_j = A_p(j) + alpha_j + s_j q_j and positions P_j = P_p(j) + R(A_p(j)) o_j. Marker i sits on joint t_i at the

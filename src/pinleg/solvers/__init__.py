@@ -22,7 +22,7 @@ import numpy as np
 
 from .._progress import Progress
 from ..errors import OptionError
-from ..leg import Leg, check_leg
+from ..model.leg import Leg, check_leg
 from .base import IKResult, RawBatch, RawSolution, Solver, StopReason, TrajectoryResult, check_targets
 from .options import SolverOptions
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..leg import Leg
+from ..model.leg import Leg
 
 TWO_PI = 2.0 * np.pi
 

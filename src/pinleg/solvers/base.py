@@ -30,11 +30,11 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..analysis.workspace import MAX_TARGET_M, check_target
 from ..errors import ConfigurationError, TargetError
 from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_packed, verdict_constants
-from ..leg import Leg, check_leg
-from ..reach import Reach, chain_reach
-from ..workspace import MAX_TARGET_M, check_target
+from ..model.leg import Leg, check_leg
+from ..model.reach import Reach, chain_reach
 from .options import SolverOptions, build_options
 
 

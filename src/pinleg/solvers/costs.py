@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..comfort import barrier
-from ..leg import Leg
+from ..analysis.comfort import barrier
+from ..model.leg import Leg
 
 
 def normalised_offset(leg: Leg, q: np.ndarray) -> np.ndarray:

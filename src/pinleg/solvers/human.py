@@ -2,7 +2,7 @@
 
 The leg is redundant: a toe target E is reached by a one-parameter family of postures, the closed form
 q(phi, b) of the analytical method (eqs. 8-15) for foot angles phi and knee branches b = +-1. ``human`` picks
-from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
+from that family with a prior learned from recorded gait (:mod:`pinleg.motion.gait`):
 
 1. features, all positions normalised by the leg length L = l1 + l2 (thigh + shank) relative to the hip, so they
    do not depend on the subject's size, the sample rate or the walking speed's timing:
@@ -35,7 +35,7 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.gait`):
 The training set (:func:`training_set`): each recorded cycle on the reference leg, with the hip angle shifted by
 the pelvis tilt range (:data:`HIP_SHIFTS_DEG`: both frames of the hip angle, pelvis and laboratory vertical, and
 between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDE_RANGES`) and changed as walking
-at another speed changes them (:data:`SPEED_RANGE`, :data:`pinleg.gait.SPEED_MODEL`: the hip and ankle ranges,
+at another speed changes them (:data:`SPEED_RANGE`, :data:`pinleg.motion.gait.SPEED_MODEL`: the hip and ankle ranges,
 the knee's stance and swing flexion each by its own ratio), as closed cycles and as open stretches of the cycle.
 """
 
@@ -75,7 +75,7 @@ HIP_SHIFTS_DEG = (-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0)
 AMPLITUDE_RANGES = ((0.6, 1.25), (0.85, 1.15), (0.7, 1.3))
 AMPLITUDE_DRAWS = 2
 #: Walking speeds of the training set: per cycle and hip shift, SPEED_DRAWS seeded speeds uniform in SPEED_RANGE
-#: (m/s), each cycle's excursions changed as :data:`pinleg.gait.SPEED_MODEL` says that speed changes them (the
+#: (m/s), each cycle's excursions changed as :data:`pinleg.motion.gait.SPEED_MODEL` says that speed changes them (the
 #: recording taken as comfortable walking, 1.3 m/s), every factor times its own uniform 1 +- SPEED_JITTER.
 SPEED_DRAWS = 2
 SPEED_RANGE = (0.4, 2.1)
@@ -195,7 +195,7 @@ def save_prior(prior: Prior, path) -> None:
     """Write ``prior`` as a .npz of plain arrays (no pickle), whole or not at all."""
     import io
 
-    from .._io import write_atomic
+    from ..io.atomic import write_atomic
 
     arrays = {}
     for name, net in zip(("path", "point"), prior):
@@ -263,10 +263,11 @@ def _amplitude(rng) -> np.ndarray:
 
 
 def _speed_change(rng):
-    """A seeded :class:`pinleg.gait.SpeedChange`: a speed uniform in :data:`SPEED_RANGE`, the factors of
-    :data:`pinleg.gait.SPEED_MODEL` interpolated at it (1 at :data:`pinleg.gait.COMFORTABLE_SPEED`, held at the
-    model's ends beyond it), each times its own uniform 1 +- :data:`SPEED_JITTER`."""
-    from ..gait import COMFORTABLE_SPEED, SPEED_MODEL, SpeedChange
+    """A seeded :class:`pinleg.motion.gait.SpeedChange`: a speed uniform in :data:`SPEED_RANGE`, the factors of
+    :data:`pinleg.motion.gait.SPEED_MODEL` interpolated at it (1 at
+    :data:`pinleg.motion.gait.COMFORTABLE_SPEED`, held at the model's ends beyond it), each times its own uniform
+    1 +- :data:`SPEED_JITTER`."""
+    from ..motion.gait import COMFORTABLE_SPEED, SPEED_MODEL, SpeedChange
 
     speeds = sorted([*SPEED_MODEL, COMFORTABLE_SPEED])
     table = np.array([SPEED_MODEL.get(v, SpeedChange(1.0, 1.0, 1.0, 1.0)) for v in speeds])
@@ -279,7 +280,7 @@ def _speed_change(rng):
 def _variants(base: np.ndarray, rng) -> list[np.ndarray]:
     """A resampled cycle (n, 3) starting at initial contact, and its changed excursions: :data:`AMPLITUDE_DRAWS`
     scalings about the mean (:func:`_amplitude`) and :data:`SPEED_DRAWS` walking speeds (:func:`_speed_change`)."""
-    from ..gait import change_speed
+    from ..motion.gait import change_speed
 
     mean = base.mean(axis=0)
     out = [base] + [mean + _amplitude(rng) * (base - mean) for _ in range(AMPLITUDE_DRAWS)]
@@ -288,11 +289,11 @@ def _variants(base: np.ndarray, rng) -> list[np.ndarray]:
 
 
 def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingSet:
-    """The training set on ``leg`` from gait recordings (:class:`pinleg.gait.Recording`): each cycle resampled
+    """The training set on ``leg`` from gait recordings (:class:`pinleg.motion.gait.Recording`): each cycle resampled
     to ``samples`` per cycle, for every hip shift (:data:`HIP_SHIFTS_DEG`) and amplitude (:func:`_amplitude`),
     clipped 1e-3 rad inside the limits, as a closed cycle and as one open stretch (a seeded random 40-90 % of the
     cycle)."""
-    from ..gait import resample_cycle
+    from ..motion.gait import resample_cycle
 
     rng = np.random.default_rng(seed)
     hip, length = _hip_and_length(leg)
@@ -349,10 +350,10 @@ def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_
 
 def fit_prior(recordings, leg=None, seed: int = 0, members: int = 3, hidden: tuple = (64, 64),
               max_iter: int = 50, n_reference: int = 4000) -> Prior:
-    """Fit the prior on gait recordings (:func:`pinleg.gait.load_recordings` or the script's conversion) on
+    """Fit the prior on gait recordings (:func:`pinleg.motion.gait.load_recordings` or the script's conversion) on
     ``leg`` (None: the reference leg): two ensembles of ``members`` MLPs (``hidden`` ReLU layers, Adam,
     ``max_iter`` epochs, seeds seed .. seed + members - 1). Same seed, same prior."""
-    from ..leg import Leg
+    from ..model.leg import Leg
 
     leg = Leg.from_urdf() if leg is None else leg
     data = training_set(recordings, leg, seed)

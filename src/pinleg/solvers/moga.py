@@ -38,7 +38,7 @@ from pymoo.core.problem import Problem
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 
-from ..comfort import barrier
+from ..analysis.comfort import barrier
 from ..kernels import nsga2 as kernel
 from ..kernels.ccd import serial_chain
 from . import register

@@ -26,7 +26,7 @@ Choices the paper leaves open (see docs/methods.md):
 
 Cache: the trained weights are stored as ``nn-<training>-<key>.npz`` (plain arrays, no pickle: loading runs no
 code) in ``cache_dir`` (default: ``$PINLEG_CACHE_DIR`` or ``~/.cache/pinleg``), written atomically
-(:func:`pinleg._io.write_atomic`). The key hashes the chain (joint types, axes, placements, limits, comfort zones,
+(:func:`pinleg.io.atomic.write_atomic`). The key hashes the chain (joint types, axes, placements, limits, comfort zones,
 tip frame), the training options, the seed and the scikit-learn version, so another model or other options train
 their own file; a file that cannot be read, or whose stored key does not match its name, raises
 :class:`~pinleg.errors.CacheError` naming it (delete it to retrain).
@@ -51,10 +51,10 @@ import sklearn
 from scipy.special import expit
 from threadpoolctl import threadpool_limits
 
-from .._io import write_atomic
+from ..analysis.workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 from ..errors import CacheError, OptionError, TargetError
+from ..io.atomic import write_atomic
 from ..kernels.mlp import forward_into
-from ..workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 from . import register
 from ._common import clip
 from .base import RawBatch, StopReason, Task, TrajectoryResult

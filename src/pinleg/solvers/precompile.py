@@ -29,7 +29,7 @@ import time
 from collections.abc import Iterable
 
 from .. import _interrupt as interrupt
-from ..leg import Leg
+from ..model.leg import Leg
 from . import make_solver, solver_class
 
 #: Methods whose construction trains a network (set-up, not compiling).

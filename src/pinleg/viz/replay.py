@@ -16,8 +16,8 @@ from pathlib import Path
 import meshcat
 import numpy as np
 
-from .._io import write_atomic
 from ..errors import OptionError, TrajectoryError
+from ..io.atomic import write_atomic
 from .recorder import SceneRecorder, scene_html
 from .scene import Camera, LegScene
 

@@ -32,7 +32,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 
 from ..errors import ConfigurationError, OptionError, TargetError, TrajectoryError
-from ..leg import Leg, check_leg
+from ..model.leg import Leg, check_leg
 
 LAYOUTS = ("ghost", "side")
 #: matplotlib's tab10, one colour per method

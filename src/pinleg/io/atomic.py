@@ -7,7 +7,7 @@ import re
 import tempfile
 from pathlib import Path
 
-from . import _interrupt as interrupt
+from .. import _interrupt as interrupt
 
 
 def umask() -> int:
@@ -44,7 +44,7 @@ _REGION = r"(<!-- BEGIN {name}\b[^\n]*-->\n)(.*?)(<!-- END {name} -->)"
 def replace_regions(text: str, regions: dict[str, str], where: str = "the text") -> str:
     """``text`` with the body of each marked region ``name`` replaced by ``regions[name]`` (a trailing newline
     added). A region that is missing, or marked twice, is an :class:`~pinleg.errors.OptionError` naming it."""
-    from .errors import OptionError
+    from ..errors import OptionError
 
     for name, body in regions.items():
         pattern = re.compile(_REGION.format(name=re.escape(name)), re.S)

@@ -22,7 +22,7 @@ flexion), each with its own ranges (:data:`OPENSIM_MODELS`), for a file that dri
 
 File names: :func:`safe_name` keeps letters, digits, ``.``, ``_``, ``-`` and ``+`` (legal on Linux, macOS and
 Windows, so ``nn+lmdls.csv`` stays as it is) and replaces anything else by ``_``.
-Every file is written whole or not at all (:func:`pinleg._io.write_atomic`).
+Every file is written whole or not at all (:func:`pinleg.io.atomic.write_atomic`).
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._io import write_atomic
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
+from .atomic import write_atomic
 
 _SAFE = re.compile(r"[^A-Za-z0-9._+\-]")
 _FMT = "%.17g"

@@ -9,8 +9,8 @@ import argparse
 import math
 import sys
 
-from . import _interrupt as interrupt
-from .errors import OptionError, PinlegError
+from .. import _interrupt as interrupt
+from ..errors import OptionError, PinlegError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -286,8 +286,8 @@ def _animate_seconds(text):
 def _animate(args):
     import contextlib
 
-    from .errors import OptionError
-    from .solvers import solver_class
+    from ..errors import OptionError
+    from ..solvers import solver_class
 
     serve = args.serve or args.zmq_url is not None
     if args.out is None and not serve:
@@ -297,7 +297,7 @@ def _animate(args):
         solver_class(name)
     if args.out is not None:
         _check_animation_file(args.out)
-    from .viz import Viewer, save_animation_html
+    from ..viz import Viewer, save_animation_html
 
     with contextlib.ExitStack() as stack:
         viewer = None
@@ -317,7 +317,7 @@ def _animate(args):
 def _animate_methods(methods: str | None, method: str | None) -> list[str]:
     """The methods to animate: the comma-separated ``--methods`` (no empty or repeated item), else ``--method``
     (default lmdls)."""
-    from .errors import OptionError
+    from ..errors import OptionError
 
     if methods is None:
         return [method or "lmdls"]
@@ -335,7 +335,7 @@ def _check_animation_file(text: str) -> None:
     """An OptionError when ``--out`` names a folder, or a file whose parent is not a folder."""
     from pathlib import Path
 
-    from .errors import OptionError
+    from ..errors import OptionError
 
     out = Path(text).expanduser()
     if out.is_dir():
@@ -350,7 +350,7 @@ def _solve_for_animation(names: list[str], samples: int):
     errors."""
     import numpy as np
 
-    from . import Leg, paper_trajectory, solve_trajectory
+    from .. import Leg, paper_trajectory, solve_trajectory
 
     leg = Leg.from_urdf()
     traj = paper_trajectory(samples)

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import pinocchio as pin
 
-from .errors import ModelError
+from ..errors import ModelError
 
 #: XML namespace of pinleg's own URDF elements.
 NAMESPACE = "urn:pinleg:urdf"

@@ -14,7 +14,7 @@ limits, and the range of each joint reached (deg). JSON has no Infinity or NaN: 
 string ``"inf"`` (the comfort index of a trajectory that touches a limit, as the paper's CCD row), an undefined one
 as ``null``.
 
-Output (``DIR``): ``results.json``, ``table5.md`` (with the realism table of :mod:`pinleg.realism`, also in
+Output (``DIR``): ``results.json``, ``table5.md`` (with the realism table of :mod:`pinleg.analysis.realism`, also in
 ``realism.md``), ``figures/`` (PNG, with ``figures/README.md`` naming the paper's
 figure for each file), ``joints/NAME.csv`` (rad) and ``joints/NAME.mot`` (OpenSim, deg), ``animations/NAME.html``
 (meshcat). The run is built in a temporary sibling folder and swapped in by renames at the end, so ``DIR`` holds
@@ -38,20 +38,22 @@ from typing import Any
 
 import numpy as np
 
-from . import _interrupt as interrupt
-from . import jointfiles, plots, realism
-from ._checks import is_count
-from ._io import umask, write_atomic
-from ._progress import Ticker as _ticker
-from ._progress import tqdm_bar as _tqdm
-from .comfort import comfort_index
-from .errors import OptionError
-from .leg import Leg
+from .. import _interrupt as interrupt
+from .._checks import is_count
+from .._progress import Ticker as _ticker
+from .._progress import tqdm_bar as _tqdm
+from ..analysis import realism
+from ..analysis.comfort import comfort_index
+from ..analysis.workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
+from ..errors import OptionError
+from ..io import jointfiles
+from ..io.atomic import umask, write_atomic
+from ..model.leg import Leg
+from ..motion.trajectory import PAPER_SAMPLES, paper_trajectory
+from ..solvers import make_solver, solve_trajectory, solver_class
+from ..solvers.precompile import precompile, start_helper
+from ..viz import plots
 from .reproduce_docs import num, share
-from .solvers import make_solver, solve_trajectory, solver_class
-from .solvers.precompile import precompile, start_helper
-from .trajectory import PAPER_SAMPLES, paper_trajectory
-from .workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 
 #: Table 5 of the paper: computational time (s), RMSE (units not stated, docs/paper-errata.md) and I_c ("-" = infinite).
 PAPER_TABLE5: dict[str, dict[str, Any]] = {
@@ -108,7 +110,7 @@ def json_number(v):
 
 
 def _check_methods(names) -> list[str]:
-    from . import METHODS
+    from .. import METHODS
 
     if names is None:
         return list(METHODS)
@@ -313,7 +315,7 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         t0 = time.perf_counter()
         _write_figures(tmp, leg, traj, results, seed, workspace_samples, progress)
         steps["_figures"] = time.perf_counter() - t0
-        t0 = time.perf_counter()  # realism: each method on recorded gait, beside Table 5 (pinleg.realism)
+        t0 = time.perf_counter()  # realism: each method on recorded gait, beside Table 5 (pinleg.analysis.realism)
         real = realism.write_outputs(tmp, leg, names, jobs)
         doc["realism"] = real.numbers
         write_atomic(tmp / "table5.md", table_markdown(doc) + "\n" + real.markdown)
@@ -351,7 +353,7 @@ def network_variants(leg: Leg, traj, seed: int = 0, options: dict | None = None)
     """The paper's network trained on each training set (``uniform``: the paper's; ``analytical``: one answer per
     target), with what each reaches: the held-out test errors of its training report and the tip error on the
     paper trajectory. The networks load from the cache when ``nn`` and ``nn+lmdls`` have trained them."""
-    from .solvers.nn import TRAININGS
+    from ..solvers.nn import TRAININGS
 
     out = {}
     for training in TRAININGS:
@@ -435,7 +437,7 @@ def _write_figures(tmp: Path, leg, traj, results, seed, workspace_samples, progr
 
 
 def _write_animations(tmp: Path, leg, traj, results, progress):
-    from . import viz
+    from .. import viz
 
     todo = list(results.items()) + ([(ALL_METHODS_ANIMATION, None)] if len(results) > 1 else [])
     bar = _tqdm(todo, desc="animations", unit="html", disable=not progress, leave=False)
@@ -452,7 +454,7 @@ def _write_animations(tmp: Path, leg, traj, results, progress):
 
 def _publish_modes(tmp: Path):
     """mkdtemp creates a private (0700) folder: give the run the usual mode under the umask. Its files already
-    have theirs (:func:`pinleg._io.write_atomic`), as do the subfolders (``Path.mkdir``)."""
+    have theirs (:func:`pinleg.io.atomic.write_atomic`), as do the subfolders (``Path.mkdir``)."""
     os.chmod(tmp, 0o777 & ~umask())
 
 

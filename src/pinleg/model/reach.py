@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import TargetError
+from ..errors import TargetError
 from .leg import Leg
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

@@ -2,8 +2,8 @@
 (``pinleg reproduce --out DIR --docs docs``), so that the numbers in the docs are the numbers of a run.
 
 Each part is a marked region of its file, ``<!-- BEGIN name ... -->`` to ``<!-- END name -->``; only the regions
-are rewritten (:func:`pinleg._io.rewrite_regions`), the prose around them is written by hand. ``doc`` is the
-content of a run's ``results.json`` (:func:`pinleg.reproduce.run`).
+are rewritten (:func:`pinleg.io.atomic.rewrite_regions`), the prose around them is written by hand. ``doc`` is the
+content of a run's ``results.json`` (:func:`pinleg.app.reproduce.run`).
 
 - docs/results.md: ``reproduce-run`` (command, machine, load), ``reproduce-steps`` (wall time per step),
   ``reproduce-table5`` (Table 5 beside the paper's), ``reproduce-comfort`` (the terms of eq. 55),
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import replace_regions, rewrite_regions
-from .errors import OptionError
+from ..errors import OptionError
+from ..io.atomic import replace_regions, rewrite_regions
 
 #: The regions of each file, by file name inside the docs folder.
 REGIONS = {"results.md": ("reproduce-run", "reproduce-steps", "reproduce-table5", "reproduce-comfort",

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import is_count
-from .errors import TargetError
-from .leg import Leg, check_leg
+from .._checks import is_count
+from ..errors import TargetError
+from ..model.leg import Leg, check_leg
 
 #: The paper's Monte Carlo sample count.
 PAPER_WORKSPACE_SAMPLES = 127_282

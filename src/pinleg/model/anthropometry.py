@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ModelError
+from ..errors import ModelError
 from .urdf import with_comfort_elements
 
 #: Reference subject: stature (m) and body mass (kg). A 1.75 m, 75 kg adult is the subject of models/leg.urdf.

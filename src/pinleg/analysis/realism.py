@@ -1,6 +1,6 @@
 """How human the IK methods' postures are: recorded gait -> toe path -> each method -> angle deviation.
 
-The protocol: a recording's postures q_rec (N, 3) (:mod:`pinleg.gait`, clipped 1e-3 rad inside the leg's limits:
+The protocol: a recording's postures q_rec (N, 3) (:mod:`pinleg.motion.gait`, clipped 1e-3 rad inside the leg's limits:
 the leg cannot be outside them) give the toe path E = FK(q_rec) on a leg; each method solves the path alone
 (``solve_trajectory`` from its default start, no angles, no time stamps); the deviation of each joint j is the RMS
 over the samples of q_j - q_rec,j (deg), and a case's deviation is the RMS over the three joints and all samples.
@@ -13,9 +13,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .gait import Recording, load_recordings
-from .leg import Leg
-from .solvers import make_solver, solve_trajectory
+from ..model.leg import Leg
+from ..motion.gait import Recording, load_recordings
+from ..solvers import make_solver, solve_trajectory
 
 #: Options of the cross-validation for the slow methods (documented in docs/human.md): moga with 60 generations.
 FAST_OPTIONS = {"moga": {"max_iterations": 60}}
@@ -91,7 +91,7 @@ def table_markdown(cases: list[Case], per_joint: bool = False) -> str:
 
 def first_cycle(recording: Recording, samples: int) -> Recording:
     """The recording's first gait cycle resampled to ``samples`` (periodic linear interpolation)."""
-    from .gait import resample_cycle
+    from ..motion.gait import resample_cycle
 
     end = int(np.flatnonzero(np.r_[np.diff(recording.cycle) < 0, True])[0]) + 1
     return recording._replace(q=resample_cycle(recording.q[:end], samples), cycle=np.arange(samples) / samples)
@@ -109,14 +109,14 @@ def write_outputs(out, leg: Leg, methods, options: dict | None = None) -> Realis
     the right leg of each trial (:data:`REPRODUCE_SAMPLES` samples) with the run's ``options`` ({method:
     {option: value}}); writes ``realism.md`` and ``figures/realism.png`` (the marker walk of a healthy adult) in
     ``out``."""
-    from ._io import write_atomic
+    from ..io.atomic import write_atomic
 
     recs = [first_cycle(r, REPRODUCE_SAMPLES) for r in load_recordings() if not r.name.endswith("_left")]
     cases = realism_table({"reference": leg}, methods, recs, options or {})
     text = ("## Realism: recorded gait -> toe path -> each method -> RMS angle deviation\n\n"
             f"The first gait cycle of each group curve and of each trial's right leg at {REPRODUCE_SAMPLES} "
             "samples; RMS over the samples and the "
-            "three joints (deg) of each method's postures from the recorded ones (pinleg.realism).\n\n"
+            "three joints (deg) of each method's postures from the recorded ones (pinleg.analysis.realism).\n\n"
             + table_markdown(cases))
     write_atomic(Path(out) / "realism.md", text)
     shown = next(r for r in recs if r.name.startswith("fukuchi")) if any(
@@ -135,7 +135,7 @@ def plot_realism(cases: list[Case], recording: Recording, leg: Leg, path) -> Non
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ._io import write_atomic
+    from ..io.atomic import write_atomic
 
     q_rec, _ = recorded_path(recording, leg)
     x = 100.0 * recording.cycle

@@ -1,6 +1,6 @@
 """What ``pinleg solve`` does once its arguments are parsed: build the leg, read the targets, solve, answer.
 
-Kept apart from :mod:`pinleg.cli` so that parsing a command line imports nothing heavy; this module imports
+Kept apart from :mod:`pinleg.app.cli` so that parsing a command line imports nothing heavy; this module imports
 numpy and Pinocchio (through :class:`pinleg.Leg`) and only the solver module of the method asked for.
 Degrees are converted to radians here, once (``--theta0``, ``--q0``). Exit status: 0 every target solved,
 1 some target not solved, 2 bad input (raised as a :class:`pinleg.errors.PinlegError`, handled by the CLI).
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError, OptionError
+from ..errors import DataError, OptionError
 
 #: A target farther than this many times the leg's reach is refused as a unit mistake (mm read as m).
 UNIT_FACTOR = 10.0
@@ -41,7 +41,7 @@ def run_solve(args) -> int:
 def build_leg(args):
     """The reference leg, a subject built by pinleg (``--height``/``--mass``/``--side``), or any chain of a
     URDF (``--urdf``/``--tip``/``--joints``)."""
-    from .leg import Leg
+    from ..model.leg import Leg
 
     subject = args.height is not None or args.mass is not None
     if subject and (args.urdf is not None or args.joints is not None or args.tip is not None
@@ -75,8 +75,8 @@ def check_scale_options(args) -> None:
 def scaled_leg(args, markers: dict, source: str):
     """The leg scaled to the markers in R0 of the trial ``source`` (:func:`pinleg.scale_leg`; ``--mass``,
     ``--height`` for the segments without markers and the hip offset, ``--side``), its lengths said on stdout."""
-    from .anthropometry import REFERENCE_MASS_KG
-    from .scaling import scale_leg
+    from ..model.anthropometry import REFERENCE_MASS_KG
+    from ..model.scaling import scale_leg
 
     scaling = scale_leg(markers, mass_kg=REFERENCE_MASS_KG if args.mass is None else args.mass,
                         height_m=args.height, side=args.side)
@@ -85,8 +85,8 @@ def scaled_leg(args, markers: dict, source: str):
 
 
 def _subject_leg(args):
-    from .anthropometry import REFERENCE_HEIGHT_M, REFERENCE_MASS_KG, build_leg_urdf
-    from .leg import Leg
+    from ..model.anthropometry import REFERENCE_HEIGHT_M, REFERENCE_MASS_KG, build_leg_urdf
+    from ..model.leg import Leg
 
     height = REFERENCE_HEIGHT_M if args.height is None else args.height
     mass = REFERENCE_MASS_KG if args.mass is None else args.mass
@@ -107,10 +107,10 @@ def _tip_offset(text: str | None):
 
 def check_scale(targets: np.ndarray, leg, what: str) -> None:
     """A :class:`DataError` when a target is more than :data:`UNIT_FACTOR` times the leg's reach from the hip
-    (:func:`pinleg.reach.chain_reach`): almost always millimetres (or centimetres) read as metres. The targets
+    (:func:`pinleg.model.reach.chain_reach`): almost always millimetres (or centimetres) read as metres. The targets
     are checked first (finite, not absurd: :func:`pinleg.solvers.base.check_targets`)."""
-    from .reach import chain_reach
-    from .solvers.base import check_targets
+    from ..model.reach import chain_reach
+    from ..solvers.base import check_targets
 
     targets = check_targets(np.atleast_2d(targets))
     if targets.shape[1] == 2 and leg.plane is None:
@@ -127,7 +127,7 @@ def check_scale(targets: np.ndarray, leg, what: str) -> None:
 # ------------------------------------------------------------------------------------------------ options
 def solver_options(args, method: str) -> dict:
     """The method's options from the command line, ``--theta0`` converted from degrees."""
-    from .solvers import solver_class
+    from ..solvers import solver_class
 
     cls = solver_class(method)
     options = {}
@@ -154,10 +154,12 @@ def start(args, leg) -> np.ndarray | None:
 
 
 def _make_solver(leg, method, options, quiet):
-    from .solvers import make_solver
+    from ..solvers import make_solver
 
     if method.startswith("nn") and sys.stderr.isatty() and not quiet:
-        from ._progress import Ticker as _ticker  # the network trains on its first use (minutes): show the elapsed time
+        from .._progress import (
+            Ticker as _ticker,  # the network trains on its first use (minutes): show the elapsed time
+        )
 
         with _ticker(f"{method}: set-up", True):
             return make_solver(leg, method, **options)
@@ -200,7 +202,7 @@ def _path_file(args, leg) -> int:
 
 def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
     """(t (N,) s, targets (N, d) m in R0, a description) of ``--path``: a CSV in R0, or one marker of a TRC/C3D
-    file brought into R0 (:func:`pinleg.lab.markers_to_r0`)."""
+    file brought into R0 (:func:`pinleg.io.lab.markers_to_r0`)."""
     path = Path(args.path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
@@ -211,7 +213,7 @@ def path_targets(args) -> tuple[np.ndarray, np.ndarray, str]:
 
 
 def _csv_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
-    from .readers import read_path_csv
+    from ..io.readers import read_path_csv
 
     if args.marker is not None:
         raise OptionError("--marker is for a .trc/.c3d --path; a CSV path is one target path already")
@@ -226,8 +228,8 @@ def _csv_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
 
 
 def _marker_targets(args, path: Path) -> tuple[np.ndarray, np.ndarray, str]:
-    from .lab import markers_to_r0
-    from .readers import read_markers
+    from ..io.lab import markers_to_r0
+    from ..io.readers import read_markers
 
     if args.marker is None:
         raise OptionError(f"give --marker NAME: the marker of {path.name} that the tip follows")
@@ -271,7 +273,7 @@ def _foot(args, names) -> tuple[str | None, str | None]:
 def _marker_file(args, leg) -> int:
     """Marker IK (:func:`pinleg.solve_markers`) on the markers of ``--markers`` named by ``--map``, on ``leg``, or
     (``leg`` None: ``--scale``) on the leg scaled to those markers first (or to those of ``--scale-from``)."""
-    from .markers import solve_markers
+    from ..solvers.markers import solve_markers
 
     for flag, value in (("--marker", args.marker), ("--method", args.method), ("--theta0", args.theta0),
                         ("--tol", args.tol), ("--max-iterations", args.max_iterations), ("--seed", args.seed),
@@ -286,7 +288,7 @@ def _marker_file(args, leg) -> int:
         leg = scaled_leg(args, markers if scale_from == path else r0_markers(args, scale_from, mapping)[1],
                          scale_from.name)
     by_frame = {frame: name for name, frame in mapping.items()}
-    from ._progress import Progress
+    from .._progress import Progress
 
     with Progress(not args.quiet, len(data.t), "markers: solving") as bar:
         result = solve_markers(leg, markers, weights=marker_weights(args.weights, mapping), q0=start(args, leg),
@@ -299,10 +301,10 @@ def _marker_file(args, leg) -> int:
 
 
 def r0_markers(args, path: Path, mapping: dict[str, str]):
-    """(the file's :class:`~pinleg.readers.MarkerData`, {leg frame: (N, 2) m in R0}) of the markers ``mapping``
+    """(the file's :class:`~pinleg.io.readers.MarkerData`, {leg frame: (N, 2) m in R0}) of the markers ``mapping``
     names (file marker -> leg frame), the hip marker mapped to ``hip`` (or ``--hip``) as R0's origin."""
-    from .lab import markers_to_r0
-    from .readers import read_markers
+    from ..io.lab import markers_to_r0
+    from ..io.readers import read_markers
 
     data = read_markers(path)
     for name in mapping:
@@ -358,7 +360,7 @@ def marker_map(text: str | None) -> dict[str, str]:
 def solve_with_progress(leg, solver, targets, q0, quiet: bool = False):
     """:func:`pinleg.solve_trajectory` with its progress on stderr unless ``quiet`` (a bar on a terminal, plain
     lines on a pipe or file: :class:`pinleg._progress.Progress`)."""
-    from .solvers import solve_trajectory
+    from ..solvers import solve_trajectory
 
     return solve_trajectory(leg, targets, q0=q0, solver=solver, progress=not quiet)
 
@@ -369,7 +371,7 @@ def _opensim_columns(args, leg, q: np.ndarray) -> tuple[np.ndarray, list[str]]:
     model = getattr(args, "opensim", "pinleg") or "pinleg"
     if model == "pinleg":
         return q, leg.joint_names
-    from .jointfiles import to_opensim
+    from ..io.jointfiles import to_opensim
 
     mapped = to_opensim(q, leg.joint_names, model)
     for name, rows in mapped.outside.items():
@@ -380,14 +382,14 @@ def _opensim_columns(args, leg, q: np.ndarray) -> tuple[np.ndarray, list[str]]:
 
 def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
     """Write ``--out`` and report; 1 when some target was not solved."""
-    from . import jointfiles
+    from ..io import jointfiles
 
     out = Path(args.out).expanduser()
     write = jointfiles.write_mot if out.suffix.lower() == ".mot" else jointfiles.write_csv
     q, names = _opensim_columns(args, leg, result.q)
     write(out, t, q, names)
     if getattr(args, "osim", None):
-        from .opensim_model import write_osim
+        from ..io.opensim_model import write_osim
 
         print(f"wrote {write_osim(leg, Path(args.osim).expanduser())}: the leg as an OpenSim model")
     ok = np.asarray(result.success, dtype=bool)

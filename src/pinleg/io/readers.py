@@ -5,7 +5,7 @@ Three readers, one result each:
 - :func:`read_trc` and :func:`read_c3d` give :class:`MarkerData`: 3-D marker positions in the laboratory's
   own axes, converted to metres from the unit the file's header states (TRC ``Units``, C3D ``POINT:UNITS``:
   ``mm``, ``cm`` or ``m``). :func:`read_markers` picks the reader by the file's suffix. The laboratory axes
-  become pinleg's frame R0 in :mod:`pinleg.lab`.
+  become pinleg's frame R0 in :mod:`pinleg.io.lab`.
 - :func:`read_path_csv` gives :class:`PathData`: a target path already in R0 (x down, y forward, metres,
   relative to the hip), columns ``t,x,y`` (``t`` optional; ``z`` for 3-D targets).
 
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError
+from ..errors import DataError
 
 #: The longest gap (frames) filled by linear interpolation; longer gaps are refused.
 MAX_GAP = 10

@@ -16,16 +16,16 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ._checks import is_count
-from .errors import ConfigurationError, ModelError
-from .kernels.planar import planar_chain, planar_fk_batch, planar_fk_jacobian_batch
-from .kernels.planar import warmup as planar_warmup
+from .._checks import is_count
+from ..errors import ConfigurationError, ModelError
+from ..kernels.planar import planar_chain, planar_fk_batch, planar_fk_jacobian_batch
+from ..kernels.planar import warmup as planar_warmup
 from .urdf import UrdfSource, build_models, comfort_elements, comfort_path, human_urdf_path, load_comfort, read_urdf
 
 __all__ = ["Leg", "check_leg", "comfort_path", "load_comfort", "MODELS_DIR", "REFERENCE_URDF", "COMFORT_SHARE",
            "HUMAN_TOE_OFFSET", "HUMAN_HEEL_OFFSET"]
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 REFERENCE_URDF = MODELS_DIR / "leg.urdf"
 #: Share of each joint range taken as comfort zone where a model gives none (paper, sec. 3.2.2).
 COMFORT_SHARE = 0.35
@@ -417,7 +417,7 @@ class Leg:
 def check_leg(leg, where: str = "leg") -> Leg:
     """``leg`` itself if it is a :class:`Leg`, else an :class:`~pinleg.errors.OptionError` naming what it is."""
     if not isinstance(leg, Leg):
-        from .errors import OptionError
+        from ..errors import OptionError
 
         raise OptionError(f"{where} must be a pinleg.Leg (Leg.from_urdf), got {type(leg).__name__}")
     return leg

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import OptionError
-from .leg import Leg, check_leg
+from ..errors import OptionError
+from ..model.leg import Leg, check_leg
 
 #: Default weights of eq. 55: xi in (rad/s^3)^-1, mu in m^-1, beta dimensionless. On the paper trajectory solved
 #: by the analytical method (mean sum|jerk| 6.7e3 rad/s^3, mean D_CoM 0.370 m, mean barrier 0.79) they give terms

@@ -34,9 +34,9 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ._io import write_atomic
-from .errors import ConfigurationError, ModelError, TargetError
-from .leg import Leg, check_leg
+from ..errors import ConfigurationError, ModelError, TargetError
+from ..model.leg import Leg, check_leg
+from .atomic import write_atomic
 
 #: R0 -> OpenSim ground: a rotation of -90 deg about Z (columns: the images of R0's x, y, z).
 R0_TO_GROUND = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

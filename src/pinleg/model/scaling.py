@@ -5,7 +5,7 @@ A segment's length is the distance between the markers on its two ends, a robust
 
     thigh = median_k |knee_k - hip_k|,   shank = median_k |ankle_k - knee_k|,   foot = median_k |toe_k - ankle_k|
 
-with the markers in R0 (:func:`pinleg.lab.markers_to_r0`), so the distances are those of the sagittal plane the
+with the markers in R0 (:func:`pinleg.io.lab.markers_to_r0`), so the distances are those of the sagittal plane the
 planar leg lives in. The hip marker is R0's origin where none is given (R0's markers are relative to the hip). A
 heel marker fixes where the ``heel`` frame sits in the foot frame: the median over frames of its offset from the
 ankle marker, along the ankle-toe line (x, negative behind the ankle) and across it (y, negative below the line),
@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import TargetError
 from .anthropometry import REFERENCE_MASS_KG, WINTER_2009, build_leg_urdf, segments
-from .errors import TargetError
 from .leg import Leg
 
 #: Each segment and the marker frames at its two ends.
@@ -137,7 +137,7 @@ def _check_markers(markers) -> dict[str, np.ndarray]:
         bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
         if bad.size:
             raise TargetError(f"marker {name!r} has NaN or infinite values at frames {bad[:10].tolist()}: fill the "
-                              f"gaps first (pinleg.readers.fill_gaps) or cut them")
+                              f"gaps first (pinleg.io.readers.fill_gaps) or cut them")
         out[name] = arr
     if len({a.shape for a in out.values()}) != 1:
         raise TargetError("every marker must have the same shape (N, 2); got "

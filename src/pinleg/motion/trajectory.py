@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import is_count
-from .errors import TrajectoryError
+from .._checks import is_count
+from ..errors import TrajectoryError
 
 #: Table 3: initial and final toe position (m), velocity (m/s) and acceleration (m/s^2), x then y; 0.5 s.
 PAPER_START = (0.824628, -0.0668736)

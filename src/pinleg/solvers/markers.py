@@ -31,12 +31,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ._checks import is_count
-from .errors import ConfigurationError, OptionError, TargetError
-from .kernels import markers as kernel
-from .leg import Leg, check_leg
-from .reach import chain_reach
-from .solvers.base import StopReason, TrajectoryResult
+from .._checks import is_count
+from ..errors import ConfigurationError, OptionError, TargetError
+from ..kernels import markers as kernel
+from ..model.leg import Leg, check_leg
+from ..model.reach import chain_reach
+from .base import StopReason, TrajectoryResult
 
 #: The method name results carry.
 METHOD = "markers"

@@ -20,8 +20,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ._io import write_atomic
-from .leg import Leg
+from ..io.atomic import write_atomic
+from ..model.leg import Leg
 
 #: Floor for errors on a log axis (m): exact answers (error 0) are drawn there.
 ERROR_FLOOR = 1e-16

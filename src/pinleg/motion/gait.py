@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import PinlegError
+from ..errors import PinlegError
 
 #: The shipped excerpt of recorded gait (sagittal angles per recording), with its attribution beside it.
 CYCLES_FILE = "gait_cycles.json"

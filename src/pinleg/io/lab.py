@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import DataError
+from ..errors import DataError
 from .readers import MAX_GAP, MarkerData, fill_gaps
 
 #: Hip speed [m/s] above which the hip's own travel gives the walking direction (slow pathological walking is
@@ -163,7 +163,7 @@ def markers_to_r0(data: MarkerData, hip: str, names=None, vertical=None, forward
 
     ``vertical``/``forward``: given directions in the lab's axes, or None to find them from the data
     (``heel``/``toe``: the foot's markers, used when the hip does not travel). Gaps in the markers used are
-    filled up to ``max_gap`` frames (:func:`pinleg.readers.fill_gaps`). A marker farther than :data:`MAX_LEG`
+    filled up to ``max_gap`` frames (:func:`pinleg.io.readers.fill_gaps`). A marker farther than :data:`MAX_LEG`
     from the hip is a :class:`DataError` that suggests the unit."""
     names = [n for n in data.names if n != hip] if names is None else list(names)
     used = list(dict.fromkeys([hip, *names, *(n for n in (heel, toe) if n is not None)]))

@@ -12,7 +12,6 @@ import pinleg
 from pinleg.errors import OptionError
 from pinleg.kernels import analytical as kernel
 from pinleg.solvers.analytical import AnalyticalSolver
-from pinleg.solvers.base import Task
 from pinleg.solvers.costs import posture_cost
 
 
@@ -146,7 +145,7 @@ def test_bad_options(leg):
         with pytest.raises(OptionError):
             AnalyticalSolver(leg, **bad)
     with pytest.raises(OptionError, match="2-D"):
-        AnalyticalSolver(leg)._solve_batch(Task(leg, 3), np.zeros((1, 3)), leg.comfort_centre[None])
+        AnalyticalSolver(leg).solve_many(np.full((1, 3), 0.3))
 
 
 def test_closed_form_on_a_chain_with_offsets_and_signs(human_leg):
@@ -189,11 +188,53 @@ def test_start_table_keeps_the_global_optimum(which, request):
     assert np.mean(cells[..., 0] != 0.0) > 0.1          # the table is used: many safe cells
 
 
-def test_start_table_is_made_for_batches_only(leg):
+def test_start_table_is_made_for_batches_only(leg, monkeypatch):
     s = AnalyticalSolver(leg)
+    made = []
+    table = s.start_table
+    monkeypatch.setattr(s, "start_table", lambda: made.append(1) or table())
     targets = leg.fk(leg.random_configurations(10, seed=4))
     s.solve(targets[0])
     s.solve_many(targets)
-    assert s._table is None
+    assert not made
     s.solve_many(leg.fk(leg.random_configurations(300, seed=4)))
-    assert s._table is not None
+    assert made
+
+
+def both_knee_branches_leg() -> pinleg.Leg:
+    """The reference leg with a knee that may also bend backwards (limits [-1.0, 2.06] rad): both branches of the
+    closed form (the two signs of the knee angle) have in-limit postures for most targets."""
+    from pinleg.model.leg import REFERENCE_URDF
+
+    text = REFERENCE_URDF.read_text()
+    knee = 'lower="0.0" upper="2.059488517353309"'
+    assert text.count(knee) == 1
+    return pinleg.Leg.from_urdf(text.replace(knee, 'lower="-1.0" upper="2.059488517353309"'), comfort_share=0.35)
+
+
+def test_the_comfort_search_weighs_both_live_knee_branches():
+    """On a chain whose knee limits allow both branches, the comfort search takes the lower cost of the two: for
+    targets whose best posture (on a fine grid of foot angles) bends the knee backwards, the answer does too, and
+    no answer costs more than the grid's best over both branches."""
+    leg = both_knee_branches_leg()
+    s = AnalyticalSolver(leg)
+    targets = leg.fk(leg.random_configurations(300, seed=3))
+    phis = np.linspace(-np.pi, np.pi, 1441)
+    best = {}
+    for b in (1.0, -1.0):
+        q, reach = s.closed_form(targets[:, None, :], phis[None, :], b)
+        inside = leg.within_limits(q.reshape(-1, 3), tol=0.0).reshape(len(targets), -1) & reach
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cost = posture_cost(leg, q)
+        best[b] = np.where(inside, cost, np.inf).min(axis=1)
+    backwards = np.flatnonzero(best[-1.0] < best[1.0] - 1e-3)
+    forwards = np.flatnonzero(best[1.0] < best[-1.0] - 1e-3)
+    assert len(backwards) >= 10 and len(forwards) >= 10          # each branch wins somewhere
+    lowest = np.minimum(best[1.0], best[-1.0])
+    for i in range(len(targets)):
+        one = s.solve(targets[i])
+        assert one.success and posture_cost(leg, one.q) <= lowest[i] + 1e-9
+        if i in backwards:
+            assert one.extra["branch"] == -1
+    many = s.solve_many(targets[backwards])
+    assert many.success.all() and np.all(posture_cost(leg, many.q) <= lowest[backwards] + 1e-9)

@@ -10,7 +10,6 @@ import pytest
 import pinleg
 from pinleg.kernels.lmdls import candidate_into, damped_step_into
 from pinleg.kernels.planar import planar_fk_jacobian
-from pinleg.solvers import Solver
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver, damping, dls_step
 
@@ -144,6 +143,15 @@ def test_generic_path_on_3d_targets(human_leg_3d):
         np.testing.assert_allclose(r.q, q, atol=1e-8)
 
 
+def sample_by_sample(solver, path):
+    """The trajectory one solve after another, each sample from the previous answer (the first, with no q0, from
+    its start in the table, as the trajectory takes it)."""
+    out = [solver.solve(path[0])]
+    for t in path[1:]:
+        out.append(solver.solve(t, out[-1].q))
+    return out
+
+
 @pytest.mark.parametrize("options", [{"null_gain": 0.0}, {}])
 def test_trajectory_keeps_the_warm_start(leg, options):
     """solve_sequence (the compiled trajectory) equals solving sample by sample from the previous answer; the
@@ -151,16 +159,17 @@ def test_trajectory_keeps_the_warm_start(leg, options):
     s = LMDLSSolver(leg, **options)
     path = pinleg.paper_trajectory().position[::5]
     fast = pinleg.solve_trajectory(leg, path, solver=s)
-    slow = Solver.solve_sequence(s, path, s.table_start(path[0]))   # the generic loop: one target after another
-    np.testing.assert_array_equal(fast.q, slow.q)
-    assert fast.iterations.tolist() == slow.iterations.tolist()
+    slow = sample_by_sample(s, path)
+    np.testing.assert_array_equal(fast.q, [r.q for r in slow])
+    assert fast.iterations.tolist() == [r.iterations for r in slow]
     assert fast.success.all() and fast.rmse <= 1e-9
     # unreachable samples in the middle: restarts, and the best start's answer carried to the next sample
     rough = np.vstack([path[:4], [[2.0, 0.0], [0.05, 0.02]], path[4:8]])
     fast = pinleg.solve_trajectory(leg, rough, solver=s)
-    slow = Solver.solve_sequence(s, rough, s.table_start(rough[0]))
-    np.testing.assert_array_equal(fast.q, slow.q)
-    assert fast.reasons == slow.reasons and fast.messages == slow.messages and not fast.success[4]
+    slow = sample_by_sample(s, rough)
+    np.testing.assert_array_equal(fast.q, [r.q for r in slow])
+    assert fast.reasons == [r.reason for r in slow] and fast.messages == [r.message for r in slow]
+    assert not fast.success[4]
     # a path whose first sample starts at a limit: q0 is honoured
     other = pinleg.solve_trajectory(leg, path[:5], solver=s, q0=leg.lower)
     first = s.solve(path[0], leg.lower)
@@ -368,7 +377,7 @@ def test_analytical_theta0_path_equals_the_candidates(leg):
     targets = np.vstack([leg.fk(leg.random_configurations(200, seed=5)), [[2.0, 0.0], [0.3, 0.1]]])
     s = AnalyticalSolver(leg, theta0=0.2)
     res = s.solve_many(targets)
-    q, cost = s._candidates(targets, np.full((len(targets), 1), np.pi / 2 - 0.2), s.branches)
+    q, cost = s.candidates(targets, np.full((len(targets), 1), np.pi / 2 - 0.2), s.branches)
     q, cost = q[:, 0], cost[:, 0]
     k = np.argmin(cost, axis=1)
     feasible = np.isfinite(cost[np.arange(len(k)), k])

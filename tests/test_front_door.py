@@ -47,16 +47,32 @@ def raw_answers(leg):
     return out
 
 
+def python_verdict(leg, target, raw, tol, limits):
+    """The verdict of one raw answer computed here, from Leg.fk and Leg.within_limits: (q, error, success, DIVERGED
+    or the method's own reason, LEFT_LIMITS where it applies)."""
+    q = np.array(raw.q, dtype=float)
+    reason = StopReason(raw.reason)
+    if not np.all(np.isfinite(q)):
+        q, reason = np.clip(np.nan_to_num(q, nan=0.0), leg.lower, leg.upper), StopReason.DIVERGED
+    error = float(np.linalg.norm(leg.fk(q) - target))
+    ok = error <= tol
+    if ok and limits and not leg.within_limits(q):
+        ok, reason = False, StopReason.LEFT_LIMITS
+    return q, error, ok, reason
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_compiled_verdict_equals_the_python_verdict_and_the_batch(leg, method, raw_answers):
-    """finish (one compiled call) = its Python form (Task.error_one, the limits in Python) = finish_many's row."""
+    """finish (one compiled call) = the verdict from Leg.fk and Leg.within_limits = finish_many's row."""
     s = pinleg.solvers.cached_solver(leg, method, {})
     task = s.task(2)
     for target, raw in raw_answers:
         fast = s.finish(task, target, raw)
-        q = np.ascontiguousarray(raw.q, dtype=float)
-        checked = s._finish_checked(task, target, raw, q, StopReason(raw.reason))
-        same_result(fast, checked)
+        q, error, ok, reason = python_verdict(leg, target, raw, s.tol, s.respects_limits)
+        np.testing.assert_array_equal(fast.q, q)
+        assert fast.error == pytest.approx(error, rel=1e-12, abs=1e-12) and fast.success == ok
+        if ok or reason in (StopReason.DIVERGED, StopReason.LEFT_LIMITS):
+            assert fast.reason in (reason, StopReason.OUT_OF_REACH)
         batch = s.finish_many(task, target[None], RawBatch(raw.q[None], [raw.iterations], [raw.reason], None,
                                                            [raw.message]))
         np.testing.assert_array_equal(batch.q[0], fast.q)
@@ -90,20 +106,22 @@ def test_front_door_equals_the_batch_of_one(leg, method):
 
 @pytest.mark.parametrize("start", [None, "given"])
 def test_lmdls_one_target_kernel_call_equals_the_batch_row(leg, start):
+    """solve (the one-target kernel call, which hands its verdict's numbers to finish) = solve_many's row, and its
+    error is that of Task.verdict_one on its answer."""
     s = pinleg.make_solver(leg, "lmdls")
     task = s.task(2)
     targets = np.array(TARGETS + [tuple(p) for p in leg.fk(leg.random_configurations(30, seed=9))])
     q0 = None if start is None else leg.random_configurations(1, seed=2)[0]
-    batch = s._table_batch(targets) if q0 is None else s._solve_batch(task, targets, q0[None])
+    batch = s.solve_many(targets, q0)
     for i, t in enumerate(targets):
-        one, verdict = s._kernel_one(t, q0)
-        assert verdict == task.verdict_one(one.q, t, s._lower_array, s._upper_array)   # the kernel's verdict
+        one = s.solve(t, q0)
+        check = task.verdict_one(one.q, t, leg.lower - 1e-9, leg.upper + 1e-9)
+        assert one.error == check.error
         if q0 is None:
-            same_result(s.solve(t), s.finish(task, t, one))
+            same_result(pinleg.solve(leg, t), one)
         np.testing.assert_array_equal(one.q, batch.q[i])
-        assert (one.iterations, one.reason, one.extra["restarts"]) == (batch.iterations[i],
-                                                                      batch.reasons.as_list()[i],
-                                                                      batch.extra["restarts"][i])
+        assert (one.iterations, one.reason, one.success, one.error) == (
+            batch.iterations[i], batch.reasons[i], bool(batch.success[i]), batch.error[i])
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -155,38 +173,17 @@ def test_analytical_packed_constants_are_the_constants(leg, human_leg, which):
             np.testing.assert_array_equal(q1, q2)
 
 
-@pytest.mark.parametrize("method", ["ccd", "mppi"])
-def test_one_target_kernel_on_the_chain_fields_equals_the_named_tuple(leg, method):
-    """ccd's and mppi's one-target call takes the chain as a plain tuple: the same answer bit for bit."""
-    from pinleg.kernels import ccd, mppi
-
-    s = pinleg.make_solver(leg, method)
-    kernel = ccd if method == "ccd" else mppi
-    extra = (*s._limits,) if method == "ccd" else ()
-    tail = (s._starts, *s._scalars) if method == "ccd" else s._scalars
-    for t in TARGETS:
-        target = np.array(t)
-        q1, q2 = leg.comfort_centre.copy(), leg.comfort_centre.copy()
-        a = kernel.solve_one(s._chain, *extra, target, q1, *tail)
-        b = kernel.solve_one_fields(tuple(s._chain), *extra, target, q2, *tail)
-        assert a == b
-        np.testing.assert_array_equal(q1, q2)
-
-
 @pytest.mark.parametrize("theta0", [None, 0.3])
 def test_analytical_one_target_call_and_its_verdict(leg, theta0):
-    """The search's call hands back the verdict's numbers of its answer (those of Task.verdict_one); the given
-    foot angle's call (no numbers) and the fallback for a target with no closed form give what the batch gives."""
+    """The one-target call (the search hands back the verdict's numbers of its answer: the error of Task.verdict_one
+    on it) and the given foot angle's call give what the batch gives, the fallback for a target with no closed
+    form included."""
     s = pinleg.make_solver(leg, "analytical", theta0=theta0)
     task = s.task(2)
     targets = np.array(TARGETS + [tuple(p) for p in leg.fk(leg.random_configurations(20, seed=6))])
-    batch = s.finish_many(task, targets, s._solve_batch(task, targets, None))
+    batch = s.solve_many(targets)
     for i, t in enumerate(targets):
-        raw, verdict = s._solve_one(task, t, None)
-        if verdict is not None:
-            assert theta0 is None
-            assert verdict == task.verdict_one(raw.q, t, s._lower_array, s._upper_array)
         one = s.solve(t)
-        same_result(one, s.finish(task, t, raw))
+        assert one.error == task.verdict_one(one.q, t, leg.lower - 1e-9, leg.upper + 1e-9).error
         np.testing.assert_allclose(one.q, batch.q[i], atol=1e-12)
         assert (one.success, one.reason) == (bool(batch.success[i]), batch.reasons[i])

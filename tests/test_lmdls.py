@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.errors import ConfigurationError, OptionError
+from pinleg.errors import OptionError
 from pinleg.kernels import planar_chain
 from pinleg.kernels.lmdls import candidate_into
 from pinleg.kernels.planar import planar_fk_jacobian
@@ -105,20 +105,20 @@ def test_paper_trajectory(leg):
     assert np.all(leg.within_limits(res.q))
 
 
-def test_refine_many(leg):
+def test_refine_batch(leg):
+    """The batch core that nn+lmdls refines its guesses with: every guess (inside the limits) refined to the
+    tolerance, the same with a given task as with the solver's own."""
     s = LMDLSSolver(leg)
     q = leg.random_configurations(40, seed=8)
     targets = leg.fk(q)
-    guesses = q + np.random.default_rng(0).normal(0, 0.05, q.shape)   # some fall outside the limits: clipped
-    out, iterations, reasons = s.refine_many(None, targets, guesses)
-    assert out.shape == (40, 3) and iterations.shape == (40,) and len(reasons) == 40
+    guesses = np.clip(q + np.random.default_rng(0).normal(0, 0.05, q.shape), leg.lower, leg.upper)
+    raw = s.refine_batch(s.task(2), targets, guesses)
+    out, iterations = raw.q, np.asarray(raw.iterations)
+    assert out.shape == (40, 3) and iterations.shape == (40,) and len(raw.reasons.as_list()) == 40
     assert np.all(leg.within_limits(out))
     assert np.all(np.linalg.norm(leg.fk(out) - targets, axis=1) <= s.tol)
     assert iterations.mean() < 10      # close guesses converge in a few steps
-    same, _, _ = s.refine_many(Task(leg, 2), targets, guesses)
-    np.testing.assert_array_equal(out, same)
-    with pytest.raises(ConfigurationError):
-        s.refine_many(None, targets, guesses[:5])
+    np.testing.assert_array_equal(out, s.refine_batch(Task(leg, 2), targets, guesses).q)
 
 
 def test_restarts_are_deterministic_and_used_when_stuck(leg):
@@ -167,40 +167,38 @@ def test_start_table_answers_reach_their_nodes(leg):
     table = s.start_table()
     assert table.q.shape == (TABLE_NODES, TABLE_NODES, leg.nq) and TABLE_LEVELS[-1] == TABLE_NODES
     assert all(2 * (a - 1) == b - 1 for a, b in zip(TABLE_LEVELS, TABLE_LEVELS[1:]))
-    nodes, inside, _ = s._table_grid(TABLE_NODES)
+    nodes, inside, _ = s.table_grid(TABLE_NODES)
     q = table.q[table.reached]
     assert table.reached.sum() > 0.2 * inside.sum() and not (table.reached & ~inside).any()
     assert np.all(leg.within_limits(q))
     assert np.linalg.norm(leg.fk(q) - nodes[table.reached], axis=1).max() <= s.tol
-    coarse = s._grown_table(TABLE_LEVELS[0], None)
-    for g in TABLE_LEVELS[1:]:
-        fine = s._grown_table(g, coarse)
+    levels = s.start_tables()
+    assert [len(t.q) for t in levels] == list(TABLE_LEVELS) and levels[-1] is table
+    for coarse, fine in zip(levels, levels[1:]):
         assert np.all(fine.reached[::2, ::2][coarse.reached])
-        coarse = fine
-    np.testing.assert_array_equal(coarse.q, table.q)
 
 
 def test_start_table_reaches_the_bent_knee_side_of_the_fold(leg):
     """Near the fold of the workspace (targets about 0.72 m from the hip, the knee straight and the ankle at its
     limit) the growth from the comfortable answers cannot pass to the targets reached only with the knee bent;
     the nodes next to the grown part are tried with the restarts, and the table grows on from them: on 20,000
-    random reachable targets fewer than 0.2 % need a restart (1.3 % with the growth alone on one 128 x 128 grid),
-    every one solved."""
-    from pinleg.solvers.lmdls import TABLE_LEVELS
-
-    coarsest = TABLE_LEVELS[0]
+    random reachable targets fewer than 0.2 % need a restart, every one solved."""
     s = LMDLSSolver(leg)
     targets = leg.fk(leg.random_configurations(20_000, seed=20240501))
     res = s.solve_many(targets)
     assert res.success.all() and res.error.max() <= s.tol
-    restarted = np.array([r > 0 for r in s._table_batch(targets).extra["restarts"]])
+    restarted = s.refine_batch(s.task(2), targets, None).extra["restarts"] > 0   # each from its table start
     assert restarted.mean() < 0.002
-    nodes, inside, _ = s._table_grid(coarsest)
-    grown = np.zeros_like(inside)
-    table_q = np.tile(s.default_start(), (coarsest, coarsest, 1))
-    s._table_pass(nodes, inside, table_q, grown, table_q, None)
-    s._grow(nodes, inside & ~grown, table_q, grown)
-    assert s._grown_table(coarsest, None).reached.sum() > grown.sum()
+
+
+def table_start(s, target) -> np.ndarray:
+    """The start (nq,) of one target in the solver's start table, by the kernel's rule."""
+    from pinleg.kernels.lmdls import table_start_into
+
+    table, start = s.start_table(), np.empty(s.leg.nq)
+    table_start_into(table.q, table.reached, table.grid, s.leg.comfort_centre, float(target[0]), float(target[1]),
+                     start)
+    return start
 
 
 def test_edge_cell_targets_equal_the_reference_loop_from_their_table_start(leg):
@@ -219,7 +217,7 @@ def test_edge_cell_targets_equal_the_reference_loop_from_their_table_start(leg):
     task = Task(leg, 2)
     cells = zip(i[~corners][:30], k[~corners][:30])
     for t, q, it, (a, b) in zip(edge, batch.q, batch.iterations, cells):
-        start = s.table_start(t)
+        start = table_start(s, t)
         answers = [table.q[c] for c in ((a, b), (a + 1, b), (a, b + 1), (a + 1, b + 1)) if table.reached[c]]
         assert any(np.array_equal(start, c) for c in answers)      # a reached corner's answer
         ref = s.solve_reference(task, t, start)

@@ -171,9 +171,9 @@ def test_hybrid_refines_the_network_guess(leg, cache, net_analytical):
     hybrid = NNLMDLSSolver(leg, cache_dir=cache, **SMALL)  # loads net_analytical's file
     path = pinleg.paper_trajectory().position[::7]
     res = pinleg.solve_trajectory(leg, path, solver=hybrid)
-    q, iterations, reasons = hybrid.refiner.refine_many(None, path, hybrid.predict(path))
-    np.testing.assert_array_equal(res.q, q)
-    assert res.iterations.tolist() == iterations.tolist() and res.reasons == reasons
+    refined = hybrid.refiner.solve_many(path, hybrid.predict(path))   # each target from its guess
+    np.testing.assert_array_equal(res.q, refined.q)
+    assert res.iterations.tolist() == refined.iterations.tolist() and res.reasons == refined.reasons
     assert res.success.all() and (res.iterations >= 1).all()
 
 

@@ -310,7 +310,7 @@ def test_the_helper_builds_its_share_then_only_the_networks(monkeypatch, capsys)
 
     built = []
     monkeypatch.setattr(pc, "make_solver", lambda leg, method, **o: built.append((method, o)))
-    pc._work({"compile": ["analytical", "ccd"], "train": pc.network_jobs({"nn+lmdls": {"seed": 1, "tol": 1e-9}})})
+    pc.work({"compile": ["analytical", "ccd"], "train": pc.network_jobs({"nn+lmdls": {"seed": 1, "tol": 1e-9}})})
     assert built == [("analytical", {}), ("ccd", {}), ("nn", {"training": "analytical", "seed": 1})]
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [m.get("compiled") for m in lines[:2]] == ["analytical", "ccd"] and lines[2]["trained"] == {"nn+lmdls": 0.0}
@@ -326,7 +326,7 @@ def test_a_failed_helper_leaves_its_share_to_this_process(monkeypatch):
     monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append(method))
     helper = pc.Helper(["ccd", "mppi"], {"nn": {}}, command=[sys.executable, "-c", "raise SystemExit(3)"])
     assert pc.precompile(["lmdls", "ccd", "mppi", "human"], helper) >= 0
-    own = sorted(["analytical", "lmdls"], key=pc._weight, reverse=True)   # its own longest first (COMPILE_S)
+    own = sorted(["analytical", "lmdls"], key=pc.weight, reverse=True)   # its own longest first (COMPILE_S)
     assert built == own + ["ccd", "mppi"]                                  # then the share the helper left
     assert helper.training_times() == {}
 

@@ -159,3 +159,38 @@ def test_reason_codes_as_a_list():
     assert as_reasons(ReasonCodes(np.zeros(3, np.int8), ("converged",))) == [StopReason.CONVERGED] * 3
     with pytest.raises(ValueError):
         as_reasons(ReasonCodes(np.array([0, 1]), ("converged", "no such reason")))
+
+
+def test_the_base_owns_the_three_calls_and_the_verdict():
+    """No method defines solve, solve_many, solve_sequence (nor the start policy or the verdict): it supplies
+    _solve, _solve_batch or _solve_path; a subclass that defines one is refused when it is declared."""
+    from pinleg.solvers import Solver, methods
+    from pinleg.solvers.batch import BatchSolver
+
+    owned = {"solve", "solve_many", "solve_sequence", "finish", "finish_many", "check_start"}
+    for name in methods():
+        mro = solver_class(name).__mro__
+        for klass in mro[:mro.index(Solver)]:
+            assert not owned & set(vars(klass)), (name, klass)
+    with pytest.raises(TypeError, match="the base owns solve_sequence"):
+        type("Bad", (BatchSolver,), {"solve_sequence": lambda self, targets, q0=None: None})
+
+
+@pytest.mark.parametrize("cls", SOLVERS)
+def test_the_batch_verdict_fails_an_answer_just_above_the_tolerance(cls, leg):
+    """An all-finite batch of exact answers but one, whose error is 1.5 times the tolerance (inside ten times
+    it): that one fails (above tolerance), in the batch verdict as in the one-target verdict, and no other."""
+    from pinleg.solvers.base import RawBatch, RawSolution
+
+    s = cls(leg)
+    task = s.task(2)
+    q = leg.random_configurations(20, seed=11)
+    targets = leg.fk(q)
+    targets[7] += np.array([0.6, 0.8]) * 1.5 * s.tol        # the answer q[7] misses its target by 1.5 tol
+    raw = RawBatch(q, np.ones(20, dtype=int), ["converged"] * 20)
+    res = s.finish_many(task, targets, raw)
+    assert np.all(np.isfinite(res.error)) and res.error[7] == pytest.approx(1.5 * s.tol, rel=1e-3)
+    assert res.success.tolist() == [i != 7 for i in range(20)]
+    assert res.reasons[7] == "stopped above tolerance" and res.reasons[6] == "converged"
+    one = s.finish(task, targets[7], RawSolution(q[7], 1, "converged"))
+    assert not one.success and one.reason == res.reasons[7]

@@ -61,7 +61,7 @@ from ..errors import OptionError
 from ..kernels import analytical as kernel
 from . import register
 from ._common import TWO_PI, bounded_least_squares, clip
-from .base import RawBatch, RawSolution, StopReason, check_targets
+from .base import RawBatch, RawSolution, StopReason, TipCheck
 from .batch import BatchSolver
 from .costs import posture_cost
 from .options import SolverOptions, choice, flag, integer, real
@@ -214,7 +214,7 @@ class AnalyticalSolver(BatchSolver):
         mid = (self.leg.lower + self.leg.upper) / 2
         return ClosedForm(wrap_near(q, mid), reachable)
 
-    def _candidates(self, targets, phi, branches):
+    def candidates(self, targets, phi, branches):
         """q (N, G, B, 3), cost (N, G, B) (+inf where unreachable or outside the limits) for foot angles phi (N, G)."""
         q, reachable = self.closed_form(targets[:, None, None, :], phi[:, :, None], branches[None, None, :])
         shape = q.shape[:-1]
@@ -335,37 +335,26 @@ class AnalyticalSolver(BatchSolver):
         return any(max(v0, k["lo"][1] + TWO_PI * m) < min(v1, k["hi"][1] + TWO_PI * m) for m in range(-3, 4))
 
     # ------------------------------------------------------------------ the solve
-    def solve(self, target, q0=None):
-        """One target (2,) m (q0, if given, is checked as everywhere; a closed form needs no start): the search and
-        the verdict's numbers of its answer in one compiled call (:meth:`_solve_one`)."""
-        task, target = self.task_for(target)
-        if q0 is not None:
-            q0 = self.check_start(q0)
-        return self.finish(task, target, *self._solve_one(task, target, q0))
-
     def _solve(self, task, target, q0):
-        return self._solve_one(task, target, q0)[0]
-
-    def _solve_one(self, task, target, q0) -> tuple[RawSolution, tuple[float, bool] | None]:
         """One target: the compiled search with the verdict's numbers of its answer
-        (:func:`~pinleg.kernels.analytical.comfort_search_verdict`), or the closed form at the given theta0
-        (:func:`~pinleg.kernels.analytical.given_foot_angle_packed`; the numbers then None); a target with no
-        in-limit closed form takes the batch path (its fallback)."""
+        (:func:`~pinleg.kernels.analytical.comfort_search_verdict`, the RawSolution's ``check``), or the closed form
+        at the given theta0 (:func:`~pinleg.kernels.analytical.given_foot_angle_packed`); a target with no in-limit
+        closed form takes the batch path (its fallback). A closed form needs no start: q0 is not used."""
         if task.dim == 2:
-            q, verdict = np.empty(3), None
+            q, check = np.empty(3), None
             tx, ty = target.tolist()
             if self.options.theta0 is None:   # a planar 3R chain: the task has its verdict constants
                 ints, floats = task.verdict_constants
                 phi, branch, evaluations, found, error, inside = kernel.comfort_search_verdict(
                     self._packed, ints, floats, self._lower_array, self._upper_array, tx, ty, q)
-                verdict = (error, inside)
+                check = TipCheck(error, inside)
             else:
                 phi, evaluations = np.pi / 2 - self.options.theta0, 0
                 branch, found = kernel.given_foot_angle_packed(self._packed, tx, ty, phi, q)
             if found:
                 extra = {"theta0": np.pi / 2 - phi, "branch": int(branch), "foot_angle": phi, "q_closed_form": q.copy()}
-                return RawSolution(q, int(evaluations), StopReason.CONVERGED, extra), verdict
-        return super()._solve(task, target, self.check_start(None) if q0 is None else q0), None
+                return RawSolution(q, int(evaluations), StopReason.CONVERGED, extra, "", check)
+        return super()._solve(task, target, q0)
 
     def _solve_batch(self, task, targets, q0):
         if task.dim != 2:
@@ -475,7 +464,7 @@ class AnalyticalSolver(BatchSolver):
         n = len(targets)
         phis = np.linspace(lo, hi, points, endpoint=not full)
         step = np.full(n, phis[1] - phis[0])
-        q, cost = self._candidates(targets, np.broadcast_to(phis, (n, points)), self.branches)
+        q, cost = self.candidates(targets, np.broadcast_to(phis, (n, points)), self.branches)
         flat = cost.reshape(n, -1)
         k = np.argmin(flat, axis=1)
         g, b = np.unravel_index(k, cost.shape[1:])
@@ -491,6 +480,6 @@ class AnalyticalSolver(BatchSolver):
         return {"q": q[rows, g, b], "phi": phis[g].astype(float), "branch": self.branches[b].copy(),
                 "cost": best_cost, "step": step}
 
-    def solve_sequence(self, targets, q0=None):
+    def _solve_path(self, task, targets, q0):
         """A trajectory's samples are independent for a closed form: the batch path (q0 is not used)."""
-        return self.solve_many(check_targets(targets), q0)
+        return self._solve_batch(task, targets, q0)

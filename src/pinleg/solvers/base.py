@@ -70,15 +70,37 @@ class StopReason(str, Enum):
         return self.value.__format__(spec)
 
 
+class TipCheck(NamedTuple):
+    """The verdict's numbers of one answer: ``error`` (m) from FK of q (NaN where q has a non-finite angle) and
+    ``inside`` (whether lower <= q <= upper, to 1e-9 rad)."""
+
+    error: float
+    inside: bool
+
+
+class BatchCheck(NamedTuple):
+    """The verdict's numbers of N answers in one compiled pass (:meth:`Task.tip_errors`): ``error`` (N,) m,
+    ``inside`` (N,) bool, ``ok`` (N,) bool (error <= tol and, for a method that respects the limits, inside),
+    ``non_finite`` (rows with a non-finite angle: their error NaN, not ok) and ``failed`` (answers not ok)."""
+
+    error: np.ndarray
+    inside: np.ndarray
+    ok: np.ndarray
+    non_finite: int
+    failed: int
+
+
 class RawSolution(NamedTuple):
     """A method's answer for one target, before the verdict: ``q`` (nq,) rad, ``iterations``, ``reason``,
-    ``extra`` (method data, or None), ``message`` (details of the stop, or "")."""
+    ``extra`` (method data, or None), ``message`` (details of the stop, or ""), ``check`` (the verdict's numbers of
+    q where the method's kernel computed them with its answer, a :class:`TipCheck`, or None)."""
 
     q: Any
     iterations: int
     reason: StopReason
     extra: dict | None = None
     message: str = ""
+    check: TipCheck | None = None
 
 
 class ReasonCodes(NamedTuple):
@@ -211,28 +233,27 @@ class Task:
         return np.sqrt(np.einsum("...i,...i->...", d, d))
 
     def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float,
-                   limits: bool):
+                   limits: bool) -> BatchCheck | None:
         """On a planar chain with 2-D targets, the verdict's numbers in one compiled pass
-        (:func:`pinleg.kernels.planar.tip_errors_flat`): (error (N,) m, inside (N,) bool: lower <= q <= upper,
-        ok (N,) bool: error <= tol and, where ``limits``, inside; rows with a non-finite angle, answers not ok).
-        None elsewhere."""
+        (:func:`pinleg.kernels.planar.tip_errors_flat`) as a :class:`BatchCheck` (``ok``: error <= tol and, where
+        ``limits``, inside; rows with a non-finite angle, answers not ok). None elsewhere."""
         if self._planar_fields is None:
             return None
         q = np.ascontiguousarray(q, dtype=float)
         error, inside, ok = np.empty(len(q)), np.empty(len(q), dtype=bool), np.empty(len(q), dtype=bool)
         bad, failed = tip_errors_flat(*self._planar_fields, q, np.ascontiguousarray(targets, dtype=float), lower,
                                       upper, tol, limits, error, inside, ok)
-        return error, inside, ok, bad, failed
+        return BatchCheck(error, inside, ok, bad, failed)
 
-    def verdict_one(self, q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    def verdict_one(self, q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> TipCheck | None:
         """On a planar chain with a 2-D target, the verdict's numbers for one contiguous float q (nq,) in one compiled
-        call (:func:`pinleg.kernels.planar.tip_verdict_packed`, the same values as :meth:`tip_errors`): (error m,
-        NaN where q has a non-finite angle; inside: lower <= q <= upper). None elsewhere."""
+        call (:func:`pinleg.kernels.planar.tip_verdict_packed`, the same values as :meth:`tip_errors`) as a
+        :class:`TipCheck` (the error NaN where q has a non-finite angle). None elsewhere."""
         if self.verdict_constants is None:
             return None
         tx, ty = target.tolist()
         ints, floats = self.verdict_constants
-        return tip_verdict_packed(ints, floats, q, tx, ty, lower, upper)
+        return TipCheck(*tip_verdict_packed(ints, floats, q, tx, ty, lower, upper))
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled
@@ -246,15 +267,28 @@ class Task:
 
 
 class Solver:
-    """Base of every method. A subclass sets ``name``, ``respects_limits`` and ``Options`` (a frozen
-    :class:`~pinleg.solvers.options.SolverOptions` dataclass: the documented tolerance ``tol`` in m, iteration cap
-    ``max_iterations`` and the method's options), and implements ``_solve`` (returning a :class:`RawSolution`).
+    """Base of every method: it owns the three calls (:meth:`solve`, :meth:`solve_many`, :meth:`solve_sequence`),
+    the one start policy (:meth:`check_start`) and the one verdict (:meth:`finish`, :meth:`finish_many`). A method
+    sets ``name``, ``respects_limits`` and ``Options`` (a frozen :class:`~pinleg.solvers.options.SolverOptions`
+    dataclass: the documented tolerance ``tol`` in m, iteration cap ``max_iterations`` and the method's options)
+    and supplies its core:
+
+    - ``_solve(task, target, q0) -> RawSolution``: one target;
+    - ``_solve_batch(task, targets, q0) -> RawBatch``: N independent targets (default: ``_solve`` on each);
+    - ``_solve_path(task, targets, q0) -> RawBatch``: a trajectory, each sample from the previous answer (default:
+      ``_solve`` sample by sample).
+
+    ``q0`` reaches the core checked: an (nq,) array (a batch: (1, nq) shared or (N, nq)), or None where the method
+    has a default start of its own per target (``own_default`` True); else None is :meth:`default_start`.
     ``defaults`` (read-only, derived from ``Options``) maps each option to its default."""
 
     name: ClassVar[str] = ""
     respects_limits: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = SolverOptions
     defaults: ClassVar[MappingProxyType] = MappingProxyType(SolverOptions.defaults())
+    #: True: q0 None reaches the core as None (the method starts each target its own way: a start table, a
+    #: random population, no start at all); False: as :meth:`default_start`.
+    own_default: ClassVar[bool] = False
     #: Targets a progress report covers at most (``solve_many`` with ``progress``), and samples of a trajectory
     #: (``solve_trajectory``; None: a method whose answer depends on the whole path reports once, at the end).
     progress_chunk: ClassVar[int] = 1
@@ -265,6 +299,10 @@ class Solver:
         if "defaults" in cls.__dict__:
             raise TypeError(f"{cls.__name__}: declare options as an Options dataclass (pinleg.solvers.options), "
                             "not a defaults dict")
+        own = {"solve", "solve_many", "solve_sequence", "finish", "finish_many", "check_start"} & set(cls.__dict__)
+        if own:
+            raise TypeError(f"{cls.__name__}: a method supplies _solve, _solve_batch or _solve_path; the base owns "
+                            f"{', '.join(sorted(own))}")
         cls.defaults = MappingProxyType(cls.Options.defaults())
 
     def __init__(self, leg: Leg, **options):
@@ -286,26 +324,48 @@ class Solver:
         """``options.max_iterations``."""
         return self.options.max_iterations
 
-    # ------------------------------------------------------------------ for subclasses
-    def _solve(self, task: Task, target: np.ndarray, q0: np.ndarray) -> RawSolution:
+    # ------------------------------------------------------------------ what a method supplies
+    def _solve(self, task: Task, target: np.ndarray, q0: np.ndarray | None) -> RawSolution:
         raise NotImplementedError
+
+    def _solve_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray | None) -> RawBatch:
+        """N independent targets: :meth:`_solve` on each (from q0's row, or its one row for all)."""
+        rows = None if q0 is None else start_rows(q0, len(targets))
+        return stack_raw([self._solve(task, t, None if rows is None else rows[i]) for i, t in enumerate(targets)])
+
+    def _solve_path(self, task: Task, targets: np.ndarray, q0: np.ndarray | None) -> RawBatch:
+        """A trajectory: :meth:`_solve` on each sample from the previous answer (the first from q0)."""
+        out, q = [], q0
+        for t in targets:
+            out.append(self._solve(task, t, q))
+            q = np.array(out[-1].q, dtype=float)
+        return stack_raw(out)
 
     def default_start(self) -> np.ndarray:
         """The start used when q0 is None: the comfort centre (eq. 3)."""
         return self.leg.comfort_centre.copy()
 
-    def check_start(self, q0) -> np.ndarray:
-        """q0 as an (nq,) float array (None: :meth:`default_start`), clipped into the limits with a warning for a
-        method that respects them, or a :class:`ConfigurationError`."""
+    # ------------------------------------------------------------------ the start policy
+    def check_start(self, q0, n: int | None = None) -> np.ndarray | None:
+        """The one start policy. q0 None: None for a method with its own default (``own_default``), else
+        :meth:`default_start` ((nq,), or (1, nq) for a batch). Else q0 as a float array, checked once: (nq,) (for a
+        batch of ``n`` targets, (nq,) becomes (1, nq), or (n, nq) one per target), clipped into the limits with one
+        warning for a method that respects them; any other shape or a non-finite angle, a
+        :class:`ConfigurationError`."""
         if q0 is None:
-            return self.default_start()
+            if self.own_default:
+                return None
+            return self.default_start() if n is None else self.default_start()[None]
         q0 = self.leg.check_q(q0, "q0")
-        if q0.ndim != 1:
-            raise ConfigurationError(f"q0 must have shape ({self.leg.nq},), got {q0.shape}")
-        if self.respects_limits and not self.leg.within_limits(q0):
+        if n is not None and q0.ndim == 1:
+            q0 = q0[None]
+        if (n is None and q0.ndim != 1) or (n is not None and q0.shape[0] not in (1, n)):
+            shapes = f"({self.leg.nq},)" + ("" if n is None else f" or ({n}, {self.leg.nq})")
+            raise ConfigurationError(f"q0 must have shape {shapes}, got {q0.shape}")
+        if self.respects_limits and not np.all(self.leg.within_limits(q0)):
             warnings.warn("q0 is outside the joint limits: pinleg clips it into them", stacklevel=3)
             q0 = np.clip(q0, self.leg.lower, self.leg.upper)
-        return q0
+        return np.array(q0, dtype=float)
 
     def task(self, dim: int) -> Task:
         """The task of ``dim``-D targets on this solver's leg (made once per dimension)."""
@@ -315,6 +375,7 @@ class Solver:
         return task
 
     def task_for(self, target) -> tuple[Task, np.ndarray]:
+        """One target checked (:func:`~pinleg.analysis.workspace.check_target`) and its task."""
         target = check_target(target)
         return self.task(target.shape[0]), target
 
@@ -322,79 +383,133 @@ class Solver:
     def solve(self, target, q0=None) -> IKResult:
         """One target (d,) (m, in R0) from q0 (None: the method's default start)."""
         task, target = self.task_for(target)
-        q0 = self.check_start(q0)
-        return self.finish(task, target, self._solve(task, target, q0))
+        return self.finish(task, target, self._solve(task, target, self.check_start(q0)))
 
     def solve_many(self, targets, q0=None) -> TrajectoryResult:
-        """Independent targets (N, d), each from q0 (None: the default start), one by one. Methods that step all
-        targets at once override this (:class:`~pinleg.solvers.batch.BatchSolver`)."""
+        """Independent targets (N, d), each from q0 ((nq,) for all, (N, nq) one each, or None: the method's
+        default), stepped together where the method has a batch core."""
         targets = check_targets(targets)
         task = self.task(targets.shape[1])
-        start = self.check_start(q0)  # checked (and clipped with one warning) once for all targets
+        q0 = self.check_start(q0, len(targets))
         t0 = time.perf_counter()
-        results = [self.finish(task, t, self._solve(task, t, None if start is None else start.copy()))
-                   for t in targets]
-        return TrajectoryResult.of(results, time.perf_counter() - t0, self.name, self.setup_time_s)
+        raw = self._solve_batch(task, targets, q0)
+        return self.finish_many(task, targets, raw, time.perf_counter() - t0)
 
     def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
-        """Targets (N, d) in order, each from the previous answer (the first from q0, None: the default start).
-        Methods with a faster path override this."""
+        """Targets (N, d) in order, each from the previous answer (the first from q0, None: the default start)."""
         targets = check_targets(targets)
         task = self.task(targets.shape[1])
+        q0 = self.check_start(q0)
         t0 = time.perf_counter()
-        results, q = [], q0
-        for t in targets:
-            r = self.finish(task, t, self._solve(task, t, self.check_start(q)))
-            results.append(r)
-            q = r.q
-        return TrajectoryResult.of(results, time.perf_counter() - t0, self.name, self.setup_time_s)
+        raw = self._solve_path(task, targets, q0)
+        return self.finish_many(task, targets, raw, time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ the verdict
-    def finish(self, task: Task, target: np.ndarray, raw: RawSolution,
-               verdict: tuple[float, bool] | None = None) -> IKResult:
+    def finish(self, task: Task, target: np.ndarray, raw: RawSolution) -> IKResult:
         """The verdict on one raw answer: error from FK of q; success only within tolerance (and inside the limits
         where the method claims to respect them); the reason corrected where the answer contradicts it: a
         non-finite q (replaced by the start's clip: never NaN) is DIVERGED, an answer outside the limits
         LEFT_LIMITS, a "converged" above tolerance ABOVE_TOL, and any failure on a target beyond the leg's reach
-        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason). ``verdict``: the
-        numbers of :meth:`Task.verdict_one` for raw.q where a method's kernel computed them with its answer."""
+        OUT_OF_REACH (the message gives the distance and the reach, then the method's own reason). ``raw.check``:
+        the numbers of :meth:`Task.verdict_one` for raw.q where a method's kernel computed them with its answer."""
         q = np.ascontiguousarray(raw.q, dtype=float)
         reason = raw.reason if type(raw.reason) is StopReason else StopReason(raw.reason)
-        fast = task.verdict_one(q, target, self._lower_array, self._upper_array) if verdict is None else verdict
-        if fast is None or fast[0] != fast[0]:  # not a planar 2-D task, or a non-finite q (its error is NaN)
-            return self._finish_checked(task, target, raw, q, reason)
-        error, inside = fast
-        ok = error <= self.options.tol
-        if ok and self.respects_limits and not inside:
+        check = raw.check or task.verdict_one(q, target, self._lower_array, self._upper_array)
+        if check is None or check.error != check.error:  # not a planar 2-D task, or a non-finite q (error NaN)
+            q, check, diverged = self._python_check(task, target, q)
+            reason = StopReason.DIVERGED if diverged else reason
+        ok = check.error <= self.options.tol
+        if ok and self.respects_limits and not check.inside:
             ok, reason = False, StopReason.LEFT_LIMITS
-        return self._one_result(task, target, raw, q, error, ok, reason)
-
-    def _finish_checked(self, task: Task, target: np.ndarray, raw: RawSolution, q: np.ndarray,
-                        reason: StopReason) -> IKResult:
-        """:meth:`finish` on any task, in Python: a non-finite q replaced by its clip (NaN as 0) and DIVERGED, then
-        the error by :meth:`Task.error_one` and the limits by :meth:`_inside`."""
-        values = q.tolist()
-        if not all(map(math.isfinite, values)):
-            q = np.clip(np.nan_to_num(q, nan=0.0), self.leg.lower, self.leg.upper)
-            values, reason = q.tolist(), StopReason.DIVERGED
-        error = task.error_one(q, target)
-        ok = error <= self.options.tol
-        if ok and self.respects_limits and not self._inside(values):
-            ok, reason = False, StopReason.LEFT_LIMITS
-        return self._one_result(task, target, raw, q, error, ok, reason)
-
-    def _one_result(self, task: Task, target: np.ndarray, raw: RawSolution, q: np.ndarray, error: float,
-                    ok: bool, reason: StopReason) -> IKResult:
-        """The IKResult of :meth:`finish`; a failure's reason and message by :func:`failure`."""
         message = raw.message
         if not ok:
             reason, message = failure(task.reach, task.reach.distance(target), reason, message)
-        return IKResult(q, ok, int(raw.iterations), error, reason, self.name, raw.extra or {}, message)
+        return IKResult(q, ok, int(raw.iterations), check.error, reason, self.name, raw.extra or {}, message)
 
-    def _inside(self, values: list) -> bool:
-        """Whether the joint angles ``values`` are inside the limits (to 1e-9 rad, as ``Leg.within_limits``)."""
-        return all(lo <= v <= hi for lo, v, hi in zip(self._lower, values, self._upper))
+    def _python_check(self, task: Task, target: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, TipCheck, bool]:
+        """The verdict's numbers in Python, on any task: a non-finite q replaced by its clip (NaN as 0), then the
+        error by :meth:`Task.error_one` and the limits as ``Leg.within_limits``; (q, numbers, whether q was
+        replaced)."""
+        values = q.tolist()
+        diverged = not all(map(math.isfinite, values))
+        if diverged:
+            q = np.clip(np.nan_to_num(q, nan=0.0), self.leg.lower, self.leg.upper)
+            values = q.tolist()
+        inside = all(lo <= v <= hi for lo, v, hi in zip(self._lower, values, self._upper))
+        return q, TipCheck(task.error_one(q, target), inside), diverged
 
+    def finish_many(self, task: Task, targets: np.ndarray, raw: RawBatch, elapsed: float = 0.0) -> TrajectoryResult:
+        """The verdict of :meth:`finish` for a batch, target by target the same: error from FK of q, success within
+        tolerance (and inside the limits where the method claims to respect them), the reasons corrected as there
+        (DIVERGED, LEFT_LIMITS, ABOVE_TOL, OUT_OF_REACH with its message)."""
+        q = np.array(raw.q, dtype=float)
+        reasons = as_reasons(raw.reasons)
+        messages = list(raw.messages) if raw.messages is not None else [""] * len(q)
+        check = task.tip_errors(q, targets, self._lower_array, self._upper_array, self.options.tol,
+                                self.respects_limits)
+        if check is not None and not check.non_finite and not check.failed:   # nothing to correct
+            return self._result(q, check.error, check.ok, raw, reasons, messages, elapsed)
+        error, inside = self._errors_and_limits(task, q, targets, reasons, check)
+        ok = error <= self.options.tol
+        if self.respects_limits and not inside.all():
+            for i in np.flatnonzero(ok & ~inside).tolist():
+                reasons[i] = StopReason.LEFT_LIMITS
+            ok &= inside
+        _failures(task, targets, ok, reasons, messages)
+        return self._result(q, error, ok, raw, reasons, messages, elapsed)
+
+    def _result(self, q, error, ok, raw: RawBatch, reasons: list, messages: list, elapsed: float) -> TrajectoryResult:
+        return TrajectoryResult(q=q, error=error, success=ok, iterations=np.asarray(raw.iterations, dtype=int),
+                                reasons=reasons, time_s=elapsed, method=self.name, setup_time_s=self.setup_time_s,
+                                messages=messages)
+
+    def _errors_and_limits(self, task: Task, q: np.ndarray, targets: np.ndarray, reasons: list,
+                           check: BatchCheck | None):
+        """The tip errors (N,) m of the answers q and whether each is inside the limits (to 1e-9 rad, as
+        ``Leg.within_limits``): the compiled pass's where it ran on finite answers; else a non-finite q is first
+        replaced, in place, by its clip into the limits (NaN as 0) and its reason set to DIVERGED."""
+        if check is not None and not check.non_finite:
+            return check.error, check.inside
+        bad = ~np.all(np.isfinite(q), axis=1)
+        if np.any(bad):
+            q[bad] = np.clip(np.nan_to_num(q[bad], nan=0.0), self.leg.lower, self.leg.upper)
+            for i in np.flatnonzero(bad):
+                reasons[i] = StopReason.DIVERGED
+        inside = self.leg.within_limits(q) if self.respects_limits else np.ones(len(q), dtype=bool)
+        return task.error(q, targets), inside
+
+
+def _failures(task: Task, targets: np.ndarray, ok: np.ndarray, reasons: list, messages: list) -> None:
+    """:func:`failure` for every failed target, in place (the distances in one pass)."""
+    if ok.all():
+        return
+    fail = np.flatnonzero(~ok)
+    d = targets[fail] - np.asarray(task.reach.origin)
+    for i, distance in zip(fail.tolist(), np.sqrt(np.einsum("ij,ij->i", d, d)).tolist()):
+        reasons[i], messages[i] = failure(task.reach, distance, reasons[i], messages[i])
+
+
+def as_reasons(reasons) -> list:
+    """``reasons`` (a sequence, or :class:`ReasonCodes`) as a new list of :class:`StopReason` members (their values
+    are accepted, any other string is a ValueError); one conversion per distinct value, not per target."""
+    if isinstance(reasons, ReasonCodes):
+        return reasons.as_list()
+    kinds = set(reasons)
+    if all(type(k) is StopReason for k in kinds):
+        return list(reasons)
+    member = {k: StopReason(k) for k in kinds}
+    return [member[r] for r in reasons]
+
+
+def start_rows(q0: np.ndarray, n: int) -> np.ndarray:
+    """Checked starts (1, nq) or (n, nq) as (n, nq): the one row repeated for every target."""
+    return np.tile(q0, (n, 1)) if len(q0) == 1 and n != 1 else q0
+
+
+def stack_raw(raws: list[RawSolution]) -> RawBatch:
+    """One-target answers as a batch (their ``extra`` dropped: a batch carries per-target arrays only)."""
+    return RawBatch(np.array([r.q for r in raws], dtype=float), np.array([r.iterations for r in raws], dtype=int),
+                    [r.reason for r in raws], None, [r.message for r in raws])
 
 
 def failure(reach: Reach, distance: float, reason: StopReason, message: str) -> tuple[StopReason, str]:

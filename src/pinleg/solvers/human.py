@@ -54,7 +54,7 @@ from ..errors import OptionError, TargetError
 from . import register
 from ._common import TWO_PI
 from .analytical import AnalyticalSolver
-from .base import RawBatch, StopReason, Task, TrajectoryResult
+from .base import RawBatch, StopReason, Task
 from .batch import BatchSolver
 from .options import SolverOptions, file, flag, integer, real
 
@@ -517,15 +517,12 @@ class HumanSolver(BatchSolver):
     def _solve_batch(self, task, targets, q0):
         return self._solve_targets(task, targets, as_path=False)
 
-    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+    def _solve_path(self, task, targets, q0):
         """A path (N, 2), N >= :data:`MIN_SAMPLES`: each posture from the path's features (q0 is not used)."""
-        task, targets = self.batch_task(targets)
         if len(targets) < MIN_SAMPLES:
             raise TargetError(f"the human method needs a trajectory of at least {MIN_SAMPLES} samples for its path "
                               f"features, got {len(targets)}; solve or solve_many take independent targets")
-        t0 = time.perf_counter()
-        raw = self._solve_targets(task, targets, as_path=True)
-        return self.finish_many(task, targets, raw, time.perf_counter() - t0)
+        return self._solve_targets(task, targets, as_path=True)
 
 
 __all__ = ["HumanSolver", "Prior", "Network", "TrainingSet", "fit_prior", "load_prior", "save_prior",

@@ -41,25 +41,23 @@ and a frozen joint is W_jj = 0 (its column drops out). Two paths compute the sam
 - any other chain or 3-D targets: the same loop in numpy on ``pin.computeFrameJacobian`` (tip and Jacobian in one
   call), one target at a time (:meth:`LMDLSSolver.solve_reference`), the reference the kernels are tested against.
 
-The restart configurations are drawn once, when the solver is made. :meth:`LMDLSSolver.refine_many` exposes the
+The restart configurations are drawn once, when the solver is made. :meth:`LMDLSSolver.refine_batch` exposes the
 batch to the hybrid nn+lmdls method.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigurationError
 from ..kernels import lmdls as kernel
 from . import register
 from ._common import clip
-from .base import RawBatch, RawSolution, ReasonCodes, StopReason, Task, TrajectoryResult, check_targets
-from .batch import BatchSolver, as_reasons
+from .base import RawBatch, RawSolution, ReasonCodes, StopReason, Task, TipCheck
+from .batch import BatchSolver
 from .costs import comfort_grad, log_barrier_grad, normalised_offset
 from .options import SolverOptions, integer, real
 
@@ -123,6 +121,7 @@ class LMDLSSolver(BatchSolver):
 
     name = "lmdls"
     respects_limits = True
+    own_default = True
     Options = LMDLSOptions
     options: LMDLSOptions
 
@@ -133,7 +132,7 @@ class LMDLSSolver(BatchSolver):
         self._range = leg.upper - leg.lower
         self._a4 = 4.0 * self.options.a / self._range**2
         self._chain = leg.planar_chain
-        self._table: kernel.StartTable | None = None
+        self._table: tuple[kernel.StartTable, ...] | None = None
         #: The compiled kernels' constants (:class:`pinleg.kernels.lmdls.LMDLSSettings`), for direct kernel calls.
         o = self.options
         self.kernel_settings = kernel.lmdls_settings(
@@ -152,23 +151,11 @@ class LMDLSSolver(BatchSolver):
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
         return self._chain is not None and task.dim == 2
 
-    def refine_many(self, task: Task | None, targets, q0):
-        """The batch for other methods (the hybrid nn+lmdls): targets (N, d) from starts q0 (N, nq) (or (nq,)),
-        clipped silently into the limits. ``task`` None builds it from the targets' dimension.
-        Returns q (N, nq), iterations (N,), reasons (list of N str)."""
-        targets = check_targets(targets)
-        if task is None:
-            task = self.task(targets.shape[1])
-        q0 = self.leg.check_q(q0, "q0")
-        q0 = clip(self.leg, q0[None] if q0.ndim == 1 else q0)
-        if q0.shape[0] not in (1, len(targets)):
-            raise ConfigurationError(f"q0 must have {len(targets)} rows, one per target, got {q0.shape[0]}")
-        raw = self.refine_batch(task, targets, q0)
-        return raw.q, raw.iterations, as_reasons(raw.reasons)
-
-    def refine_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray) -> RawBatch:
-        """:meth:`refine_many`'s batch as a :class:`RawBatch` (the reasons as the kernel's codes where it ran),
-        for targets (N, d) already checked and starts q0 (N, nq) or (1, nq) already inside the limits."""
+    def refine_batch(self, task: Task, targets: np.ndarray, q0: np.ndarray | None) -> RawBatch:
+        """The batch core for other methods (the hybrid nn+lmdls) as a :class:`RawBatch` (the reasons as the
+        kernel's codes where it ran; ``extra["restarts"]`` the restarts each target used), for targets (N, d)
+        already checked and starts q0 (N, nq) or (1, nq) already inside the limits (None: each target from its
+        start in the table)."""
         return self._solve_batch(task, targets, q0)
 
     # ------------------------------------------------------------------ the reference loop (numpy, Pinocchio)
@@ -251,19 +238,19 @@ class LMDLSSolver(BatchSolver):
                     break
         return RawSolution((best if best_err < err else q).copy(), it, _REASONS[code], {"restarts": used})
 
-    # ------------------------------------------------------------------ the three calls
+    # ------------------------------------------------------------------ the core: one target, a batch, a path
     def _solve(self, task, target, q0):
-        """One target: the compiled kernel where it applies (q0 None: from the table), else the reference loop
-        (:meth:`solve_reference`)."""
+        """One target: the compiled kernel where it applies (q0 None: from its start in the table), else the
+        reference loop from q0 (None: the comfort centre, :meth:`solve_reference`)."""
         if self._compiled(task):
-            return self._kernel_one(target, q0)[0]
-        return self.solve_reference(task, target, q0)
+            return self._kernel_one(target, q0)
+        return self.solve_reference(task, target, self.default_start() if q0 is None else q0)
 
-    def _kernel_one(self, target: np.ndarray, q0: np.ndarray | None) -> tuple[RawSolution, tuple[float, bool]]:
+    def _kernel_one(self, target: np.ndarray, q0: np.ndarray | None) -> RawSolution:
         """One 2-D target (m) from q0 (nq,) rad (None: its start in the table) in one compiled call
         (:func:`pinleg.kernels.lmdls.lmdls_one`: the batch loop on a batch of one, and the verdict's numbers of the
-        answer). Returns the RawSolution and those numbers (error m, inside the limits) for :meth:`finish`. The
-        answer's array is new at each call: a solver shared by threads keeps no scratch."""
+        answer, handed to :meth:`finish` as the RawSolution's ``check``). The answer's array is new at each call: a
+        solver shared by threads keeps no scratch."""
         q_out = np.empty((1, self.leg.nq))
         if q0 is None:
             table = self.start_table()
@@ -274,20 +261,15 @@ class LMDLSSolver(BatchSolver):
         tx, ty = target.tolist()
         args = (*self._one, *table_args, tx, ty, start, q_out)
         it, code, used, error, inside = kernel.lmdls_one(*args)
-        return RawSolution(q_out[0], int(it), _REASONS[code], {"restarts": int(used)}), (error, inside)
+        return RawSolution(q_out[0], int(it), _REASONS[code], {"restarts": int(used)}, "", TipCheck(error, inside))
 
-    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
-        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
-        start, for 2-D targets on a planar chain the first sample's start in the table as :meth:`solve` takes it),
-        the verdict for all samples at the end (:meth:`finish_many`)."""
-        targets = check_targets(targets)
-        task = self.task(targets.shape[1])
-        q = self.default_start() if q0 is None else clip(self.leg, self.leg.check_q(q0, "q0"))
+    def _solve_path(self, task, targets, q0):
+        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: for 2-D
+        targets on a planar chain the first sample's start in the table as :meth:`solve` takes it, else the
+        comfort centre)."""
         if self._compiled(task):
-            raw = self._kernel_sequence(targets, None if q0 is None else q)
-        else:
-            raw = self._reference_sequence(task, targets, q)
-        return self.finish_many(task, targets, raw)
+            return self._kernel_sequence(targets, q0)
+        return self._reference_sequence(task, targets, self.default_start() if q0 is None else q0)
 
     def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray | None) -> RawBatch:
         """The compiled trajectory: targets (n, 2) m from q (nq,) rad (None: the first sample's start in the table),
@@ -309,50 +291,41 @@ class LMDLSSolver(BatchSolver):
             reasons.append(reason)
         return RawBatch(np.array(q_out, dtype=float), iterations, reasons)
 
+    def _solve_batch(self, task, targets, q0):
+        """Independent targets (N, d) from q0 ((1, nq): the same start for all, (N, nq), or None: for 2-D targets on
+        a planar chain each target's start in the table (:meth:`start_table`), else the comfort centre): the batch
+        kernel in one call (O(nq) scratch per target, no temporaries of size N), else the reference loop target by
+        target."""
+        n = len(targets)
+        if self._compiled(task):
+            q_out = np.empty((n, self.leg.nq))
+            it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
+            self._run(targets, self._centre_row if q0 is None else q0, q_out, it, codes, used, warm=False,
+                      table=q0 is None)
+            return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
+        q0 = self.default_start()[None] if q0 is None else q0
+        parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
+        return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
+                        [p.reason for p in parts], {"restarts": np.array([p.extra["restarts"] for p in parts])})
+
     # ------------------------------------------------------------------ independent targets: the start table
-    def solve(self, target, q0=None):
-        """One target (d,) m from q0 (None: its start in the table, as in :meth:`solve_many`, for 2-D targets on a
-        planar chain; else the comfort centre)."""
-        if q0 is None:
-            task, target = self.task_for(target)
-            if self._compiled(task):
-                return self.finish(task, target, *self._kernel_one(target, None))
-        return super().solve(target, q0)
-
-    def solve_many(self, targets, q0=None) -> TrajectoryResult:
-        """Independent targets (N, d), each from q0 ((nq,), (N, nq), or None: for 2-D targets on a planar chain each
-        target's start in the table (:meth:`start_table`), else the comfort centre)."""
-        if q0 is None:
-            task, targets = self.batch_task(targets)
-            if self._compiled(task):
-                t0 = time.perf_counter()
-                raw = self._table_batch(targets)
-                return self.finish_many(task, targets, raw, time.perf_counter() - t0)
-        return super().solve_many(targets, q0)
-
     def start_table(self) -> kernel.StartTable:
-        """The start of independent targets (2-D, planar chain), made on first use (:meth:`_build_table`). A target
-        starts from the bilinear interpolation of the answers at the four nodes around it
+        """The start of independent targets (2-D, planar chain): the finest of :meth:`start_tables`. A target starts
+        from the bilinear interpolation of the answers at the four nodes around it
         (:func:`pinleg.kernels.lmdls.table_start_into`)."""
-        if self._table is None:
-            self._table = self._build_table()
-        return self._table
+        return self.start_tables()[-1]
 
-    def table_start(self, target) -> np.ndarray:
-        """The start (nq,) rad of one 2-D target (m) in the table (:func:`pinleg.kernels.lmdls.table_start_into`)."""
-        table, start = self.start_table(), np.empty(self.leg.nq)
-        kernel.table_start_into(table.q, table.reached, table.grid, self.kernel_settings.centre, float(target[0]),
-                                float(target[1]), start)
-        return start
-
-    def _build_table(self) -> kernel.StartTable:
-        """Answers at the nodes of a :data:`TABLE_NODES` x :data:`TABLE_NODES` grid over the square around the hip
-        that holds the reach, grown on the coarsest grid of :data:`TABLE_LEVELS` and refined level by level
+    def start_tables(self) -> tuple[kernel.StartTable, ...]:
+        """Answers at the nodes of the grids of :data:`TABLE_LEVELS` (the last, :data:`TABLE_NODES` x
+        :data:`TABLE_NODES`, is the start table) over the square around the hip that holds the reach
+        (:meth:`table_grid`), made on first use: grown on the coarsest grid and refined level by level
         (:meth:`_grown_table`). A node outside the reach, or never reached within the tolerance, is marked so."""
-        table = self._grown_table(TABLE_LEVELS[0], None)
-        for g in TABLE_LEVELS[1:]:
-            table = self._grown_table(g, table)
-        return table
+        if self._table is None:
+            tables = [self._grown_table(TABLE_LEVELS[0], None)]
+            for g in TABLE_LEVELS[1:]:
+                tables.append(self._grown_table(g, tables[-1]))
+            self._table = tuple(tables)
+        return self._table
 
     def _grown_table(self, g: int, coarse: kernel.StartTable | None) -> kernel.StartTable:
         """The table on a g x g grid: this solver's iteration without restarts at the nodes in the reach, from
@@ -364,7 +337,7 @@ class LMDLSSolver(BatchSolver):
         targets reached only with the knee bent). From a coarser table only the nodes in its cells with a reached
         corner are started there (the others would start from the comfort centre: the sweeps reach them if
         anything does)."""
-        nodes, inside, grid = self._table_grid(g)
+        nodes, inside, grid = self.table_grid(g)
         table_q = np.tile(self.default_start(), (g, g, 1))
         reached = np.zeros((g, g), dtype=bool)
         first = inside if coarse is None else inside & self._covered(coarse, g)
@@ -376,7 +349,7 @@ class LMDLSSolver(BatchSolver):
                 self._grow(nodes, inside & ~reached & ~frontier, table_q, reached)
         return kernel.StartTable(table_q, reached, grid)
 
-    def _table_grid(self, g: int):
+    def table_grid(self, g: int) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]]:
         """The g x g nodes (g, g, 2) m over the square around the hip that holds the reach, which of them lie in
         the reach, and the grid (x0, y0, 1 / h)."""
         reach = self.task(2).reach
@@ -453,14 +426,6 @@ class LMDLSSolver(BatchSolver):
         reached[sel[:, 0], sel[:, 1]] = True
         return bool(ok.any())
 
-    def _table_batch(self, targets: np.ndarray) -> RawBatch:
-        """Independent 2-D targets, each from its start in the table: the batch kernel in one call."""
-        n = len(targets)
-        q_out = np.empty((n, self.leg.nq))
-        it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-        self._run(targets, self.default_start()[None], q_out, it, codes, used, warm=False, table=True)
-        return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
-
     def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool,
              fields: tuple | None = None, table_args: tuple | None = None) -> None:
         """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
@@ -475,24 +440,3 @@ class LMDLSSolver(BatchSolver):
         args = (*(self._flat if fields is None else fields), *table_args, np.ascontiguousarray(targets, dtype=float),
                 np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
         kernel.lmdls_flat(*args)
-
-    def batch_start(self, q0, n: int) -> np.ndarray:
-        """Starts (1, nq) shared by all targets (q0 None or (nq,)), or (n, nq): the batch kernel reads row 0 for
-        all when there is one row, so a shared start is not copied n times."""
-        if q0 is None:
-            return self.default_start()[None]
-        q0 = self.leg.check_q(q0, "q0")
-        return super().batch_start(q0, n) if q0.ndim == 2 else super().batch_start(q0, 1)
-
-    def _solve_batch(self, task, targets, q0):
-        """Independent targets (N, d) from q0 ((1, nq): the same start for all, or (N, nq)): the batch kernel in
-        one call (O(nq) scratch per target, no temporaries of size N), else the reference loop target by target."""
-        n = len(targets)
-        if self._compiled(task):
-            q_out = np.empty((n, self.leg.nq))
-            it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-            self._run(targets, q0, q_out, it, codes, used, warm=False, table=False)
-            return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
-        parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
-        return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
-                        [p.reason for p in parts], {"restarts": np.array([p.extra["restarts"] for p in parts])})

@@ -43,7 +43,7 @@ from ..kernels import nsga2 as kernel
 from ..kernels.ccd import serial_chain
 from . import register
 from ._common import bounded_least_squares
-from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .base import RawBatch, RawSolution, StopReason, start_rows
 from .batch import BatchSolver
 from .costs import interior
 from .options import SolverOptions, flag, integer, real
@@ -100,6 +100,7 @@ class MOGASolver(BatchSolver):
 
     name = "moga"
     respects_limits = True
+    own_default = True
     Options = MOGAOptions
     options: MOGAOptions
     _box: tuple[np.ndarray, np.ndarray]                  # (nq,) lower and upper joint limits [rad]
@@ -121,10 +122,6 @@ class MOGASolver(BatchSolver):
 
     def _reason(self, converged) -> StopReason:
         return StopReason.CONVERGED if converged else StopReason.GENERATION_CAP
-
-    def check_start(self, q0):
-        # q0 None keeps its meaning here: the GA's first population is then uniform in the box (eq. 2)
-        return None if q0 is None else super().check_start(q0)
 
     def _population(self, q0):
         leg = self.leg
@@ -205,29 +202,16 @@ class MOGASolver(BatchSolver):
                                                 reasons[i], {})
         return q, generations, reasons
 
-    def batch_start(self, q0, n: int):
-        # q0 None keeps its meaning: each target's first population is uniform in the box (eq. 2)
-        return None if q0 is None else super().batch_start(q0, n)
-
     def _solve_batch(self, task, targets, q0):
+        q0 = None if q0 is None else start_rows(q0, len(targets))
         if self._kernel(task):
             return RawBatch(*self._kernel_path(targets, q0, sequence=False))
         out = [self._solve(task, t, None if q0 is None else q0[i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([o.q for o in out]), np.array([o.iterations for o in out]), [o.reason for o in out])
 
-    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+    def _solve_path(self, task, targets, q0):
         """A trajectory: each sample's first population around the previous answer (the first sample's uniform in
         the box for q0 None, else around q0); with the kernel, one compiled call."""
-        targets = check_targets(targets)
-        task = self.task(targets.shape[1])
-        start = None if q0 is None else self.leg.check_q(q0, "q0")
         if self._kernel(task):
-            q, generations, reasons = self._kernel_path(targets, None if start is None else start[None, :],
-                                                        sequence=True)
-        else:
-            out, qi = [], start
-            for target in targets:
-                qi, it, reason = self._solve(task, target, qi)[:3]
-                out.append((qi, it, reason))
-            q, generations, reasons = np.array([o[0] for o in out]), [o[1] for o in out], [o[2] for o in out]
-        return self.finish_many(task, targets, RawBatch(q, generations, reasons))
+            return RawBatch(*self._kernel_path(targets, None if q0 is None else q0[None, :], sequence=True))
+        return super()._solve_path(task, targets, q0)

@@ -23,7 +23,7 @@ import numpy as np
 from ..kernels import ccd as chain_kernel
 from ..kernels import mppi as kernel
 from . import register
-from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .base import RawBatch, RawSolution, StopReason, start_rows
 from .batch import BatchSolver
 from .options import SolverOptions, integer, real
 
@@ -84,18 +84,15 @@ class MPPISolver(BatchSolver):
                                                      *self._scalars)
         return RawSolution(q, iterations, _REASONS[status])
 
-    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
-        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
-        start); with the kernel, the whole sequence is one compiled call."""
-        targets = check_targets(targets)
-        if self._chain is None or targets.shape[1] != 2:
-            return super().solve_sequence(targets, q0)   # 3-D targets or a chain the kernel does not take
-        task = self.task(2)
-        start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
-        q, iterations, reasons = self._kernel_path(targets, start[None, :], warm=True)
-        return self.finish_many(task, targets, RawBatch(q, iterations, reasons))
+    def _solve_path(self, task, targets, q0):
+        """A trajectory: each sample warm-started from the previous answer (the first from q0); with the kernel,
+        the whole sequence is one compiled call."""
+        if self._chain is None or task.dim != 2:
+            return super()._solve_path(task, targets, q0)   # 3-D targets or a chain the kernel does not take
+        return RawBatch(*self._kernel_path(targets, q0[None, :], warm=True))
 
     def _solve_batch(self, task, targets, q0):
+        q0 = start_rows(q0, len(targets))
         if self._chain is not None and task.dim == 2:
             return RawBatch(*self._kernel_path(targets, q0, warm=False))
         q = q0.copy()

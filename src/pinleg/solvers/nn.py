@@ -57,7 +57,7 @@ from ..io.atomic import write_atomic
 from ..kernels.mlp import forward_into
 from . import register
 from ._common import clip
-from .base import RawBatch, StopReason, Task, TrajectoryResult
+from .base import RawBatch, StopReason, Task
 from .batch import BatchSolver
 from .options import SolverOptions, choice, flag, folder, integer, real
 
@@ -312,14 +312,9 @@ class NNSolver(BatchSolver):
         reasons = [StopReason.CONVERGED if e else StopReason.NETWORK_ABOVE_TOL for e in ok]
         return RawBatch(q, np.ones(len(q), dtype=int), reasons)
 
-    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
+    def _solve_path(self, task, targets, q0):
         """A trajectory's samples are independent for the network: one batched pass (q0 is not used)."""
-        return self.solve_many(targets, None)
-
-    def batch_start(self, q0, n: int) -> np.ndarray:
-        """The network takes no start: q0 None gives one row (the default start, not used), not n; a given q0 is
-        checked as for any batch method (and not used)."""
-        return self.default_start()[None] if q0 is None else super().batch_start(q0, n)
+        return self._solve_batch(task, targets, None)
 
 
 @register

@@ -41,7 +41,7 @@ from ..kernels import barrier as kernel
 from ..kernels.ccd import serial_chain
 from . import register
 from ._common import bounded_least_squares, task_hessian_dot
-from .base import RawBatch, RawSolution, StopReason, TrajectoryResult, check_targets
+from .base import RawBatch, RawSolution, StopReason, stack_raw, start_rows
 from .batch import BatchSolver
 from .costs import (
     comfort_cost,
@@ -198,28 +198,15 @@ class OptimizationSolver(BatchSolver):
         return RawBatch(q, iterations, reasons, None, messages)
 
     def _solve_batch(self, task, targets, q0):
+        q0 = start_rows(q0, len(targets))
         if self._kernel(task):
             return self._kernel_path(task, targets, q0, warm=False)
-        return _stack([self._solve(task, t, s) for t, s in zip(targets, q0)])
+        return stack_raw([self._solve(task, t, s) for t, s in zip(targets, q0)])
 
-    def solve_sequence(self, targets, q0=None) -> TrajectoryResult:
-        """A trajectory: each sample warm-started from the previous answer (the first from q0, None: the default
-        start); with the kernel, one compiled call for the samples it solves."""
-        targets = check_targets(targets)
-        task = self.task(targets.shape[1])
-        start = self.default_start() if q0 is None else self.leg.check_q(q0, "q0")
+    def _solve_path(self, task, targets, q0):
+        """A trajectory: each sample warm-started from the previous answer (the first from q0); with the kernel,
+        one compiled call for the samples it solves."""
         if self._kernel(task):
-            raw = self._kernel_path(task, targets, start[None, :], warm=True)
-        else:
-            out, qi = [], start
-            for target in targets:
-                out.append(self._solve(task, target, qi))
-                qi = out[-1].q
-            raw = _stack(out)
-        return self.finish_many(task, targets, raw)
+            return self._kernel_path(task, targets, q0[None, :], warm=True)
+        return super()._solve_path(task, targets, q0)
 
-
-def _stack(raws: list[RawSolution]) -> RawBatch:
-    """One-target answers as a batch (their ``extra`` dropped: a batch carries per-target arrays only)."""
-    return RawBatch(np.array([r.q for r in raws]), np.array([r.iterations for r in raws]), [r.reason for r in raws],
-                    None, [r.message for r in raws])

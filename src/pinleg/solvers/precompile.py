@@ -78,15 +78,15 @@ def schedule(methods: Iterable[str], networks: dict[str, dict]) -> tuple[list[st
     if any(o.get("training") == "analytical" for o in networks.values()):
         helper.append("analytical")
     mine: list[str] = []
-    loads = [LEG_S, FIT_S * len(networks) + sum(map(_weight, helper))]
-    for m in sorted((m for m in todo if m not in helper), key=_weight, reverse=True):
+    loads = [LEG_S, FIT_S * len(networks) + sum(map(weight, helper))]
+    for m in sorted((m for m in todo if m not in helper), key=weight, reverse=True):
         lane = 0 if loads[0] <= loads[1] else 1
         (mine, helper)[lane].append(m)
-        loads[lane] += _weight(m)
+        loads[lane] += weight(m)
     return mine, helper
 
 
-def _weight(method: str) -> float:
+def weight(method: str) -> float:
     return COMPILE_S.get(method, DEFAULT_COMPILE_S)
 
 
@@ -165,7 +165,7 @@ def precompile(methods: Iterable[str], helper: Helper | None = None) -> float:
     leg = Leg.from_urdf()
     todo = kernel_methods(methods)
     if helper is not None:
-        mine = sorted((m for m in todo if m not in helper.compile), key=_weight, reverse=True)
+        mine = sorted((m for m in todo if m not in helper.compile), key=weight, reverse=True)
         _build(leg, mine)
         helper.wait_compiled()
         todo = [m for m in todo if m not in mine]
@@ -183,7 +183,7 @@ def _say(msg: dict) -> None:
     print(json.dumps(msg), flush=True)
 
 
-def _work(plan: dict) -> None:
+def work(plan: dict) -> None:
     """The helper's side: build each solver of ``plan["compile"]`` (a line each), then train the networks of
     ``plan["train"]`` (one line with their fitting times)."""
     leg = Leg.from_urdf(warm=False)  # the run compiles the leg's kinematics meanwhile; they load from the cache
@@ -196,4 +196,4 @@ def _work(plan: dict) -> None:
 
 
 if __name__ == "__main__":
-    _work(json.loads(sys.argv[1]))
+    work(json.loads(sys.argv[1]))

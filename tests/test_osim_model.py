@@ -12,6 +12,7 @@ import pytest
 from pinleg.errors import ModelError
 from pinleg.kernels.osim import marker_fk_jac
 from pinleg.osim import read_model
+from pinleg.osim.functions import simm_spline
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data" / "opensim_gait2392"
 SUBJECT = DATA / "subject01_simbody.osim"
@@ -20,21 +21,27 @@ MOTION = {1: "rotational", 2: "translational", 3: "coupled"}
 
 
 def opensim_positions(model_file, configurations):
-    """OpenSim's coordinate and body names, motion types, and per configuration its markers' and bodies' positions."""
+    """OpenSim's coordinate and body names, motion types, and per configuration its markers' and bodies' positions
+    (every coordinate unlocked, so that it takes the value given) and the largest constraint error."""
     model = opensim.Model(str(model_file))
     state = model.initSystem()
+    constraints = model.getConstraintSet()
     coords, markers, bodies = model.getCoordinateSet(), model.getMarkerSet(), model.getBodySet()
     names = tuple(coords.get(i).getName() for i in range(coords.getSize()))
     body_names = tuple(bodies.get(i).getName() for i in range(bodies.getSize()))
     motions = tuple(MOTION[int(coords.get(i).getMotionType())] for i in range(coords.getSize()))
-    marker_xyz, body_xyz = [], []
+    marker_xyz, body_xyz, worst = [], [], 0.0
     for q in configurations:
         for i in range(coords.getSize()):
+            coords.get(i).setLocked(state, False)
             coords.get(i).setValue(state, float(q[i]), False)
         model.realizePosition(state)
+        if constraints.getSize():
+            worst = max(worst, np.abs(state.getQErr().to_numpy()).max())
         marker_xyz.append([markers.get(i).getLocationInGround(state).to_numpy() for i in range(markers.getSize())])
         body_xyz.append([bodies.get(i).getPositionInGround(state).to_numpy() for i in range(bodies.getSize())])
-    return names, body_names, motions, np.array(marker_xyz).reshape(len(configurations), -1, 3), np.array(body_xyz)
+    marker_xyz = np.array(marker_xyz).reshape(len(configurations), -1, 3)
+    return names, body_names, motions, marker_xyz, np.array(body_xyz), worst
 
 
 def random_configurations(model, count, seed):
@@ -61,7 +68,7 @@ def finite_difference_jacobian(model, q, h=1e-6):
 def test_positions_equal_opensim(path):
     model = read_model(path)
     qs = random_configurations(model, 20, seed=1)
-    names, body_names, motions, markers, bodies = opensim_positions(path, qs)
+    names, body_names, motions, markers, bodies, _ = opensim_positions(path, qs)
     assert model.coordinate_names == names and model.body_names == body_names
     assert tuple(c.motion for c in model.coordinates) == motions
     for k, q in enumerate(qs):
@@ -134,3 +141,136 @@ def test_pinocchio_model_places_the_markers_and_bodies_the_same():
         for m, i in enumerate(ids):
             frame_jac = pin.getFrameJacobian(pm, data, i, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
             np.testing.assert_allclose(frame_jac @ dqp, jac[m], atol=1e-7)
+
+
+# --- a model written here with every supported joint and every function type ---------------------------------
+
+SPLINE = "<x>-1.2 -0.5 0 0.4 0.8 1.2</x><y>0.1 -0.05 0.02 0.06 0.01 -0.03</y>"
+
+
+def coordinate(name, lo=-1.2, hi=1.2, locked=False):
+    return (f'<Coordinate name="{name}"><default_value>0.1</default_value><range>{lo} {hi}</range>'
+            f"<clamped>true</clamped><locked>{str(locked).lower()}</locked></Coordinate>")
+
+
+def offset_frame(name, parent, translation, orientation):
+    return (f'<PhysicalOffsetFrame name="{name}"><socket_parent>{parent}</socket_parent>'
+            f"<translation>{translation}</translation><orientation>{orientation}</orientation></PhysicalOffsetFrame>")
+
+
+def joint(kind, name, parent, child, coords, spatial=""):
+    """A joint between two offset frames (translated and turned) of its parent and child bodies."""
+    frames = (offset_frame(f"{name}_p", parent, "0.05 -0.2 0.03", "0.3 -0.2 0.5")
+              + offset_frame(f"{name}_c", child, "-0.02 0.1 0.01", "-0.1 0.4 0.2"))
+    return (f'<{kind} name="{name}"><socket_parent_frame>{name}_p</socket_parent_frame>'
+            f'<socket_child_frame>{name}_c</socket_child_frame><coordinates>{"".join(coords)}</coordinates>'
+            f"<frames>{frames}</frames>{spatial}</{kind}>")
+
+
+def transform_axis(name, coords, vector, function):
+    return (f'<TransformAxis name="{name}"><coordinates>{coords}</coordinates><axis>{vector}</axis>{function}'
+            "</TransformAxis>")
+
+
+SPATIAL = "<SpatialTransform>" + "".join([
+    transform_axis("rotation1", "cj_a", "0 0 2", '<LinearFunction name="function"><coefficients>1 0</coefficients>'
+                   "</LinearFunction>"),
+    transform_axis("rotation2", "cj_b", "1 0.2 0", f'<SimmSpline name="function">{SPLINE}</SimmSpline>'),
+    transform_axis("rotation3", "", "0.1 1 0.3", '<Constant name="function"><value>0.3</value></Constant>'),
+    transform_axis("translation1", "cj_a", "1 0 0", '<PolynomialFunction name="function"><coefficients>0.02 -0.01 '
+                   "0.03 0.01</coefficients></PolynomialFunction>"),
+    transform_axis("translation2", "cj_c", "0.2 1 0", '<MultiplierFunction name="function"><function>'
+                   f"<PiecewiseLinearFunction>{SPLINE}</PiecewiseLinearFunction></function><scale>1.7</scale>"
+                   "</MultiplierFunction>"),
+    transform_axis("translation3", "cj_b", "0 0.3 3", '<GCVSpline name="function"><half_order>2</half_order>'
+                   f"<error_variance>0</error_variance>{SPLINE}</GCVSpline>"),
+]) + "</SpatialTransform>"
+
+JOINTS = [  # the custom joint first: the JointSet need not list the joints in tree order
+    joint("CustomJoint", "custom", "/bodyset/b8", "/bodyset/b9", [coordinate(n) for n in ("cj_c", "cj_b", "cj_a")],
+          SPATIAL),
+    joint("FreeJoint", "free", "/ground", "/bodyset/b1",
+          [coordinate(f"free_{k}", -1, 1) for k in ("rx", "ry", "rz", "tx", "ty", "tz")]),
+    joint("BallJoint", "ball", "/bodyset/b1", "/bodyset/b2", [coordinate(f"ball_{k}") for k in ("rx", "ry", "rz")]),
+    joint("GimbalJoint", "gimbal", "/bodyset/b2", "/bodyset/b3",
+          [coordinate(f"gimbal_{k}") for k in ("rx", "ry", "rz")]),
+    joint("UniversalJoint", "universal", "/bodyset/b3", "/bodyset/b4", [coordinate(f"universal_{k}") for k in "xy"]),
+    joint("PinJoint", "pin", "/bodyset/b4", "/bodyset/b5", [coordinate("pin_rz", locked=True)]),
+    joint("SliderJoint", "slider", "/bodyset/b5", "/bodyset/b6", [coordinate("slider_tx", -0.3, 0.4)]),
+    joint("PlanarJoint", "planar", "/bodyset/b6", "/bodyset/b7",
+          [coordinate("planar_rz"), coordinate("planar_tx", -0.2, 0.2), coordinate("planar_ty", -0.2, 0.2)]),
+    joint("WeldJoint", "weld", "/bodyset/b7", "/bodyset/b8", []),
+]
+COUPLER = ('<CoordinateCouplerConstraint name="couple"><isEnforced>true</isEnforced><coupled_coordinates_function>'
+           f"<SimmSpline>{SPLINE}</SimmSpline></coupled_coordinates_function>"
+           "<independent_coordinate_names>cj_a</independent_coordinate_names>"
+           "<dependent_coordinate_name>gimbal_ry</dependent_coordinate_name><scale_factor>2.5</scale_factor>"
+           "</CoordinateCouplerConstraint>")
+
+
+def body(name):
+    frames = ("<components>" + offset_frame("f1", "..", "0.1 0.2 0.3", "0.4 0.5 0.6") + "</components>"
+              if name == "b9" else "")
+    return (f'<Body name="{name}"><mass>1.3</mass><mass_center>0.01 -0.1 0.02</mass_center>'
+            f"<inertia>0.02 0.03 0.025 0.001 -0.002 0.0015</inertia>{frames}</Body>")
+
+
+def marker(name, frame, location="0.03 -0.04 0.05"):
+    return (f'<Marker name="{name}"><socket_parent_frame>{frame}</socket_parent_frame><location>{location}'
+            "</location><fixed>false</fixed></Marker>")
+
+
+def every_joint_model_text(joints=JOINTS, constraints=COUPLER):
+    """The model as .osim text: bodies b1..b9, one marker on each, one on ground, two on nested frames."""
+    bodies = "".join(body(f"b{i}") for i in range(1, 10))
+    markers = "".join(marker(f"m{i}", f"/bodyset/b{i}") for i in range(1, 10))
+    markers += marker("on_ground", "/ground") + marker("on_f1", "/bodyset/b9/f1") + marker("on_f2", "/f2")
+    markers += marker("on_joint_frame", "/jointset/custom/custom_c", "0.2 0 0")
+    nested = offset_frame("f2", "/bodyset/b9/f1", "-0.05 0.02 0.1", "0.2 -0.3 0.1")
+    return ('<?xml version="1.0" encoding="UTF-8" ?><OpenSimDocument Version="40000"><Model name="every_joint">'
+            '<Ground name="ground" /><gravity>0 -9.8066 0</gravity>'
+            f"<BodySet><objects>{bodies}</objects></BodySet><JointSet><objects>{''.join(joints)}</objects></JointSet>"
+            f"<ConstraintSet><objects>{constraints}</objects></ConstraintSet>"
+            f"<MarkerSet><objects>{markers}</objects></MarkerSet><components>{nested}</components>"
+            "</Model></OpenSimDocument>")
+
+
+@pytest.fixture(scope="module")
+def every_joint_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("osim") / "every_joint.osim"
+    path.write_text(every_joint_model_text())
+    return path
+
+
+def test_every_joint_and_function_equals_opensim(every_joint_file):
+    model = read_model(every_joint_file)
+    qs = random_configurations(model, 25, seed=4)
+    names, body_names, motions, markers, bodies, constraint_error = opensim_positions(every_joint_file, qs)
+    assert model.coordinate_names == names and model.body_names == body_names
+    assert tuple(c.motion for c in model.coordinates) == motions
+    assert constraint_error < 1e-12  # the coupled coordinate completed as OpenSim's constraint wants it
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+
+
+def test_every_joint_model_reads_its_coordinates_and_coupler(every_joint_file):
+    model = read_model(every_joint_file)
+    by_name = {c.name: c for c in model.coordinates}
+    assert by_name["gimbal_ry"].dependent and not by_name["cj_a"].dependent
+    assert by_name["pin_rz"].locked and by_name["slider_tx"].clamped
+    assert by_name["slider_tx"].range == (-0.3, 0.4) and by_name["slider_tx"].motion == "translational"
+    assert model.coordinate_names[:3] == ("cj_a", "cj_b", "cj_c")  # a CustomJoint's: in the order its axes use them
+    q = model.default_q
+    q[model.coordinate_names.index("gimbal_ry")] = 5.0  # not read: the coupler sets it
+    spline = simm_spline(np.array([-1.2, -0.5, 0, 0.4, 0.8, 1.2]), np.array([0.1, -0.05, 0.02, 0.06, 0.01, -0.03]))
+    assert model.complete(q)[model.coordinate_names.index("gimbal_ry")] == pytest.approx(2.5 * spline(0.1), abs=1e-15)
+
+
+def test_every_joint_jacobian_equals_finite_differences(every_joint_file):
+    model = read_model(every_joint_file)
+    dependent = model.coordinate_names.index("gimbal_ry")
+    for q in random_configurations(model, 3, seed=5):
+        jac = model.marker_jacobian(q)
+        np.testing.assert_allclose(jac, finite_difference_jacobian(model, q), rtol=0, atol=1e-7)
+        assert not np.any(jac[:, :, dependent])

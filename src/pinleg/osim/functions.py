@@ -13,6 +13,7 @@ exact in value and derivative this way, its extrapolation included:
   straight line with the end slope.
 - ``PiecewiseLinearFunction``: straight lines between the points, continued with the end slopes.
 - ``MultiplierFunction``: its inner function times ``scale``.
+- ``GCVSpline``: the natural interpolating spline OpenSim fits (:mod:`pinleg.osim.gcvspline`).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from .xmlvalues import Source, child_float, child_numbers
 TINY_NUMBER = 1e-7
 #: the names of the function elements this module reads
 FUNCTION_TAGS = ("Constant", "LinearFunction", "PolynomialFunction", "SimmSpline", "NaturalCubicSpline",
-                 "natCubicSpline", "PiecewiseLinearFunction", "MultiplierFunction")
+                 "natCubicSpline", "PiecewiseLinearFunction", "MultiplierFunction", "GCVSpline")
 
 
 class Piecewise(NamedTuple):
@@ -191,6 +192,10 @@ def read_function(element: ET.Element, source: Source) -> Piecewise:
         return piecewise_linear(*_points(element, src))
     if tag == "MultiplierFunction":
         return _multiplier(element, src)
+    if tag == "GCVSpline":
+        from .gcvspline import gcv_spline
+
+        return gcv_spline(element, src)
     raise src.error(f"function type '{tag}' is not supported (pinleg reads {', '.join(FUNCTION_TAGS)})")
 
 

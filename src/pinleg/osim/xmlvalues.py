@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import NamedTuple
@@ -45,10 +46,15 @@ def parse_document(path_or_text: str | Path) -> tuple[ET.Element, str, Path | No
         except OSError as exc:
             raise ModelError(f"{path}: cannot be read ({exc.strerror})") from exc
     try:
-        root = ET.fromstring(data)
+        root = ET.fromstring(_SCOPED_TAG.sub(r"<\1\2__", data))
     except ET.ParseError as exc:
         raise ModelError(f"{label}: malformed XML ({exc})") from exc
     return root, label, folder
+
+
+#: OpenSim writes some tags with a C++ scope (``<HuntCrossleyForce::ContactParametersSet>``), which XML does
+#: not allow; they are read as ``HuntCrossleyForce__ContactParametersSet``
+_SCOPED_TAG = re.compile(r"<(/?)([A-Za-z_][\w.]*)::")
 
 
 def text_of(element: ET.Element | None) -> str:

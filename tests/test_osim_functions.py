@@ -13,6 +13,8 @@ from pinleg.errors import ModelError
 from pinleg.osim.functions import evaluate, read_function
 from pinleg.osim.xmlvalues import Source
 
+opensim.Logger.removeFileSink()  # OpenSim would write opensim.log beside the models it loads
+
 X = "-1.0 -0.4 0.1 0.5 0.9 1.6 2.0 2.3 2.9"
 Y = "0.02 -0.01 0.03 0.05 0.0 -0.04 0.01 0.0 0.02"
 FUNCTIONS = {

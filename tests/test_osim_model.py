@@ -14,6 +14,8 @@ from pinleg.kernels.osim import marker_fk_jac
 from pinleg.osim import read_model
 from pinleg.osim.functions import simm_spline
 
+opensim.Logger.removeFileSink()  # OpenSim would write opensim.log beside the models it loads
+
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data" / "opensim_gait2392"
 SUBJECT = DATA / "subject01_simbody.osim"
 GENERIC = DATA / "gait2392_simbody.osim"

@@ -10,7 +10,8 @@ that of the independent coordinate r = ``coord_root[c]``, scaled by f'(q_c) dq_c
 translation: f' a_k, rotation: f' a_k x (x - o_k), with a_k the axis and o_k the origin in ground.
 
 Every entry point writes into arrays it is given and the record's scratch arrays: none allocates, and one
-record serves one thread at a time.
+record serves one thread at a time. The helpers index the record's arrays rather than take views of them (a
+view costs a reference count, more than the arithmetic of a 3x3 product).
 """
 
 from __future__ import annotations
@@ -60,44 +61,57 @@ class OsimKinematics(NamedTuple):
 
 
 @njit(cache=True)
-def feval(rec, f, x):
-    """(f(x), f'(x)) of function f: its piece found by bisection, Horner in (x - origin)."""
-    lo, hi = rec.fn_break_ptr[f], rec.fn_break_ptr[f + 1]
+def _piece(break_ptr, breaks, piece_ptr, f, x):
+    """The row of function f's piece that holds x (bisection on its breaks)."""
+    lo, hi = break_ptr[f], break_ptr[f + 1]
     base = lo
     while lo < hi:  # first break >= x
         mid = (lo + hi) // 2
-        if rec.fn_breaks[mid] < x:
+        if breaks[mid] < x:
             lo = mid + 1
         else:
             hi = mid
-    piece = rec.fn_piece_ptr[f] + lo - base
-    h = x - rec.fn_origins[piece]
+    return piece_ptr[f] + lo - base
+
+
+@njit(cache=True)
+def _horner(origins, coeffs, piece, x):
+    """(value, slope) of one piece at x."""
+    h = x - origins[piece]
     value, slope = 0.0, 0.0
-    for k in range(rec.fn_coeffs.shape[1] - 1, -1, -1):
+    for k in range(coeffs.shape[1] - 1, -1, -1):
         slope = slope * h + value
-        value = value * h + rec.fn_coeffs[piece, k]
+        value = value * h + coeffs[piece, k]
     return value, slope
+
+
+@njit(cache=True)
+def feval(rec, f, x):
+    """(f(x), f'(x)) of function f of the record."""
+    piece = _piece(rec.fn_break_ptr, rec.fn_breaks, rec.fn_piece_ptr, f, x)
+    return _horner(rec.fn_origins, rec.fn_coeffs, piece, x)
 
 
 @njit(cache=True)
 def complete_into(rec, q, out):
     """out = q with every coupled coordinate set from its independent one (out may be q); rec.dq their
     derivatives."""
-    for i in range(rec.coord_order.shape[0]):
-        c = rec.coord_order[i]
-        src = rec.coord_src[c]
-        if src < 0:
+    order, src, func, dq = rec.coord_order, rec.coord_src, rec.coord_func, rec.dq
+    for i in range(order.shape[0]):
+        c = order[i]
+        if src[c] < 0:
             out[c] = q[c]
-            rec.dq[c] = 1.0
+            dq[c] = 1.0
         else:
-            value, slope = feval(rec, rec.coord_func[c], out[src])
+            piece = _piece(rec.fn_break_ptr, rec.fn_breaks, rec.fn_piece_ptr, func[c], out[src[c]])
+            value, slope = _horner(rec.fn_origins, rec.fn_coeffs, piece, out[src[c]])
             out[c] = value
-            rec.dq[c] = slope * rec.dq[src]
+            dq[c] = slope * dq[src[c]]
 
 
 @njit(cache=True)
-def _rotate_into(R, u, theta, out):
-    """out = R Rot(u, theta)."""
+def _rotate(body_R, b, u, theta, tmp):
+    """body_R[b] = body_R[b] Rot(u, theta) (tmp 3x3 scratch)."""
     c, s = math.cos(theta), math.sin(theta)
     t = 1.0 - c
     x, y, z = u[0], u[1], u[2]
@@ -105,75 +119,84 @@ def _rotate_into(R, u, theta, out):
     m10, m11, m12 = t * x * y + s * z, t * y * y + c, t * y * z - s * x
     m20, m21, m22 = t * x * z - s * y, t * y * z + s * x, t * z * z + c
     for i in range(3):
-        a, b, d = R[i, 0], R[i, 1], R[i, 2]
-        out[i, 0] = a * m00 + b * m10 + d * m20
-        out[i, 1] = a * m01 + b * m11 + d * m21
-        out[i, 2] = a * m02 + b * m12 + d * m22
-
-
-@njit(cache=True)
-def _fixed(rec, k, R, p):
-    """p += R op_p[k]; R = R op_R[k] (in place)."""
-    tmp = rec.tmp[0]
-    for i in range(3):
-        p[i] += R[i, 0] * rec.op_p[k, 0] + R[i, 1] * rec.op_p[k, 1] + R[i, 2] * rec.op_p[k, 2]
+        a, e, d = body_R[b, i, 0], body_R[b, i, 1], body_R[b, i, 2]
+        tmp[i, 0] = a * m00 + e * m10 + d * m20
+        tmp[i, 1] = a * m01 + e * m11 + d * m21
+        tmp[i, 2] = a * m02 + e * m12 + d * m22
     for i in range(3):
         for j in range(3):
-            tmp[i, j] = R[i, 0] * rec.op_R[k, 0, j] + R[i, 1] * rec.op_R[k, 1, j] + R[i, 2] * rec.op_R[k, 2, j]
-    R[:, :] = tmp
+            body_R[b, i, j] = tmp[i, j]
 
 
 @njit(cache=True)
-def _moving(rec, k, R, p):
-    """A TRANSLATE or ROTATE operation k in place on (R, p), its ground axis, origin and slope kept."""
-    value, slope = feval(rec, rec.op_func[k], rec.q_full[rec.op_coord[k]])
-    rec.op_slope[k] = slope
-    u = rec.op_axis[k]
+def _fixed(op_R, op_p, k, body_R, body_p, b, tmp):
+    """Body b's frame times operation k's fixed transform, in place (tmp 3x3 scratch). Indices, not views:
+    a view costs a reference count, more than the arithmetic here."""
     for i in range(3):
-        rec.op_wa[k, i] = R[i, 0] * u[0] + R[i, 1] * u[1] + R[i, 2] * u[2]
-    if rec.op_kind[k] == TRANSLATE:
+        body_p[b, i] += body_R[b, i, 0] * op_p[k, 0] + body_R[b, i, 1] * op_p[k, 1] + body_R[b, i, 2] * op_p[k, 2]
+    for i in range(3):
+        for j in range(3):
+            tmp[i, j] = (body_R[b, i, 0] * op_R[k, 0, j] + body_R[b, i, 1] * op_R[k, 1, j]
+                         + body_R[b, i, 2] * op_R[k, 2, j])
+    for i in range(3):
+        for j in range(3):
+            body_R[b, i, j] = tmp[i, j]
+
+
+@njit(cache=True)
+def _moving(translate, u, value, body_R, body_p, b, wa, wo, k, tmp):
+    """Translate body b's frame by value along the unit axis u, or rotate it by value about u; the axis and
+    its origin in ground kept in wa[k], wo[k]."""
+    for i in range(3):
+        wa[k, i] = body_R[b, i, 0] * u[0] + body_R[b, i, 1] * u[1] + body_R[b, i, 2] * u[2]
+    if translate:
         for i in range(3):
-            p[i] += value * rec.op_wa[k, i]
+            body_p[b, i] += value * wa[k, i]
         return
     for i in range(3):
-        rec.op_wo[k, i] = p[i]
-    tmp = rec.tmp[1]
-    _rotate_into(R, u, value, tmp)
-    R[:, :] = tmp
+        wo[k, i] = body_p[b, i]
+    _rotate(body_R, b, u, value, tmp)
+
+
+@njit(cache=True)
+def _start(body_parent, body_R, body_p, b):
+    """Body b's frame = its parent's, or ground's."""
+    parent = body_parent[b]
+    for i in range(3):
+        for j in range(3):
+            body_R[b, i, j] = (1.0 if i == j else 0.0) if parent < 0 else body_R[parent, i, j]
+        body_p[b, i] = 0.0 if parent < 0 else body_p[parent, i]
 
 
 @njit(cache=True)
 def forward(rec, q):
     """Complete q and place every body: rec.body_R, rec.body_p (tree order)."""
     complete_into(rec, q, rec.q_full)
+    kind, qf, tmp = rec.op_kind, rec.q_full, rec.tmp[0]
     for b in range(rec.body_parent.shape[0]):
-        R, p = rec.body_R[b], rec.body_p[b]
-        parent = rec.body_parent[b]
-        if parent < 0:
-            R[:, :] = 0.0
-            R[0, 0] = R[1, 1] = R[2, 2] = 1.0
-            p[:] = 0.0
-        else:
-            R[:, :] = rec.body_R[parent]
-            p[:] = rec.body_p[parent]
+        _start(rec.body_parent, rec.body_R, rec.body_p, b)
         for k in range(rec.body_op_ptr[b], rec.body_op_ptr[b + 1]):
-            if rec.op_kind[k] == FIXED:
-                _fixed(rec, k, R, p)
-            else:
-                _moving(rec, k, R, p)
+            if kind[k] == FIXED:
+                _fixed(rec.op_R, rec.op_p, k, rec.body_R, rec.body_p, b, tmp)
+                continue
+            x = qf[rec.op_coord[k]]
+            piece = _piece(rec.fn_break_ptr, rec.fn_breaks, rec.fn_piece_ptr, rec.op_func[k], x)
+            value, slope = _horner(rec.fn_origins, rec.fn_coeffs, piece, x)
+            rec.op_slope[k] = slope
+            _moving(kind[k] == TRANSLATE, rec.op_axis[k], value, rec.body_R, rec.body_p, b, rec.op_wa, rec.op_wo,
+                    k, tmp)
 
 
 @njit(cache=True)
-def _marker_position(rec, m, x):
-    """x = marker m's position in ground (after :func:`forward`)."""
-    b = rec.marker_body[m]
-    loc = rec.marker_loc[m]
-    if b < 0:
-        x[:] = loc
-        return
-    R, p = rec.body_R[b], rec.body_p[b]
+def _place(marker_body, loc, body_R, body_p, m, pos_out):
+    """pos_out[m] = marker m in ground."""
+    b = marker_body[m]
     for i in range(3):
-        x[i] = p[i] + R[i, 0] * loc[0] + R[i, 1] * loc[1] + R[i, 2] * loc[2]
+        if b < 0:
+            pos_out[m, i] = loc[m, i]
+        else:
+            pos_out[m, i] = (body_p[b, i] + body_R[b, i, 0] * loc[m, 0] + body_R[b, i, 1] * loc[m, 1]
+                             + body_R[b, i, 2] * loc[m, 2])
 
 
 @njit(cache=True)
@@ -181,43 +204,44 @@ def marker_positions_into(rec, q, pos_out):
     """pos_out (M, 3) = the markers' positions in ground at q."""
     forward(rec, q)
     for m in range(rec.marker_body.shape[0]):
-        _marker_position(rec, m, pos_out[m])
-
-
-@njit(cache=True)
-def _marker_jacobian(rec, m, x, jac_out):
-    """Rows 3m..3m+2 of jac_out += d x / d q (columns of independent coordinates)."""
-    b = rec.marker_body[m]
-    if b < 0:
-        return
-    r = 3 * m
-    for j in range(rec.chain_ptr[b], rec.chain_ptr[b + 1]):
-        k = rec.chain_ops[j]
-        c = rec.op_coord[k]
-        g = rec.op_slope[k] * rec.dq[c]
-        col = rec.coord_root[c]
-        ax, ay, az = rec.op_wa[k, 0], rec.op_wa[k, 1], rec.op_wa[k, 2]
-        if rec.op_kind[k] == TRANSLATE:
-            jac_out[r, col] += g * ax
-            jac_out[r + 1, col] += g * ay
-            jac_out[r + 2, col] += g * az
-        else:
-            dx, dy, dz = x[0] - rec.op_wo[k, 0], x[1] - rec.op_wo[k, 1], x[2] - rec.op_wo[k, 2]
-            jac_out[r, col] += g * (ay * dz - az * dy)
-            jac_out[r + 1, col] += g * (az * dx - ax * dz)
-            jac_out[r + 2, col] += g * (ax * dy - ay * dx)
+        _place(rec.marker_body, rec.marker_loc, rec.body_R, rec.body_p, m, pos_out)
 
 
 @njit(cache=True)
 def marker_fk_jac(rec, q, pos_out, jac_out):
     """pos_out (M, 3) = marker positions in ground (m) and jac_out (3M, n) = their Jacobian over the model's
     coordinates (row 3m + i: axis i of marker m); the columns of coupled coordinates are zero (their motion is
-    in their independent coordinates' columns). The coupled entries of q are not read."""
+    in their independent coordinates' columns). The coupled entries of q are not read.
+
+    Per moving operation k that moves marker m: g wa_k (translation) or g wa_k x (x - wo_k) (rotation) in the
+    column of its independent coordinate, g = f'(q_c) dq_c/dq_root. One loop, no call per marker (a call that
+    passes the record passes its 29 arrays)."""
     forward(rec, q)
     jac_out[:, :] = 0.0
+    wa, wo, kind, slope, dq, coord, root = rec.op_wa, rec.op_wo, rec.op_kind, rec.op_slope, rec.dq, rec.op_coord, \
+        rec.coord_root
+    chain_ptr, chain_ops = rec.chain_ptr, rec.chain_ops
     for m in range(rec.marker_body.shape[0]):
-        _marker_position(rec, m, pos_out[m])
-        _marker_jacobian(rec, m, pos_out[m], jac_out)
+        _place(rec.marker_body, rec.marker_loc, rec.body_R, rec.body_p, m, pos_out)
+        b = rec.marker_body[m]
+        if b < 0:
+            continue
+        r = 3 * m
+        x0, x1, x2 = pos_out[m, 0], pos_out[m, 1], pos_out[m, 2]
+        for j in range(chain_ptr[b], chain_ptr[b + 1]):
+            k = chain_ops[j]
+            g = slope[k] * dq[coord[k]]
+            col = root[coord[k]]
+            ax, ay, az = g * wa[k, 0], g * wa[k, 1], g * wa[k, 2]
+            if kind[k] == TRANSLATE:
+                jac_out[r, col] += ax
+                jac_out[r + 1, col] += ay
+                jac_out[r + 2, col] += az
+            else:
+                dx, dy, dz = x0 - wo[k, 0], x1 - wo[k, 1], x2 - wo[k, 2]
+                jac_out[r, col] += ay * dz - az * dy
+                jac_out[r + 1, col] += az * dx - ax * dz
+                jac_out[r + 2, col] += ax * dy - ay * dx
 
 
 @njit(cache=True)
@@ -225,4 +249,5 @@ def body_origins_into(rec, q, order, out):
     """out (B, 3) = the origins in ground of the bodies at tree indices ``order``."""
     forward(rec, q)
     for i in range(order.shape[0]):
-        out[i, :] = rec.body_p[order[i]]
+        for j in range(3):
+            out[i, j] = rec.body_p[order[i], j]

@@ -276,3 +276,101 @@ def test_every_joint_jacobian_equals_finite_differences(every_joint_file):
         jac = model.marker_jacobian(q)
         np.testing.assert_allclose(jac, finite_difference_jacobian(model, q), rtol=0, atol=1e-7)
         assert not np.any(jac[:, :, dependent])
+
+
+# --- an OpenSim 3 file (joints inside bodies) -------------------------------------------------------------------
+
+def v3_body(name, joint_xml=""):
+    return (f'<Body name="{name}"><mass>2.1</mass><mass_center>0 -0.15 0</mass_center><inertia_xx>0.03</inertia_xx>'
+            "<inertia_yy>0.01</inertia_yy><inertia_zz>0.03</inertia_zz><inertia_xy>0</inertia_xy>"
+            f"<inertia_xz>0</inertia_xz><inertia_yz>0</inertia_yz><Joint>{joint_xml}</Joint></Body>")
+
+
+def v3_joint(kind, name, parent, coords, spatial=""):
+    """Offsets with many digits: OpenSim 4 converts them through 6-digit text, and so must pinleg."""
+    return (f'<{kind} name="{name}"><parent_body>{parent}</parent_body>'
+            "<location_in_parent>0.0123456789 -0.398765432 0.0556677889</location_in_parent>"
+            "<orientation_in_parent>0.1234567891 0 -0.0987654321</orientation_in_parent>"
+            "<location>0.00111222333 0.0444555666 0</location><orientation>0 0.0333444555 0</orientation>"
+            f"<CoordinateSet><objects>{''.join(coords)}</objects></CoordinateSet><reverse>false</reverse>"
+            f"{spatial}</{kind}>")
+
+
+V3_SPATIAL = "<SpatialTransform>" + "".join(
+    transform_axis(f"rotation{i}", "knee" if i == 3 else "", axis, "<function><LinearFunction><coefficients>1 0"
+                   "</coefficients></LinearFunction></function>" if i == 3 else "<function><Constant><value>0"
+                   "</value></Constant></function>")
+    for i, axis in ((1, "1 0 0"), (2, "0 1 0"), (3, "0 0 1"))) + "".join(
+    transform_axis(f"translation{i}", "knee" if i < 3 else "", axis, f"<function><NaturalCubicSpline>{SPLINE}"
+                   "</NaturalCubicSpline></function>" if i < 3 else "<function><Constant><value>0</value>"
+                   "</Constant></function>")
+    for i, axis in ((1, "1 0 0"), (2, "0 1 0"), (3, "0 0 1"))) + "</SpatialTransform>"
+
+
+def v3_model_text():
+    bodies = ('<Body name="ground"><mass>0</mass><Joint /></Body>'
+              + v3_body("thigh", v3_joint("PinJoint", "hip", "ground", [coordinate("hip_flexion")]))
+              + v3_body("shank", v3_joint("CustomJoint", "knee", "thigh", [coordinate("knee")], V3_SPATIAL))
+              + v3_body("foot", v3_joint("WeldJoint", "ankle", "shank", [])))
+    markers = "".join(f'<Marker name="{n}"><body>{b}</body><location>0.01 -0.02 0.03</location><fixed>false</fixed>'
+                      "</Marker>" for n, b in (("T", "thigh"), ("S", "shank"), ("F", "foot")))
+    return ('<?xml version="1.0" encoding="UTF-8" ?><OpenSimDocument Version="30000"><Model name="v3">'
+            f"<BodySet><objects>{bodies}</objects></BodySet><ConstraintSet><objects /></ConstraintSet>"
+            f"<MarkerSet><objects>{markers}</objects></MarkerSet></Model></OpenSimDocument>")
+
+
+def test_opensim3_file_equals_opensim(tmp_path):
+    path = tmp_path / "v3.osim"
+    path.write_text(v3_model_text())
+    model = read_model(path)
+    qs = random_configurations(model, 10, seed=6)
+    names, body_names, motions, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names == ("hip_flexion", "knee")
+    assert model.body_names == body_names == ("thigh", "shank", "foot")
+    assert tuple(c.motion for c in model.coordinates) == motions
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+
+
+# --- what pinleg cannot represent ---------------------------------------------------------------------------------
+
+def replace_once(text, old, new):
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: replace_once(t, "<PinJoint name=\"pin\">", "<EllipsoidJoint name=\"pin\">").replace(
+        "</PinJoint>", "</EllipsoidJoint>"), "EllipsoidJoint 'pin': EllipsoidJoint is not supported"),
+    (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b44"
+                            "</socket_parent>"), "names the frame '/bodyset/b44'"),
+    (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b6"
+                            "</socket_parent>"), "joint 'slider' is reversed"),  # universal moves b6, not b4
+    (lambda t: t.replace("<JointSet><objects>", "<JointSet><objects>" + joint("PinJoint", "extra", "/bodyset/b2",
+                                                                              "/bodyset/b5", [coordinate("extra")])),
+     "joint 'extra' closes a kinematic loop"),
+    (lambda t: replace_once(t, "<dependent_coordinate_name>gimbal_ry", "<dependent_coordinate_name>nothing"),
+     "constraint 'couple' names the coordinate 'nothing'"),
+    (lambda t: replace_once(t, '<CoordinateCouplerConstraint name="couple"><isEnforced>true</isEnforced>',
+                            '<PointOnLineConstraint name="line"><isEnforced>true</isEnforced>').replace(
+        "</CoordinateCouplerConstraint>", "</PointOnLineConstraint>"), "PointOnLineConstraint is not supported"),
+    (lambda t: replace_once(t, '<SimmSpline name="function">', '<Sine name="function">').replace(
+        "</SimmSpline></TransformAxis>", "</Sine></TransformAxis>"), "TransformAxis 'rotation2'.*'Sine' is not"),
+    (lambda t: replace_once(t, "<axis>1 0.2 0</axis>", "<axis>0 0 1</axis>"), "rotation axes 1 and 2 are collinear"),
+    (lambda t: replace_once(t, "<Model name", "<Mode name").replace("</Model>", "</Mode>"), "not an OpenSim model"),
+])
+def test_what_pinleg_cannot_represent_is_a_model_error(edit, message, tmp_path):
+    path = tmp_path / "edited.osim"
+    path.write_text(edit(every_joint_model_text()))
+    with pytest.raises(ModelError, match=message) as info:
+        read_model(path)
+    assert str(info.value).startswith(str(path))  # the file is named first
+
+
+def test_a_constraint_not_enforced_is_ignored_and_listed():
+    text = every_joint_model_text().replace('<CoordinateCouplerConstraint name="couple"><isEnforced>true',
+                                            '<CoordinateCouplerConstraint name="couple"><isEnforced>false')
+    model = read_model(text)
+    assert not any(c.dependent for c in model.coordinates) and not model.couplers
+    assert "CoordinateCouplerConstraint 'couple' (not enforced)" in model.ignored

@@ -53,8 +53,12 @@ def read_body(element: ET.Element, source: Source) -> Body:
     src = source.inside(element)
     mass = child_float(element, "mass", src, 0.0)
     com = child_numbers(element, "mass_center", src, 3, np.zeros(3))
-    inertia = inertia_matrix(child_numbers(element, "inertia", src, 6, np.zeros(6)))
-    return Body(name, f"/bodyset/{name}", mass, com, inertia)
+    if element.find("inertia") is None and element.find("inertia_xx") is not None:  # OpenSim 3
+        values = np.array([child_float(element, f"inertia_{k}", src, 0.0) for k in ("xx", "yy", "zz", "xy", "xz",
+                                                                                     "yz")])
+    else:
+        values = child_numbers(element, "inertia", src, 6, np.zeros(6))
+    return Body(name, f"/bodyset/{name}", mass, com, inertia_matrix(values))
 
 
 def owned_frames(element: ET.Element, owner: str, source: Source) -> list[OffsetFrame]:

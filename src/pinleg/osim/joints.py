@@ -23,9 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .frames import OffsetFrame, join_path, read_offset_frame
+from .frames import OffsetFrame, Transform, body_fixed_xyz, join_path, read_offset_frame
 from .functions import Piecewise, constant, function_child
-from .xmlvalues import Source, child_flag, child_float, child_names, child_numbers, child_text
+from .xmlvalues import Source, child_flag, child_float, child_names, child_numbers, child_text, objects
 
 ROTATIONAL, TRANSLATIONAL, COUPLED = "rotational", "translational", "coupled"
 #: (axis kind, axis, coordinate slot) of the mobilizer of each named joint; kind "T" translation, "R" rotation
@@ -98,26 +98,76 @@ def read_coordinate(element: ET.Element, joint: str, motion: str, source: Source
 
 
 def read_joint(element: ET.Element, source: Source) -> Joint:
-    """A joint of the JointSet (OpenSim 4: parent and child frames by socket)."""
-    name, kind = element.get("name", ""), element.tag
-    src = source.inside(element)
+    """A joint of the JointSet (OpenSim 4: parent and child frames by socket; the 4.0 beta files' connectors
+    with offsets are read as :func:`read_offset_joint`)."""
+    name = element.get("name", "")
+    src = _checked(element, source)
+    parent, child = child_text(element, "socket_parent_frame"), child_text(element, "socket_child_frame")
+    connectees = {c.get("name"): child_text(c, "connectee_name") for c in element.iter("Connector_PhysicalFrame_")}
+    if not parent and not child and connectees:
+        parent_name = connectees.get("parent_body") or connectees.get("parent_frame") or ""
+        child_name = connectees.get("child_body") or connectees.get("child_frame") or ""
+        return read_offset_joint(element, parent_name.rsplit("/", 1)[-1], child_name.rsplit("/", 1)[-1], source)
+    if not parent or not child:
+        raise src.error("<socket_parent_frame> and <socket_child_frame> must both name a frame")
+    owner = f"/jointset/{name}"
+    holder = element.find("frames")
+    frames = tuple(read_offset_frame(f, owner, src) for f in (holder if holder is not None else ()))
+    coordinates, axes = _mobilizer(element, src)
+    return Joint(name, element.tag, join_path(owner, parent), join_path(owner, child), coordinates, axes, frames)
+
+
+def read_offset_joint(element: ET.Element, parent_name: str, child_name: str, source: Source) -> Joint:
+    """A joint of an older file (OpenSim 3: inside its child <Body>, the parent in <parent_body>): its location
+    and orientation in the parent (``_in_parent``) and in the child body, made the two offset frames OpenSim 4
+    makes of them."""
+    name = element.get("name", "")
+    src = _checked(element, source)
+    if child_flag(element, "reverse", src, False):
+        raise src.error("a reversed joint (<reverse>true</reverse>) is not supported")
+    if not parent_name or not child_name:
+        raise src.error("the joint names no parent or no child body")
+    parent = "/ground" if parent_name == "ground" else f"/bodyset/{parent_name}"
+    owner = f"/jointset/{name}"
+    in_child = ("location_in_child", "orientation_in_child") if element.find("location_in_child") is not None \
+        else ("location", "orientation")
+    frames = (OffsetFrame(f"{owner}/{parent_name}_offset", parent,
+                          _converted(element, "location_in_parent", "orientation_in_parent", src)),
+              OffsetFrame(f"{owner}/{child_name}_offset", f"/bodyset/{child_name}",
+                          _converted(element, *in_child, src)))
+    coordinates, axes = _mobilizer(element, src)
+    return Joint(name, element.tag, frames[0].path, frames[1].path, coordinates, axes, frames)
+
+
+def _converted(element: ET.Element, translation: str, orientation: str, source: Source) -> Transform:
+    """An OpenSim 3 joint's offset as OpenSim 4 converts it: written to text with 6 significant digits
+    (C++'s default stream precision) and read back, so these values are rounded as OpenSim rounds them."""
+    zero = np.zeros(3)
+    p = np.array([float(f"{v:g}") for v in child_numbers(element, translation, source, 3, zero)])
+    angles = np.array([float(f"{v:g}") for v in child_numbers(element, orientation, source, 3, zero)])
+    return Transform(body_fixed_xyz(angles), p)
+
+
+def _checked(element: ET.Element, source: Source) -> Source:
+    """The joint's source; an unsupported joint type is a ModelError."""
+    kind, src = element.tag, source.inside(element)
     if kind in UNSUPPORTED_JOINTS:
         raise src.error(f"{kind} is not supported: {UNSUPPORTED_JOINTS[kind]}")
     if kind not in JOINT_TAGS:
         raise src.error(f"joint type '{kind}' is not supported (pinleg reads {', '.join(JOINT_TAGS)})")
-    owner = f"/jointset/{name}"
-    holder = element.find("frames")
-    frames = tuple(read_offset_frame(f, owner, src) for f in (holder if holder is not None else ()))
-    parent, child = child_text(element, "socket_parent_frame"), child_text(element, "socket_child_frame")
-    if not parent or not child:
-        raise src.error("<socket_parent_frame> and <socket_child_frame> must both name a frame")
-    coords_el = element.find("coordinates")
-    coords = list(coords_el) if coords_el is not None else []
-    if kind == "CustomJoint":
-        coordinates, axes = _custom_axes(element, name, coords, src)
-    else:
-        coordinates, axes = _named_axes(kind, name, coords, src)
-    return Joint(name, kind, join_path(owner, parent), join_path(owner, child), coordinates, axes, frames)
+    return src
+
+
+def _mobilizer(element: ET.Element, source: Source) -> tuple[tuple[Coordinate, ...], tuple[Axis, ...]]:
+    """The joint's coordinates (in <coordinates>, or an OpenSim 3 <CoordinateSet>) and axes."""
+    name = element.get("name", "")
+    holder = element.find("coordinates")
+    coords = [c for c in holder if c.tag == "Coordinate"] if holder is not None else []
+    if not coords:
+        coords = [c for c in objects(element.find("CoordinateSet")) if c.tag == "Coordinate"]
+    if element.tag == "CustomJoint":
+        return _custom_axes(element, name, coords, source)
+    return _named_axes(element.tag, name, coords, source)
 
 
 def _named_axes(kind: str, name: str, coords: list[ET.Element], source: Source

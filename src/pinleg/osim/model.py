@@ -15,9 +15,9 @@ from ..kernels import osim as kernel
 from .bodies import Body, Marker, Mesh, marker_elements, owned_frames, read_body, read_marker, read_meshes
 from .constraints import Coupler, read_constraints
 from .frames import OffsetFrame
-from .joints import Coordinate, Joint, read_joint
+from .joints import Coordinate, Joint, read_joint, read_offset_joint
 from .tree import GROUND, Frames, TreeBody, build_tree, pack
-from .xmlvalues import Source, objects, parse_document
+from .xmlvalues import Source, child_text, objects, parse_document
 
 #: model elements that do not move markers: read past, listed in :attr:`OsimModel.ignored`
 IGNORED_SETS = ("ForceSet", "ControllerSet", "ContactGeometrySet", "ProbeSet", "ComponentSet")
@@ -138,19 +138,18 @@ def read_model(path: str | Path) -> OsimModel:
     if model is None or model.tag != "Model":
         raise ModelError(f"{label}: not an OpenSim model (no <Model> element)")
     version = int(root.get("Version", "40000")) if root.get("Version", "").isdigit() else 40000
-    if version < 40000:
-        raise ModelError(f"{label}: an OpenSim {version // 10000} model (Version {version}); open it in OpenSim 4 "
-                         "and save it to convert it to the OpenSim 4 format pinleg reads")
+    if version < 20000:
+        raise ModelError(f"{label}: an OpenSim 1 model (Version {version}), which pinleg does not read; open it in "
+                         "OpenSim 4 and save it to convert it")
     source = Source(label, f"Model '{model.get('name', '')}'")
-    parts = _read_parts(model, source)
+    parts = _read_parts(model, source, version)
     parts["path"] = Path(path) if folder is not None else None
     return OsimModel(parts)
 
 
-def _read_parts(model: ET.Element, source: Source) -> dict[str, Any]:
+def _read_parts(model: ET.Element, source: Source, version: int) -> dict[str, Any]:
     """Everything :class:`OsimModel` holds, read from the <Model> element."""
-    bodies = [read_body(b, source) for b in objects(model.find("BodySet")) if b.tag == "Body"]
-    joints = [read_joint(j, source) for j in objects(model.find("JointSet"))]
+    bodies, joints = _bodies_and_joints(model, source, version)
     offsets, meshes = _frames_and_meshes(model, bodies, joints, source)
     frames = Frames(bodies, offsets, source.file)
     couplers, ignored_constraints = read_constraints(model, source)
@@ -168,13 +167,33 @@ def _read_parts(model: ET.Element, source: Source) -> dict[str, Any]:
             "kinematics": record}
 
 
+def _body_elements(model: ET.Element) -> list[ET.Element]:
+    """The <Body> members of the BodySet, without an OpenSim 3 file's ground body."""
+    return [b for b in objects(model.find("BodySet")) if b.tag == "Body" and b.get("name") != "ground"]
+
+
+def _bodies_and_joints(model: ET.Element, source: Source, version: int) -> tuple[list[Body], list[Joint]]:
+    """Bodies and joints: the JointSet's (OpenSim 4 and its beta files), and in files older than OpenSim 4
+    the joint inside each body."""
+    elements = _body_elements(model)
+    bodies = [read_body(b, source) for b in elements]
+    joints = [read_joint(j, source) for j in objects(model.find("JointSet"))]
+    if version >= 40000:
+        return bodies, joints
+    for element in elements:
+        holder = element.find("Joint")
+        for joint in holder if holder is not None else ():
+            parent = child_text(joint, "parent_body")
+            joints.append(read_offset_joint(joint, parent, element.get("name", ""), source.inside(element)))
+    return bodies, joints
+
+
 def _frames_and_meshes(model: ET.Element, bodies: list[Body], joints: list[Joint], source: Source
                        ) -> tuple[list[OffsetFrame], list[Mesh]]:
     """The offset frames of joints, bodies and the model, and every attached mesh."""
     offsets = [f for j in joints for f in j.frames]
     meshes: list[Mesh] = []
-    body_elements = [b for b in objects(model.find("BodySet")) if b.tag == "Body"]
-    for body, element in zip(bodies, body_elements):
+    for body, element in zip(bodies, _body_elements(model)):
         offsets.extend(owned_frames(element, body.path, source))
         meshes.extend(read_meshes(element, body.path))
     offsets.extend(owned_frames(model, "/", source))

@@ -66,6 +66,9 @@ CLOSED_GAP = 0.06
 MIN_SAMPLES = 8
 #: Points of each refining level of the projection's nested grid (the first level has ``grid``).
 REFINE_POINTS = 16
+#: Newton steps of the projection's local search from the prior's foot angle, and the largest step (rad).
+LOCAL_STEPS = 6
+LOCAL_MAX_STEP = 0.2
 #: Weights of the angle metric of step 4 (hip, knee, ankle).
 WEIGHTS = (1.0, 1.0, 1.0)
 #: Hip-angle shifts of the training set (deg): rotations of the path about the hip by the pelvis tilt range.
@@ -91,6 +94,8 @@ ROTATIONS_DEG = tuple(float(v) for v in np.arange(-30.0, 31.0, 5.0))
 #: The rotations are tried when the path's median distance exceeds FRAME_SEARCH d_in (walks in a frame the prior
 #: has seen sit near 0.35 d_in).
 FRAME_SEARCH = 0.6
+#: Samples of a path (spread evenly along it) on which the frame search is decided and its rotations compared.
+FRAME_SAMPLES = 24
 #: The shipped prior.
 PRIOR_FILE = "human_prior.npz"
 
@@ -138,11 +143,43 @@ def rotate(u: np.ndarray, delta: float) -> np.ndarray:
     return u @ np.array([[c, -s], [s, c]]).T
 
 
+def rotate_features(x: np.ndarray, u: np.ndarray, delta: float) -> np.ndarray:
+    """:func:`path_features` of ``rotate(u, delta)`` from the features x (N, F) of u (N, 2): the position and the
+    arc-length differences are vectors and turn with the path (arc length does not change), the extent is the
+    rotated path's own range."""
+    blocks = rotate(x[:, :-2].reshape(len(x), -1, 2).reshape(-1, 2), delta).reshape(len(x), -1)
+    return np.concatenate([blocks, np.broadcast_to(np.ptp(rotate(u, delta), axis=0), (len(x), 2))], axis=1)
+
+
 # ---------------------------------------------------------------------------------------------- the prior
+def neighbour_table(reference: np.ndarray) -> np.ndarray:
+    """(F + 1, M) float32 (the stored features are float32): the stored features r (M, F) as columns with
+    -|r|^2 / 2 below them, so that one product [z, 1] @ table gives z . r - |r|^2 / 2 for every r (the nearest r
+    maximises it)."""
+    ref = np.asarray(reference, dtype=float)
+    return np.vstack([ref.T, -0.5 * np.sum(ref * ref, axis=1)[None, :]]).astype(np.float32)
+
+
+_BLAS = None
+
+
+def _one_blas_thread():
+    """A context limiting BLAS to one thread: the prior's products are small (tens of columns), and threads
+    only contend for the cores (measured on 2 shared cores: 501 x 25 by 25 x 4000 in 8 ms on one thread, 40 ms
+    on the default threads)."""
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
+
+
 class Network(NamedTuple):
     """One fitted ensemble: ReLU layers ``weights``/``biases`` per member (lists of lists of arrays), the
     standardisation of inputs (``x_mean``, ``x_scale``) and outputs (``y_mean``, ``y_scale``, rad), the stored
-    standardised training features ``reference`` (M, F) and the distance thresholds ``d_in`` < ``d_out``."""
+    standardised training features ``reference`` (M, F), the distance thresholds ``d_in`` < ``d_out`` and
+    ``table``, :func:`neighbour_table` of the reference (None: computed at each :meth:`distance`)."""
 
     weights: list
     biases: list
@@ -153,30 +190,33 @@ class Network(NamedTuple):
     reference: np.ndarray
     d_in: float
     d_out: float
+    table: np.ndarray | None = None
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """q_hat (N, 3) rad: the members' mean of the forward passes for features x (N, F)."""
         z0 = (x - self.x_mean) / self.x_scale
         total = 0.0
-        for ws, bs in zip(self.weights, self.biases):
-            z = z0
-            for k, (w, b) in enumerate(zip(ws, bs)):
-                z = z @ w + b
-                if k < len(ws) - 1:
-                    z = np.maximum(z, 0.0)
-            total = total + z
+        with _one_blas_thread():
+            for ws, bs in zip(self.weights, self.biases):
+                z = z0
+                for k, (w, b) in enumerate(zip(ws, bs)):
+                    z = z @ w + b
+                    if k < len(ws) - 1:
+                        z = np.maximum(z, 0.0)
+                total = total + z
         return self.y_mean + self.y_scale * total / len(self.weights)
 
     def distance(self, x: np.ndarray, chunk: int = 4096) -> np.ndarray:
-        """d (N,): the distance of the standardised features x (N, F) to the nearest stored training feature."""
+        """d (N,): the distance of the standardised features x (N, F) to the nearest stored training feature r:
+        d^2 = |z|^2 - 2 max_r (z . r - |r|^2 / 2), one product with :func:`neighbour_table` per chunk."""
         z = (x - self.x_mean) / self.x_scale
-        ref = self.reference
-        r2 = np.sum(ref * ref, axis=1)
+        table = neighbour_table(self.reference) if self.table is None else self.table
         d = np.empty(len(z))
-        for i in range(0, len(z), chunk):
-            zi = z[i:i + chunk]
-            d2 = np.sum(zi * zi, axis=1)[:, None] + r2[None, :] - 2.0 * zi @ ref.T
-            d[i:i + chunk] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+        with _one_blas_thread():
+            for i in range(0, len(z), chunk):
+                zi = z[i:i + chunk]
+                best = (np.hstack([zi, np.ones((len(zi), 1))]).astype(np.float32) @ table).max(axis=1)
+                d[i:i + chunk] = np.sqrt(np.maximum(np.sum(zi * zi, axis=1) - 2.0 * best, 0.0))
         return d
 
     def novelty(self, d: np.ndarray) -> np.ndarray:
@@ -230,8 +270,9 @@ def load_prior(path=None) -> Prior:
                 ws = [[z[f"{name}_w{m}_{k}"] for k in range(layers)] for m in range(members)]
                 bs = [[z[f"{name}_b{m}_{k}"] for k in range(layers)] for m in range(members)]
                 d_in, d_out = (float(v) for v in z[f"{name}_thresholds"])
+                ref = z[f"{name}_reference"].astype(float)
                 nets.append(Network(ws, bs, z[f"{name}_x_mean"], z[f"{name}_x_scale"], z[f"{name}_y_mean"],
-                                    z[f"{name}_y_scale"], z[f"{name}_reference"].astype(float), d_in, d_out))
+                                    z[f"{name}_y_scale"], ref, d_in, d_out, neighbour_table(ref)))
     except (OSError, KeyError, ValueError) as exc:
         if isinstance(exc, OptionError):
             raise
@@ -345,7 +386,8 @@ def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_
     r2 = np.sum(ref * ref, axis=1)
     d = np.sqrt(np.maximum((np.sum(probe**2, axis=1)[:, None] + r2 - 2 * probe @ ref.T).min(axis=1), 0))
     d_in = float(np.quantile(d, 0.99))
-    return Network(weights, biases, x_mean, x_scale, y_mean, y_scale, ref, d_in, NOVELTY_SPAN * d_in)
+    return Network(weights, biases, x_mean, x_scale, y_mean, y_scale, ref, d_in, NOVELTY_SPAN * d_in,
+                   neighbour_table(ref))
 
 
 def fit_prior(recordings, leg=None, seed: int = 0, members: int = 3, hidden: tuple = (64, 64),
@@ -419,14 +461,51 @@ class HumanSolver(BatchSolver):
     # ------------------------------------------------------------------ the exact projection
     def project(self, targets: np.ndarray, q_ref: np.ndarray, chunk: int = 2048):
         """The closed-form posture reaching each target (N, 2) closest to q_ref (N, 3) in the weighted angle metric,
-        inside the limits: (q (N, 3), phi (N,), branch (N,), feasible (N,) bool)."""
-        n = len(targets)
-        q, phi, branch = np.zeros((n, 3)), np.zeros(n), np.ones(n)
-        feasible = np.zeros(n, dtype=bool)
-        for i in range(0, n, chunk):
-            sl = slice(i, i + chunk)
-            q[sl], phi[sl], branch[sl], feasible[sl] = self._project_chunk(targets[sl], q_ref[sl])
+        inside the limits: (q (N, 3), phi (N,), branch (N,), feasible (N,) bool). First the local minimum from
+        q_ref's own foot angle (:meth:`_project_local`); where it does not settle inside the limits, the nested
+        grid over every foot angle (:meth:`_project_chunk`)."""
+        q, phi, branch, feasible = self._project_local(targets, q_ref)
+        rest = np.flatnonzero(~feasible)
+        for i in range(0, len(rest), chunk):
+            sub = rest[i:i + chunk]
+            q[sub], phi[sub], branch[sub], feasible[sub] = self._project_chunk(targets[sub], q_ref[sub])
         return q, phi, branch, feasible
+
+    def _project_local(self, targets, q_ref):
+        """Newton's method on the foot angle from q_ref's own, on the branch nearer q_ref there: with
+        r(phi) = q(phi, b) - q_ref, J = dq/dphi and K = d2q/dphi2 (central differences, step 1e-4 rad), the cost
+        sum_j w_j r_j^2 has slope 2 J.Wr and curvature 2 (J.WJ + r.WK); phi -= J.Wr / max(J.WJ + r.WK, J.WJ / 4),
+        at most :data:`LOCAL_MAX_STEP` rad, :data:`LOCAL_STEPS` steps. Settled (the last step below 1e-8 rad, the
+        posture reachable, inside the limits and no farther from q_ref than at the start) is ``feasible``; the
+        other rows are left to the grid."""
+        w, h, closed_form = self.weights, 1e-4, self._analytical.closed_form
+        phi = np.asarray(self.leg.foot_angle(np.clip(q_ref, self.leg.lower, self.leg.upper)), dtype=float)
+        branch = self._nearer_branch(targets, phi, q_ref)
+        start = np.sum(w * (closed_form(targets, phi, branch).q - q_ref) ** 2, axis=1)
+        step = np.full(len(phi), np.inf)
+        for _ in range(LOCAL_STEPS):
+            q0, qp, qm = (closed_form(targets, phi + e, branch).q for e in (0.0, h, -h))
+            r, jac, curv = q0 - q_ref, (qp - qm) / (2 * h), (qp - 2 * q0 + qm) / h**2
+            jj = np.sum(w * jac * jac, axis=1)
+            bend = np.maximum(jj + np.sum(w * r * curv, axis=1), 0.25 * jj)
+            step = np.clip(np.sum(w * jac * r, axis=1) / np.maximum(bend, 1e-12), -LOCAL_MAX_STEP, LOCAL_MAX_STEP)
+            phi = phi - step
+            if np.all(np.abs(step) < 1e-8):
+                break
+        q, reach = closed_form(targets, phi, branch)
+        ok = (np.abs(step) < 1e-8) & reach & self.leg.within_limits(q)
+        ok &= np.sum(w * (q - q_ref) ** 2, axis=1) <= start + 1e-12
+        return q, phi, branch, ok
+
+    def _nearer_branch(self, targets, phi, q_ref) -> np.ndarray:
+        """Per target, the knee branch (+-1) whose closed form at foot angle phi is nearer q_ref (reachable and
+        inside the limits first)."""
+        costs = []
+        for b in (1.0, -1.0):
+            q, reach = self._analytical.closed_form(targets, phi, np.full(len(phi), b))
+            bad = ~(reach & self.leg.within_limits(q))
+            costs.append(np.sum(self.weights * (q - q_ref) ** 2, axis=1) + 1e6 * bad)
+        return np.where(costs[0] <= costs[1], 1.0, -1.0)
 
     def _project_chunk(self, targets, q_ref):
         """Level 1: ``grid`` foot angles over the limits' range, both branches; each next level:
@@ -465,17 +544,23 @@ class HumanSolver(BatchSolver):
         :data:`ROTATIONS_DEG` brings it nearer the training data (a smaller median distance)."""
         net = self.prior.path
         x = path_features(u)
+        rows = np.unique(np.linspace(0, len(u) - 1, min(FRAME_SAMPLES, len(u))).round().astype(int))
+        own = float(np.median(net.distance(x[rows])))
+        delta = self._best_rotation(x, u, rows, own) if own > FRAME_SEARCH * net.d_in else 0.0
+        if delta != 0.0:
+            x = rotate_features(x, u, delta)
         d = net.distance(x)
-        best = (float(np.median(d)), x, d, 0.0)
-        if best[0] > FRAME_SEARCH * net.d_in:
-            for delta in np.radians(ROTATIONS_DEG):
-                xr = path_features(rotate(u, delta))
-                dr = net.distance(xr)
-                if np.median(dr) < best[0]:
-                    best = (float(np.median(dr)), xr, dr, float(delta))
-        _, x, d, delta = best
         # a path is novel as a whole (its median), a sample alone only if far beyond (LOCAL_FACTOR)
         return x, np.maximum(np.median(d), d / LOCAL_FACTOR), delta
+
+    def _best_rotation(self, x: np.ndarray, u: np.ndarray, rows: np.ndarray, own: float) -> float:
+        """The rotation of :data:`ROTATIONS_DEG` (rad) whose median distance over the samples ``rows`` is the
+        smallest, if smaller than ``own`` (the unrotated path's there); else 0. One product for all rotations."""
+        deltas = np.radians(ROTATIONS_DEG)
+        d = self.prior.path.distance(np.concatenate([rotate_features(x[rows], u, v) for v in deltas]))
+        medians = np.median(d.reshape(len(deltas), len(rows)), axis=1)
+        k = int(np.argmin(medians))
+        return float(deltas[k]) if medians[k] < own else 0.0
 
     def reference(self, targets: np.ndarray, as_path: bool) -> tuple[np.ndarray, np.ndarray, float]:
         """q_ref (N, 3) (the learned posture blended towards comfort where the features are novel), the blend

@@ -37,6 +37,8 @@ PAPER_RMSE = {"ccd": 1e-9, "optimization": 1e-9, "moga": 1.34e-4, "mppi": 1e-9}
 PAPER_TIME_S = {m: float(PAPER_TABLE5[m]["time_s"]) for m in ("ccd", "optimization", "moga")}
 PAPER_TIME_S["mppi"] = 25e-3  # the goal for MPPI is 25 ms, not the paper's 2.8 s
 SEED = 20240501
+#: human on the paper path: at most this many times the analytical method's time on it.
+HUMAN_RATIO = 100.0
 
 
 def peer_tol(leg: pinleg.Leg) -> float:
@@ -98,6 +100,10 @@ def _path_goals(per: dict[str, float], qual: dict[str, dict], n: int) -> list[Go
                           f"{fmt_ratio(r)} ({fmt_time(per[m])} vs {fmt_time(per[RTB])})",
                           r is not None and r >= PATH_SPEEDUP))
         goals.append(_pink_goal("paper path, per target", per, m))
+    r = _ratio(per["human"], per["analytical"])
+    goals.append(Goal(f"human on the paper path (far from gait) <= {HUMAN_RATIO:g}x the analytical method's time",
+                      f"{fmt_ratio(r)} ({fmt_time(per['human'] * n)} vs {fmt_time(per['analytical'] * n)})",
+                      r is not None and r <= HUMAN_RATIO))
     for m, bound in PAPER_RMSE.items():
         t, rmse = per[m] * n, qual[m]["rmse"]
         goals.append(Goal(f"{m}: paper path <= {fmt_time(PAPER_TIME_S[m])} at RMSE <= {bound:g} m",

@@ -112,6 +112,23 @@ def _root():
     return Path(__file__).resolve().parents[1]
 
 
+def test_one_analytical_target_runs_the_kernels_as_python_with_the_same_answer(leg):
+    """`pinleg solve X Y --method analytical` in a fresh process: numba's JIT off (the kernels run as Python,
+    no compiler started), `import pinleg.app.cli` loads neither numba nor Pinocchio, and the answer is the compiled
+    solver's in this process."""
+    code = ("import json, sys\nfrom pinleg.app.cli import main\nbefore = sorted(sys.modules)\n"
+            "rc = main(['solve', '0.8', '0.2', '--method', 'analytical'])\nimport numba\n"
+            "print(json.dumps([rc, numba.config.DISABLE_JIT, before]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    lines = proc.stdout.strip().splitlines()
+    rc, disabled, before = json.loads(lines[-1])
+    assert rc == 0 and disabled, proc.stderr
+    assert not [m for m in before if m.startswith(("numba", "pinocchio", "numpy"))]
+    answer = json.loads("\n".join(lines[:-1]))
+    compiled = pinleg.solve(leg, [0.8, 0.2], method="analytical")
+    assert np.allclose(answer["q_rad"], compiled.q, atol=1e-12) and answer["success"]
+
+
 def test_solve_imports_only_what_one_solve_needs():
     """`pinleg solve X Y` from a cold process imports the one method asked for, not the plotting, learning,
     viewer, optimisation or progress-bar libraries (the cold start stays short; timing itself is not tested)."""

@@ -16,30 +16,47 @@ import importlib.machinery
 import importlib.util
 import sys
 import warnings
+from typing import TYPE_CHECKING
 
-from .analysis.comfort import barrier, comfort_index
-from .analysis.workspace import Workspace, is_reachable, sample_workspace
 from .errors import CacheError, ConfigurationError, ModelError, OptionError, PinlegError, TargetError, TrajectoryError
-from .model.anthropometry import build_leg_urdf
-from .model.leg import Leg
-from .model.scaling import Scaling, scale_leg
-from .motion.trajectory import Trajectory, min_jerk, paper_trajectory
-from .solvers import (
-    IKResult,
-    StopReason,
-    TrajectoryResult,
-    make_solver,
-    methods,
-    solve,
-    solve_many,
-    solve_trajectory,
-)
-from .solvers.markers import MarkerResult, solve_markers
+
+if TYPE_CHECKING:  # the names below import on first use (``__getattr__``): ``import pinleg`` stays light
+    from .analysis.comfort import barrier, comfort_index
+    from .analysis.workspace import Workspace, is_reachable, sample_workspace
+    from .model.anthropometry import build_leg_urdf
+    from .model.leg import Leg
+    from .model.scaling import Scaling, scale_leg
+    from .motion.trajectory import Trajectory, min_jerk, paper_trajectory
+    from .solvers import (
+        IKResult,
+        StopReason,
+        TrajectoryResult,
+        make_solver,
+        methods,
+        solve,
+        solve_many,
+        solve_trajectory,
+    )
+    from .solvers.markers import MarkerResult, solve_markers
+
+    METHODS: tuple[str, ...]
 
 __version__ = "0.1.0"
 
-#: The IK methods, in the paper's order, then pinleg's own (``pinleg.solvers.METHOD_MODULES``).
-METHODS = tuple(methods())
+#: Where each public name lives; it is imported on first use, so that ``import pinleg`` (and the command line's
+#: start) loads neither Pinocchio nor numba until a name that needs them is used.
+PUBLIC = {
+    "barrier": "analysis.comfort", "comfort_index": "analysis.comfort", "Workspace": "analysis.workspace",
+    "is_reachable": "analysis.workspace", "sample_workspace": "analysis.workspace",
+    "build_leg_urdf": "model.anthropometry", "Leg": "model.leg", "Scaling": "model.scaling",
+    "scale_leg": "model.scaling", "Trajectory": "motion.trajectory", "min_jerk": "motion.trajectory",
+    "paper_trajectory": "motion.trajectory", "IKResult": "solvers", "StopReason": "solvers",
+    "TrajectoryResult": "solvers", "make_solver": "solvers", "methods": "solvers", "solve": "solvers",
+    "solve_many": "solvers", "solve_trajectory": "solvers", "MarkerResult": "solvers.markers",
+    "solve_markers": "solvers.markers",
+}
+#: The sub-packages, imported on first use as attributes (``pinleg.solvers`` after ``import pinleg``).
+SUBPACKAGES = ("model", "motion", "io", "solvers", "kernels", "analysis", "viz", "app", "osim", "batch")
 
 __all__ = ["Leg", "build_leg_urdf", "min_jerk", "paper_trajectory", "Trajectory", "sample_workspace", "Workspace",
            "is_reachable", "barrier", "comfort_index", "solve", "solve_trajectory", "solve_many", "make_solver",
@@ -89,7 +106,22 @@ if not any(isinstance(f, _MovedModuleFinder) for f in sys.meta_path):
 
 
 def __getattr__(name: str):
-    """``pinleg.leg`` and the other old module attributes, imported (with the warning) on first use."""
-    if name in MOVED_MODULES:
+    """The public names (:data:`PUBLIC`), ``METHODS`` (the IK methods, in the paper's order, then pinleg's own:
+    ``pinleg.solvers.METHOD_MODULES``), the sub-packages, and ``pinleg.leg`` and the other old module attributes
+    (with the warning), each imported on first use."""
+    if name in PUBLIC:
+        value = getattr(importlib.import_module(f"{__name__}.{PUBLIC[name]}"), name)
+    elif name == "METHODS":
+        value = tuple(importlib.import_module(f"{__name__}.solvers").methods())
+    elif name in SUBPACKAGES and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        value = importlib.import_module(f"{__name__}.{name}")
+    elif name in MOVED_MODULES:
         return importlib.import_module(f"{__name__}.{name}")
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(PUBLIC) | {"METHODS", *SUBPACKAGES})

@@ -7,10 +7,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 
 from .. import _interrupt as interrupt
 from ..errors import OptionError, PinlegError
+
+#: Methods whose one-target ``pinleg solve X Y`` runs its compiled kernels as plain Python (numba's
+#: ``NUMBA_DISABLE_JIT``, set before numba is imported): the same code and answer, without the second or so that
+#: starting numba's compiler and loading the kernels from its cache takes in a fresh process.
+INTERPRETED = ("analytical",)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -213,6 +219,9 @@ def _solve(args):
         _check_out(args.out)
     if not args.markers and args.method is None:
         args.method = "lmdls"
+    if args.target and args.method in INTERPRETED and "numba" not in sys.modules:
+        # one target: running the kernels as Python takes milliseconds, loading them compiled about a second
+        os.environ.setdefault("NUMBA_DISABLE_JIT", "1")
     from .solve_command import check_scale_options, run_solve
 
     check_scale_options(args)

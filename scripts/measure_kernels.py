@@ -1,5 +1,6 @@
-"""Measure the figures docs/methods.md quotes for the compiled LMDLS and analytical kernels, and (with ``--docs``)
-write them into its marked regions ``lmdls-null-gain`` and ``analytical-rates``.
+"""Measure the figures docs/methods-iterative.md and docs/methods-analytical.md quote for the compiled LMDLS and
+analytical kernels, and (with ``--docs``) write them into their marked regions ``lmdls-null-gain`` (the first)
+and ``analytical-rates`` (the second).
 
 - LMDLS on the paper trajectory (501 samples, warm-started) for several ``null_gain``: RMSE, comfort index I_c and
   its terms, the largest joint step between samples, and the median time of ``solve_trajectory`` over repeats;
@@ -31,7 +32,9 @@ import numpy as np
 import pinleg
 from pinleg.io.atomic import rewrite_regions
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "methods.md"
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+#: The page of each marked region this script writes.
+PAGES = {"lmdls-null-gain": "methods-iterative.md", "analytical-rates": "methods-analytical.md"}
 GAINS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)
 #: The 1-minute load average below which a run counts as quiet (times published).
 QUIET_LOAD = 1.0
@@ -103,7 +106,8 @@ def compile_time() -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer targets and repeats (a smoke run)")
-    ap.add_argument("--docs", action="store_true", help="write the tables into docs/methods.md")
+    ap.add_argument("--docs", action="store_true", help="write the tables into docs/methods-iterative.md and "
+                    "docs/methods-analytical.md")
     args = ap.parse_args(argv)
     leg = pinleg.Leg.from_urdf()
     repeats, n = (3, 10_000) if args.quick else (15, 100_000)
@@ -133,8 +137,8 @@ def main(argv=None) -> int:
                               if quiet else []))
     print(gain_table, "", rate_table, sep="\n")
     if args.docs:
-        rewrite_regions(DOCS, {"lmdls-null-gain": gain_table, "analytical-rates": rate_table})
-        print(f"wrote {DOCS}")
+        for region, table in (("lmdls-null-gain", gain_table), ("analytical-rates", rate_table)):
+            print(f"wrote {rewrite_regions(DOCS / PAGES[region], {region: table})}")
     return 0
 
 

@@ -51,8 +51,8 @@ def _add_reproduce(sub):
     p.add_argument("--no-animations", action="store_true", help="skip the meshcat HTML animations")
     p.add_argument("--quiet", action="store_true", help="no progress bars on stderr")
     p.add_argument("--docs", metavar="DOCS", default=None,
-                   help="also rewrite the measured regions of DOCS/results.md and DOCS/methods.md from this run "
-                        "(the repository's docs/ folder; a full run: every method, 501 samples)")
+                   help="also rewrite the measured regions of DOCS/results.md, methods.md and methods-learned.md "
+                        "from this run (the repository's docs/ folder; a full run: every method, 501 samples)")
     p.set_defaults(func=_reproduce)
 
 

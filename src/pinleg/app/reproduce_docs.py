@@ -1,4 +1,4 @@
-"""The measured parts of docs/results.md and docs/methods.md, written from one reproduce run
+"""The measured parts of docs/results.md, docs/methods.md and docs/methods-learned.md, written from one reproduce run
 (``pinleg reproduce --out DIR --docs docs``), so that the numbers in the docs are the numbers of a run.
 
 Each part is a marked region of its file, ``<!-- BEGIN name ... -->`` to ``<!-- END name -->``; only the regions
@@ -9,8 +9,8 @@ content of a run's ``results.json`` (:func:`pinleg.app.reproduce.run`).
   ``reproduce-table5`` (Table 5 beside the paper's), ``reproduce-comfort`` (the terms of eq. 55),
   ``reproduce-ranges`` (joint ranges beside the paper's captions), ``reproduce-network`` (the network on its
   two training sets), ``reproduce-realism`` (each method's RMS deviation from recorded gait, over the cycles);
-- docs/methods.md: ``reproduce-methods`` (every method on the paper path) and ``reproduce-nn`` (the networks'
-  training reports).
+- docs/methods.md: ``reproduce-methods`` (every method on the paper path);
+- docs/methods-learned.md: ``reproduce-nn`` (the networks' training reports).
 
 Shares are printed with one decimal unless they are exactly 0 or 100 % (499 of 501 is 99.6 %, not 100 %).
 """
@@ -29,7 +29,7 @@ from ..io.atomic import replace_regions, rewrite_regions
 #: The regions of each file, by file name inside the docs folder.
 REGIONS = {"results.md": ("reproduce-run", "reproduce-steps", "reproduce-table5", "reproduce-comfort",
                           "reproduce-ranges", "reproduce-network", "reproduce-realism"),
-           "methods.md": ("reproduce-methods", "reproduce-nn")}
+           "methods.md": ("reproduce-methods",), "methods-learned.md": ("reproduce-nn",)}
 #: Labels of the run's steps that are not methods (``step_times_s`` keys starting with "_").
 STEP_LABELS = {"_compile": "compiling the kernels (numba; loads from its disk cache after the first run)",
                "_networks": "waiting for the networks trained in a second process meanwhile",
@@ -160,7 +160,7 @@ def realism_region(doc: dict) -> str:
     return _table(["Method", "mean RMS deviation (deg)", "worst cycle (deg)", "cycles"], rows)
 
 
-# ------------------------------------------------------------------------------------------------ methods.md
+# ------------------------------------------------------------------------------------ methods.md, methods-learned.md
 def methods_region(doc: dict) -> str:
     rows = [[name, num(r["rmse_m"], ".2g"), num(r["max_error_m"], ".2g"), num(r["time_s"], ".3g"),
              num(r["mean_iterations"], ".3g"), share(r["success_fraction"]), share(r["within_limits_fraction"]),
@@ -194,11 +194,12 @@ def regions(doc: dict, command: str) -> dict[str, dict[str, str]]:
                            "reproduce-table5": table5_region(doc), "reproduce-comfort": comfort_region(doc),
                            "reproduce-ranges": ranges_region(doc), "reproduce-network": network_region(doc),
                            "reproduce-realism": realism_region(doc)},
-            "methods.md": {"reproduce-methods": methods_region(doc), "reproduce-nn": nn_region(doc)}}
+            "methods.md": {"reproduce-methods": methods_region(doc)},
+            "methods-learned.md": {"reproduce-nn": nn_region(doc)}}
 
 
 def check_docs(folder) -> Path:
-    """The docs folder, if it holds results.md and methods.md with every region marked once; else an
+    """The docs folder, if it holds every file of :data:`REGIONS` with each of its regions marked once; else an
     :class:`OptionError` naming what is missing (checked before a run, so that a long run does not fail at its
     end)."""
     folder = Path(folder).expanduser()
@@ -215,7 +216,7 @@ README_REGIONS = ("reproduce-run", "reproduce-table5")
 
 
 def write_docs(doc: dict, folder, command: str) -> list[Path]:
-    """Rewrite the regions of ``folder``/results.md and methods.md from ``doc``, and those of
+    """Rewrite the regions of the files of :data:`REGIONS` in ``folder`` from ``doc``, and those of
     :data:`README_REGIONS` in ``folder``/../README.md when that file marks them; returns the files written."""
     folder = check_docs(folder)
     parts = regions(doc, command)

@@ -11,15 +11,18 @@ class PinlegError(Exception):
 
 class ModelError(PinlegError, ValueError):
     """The URDF, its tip frame or its joints cannot make a kinematic chain (missing file, bad XML,
-    unknown frame or joint, no movable joint, corrupt comfort file)."""
+    unknown frame or joint, no movable joint, bad comfort zones), or ``build_leg_urdf`` is given a subject it
+    cannot build."""
 
 
 class TargetError(PinlegError, ValueError):
-    """A target is NaN, infinite or of the wrong shape."""
+    """A target is NaN, infinite, absurdly far (a coordinate beyond 1e9 m) or of the wrong shape, or markers
+    cannot scale a leg (``scale_leg``)."""
 
 
 class ConfigurationError(PinlegError, ValueError):
-    """A joint configuration (for example ``q0``) has the wrong shape or non-finite values."""
+    """A joint configuration (for example ``q0``) has the wrong shape or non-finite values, or a draw count or
+    seed is not a non-negative integer."""
 
 
 class TrajectoryError(PinlegError, ValueError):
@@ -27,7 +30,8 @@ class TrajectoryError(PinlegError, ValueError):
 
 
 class OptionError(PinlegError, ValueError):
-    """An unknown method, an unknown option or an option value out of range."""
+    """An unknown method, an unknown option, an option value of the wrong type or out of range, or something
+    that is not a ``Leg`` or a ``Solver`` where one is needed."""
 
 
 class DataError(PinlegError, ValueError):
@@ -36,7 +40,8 @@ class DataError(PinlegError, ValueError):
 
 
 class CacheError(PinlegError):
-    """A cached file (for example a trained network) is corrupt or belongs to another model."""
+    """A cached file (for example a trained network) is corrupt, cannot be written, or belongs to another model
+    or other training options."""
 
 
 class ViewerError(PinlegError, RuntimeError):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any, Protocol
 
 import meshcat
 import numpy as np
@@ -46,7 +47,25 @@ def key_frames(t, speed: float, max_fps: float) -> list[int]:
     return keep
 
 
-def animation_html(scene: LegScene, speed: float = 1.0, loop: bool = True, title: str | None = None,
+class AnimatedScene(Protocol):
+    """What :func:`animation_html` animates (:class:`~pinleg.viz.scene.LegScene`, the OpenSim model's scene):
+    sample times ``t``, the ``names`` shown, a ``legend``, and the scene drawn and keyed into a visualizer."""
+
+    t: np.ndarray
+
+    @property
+    def names(self) -> list[str]: ...
+
+    def __len__(self) -> int: ...
+
+    def legend(self) -> list[tuple[str, str]]: ...
+
+    def draw(self, vis, k: int = 0) -> None: ...
+
+    def animation(self, vis, speed: float = 1.0, frames=None) -> Any: ...
+
+
+def animation_html(scene: AnimatedScene, speed: float = 1.0, loop: bool = True, title: str | None = None,
                    max_fps: float = 120.0) -> str:
     """The self-contained HTML page of a scene's animation; the replay lasts (t_N - t_1) / speed seconds,
     keyed at most ``max_fps`` times per second of replay."""

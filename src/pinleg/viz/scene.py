@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import meshcat.geometry as mg
 import numpy as np
@@ -60,6 +61,62 @@ class Camera:
 
 SIDE_VIEW = Camera()
 OBLIQUE_VIEW = Camera(azimuth_deg=35.0, elevation_deg=12.0)
+
+
+class Stage(NamedTuple):
+    """Where a scene stands in meshcat: ``root_transform`` (4x4: the display rotation, then the shift that puts
+    the centre of the box around the drawn points at meshcat's origin), ``floor_z`` (the bottom of the box,
+    where the grid goes), the ``camera_position`` in the y-up frame of meshcat's camera node and its
+    ``camera_distance`` from the origin."""
+
+    root_transform: np.ndarray
+    floor_z: float
+    camera_position: list[float]
+    camera_distance: float
+
+
+def frame_points(points, rotation, pad: float, camera: Camera, from_left: bool = False) -> Stage:
+    """The stage of a scene whose drawn points (P, 3) in its own world are shown turned by ``rotation`` (to
+    meshcat's z-up world), with ``pad`` m of room around them, seen by ``camera`` from the right (meshcat -y;
+    ``from_left``: from +y) so that the whole padded box fits a 16:9 window."""
+    R = np.asarray(rotation, dtype=float)
+    pts = np.asarray(points, dtype=float).reshape(-1, 3) @ R.T
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    centre = (lo + hi) / 2
+    root = np.eye(4)
+    root[:3, :3] = R
+    root[:3, 3] = -centre
+    # camera direction (towards the camera) and the screen axes, in meshcat's world
+    az = math.radians(camera.azimuth_deg + (180.0 if from_left else 0.0))
+    el = math.radians(camera.elevation_deg)
+    back = np.array([math.sin(az) * math.cos(el), -math.cos(az) * math.cos(el), math.sin(el)])
+    right = np.array([math.cos(az), math.sin(az), 0.0])
+    up = np.cross(back, right)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    corners = (corners - centre) * camera.margin
+    tan_v = math.tan(math.radians(camera.fov_deg) / 2)
+    tan_h = tan_v * ASPECT
+    need = corners @ back + np.maximum(np.abs(corners @ right) / tan_h, np.abs(corners @ up) / tan_v)
+    distance = float(max(need.max(), 0.3))
+    world = back * distance
+    # the camera node sits under /Cameras/default/rotated, turned +90 deg about x (three.js is y-up)
+    return Stage(root, float(lo[2] - centre[2]), [float(world[0]), float(world[2]), float(-world[1])], distance)
+
+
+def draw_stage(vis, stage, camera: Camera) -> None:
+    """The camera of a :class:`Stage` (or of anything with its ``camera_position`` and ``floor_z``), a white to
+    grey-blue background, no axes and a 3 m floor grid at the stage's floor."""
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    cam = vis["/Cameras/default/rotated/<object>"]
+    cam.set_property("position", stage.camera_position)
+    cam.set_property("fov", float(camera.fov_deg))
+    cam.set_property("zoom", 1.0)
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+    vis["/Background"].set_property("bottom_color", [0.82, 0.85, 0.9])
+    vis["/Axes"].set_property("visible", False)
+    grid = np.diag([GRID_SCALE, GRID_SCALE, 1.0, 1.0])  # meshcat's 20 m grid shrunk to a 3 m floor patch
+    grid[2, 3] = stage.floor_z
+    vis["/Grid"].set_transform(grid)
 
 
 def _hex(rgb) -> int:
@@ -300,35 +357,15 @@ class LegScene:
             pts.append(self.tip_paths[name] + self.offsets[name])
         if self.targets is not None:
             pts.append(self.targets)
-        pts = np.concatenate(pts) @ R.T
         # room for the bodies around the joint centres (the reference leg's pelvis block reaches 0.1 m above
         # the hip, and nearer bodies look bigger): 15 % of the chain's reach, at least 5 cm
         reach = float(np.linalg.norm(np.diff(self.leg.joint_positions(self.leg.neutral), axis=0), axis=1).sum())
-        pad = max(0.05, 0.15 * reach)
-        lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-        centre = (lo + hi) / 2
-        self.root_transform = np.eye(4)
-        self.root_transform[:3, :3] = R
-        self.root_transform[:3, 3] = -centre
-        self.floor_z = float(lo[2] - centre[2])
-        # camera direction (towards the camera) and the screen axes, in meshcat's world; the camera looks at the
-        # chain from its own side of the body (the reference right leg from the right, forward to the right of
-        # the screen; a left leg from the left, so that the other leg does not hide it)
+        # the camera looks at the chain from its own side of the body (the reference right leg from the right,
+        # forward to the right of the screen; a left leg from the left, so that the other leg does not hide it)
         own_side = float((self.leg.joint_positions(self.leg.neutral)[0] @ R.T)[1])
-        az = math.radians(self.camera.azimuth_deg + (180.0 if own_side > 1e-9 else 0.0))
-        el = math.radians(self.camera.elevation_deg)
-        back = np.array([math.sin(az) * math.cos(el), -math.cos(az) * math.cos(el), math.sin(el)])
-        right = np.array([math.cos(az), math.sin(az), 0.0])
-        up = np.cross(back, right)
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        corners = (corners - centre) * self.camera.margin
-        tan_v = math.tan(math.radians(self.camera.fov_deg) / 2)
-        tan_h = tan_v * ASPECT
-        need = corners @ back + np.maximum(np.abs(corners @ right) / tan_h, np.abs(corners @ up) / tan_v)
-        self.camera_distance = float(max(need.max(), 0.3))
-        world = back * self.camera_distance
-        # the camera node sits under /Cameras/default/rotated, turned +90 deg about x (three.js is y-up)
-        self.camera_position = [float(world[0]), float(world[2]), float(-world[1])]
+        stage = frame_points(np.concatenate(pts), R, max(0.05, 0.15 * reach), self.camera, from_left=own_side > 1e-9)
+        self.root_transform, self.floor_z = stage.root_transform, stage.floor_z
+        self.camera_distance, self.camera_position = stage.camera_distance, stage.camera_position
 
     # ------------------------------------------------------------------ drawing
     def _leg_node(self, name):
@@ -336,17 +373,7 @@ class LegScene:
 
     def draw(self, vis, k: int = 0) -> None:
         """Send the whole scene to a meshcat ``Visualizer`` (live or recorded), legs at sample ``k``."""
-        vis["/Cameras/default"].set_transform(np.eye(4))
-        cam = vis["/Cameras/default/rotated/<object>"]
-        cam.set_property("position", self.camera_position)
-        cam.set_property("fov", float(self.camera.fov_deg))
-        cam.set_property("zoom", 1.0)
-        vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
-        vis["/Background"].set_property("bottom_color", [0.82, 0.85, 0.9])
-        vis["/Axes"].set_property("visible", False)
-        grid = np.diag([GRID_SCALE, GRID_SCALE, 1.0, 1.0])  # meshcat's 20 m grid shrunk to a 3 m floor patch
-        grid[2, 3] = self.floor_z
-        vis["/Grid"].set_transform(grid)
+        draw_stage(vis, self, self.camera)
         root = vis["pinleg"]
         root.delete()
         root.set_transform(self.root_transform)
@@ -404,5 +431,6 @@ class LegScene:
         return anim
 
 
-__all__ = ["LegScene", "Camera", "SIDE_VIEW", "OBLIQUE_VIEW", "LAYOUTS", "display_rotation", "check_inputs",
+__all__ = ["LegScene", "Stage", "frame_points", "draw_stage", "Camera", "SIDE_VIEW", "OBLIQUE_VIEW", "LAYOUTS",
+           "display_rotation", "check_inputs",
            "css_colour"]

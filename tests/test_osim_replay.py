@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import re
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -298,3 +299,65 @@ def test_replay_shows_the_model_in_headless_chromium(model, motion, markers, tmp
         assert pink.sum() > 50 and blue.sum() > 50, "the model's or the measured markers are not drawn"
     changed = np.abs(shots[0] - shots[k]).max(axis=2) > 0.1
     assert changed.sum() > 500, "the model does not move"
+
+
+def test_vtp_in_every_encoding_and_stl_read_the_same(model, motion, tmp_path):
+    """The femur written by VTK itself as binary, compressed-appended and raw-appended .vtp and as .stl, in
+    place of the ascii file the model names: the same triangles in the replay."""
+    from vtkmodules.vtkIOGeometry import vtkSTLWriter
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLPolyDataWriter
+
+    t, q = motion
+    reader = vtkXMLPolyDataReader()
+    reader.SetFileName(str(DATA / "Geometry" / "femur_r.vtp"))
+    reader.Update()
+    text = MODEL.read_text()
+    vertices = {}
+    for label, mode in (("ascii", None), ("binary", "binary"), ("appended", "appended"), ("raw", "raw"),
+                        ("stl", "stl")):
+        folder = tmp_path / label
+        (folder / "Geometry").mkdir(parents=True)
+        name = "femur_r.stl" if mode == "stl" else "femur_r.vtp"
+        writer = vtkSTLWriter() if mode == "stl" else vtkXMLPolyDataWriter()
+        writer.SetInputConnection(reader.GetOutputPort())
+        writer.SetFileName(str(folder / "Geometry" / name))
+        if mode == "binary":
+            writer.SetDataModeToBinary()
+        elif mode in ("appended", "raw"):
+            writer.SetDataModeToAppended()
+            writer.SetEncodeAppendedData(mode == "appended")
+        elif mode is None:
+            writer.SetDataModeToAscii()
+        writer.Write()
+        (folder / MODEL.name).write_text(text.replace("<mesh_file>femur_r.vtp</mesh_file>",
+                                                      f"<mesh_file>{name}</mesh_file>"))
+        rec = save_replay_html(read_model(folder / MODEL.name), (t[:3], q[:3]), folder / "r.html")
+        assert rec.meshes == (str(folder / "Geometry" / name),) and "femur_r" not in rec.capsules
+        cmds = decode_commands(rec.path.read_text())
+        mesh = _meshes(cmds)["/meshcat/pinleg/bodies/femur_r/mesh0"]["object"]["geometries"][0]["data"]
+        vertices[label] = (np.frombuffer(mesh["attributes"]["position"]["array"].data, dtype=np.float32),
+                           np.frombuffer(mesh["index"]["array"].data, dtype=np.uint32))
+    for label in ("binary", "appended", "raw"):
+        assert np.array_equal(vertices[label][0], vertices["ascii"][0])
+        assert np.array_equal(vertices[label][1], vertices["ascii"][1])
+    # STL stores each triangle's corners: the same triangles, as sets of corner positions
+    def corners(v, f):
+        return sorted(tuple(sorted(map(tuple, v.reshape(-1, 3)[tri].round(6)))) for tri in f.reshape(-1, 3))
+
+    assert corners(*vertices["stl"]) == corners(*vertices["ascii"])
+
+
+def test_big_meshes_are_decimated_and_without_vtk_capsules_stand_in(model, motion, tmp_path, monkeypatch):
+    t, q = motion
+    short = (t[:3], q[:3])
+    full = save_replay_html(model, short, tmp_path / "full.html")
+    small = save_replay_html(model, short, tmp_path / "small.html", max_triangles=300)
+    faces = {path: len(c["object"]["geometries"][0]["data"]["index"]["array"].data) // 12
+             for path, c in _meshes(decode_commands(small.path.read_text())).items()}
+    assert len(faces) == 19 and max(faces.values()) <= 330
+    assert faces["/meshcat/pinleg/bodies/femur_r/mesh0"] < 908  # the .vtp's 908 triangles, decimated
+    assert small.size < full.size - 500_000
+    monkeypatch.setitem(sys.modules, "vtkmodules.vtkIOXML", None)  # as if vtk were not installed
+    bare = save_replay_html(model, short, tmp_path / "novtk.html")
+    assert bare.meshes == () and len(bare.capsules) == 12
+    assert len(bare.missing) == 19 and all("vtk package is not installed" in m for m in bare.missing)

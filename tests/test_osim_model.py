@@ -85,6 +85,9 @@ def test_subject01_reads_every_marker_and_lists_the_muscles():
     knee = model.coordinates[model.coordinate_names.index("knee_angle_r")]
     assert knee.joint == "knee_r" and knee.range == pytest.approx((-2.0943951, 0.17453293))
     assert not knee.clamped and not knee.locked and not knee.dependent
+    assert len(model.meshes) == 20 and all((DATA / "Geometry" / mesh.file).is_file() for mesh in model.meshes)
+    bodies = {b.path for b in model.bodies} | {"/ground"}  # the treadmill is on ground
+    assert all(model.frame_placement(mesh.frame)[0] in bodies for mesh in model.meshes)
 
 
 def test_jacobian_equals_finite_differences_and_the_kernel():
@@ -374,3 +377,20 @@ def test_a_constraint_not_enforced_is_ignored_and_listed():
     model = read_model(text)
     assert not any(c.dependent for c in model.coordinates) and not model.couplers
     assert "CoordinateCouplerConstraint 'couple' (not enforced)" in model.ignored
+
+
+def test_joints_and_bodies_among_the_model_components_equal_opensim(tmp_path):
+    """OpenSim 4 lets a model hold joints and bodies in its <components>: their coordinates come first."""
+    free, pin = JOINTS[1], JOINTS[5]
+    text = every_joint_model_text([j for j in JOINTS if j not in (free, pin)]).replace(body("b5"), "", 1)
+    head, tail = text.rsplit("<components>", 1)
+    path = tmp_path / "components.osim"
+    path.write_text((head + "<components>" + body("b5") + pin + free + tail).replace("/bodyset/b5", "/b5"))
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=7)
+    names, body_names, _, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names and model.coordinate_names[:2] == ("pin_rz", "free_rx")
+    assert model.body_names == (*body_names, "b5")  # OpenSim's BodySet leaves out the bodies of components
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q)[:-1], bodies[k], rtol=0, atol=1e-9)

@@ -47,8 +47,8 @@ def inertia_matrix(values: np.ndarray) -> np.ndarray:
     return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
 
-def read_body(element: ET.Element, source: Source) -> Body:
-    """A <Body> of the BodySet."""
+def read_body(element: ET.Element, source: Source, path: str = "") -> Body:
+    """A <Body> of the BodySet (path /bodyset/NAME) or of the model's components (path /NAME)."""
     name = element.get("name", "")
     src = source.inside(element)
     mass = child_float(element, "mass", src, 0.0)
@@ -58,7 +58,7 @@ def read_body(element: ET.Element, source: Source) -> Body:
                                                                                      "yz")])
     else:
         values = child_numbers(element, "inertia", src, 6, np.zeros(6))
-    return Body(name, f"/bodyset/{name}", mass, com, inertia_matrix(values))
+    return Body(name, path or f"/bodyset/{name}", mass, com, inertia_matrix(values))
 
 
 def owned_frames(element: ET.Element, owner: str, source: Source) -> list[OffsetFrame]:
@@ -81,6 +81,19 @@ def read_meshes(element: ET.Element, frame: str) -> list[Mesh]:
         if child.tag == "Mesh" and child_text(child, "mesh_file"):
             scale = child_numbers(child, "scale_factors", Source("", ""), 3, np.ones(3))
             meshes.append(Mesh(child_text(child, "mesh_file"), scale, frame))
+    return meshes
+
+
+def frame_meshes(element: ET.Element, owner: str) -> list[Mesh]:
+    """The meshes attached to the PhysicalOffsetFrames a component holds (in <frames> or <components>, nested),
+    each with its frame's path."""
+    meshes: list[Mesh] = []
+    for holder in (element.find("frames"), element.find("components")):
+        for child in holder if holder is not None else ():
+            if child.tag == "PhysicalOffsetFrame":
+                path = f"{owner.rstrip('/')}/{child.get('name', '')}"
+                meshes.extend(read_meshes(child, path))
+                meshes.extend(frame_meshes(child, path))
     return meshes
 
 

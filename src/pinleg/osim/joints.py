@@ -97,9 +97,10 @@ def read_coordinate(element: ET.Element, joint: str, motion: str, source: Source
                       child_flag(element, "locked", src, False))
 
 
-def read_joint(element: ET.Element, source: Source) -> Joint:
-    """A joint of the JointSet (OpenSim 4: parent and child frames by socket; the 4.0 beta files' connectors
-    with offsets are read as :func:`read_offset_joint`)."""
+def read_joint(element: ET.Element, source: Source, owner: str = "") -> Joint:
+    """A joint of the JointSet (path /jointset/NAME) or of the model's components (``owner`` /NAME):
+    OpenSim 4's parent and child frames by socket; the 4.0 beta files' connectors with offsets are read as
+    :func:`read_offset_joint`."""
     name = element.get("name", "")
     src = _checked(element, source)
     parent, child = child_text(element, "socket_parent_frame"), child_text(element, "socket_child_frame")
@@ -110,7 +111,7 @@ def read_joint(element: ET.Element, source: Source) -> Joint:
         return read_offset_joint(element, parent_name.rsplit("/", 1)[-1], child_name.rsplit("/", 1)[-1], source)
     if not parent or not child:
         raise src.error("<socket_parent_frame> and <socket_child_frame> must both name a frame")
-    owner = f"/jointset/{name}"
+    owner = owner or f"/jointset/{name}"
     holder = element.find("frames")
     frames = tuple(read_offset_frame(f, owner, src) for f in (holder if holder is not None else ()))
     coordinates, axes = _mobilizer(element, src)
@@ -128,7 +129,7 @@ def read_offset_joint(element: ET.Element, parent_name: str, child_name: str, so
     if not parent_name or not child_name:
         raise src.error("the joint names no parent or no child body")
     parent = "/ground" if parent_name == "ground" else f"/bodyset/{parent_name}"
-    owner = f"/jointset/{name}"
+    owner = f"/jointset/{name or 'joint of ' + child_name}"  # older files leave joints unnamed
     in_child = ("location_in_child", "orientation_in_child") if element.find("location_in_child") is not None \
         else ("location", "orientation")
     frames = (OffsetFrame(f"{owner}/{parent_name}_offset", parent,

@@ -12,10 +12,10 @@ import numpy as np
 
 from ..errors import ConfigurationError, ModelError
 from ..kernels import osim as kernel
-from .bodies import Body, Marker, Mesh, marker_elements, owned_frames, read_body, read_marker, read_meshes
+from .bodies import Body, Marker, Mesh, frame_meshes, marker_elements, owned_frames, read_body, read_marker, read_meshes
 from .constraints import Coupler, read_constraints
-from .frames import OffsetFrame
-from .joints import Coordinate, Joint, read_joint, read_offset_joint
+from .frames import OffsetFrame, Transform
+from .joints import JOINT_TAGS, UNSUPPORTED_JOINTS, Coordinate, Joint, read_joint, read_offset_joint
 from .tree import GROUND, Frames, TreeBody, build_tree, pack
 from .xmlvalues import Source, child_text, objects, parse_document
 
@@ -47,6 +47,7 @@ class OsimModel:
         self.ignored: tuple[str, ...] = parts["ignored"]
         self.tree: tuple[TreeBody, ...] = parts["tree"]
         self.kinematics: kernel.OsimKinematics = parts["kinematics"]
+        self._frames: Frames = parts["frames"]
         tree_index = {b.path: i for i, b in enumerate(self.tree)}
         self._body_order = np.array([tree_index[b.path] for b in self.bodies], dtype=np.int64)
 
@@ -107,6 +108,11 @@ class OsimModel:
         kernel.forward(self.kinematics, self._q(q))
         return self.kinematics.body_R[self._body_order].copy(), self.kinematics.body_p[self._body_order].copy()
 
+    def frame_placement(self, frame: str) -> tuple[str, Transform]:
+        """The body (path; ``/ground`` for ground) a frame is fixed to and the frame's transform in that body's
+        frame: where a mesh of ``meshes`` sits (its ``frame``), with :meth:`body_transforms` for the body."""
+        return self._frames.base(frame, "the frame asked for")
+
     def marker_jacobian(self, q: Any) -> np.ndarray:
         """(M, 3, n) d marker position / d q over the model-order coordinates; a dependent coordinate's motion
         is in its independent coordinate's column (chain rule), its own column zero."""
@@ -155,8 +161,11 @@ def _read_parts(model: ET.Element, source: Source, version: int) -> dict[str, An
     couplers, ignored_constraints = read_constraints(model, source)
     coordinates = _coordinates(joints, couplers)
     names = [c.name for c in coordinates]
-    if len(set(names)) != len(names):
-        raise source.error("two coordinates share a name")
+    for i, c in enumerate(coordinates):
+        if c.name in names[:i]:
+            other = coordinates[names.index(c.name)].joint
+            raise source.error(f"the joints '{other}' and '{c.joint}' both have a coordinate '{c.name}'; pinleg "
+                               "names coordinates (as OpenSim's .mot columns do), so rename one")
     tree = build_tree(joints, frames, {n: i for i, n in enumerate(names)})
     markers = _markers(model, frames, source)
     tree_index = {b.path: i for i, b in enumerate(tree)} | {GROUND: -1}
@@ -164,25 +173,33 @@ def _read_parts(model: ET.Element, source: Source, version: int) -> dict[str, An
     return {"name": model.get("name", ""), "coordinates": tuple(coordinates), "bodies": tuple(bodies),
             "markers": tuple(markers), "joints": tuple(joints), "couplers": tuple(couplers),
             "meshes": tuple(meshes), "ignored": tuple(_ignored(model) + ignored_constraints), "tree": tuple(tree),
-            "kinematics": record}
+            "kinematics": record, "frames": frames}
 
 
-def _body_elements(model: ET.Element) -> list[ET.Element]:
-    """The <Body> members of the BodySet, without an OpenSim 3 file's ground body."""
-    return [b for b in objects(model.find("BodySet")) if b.tag == "Body" and b.get("name") != "ground"]
+def _body_elements(model: ET.Element) -> list[tuple[ET.Element, str]]:
+    """The <Body> members of the BodySet (without an OpenSim 3 file's ground body), then the bodies among the
+    model's components, each with its path."""
+    members = [(b, f"/bodyset/{b.get('name', '')}") for b in objects(model.find("BodySet"))
+               if b.tag == "Body" and b.get("name") != "ground"]
+    holder = model.find("components")
+    extra = [(b, f"/{b.get('name', '')}") for b in (holder if holder is not None else ()) if b.tag == "Body"]
+    return members + extra
 
 
 def _bodies_and_joints(model: ET.Element, source: Source, version: int) -> tuple[list[Body], list[Joint]]:
-    """Bodies and joints: the JointSet's (OpenSim 4 and its beta files), and in files older than OpenSim 4
-    the joint inside each body."""
+    """Bodies and joints: the model's components' and the JointSet's (OpenSim 4 and its beta files), and in
+    files older than OpenSim 4 the joint inside each body."""
     elements = _body_elements(model)
-    bodies = [read_body(b, source) for b in elements]
-    joints = [read_joint(j, source) for j in objects(model.find("JointSet"))]
+    bodies = [read_body(b, source, path) for b, path in elements]
+    holder = model.find("components")
+    joints = [read_joint(j, source, f"/{j.get('name', '')}") for j in (holder if holder is not None else ())
+              if j.tag in JOINT_TAGS or j.tag in UNSUPPORTED_JOINTS]
+    joints += [read_joint(j, source) for j in objects(model.find("JointSet"))]
     if version >= 40000:
         return bodies, joints
-    for element in elements:
-        holder = element.find("Joint")
-        for joint in holder if holder is not None else ():
+    for element, _ in elements:
+        inner = element.find("Joint")
+        for joint in inner if inner is not None else ():
             parent = child_text(joint, "parent_body")
             joints.append(read_offset_joint(joint, parent, element.get("name", ""), source.inside(element)))
     return bodies, joints
@@ -193,13 +210,17 @@ def _frames_and_meshes(model: ET.Element, bodies: list[Body], joints: list[Joint
     """The offset frames of joints, bodies and the model, and every attached mesh."""
     offsets = [f for j in joints for f in j.frames]
     meshes: list[Mesh] = []
-    for body, element in zip(bodies, _body_elements(model)):
+    for body, (element, _) in zip(bodies, _body_elements(model)):
         offsets.extend(owned_frames(element, body.path, source))
-        meshes.extend(read_meshes(element, body.path))
+        meshes.extend(read_meshes(element, body.path) + frame_meshes(element, body.path))
     offsets.extend(owned_frames(model, "/", source))
+    meshes.extend(frame_meshes(model, "/"))
+    for joint in objects(model.find("JointSet")):
+        meshes.extend(frame_meshes(joint, f"/jointset/{joint.get('name', '')}"))
     ground = model.find("Ground")
     if ground is not None:
         offsets.extend(owned_frames(ground, GROUND, source))
+        meshes.extend(read_meshes(ground, GROUND) + frame_meshes(ground, GROUND))
     return offsets, meshes
 
 

@@ -178,3 +178,35 @@ def test_a_check_that_raises_nothing_stops_the_script():
     assert got == script.Outcome("TargetError", "far | away `x`")
     assert script.cell(got.message) == "`far \\| away 'x'`"
     assert script.cell("x" * 500).endswith(" ...`") and len(script.cell("x" * 500)) < 200
+
+
+# ------------------------------------------------------------------------------ marked regions
+REGION = re.compile(r"<!-- BEGIN ([\w-]+) \(written by `([^`]+)`[^>]*-->")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=_name)
+def test_marked_regions_open_and_close_once(page):
+    text = page.read_text()
+    names = REGION.findall(text)
+    assert len({n for n, _ in names}) == len(names), f"{_name(page)}: a region marked twice"
+    for name, _ in names:
+        assert text.count(f"<!-- END {name} -->") == 1, f"{_name(page)}: region {name} has no single END"
+        assert text.index(f"<!-- BEGIN {name} ") < text.index(f"<!-- END {name} -->")
+
+
+def test_the_scripts_that_write_regions_find_them_on_their_pages():
+    """The page names that reproduce_docs and scripts/measure_kernels.py write hold the regions they write."""
+    import importlib.util
+
+    from pinleg.app import reproduce_docs
+
+    written = {(page, r) for page, regions in reproduce_docs.REGIONS.items() for r in regions}
+    spec = importlib.util.spec_from_file_location("measure_kernels", ROOT / "scripts" / "measure_kernels.py")
+    measure = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(measure)
+    written |= {(page, region) for region, page in measure.PAGES.items()}
+    written |= {(page, region) for region, page in _errors_script().PAGES.items()}
+    for page, region in sorted(written):
+        names = [n for n, _ in REGION.findall((ROOT / "docs" / page).read_text())]
+        assert region in names, f"docs/{page} has no region {region}"
+    assert ("methods-learned.md", "reproduce-nn") in written and len(written) >= 15

@@ -380,7 +380,12 @@ def command_cases() -> list[Case]:
     solve = ["solve", "--out", "a.mot", "--path"]
     marker = ["--marker", "RToe"]
     ik = ["solve", "--out", "ik.mot", "--markers", TRC]
+    Path("far.csv").write_text("t,x,y\n0,0.8,0.1\n0.01,2.5,0.0\n0.02,0.8,0.1\n")
     return [
+        Case("`pinleg solve`", "a target not solved (not bad input: the answer is still written)",
+             command(["solve", "--path", "far.csv", "--out", "far.mot", "--quiet"])),
+        Case("`pinleg solve`", "an unknown method (argparse's own checks, pinleg's checks and `OSError`s alike)",
+             command(["solve", "0.8", "0.1", "--method", "nope"])),
         Case("`pinleg solve --path`", "an empty TRC, C3D or CSV", command(solve + [cut(TRC, 0)] + marker)),
         Case("`pinleg solve --path`", "a truncated TRC", command(solve + [cut(TRC, 0.5)] + marker)),
         Case("`pinleg solve --path`", "a truncated C3D", command(solve + [cut(C3D, 0.7)] + marker)),

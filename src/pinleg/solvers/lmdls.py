@@ -26,7 +26,7 @@ Comfort (``null_gain`` k, default 0.01; 0 is the paper's iteration): a motion in
 k (I - J^+ J) (-grad C(q)) with C the analytical method's posture cost (log barrier + range-normalised distance to
 the comfort centre), normalised to at most k rad and faded by min(1, ||e|| / 1 mm)^2; it does not move the tip to
 first order and keeps a warm-started path away from the limits (without it the paper path straightens the knee
-onto its 0 limit, where the comfort index is infinite; docs/methods.md has the measurements behind the default).
+onto its 0 limit, where the comfort index is infinite; docs/methods-iterative.md measures the default).
 
 The step is computed in its task-space form, the same step by the push-through identity
 (J^T J + D) W J^T = J^T (J W J^T + I) with W = D^-1:

@@ -9,7 +9,7 @@ with u the standardised target and q de-standardised (per-column mean and standa
 set). It is trained on the 127,282 Monte Carlo samples of the workspace (eq. 2, :func:`~pinleg.sample_workspace`),
 split 70/15/15 into training, validation and test sets by a seeded permutation (sec. 4).
 
-Choices the paper leaves open (see docs/methods.md):
+Choices the paper leaves open (see docs/methods-learned.md):
 
 - training set (option ``training``): ``"uniform"`` is the paper's: uniformly drawn angles and their FK. The leg
   is redundant (3 joints, 2 coordinates), so one target is reached by a whole curve of postures and the network

@@ -16,7 +16,9 @@ MAX_BYTES = 25_000
 #: messages): each a case-insensitive regular expression.
 HISTORY = (r"\bat load\b", r"\bthis session\b", r"\bsame session\b", r"side by side with the code before",
            r"\bthe code before\b", r"\ba first version\b", r"\(was\b", r"\bbefore the kernel\b",
-           r"\bbefore these changes\b", r"\b(an )?earlier version\b", r"\bprevious version\b")
+           r"\bbefore these changes\b", r"\b(an )?earlier version\b", r"\bprevious version\b",
+           r"\bcommit [0-9a-f]{7,40}\b", r"\bthe old (code|kernel|path|version|search|table)\b",
+           r"\bbefore the (change|changes|refactor\w*)\b")
 
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 FENCE = re.compile(r"^(```|~~~).*?^\1", re.S | re.M)

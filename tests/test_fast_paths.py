@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pinleg
-from pinleg.kernels.lmdls import candidate_into, damped_step_into
+from pinleg.kernels.lmdls import candidate_into, damped_step_into, new_work
 from pinleg.kernels.planar import planar_fk_jacobian
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver, damping, dls_step
@@ -18,11 +18,9 @@ def compiled_step(chain, settings, target, q, mu):
     """One candidate of the compiled iteration (kernels.lmdls.candidate_into) from q at adaptive factor mu."""
     tip, jac = planar_fk_jacobian(chain, q)
     e = target - tip
-    n = len(q)
-    q_n = np.empty(n)
-    candidate_into(settings, q, e[0], e[1], float(np.linalg.norm(e)), jac, mu, np.empty(n), np.empty(n), q_n,
-                   np.empty(n))
-    return q_n
+    work = new_work(len(q))
+    candidate_into(settings, q, (e[0], e[1], float(np.linalg.norm(e))), jac, mu, work)
+    return work.q_n.copy()
 
 
 @pytest.fixture(scope="module", params=["reference", "human"])
@@ -178,7 +176,7 @@ def test_trajectory_keeps_the_warm_start(leg, options):
 
 def test_compiled_null_motion_equals_numpy(chain_leg):
     """The kernel's null-space motion (2x2 inverse of J J^T) equals numpy's pinv form."""
-    from pinleg.kernels.lmdls import null_motion_add
+    from pinleg.kernels.lmdls import null_motion_into
 
     leg = chain_leg
     s = LMDLSSolver(leg, null_gain=0.01)
@@ -187,7 +185,7 @@ def test_compiled_null_motion_equals_numpy(chain_leg):
         jac = leg.jacobian(q)
         e = rng.normal(0, 2e-3, 2)
         got = np.zeros(3)
-        null_motion_add(s.kernel_settings, q, jac, float(np.linalg.norm(e)), got, np.empty(3))
+        null_motion_into(s.kernel_settings, q, jac, float(np.linalg.norm(e)), got, np.empty(3))
         np.testing.assert_allclose(got, s.null_motion(jac, q, e), rtol=0, atol=1e-13)
 
 
@@ -255,22 +253,22 @@ def test_analytical_slope_and_curvature_are_the_derivatives_of_the_cost(chain_le
 
 
 def test_analytical_hidden_turn_of_the_slope():
-    """_hidden_turn flags a valley hidden between two samples of the slope (its Hermite cubic crosses zero twice
+    """hidden_turn flags a valley hidden between two samples of the slope (its Hermite cubic crosses zero twice
     more than the ends show, or turns towards zero within the margin) and no other segment."""
-    from pinleg.kernels.analytical import _hermite, _hidden_turn
+    from pinleg.kernels.analytical import hermite, hidden_turn
 
     # p(t) = (t - 0.2)(t - 0.5)(t - 0.8): slopes -0.08 and +0.08 at the ends, roots at 0.2, 0.5, 0.8
     p = np.polynomial.Polynomial.fromroots([0.2, 0.5, 0.8])
     gl, gr, ml, mr = p(0.0), p(1.0), p.deriv()(0.0), p.deriv()(1.0)
-    np.testing.assert_allclose(_hermite(gl, ml, gr, mr), [p.coef[3], p.coef[2], p.coef[1]], atol=1e-15)
-    t = _hidden_turn(gl, ml, gr, mr, 0.0)                            # one of its two turns, 0.5 -+ sqrt(0.03)
+    np.testing.assert_allclose(hermite(gl, ml, gr, mr), [p.coef[3], p.coef[2], p.coef[1]], atol=1e-15)
+    t = hidden_turn(gl, ml, gr, mr, 0.0)                            # one of its two turns, 0.5 -+ sqrt(0.03)
     assert min(abs(t - 0.5 + np.sqrt(0.03)), abs(t - 0.5 - np.sqrt(0.03))) < 1e-12
     q = np.polynomial.Polynomial.fromroots([0.3, 0.6]) + 0.1        # (t - 0.3)(t - 0.6) + 0.1 > 0 throughout
-    assert _hidden_turn(q(0.0), q.deriv()(0.0), q(1.0), q.deriv()(1.0), 0.0) == -1.0
-    t = _hidden_turn(q(0.0), q.deriv()(0.0), q(1.0), q.deriv()(1.0), 0.25)   # but within the margin of zero
+    assert hidden_turn(q(0.0), q.deriv()(0.0), q(1.0), q.deriv()(1.0), 0.0) == -1.0
+    t = hidden_turn(q(0.0), q.deriv()(0.0), q(1.0), q.deriv()(1.0), 0.25)   # but within the margin of zero
     assert t == pytest.approx(0.45)
-    assert _hidden_turn(-1.0, 2.0, 1.0, 2.0, 0.25) == -1.0          # a straight line: no turn
-    assert _hidden_turn(-1.0, 0.5, -0.5, 0.5, 0.25) == -1.0         # rising, still below zero: no turn
+    assert hidden_turn(-1.0, 2.0, 1.0, 2.0, 0.25) == -1.0          # a straight line: no turn
+    assert hidden_turn(-1.0, 0.5, -0.5, 0.5, 0.25) == -1.0         # rising, still below zero: no turn
 
 
 #: Targets (m) whose comfort cost has two valleys in one in-limit interval (found among random reachable targets):

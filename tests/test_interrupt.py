@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from pinleg import _interrupt as interrupt
+from pinleg.app import interrupts as interrupt
 
 
 def _from_c(exc: BaseException) -> None:

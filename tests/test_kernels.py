@@ -86,14 +86,16 @@ def test_sincos_equals_the_library():
 def test_tip_errors_are_the_distances_and_the_limits(leg):
     """The verdict's compiled pass: |FK(q) - target| as Pinocchio's FK gives it, the limit check of
     Leg.within_limits, and a non-finite row flagged (NaN error, not inside) and counted."""
-    from pinleg.kernels.planar import tip_errors_into
+    from pinleg.kernels.planar import Bounds, new_checks, tip_errors_into
 
     chain = planar_chain(leg)
     q = np.vstack([leg.random_configurations(50, seed=2), leg.lower - 1e-3, leg.upper + 1e-3, leg.lower])
     q[7, 1] = np.nan
     targets = leg.fk(leg.random_configurations(len(q), seed=3))
-    error, inside = np.empty(len(q)), np.empty(len(q), dtype=bool)
-    assert tip_errors_into(chain, q, targets, leg.lower - 1e-9, leg.upper + 1e-9, error, inside) == 1
+    out = new_checks(len(q))
+    bounds = Bounds(leg.lower - 1e-9, leg.upper + 1e-9, 0.0, True)
+    assert tip_errors_into(chain, q, targets, bounds, out)[0] == 1
+    error, inside, ok = out
     good = np.isfinite(q).all(axis=1)
     want = np.linalg.norm(leg.fk(q[good], fast=False) - targets[good], axis=1)
     np.testing.assert_allclose(error[good], want, rtol=0, atol=1e-12)
@@ -101,14 +103,9 @@ def test_tip_errors_are_the_distances_and_the_limits(leg):
     assert np.isnan(error[7]) and not inside[7]
     assert not inside[50] and not inside[51] and inside[52]
     # the success flags: within the tolerance and, where the limits count, inside them
-    from pinleg.kernels.planar import tip_errors_flat
-
     targets[:7], targets[8:20] = leg.fk(q[:7]), leg.fk(q[8:20])            # reached (row 7 is not finite)
-    ok = np.empty(len(q), dtype=bool)
     for limits in (True, False):
-        bad, failed = tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers,
-                                      chain.tip_joint, chain.tip_offset, chain.tip_angle, q, targets,
-                                      leg.lower - 1e-9, leg.upper + 1e-9, 1e-9, limits, error, inside, ok)
+        bad, failed = tip_errors_into(chain, q, targets, bounds._replace(tol=1e-9, limits=limits), out)
         want_ok = (error <= 1e-9) & (inside | (not limits))
         np.testing.assert_array_equal(ok, want_ok)
         assert bad == 1 and failed == int((~want_ok).sum()) and ok[:7].all() and not ok[7]

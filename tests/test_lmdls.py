@@ -8,7 +8,7 @@ import pytest
 import pinleg
 from pinleg.errors import OptionError
 from pinleg.kernels import planar_chain
-from pinleg.kernels.lmdls import candidate_into
+from pinleg.kernels.lmdls import candidate_into, new_work
 from pinleg.kernels.planar import planar_fk_jacobian
 from pinleg.solvers.base import Task
 from pinleg.solvers.lmdls import LMDLSSolver, damping
@@ -18,11 +18,9 @@ def compiled_step(chain, settings, target, q, mu):
     """One candidate of the compiled iteration (kernels.lmdls.candidate_into) from q at adaptive factor mu."""
     tip, jac = planar_fk_jacobian(chain, q)
     e = target - tip
-    n = len(q)
-    q_n = np.empty(n)
-    candidate_into(settings, q, e[0], e[1], float(np.linalg.norm(e)), jac, mu, np.empty(n), np.empty(n), q_n,
-                   np.empty(n))
-    return q_n
+    work = new_work(len(q))
+    candidate_into(settings, q, (e[0], e[1], float(np.linalg.norm(e))), jac, mu, work)
+    return work.q_n.copy()
 
 
 def test_damping_is_positive_for_any_exponent(leg):
@@ -196,8 +194,7 @@ def table_start(s, target) -> np.ndarray:
     from pinleg.kernels.lmdls import table_start_into
 
     table, start = s.start_table(), np.empty(s.leg.nq)
-    table_start_into(table.q, table.reached, table.grid, s.leg.comfort_centre, float(target[0]), float(target[1]),
-                     start)
+    table_start_into(table, s.leg.comfort_centre, float(target[0]), float(target[1]), start)
     return start
 
 

@@ -39,6 +39,12 @@ def _dominates(f, a, b):
     return np.all(f[a] <= f[b]) and np.any(f[a] < f[b])
 
 
+def survive(objectives, n, n_survive, keep, rank, crowd, rng):
+    """NSGA-II survival (kernels.nsga2.survive_into) with its scratch allocated and no member known sorted."""
+    ints, floats = np.empty((nsga2.INT_ROWS, n + 1), dtype=np.int64), np.empty((2, max(n, 1)))
+    return nsga2.survive_into(objectives, n, n_survive, 0, keep, rank, crowd, rng, ints, floats)
+
+
 def test_kernel_survival_is_nsga2s_rank_and_crowding():
     """Survival against a plain reference: fronts by pairwise dominance (infeasible last, by violation), the
     splitting front by crowding distance."""
@@ -48,7 +54,7 @@ def test_kernel_survival_is_nsga2s_rank_and_crowding():
         f = np.round(rng.standard_normal((n, 2)), 1)            # rounded: ties and duplicates happen
         cv = np.where(rng.random(n) < 0.2, rng.random(n), 0.0)
         keep, rank, crowd = np.empty(keep_n, dtype=np.int64), np.full(n, -1), np.zeros(n)
-        nsga2.survive(f[:, 0].copy(), f[:, 1].copy(), cv, n, keep_n, keep, rank, crowd, nsga2.seeded(1))
+        survive((f[:, 0].copy(), f[:, 1].copy(), cv), n, keep_n, keep, rank, crowd, nsga2.seeded(1))
         feasible = [i for i in range(n) if cv[i] <= 0]
         left, level, ref = list(feasible), 0, {}
         while left:                                             # reference fronts
@@ -97,8 +103,8 @@ def test_kernel_survival_of_presorted_parents_equals_a_full_sort():
         f = np.round(rng.standard_normal((n, 2)), 1)
         cv = np.where(rng.random(n) < 0.2, rng.random(n), 0.0)
         keep = np.empty(keep_n, dtype=np.int64)
-        nsga2.survive(f[:, 0].copy(), f[:, 1].copy(), cv, n, keep_n, keep, np.zeros(n, dtype=np.int64), np.zeros(n),
-                      nsga2.seeded(2))
+        survive((f[:, 0].copy(), f[:, 1].copy(), cv), n, keep_n, keep, np.zeros(n, dtype=np.int64), np.zeros(n),
+                nsga2.seeded(2))
         fk, cvk = f[keep], cv[keep]
         p = int(np.sum(cvk <= 0))
         assert np.all(cvk[:p] <= 0) and np.all(cvk[p:] > 0)
@@ -109,9 +115,9 @@ def test_kernel_survival_of_presorted_parents_equals_a_full_sort():
         gcv = np.concatenate([cvk, np.where(rng.random(keep_n) < 0.2, rng.random(keep_n), 0.0)])
         out = []
         for presorted in (0, p):
-            ints, floats = np.empty((nsga2._INT_ROWS, 2 * keep_n + 1), dtype=np.int64), np.empty((2, 2 * keep_n))
+            ints, floats = np.empty((nsga2.INT_ROWS, 2 * keep_n + 1), dtype=np.int64), np.empty((2, 2 * keep_n))
             k2, r2, c2 = np.empty(keep_n, dtype=np.int64), np.zeros(2 * keep_n, dtype=np.int64), np.zeros(2 * keep_n)
-            nsga2.survive_into(g[:, 0].copy(), g[:, 1].copy(), gcv, 2 * keep_n, keep_n, presorted, k2, r2, c2,
+            nsga2.survive_into((g[:, 0].copy(), g[:, 1].copy(), gcv), 2 * keep_n, keep_n, presorted, k2, r2, c2,
                                nsga2.seeded(4), ints, floats)
             out.append((k2, r2[k2], c2[k2]))
         for a, b in zip(*out):
@@ -124,7 +130,7 @@ def test_kernel_kth_smallest_is_the_sorted_value():
         v = np.round(rng.standard_normal(n), 1)
         v[rng.random(n) < 0.1] = np.inf
         for k in range(n):
-            assert nsga2._kth_smallest(v.copy(), n, k) == np.sort(v)[k]
+            assert nsga2.kth_smallest(v.copy(), n, k) == np.sort(v)[k]
 
 
 def test_kernel_split_front_keeps_the_largest_crowding_and_draws_among_ties():
@@ -133,7 +139,7 @@ def test_kernel_split_front_keeps_the_largest_crowding_and_draws_among_ties():
     counts = np.zeros(7)
     for seed in range(300):
         chosen = np.full(7, -1, dtype=np.int64)
-        nsga2._choose(members, 7, 3, crowd, chosen, np.empty(7), nsga2.seeded(seed))
+        nsga2.choose_by_crowding(members, 7, 3, crowd, chosen, np.empty(7), nsga2.seeded(seed))
         assert chosen.sum() == 3 and chosen[0] == chosen[5] == 1 and chosen[[2, 6]].sum() == 0
         counts += chosen
     assert counts[[1, 3, 4]].sum() == 300 and counts[[1, 3, 4]].min() > 60     # one of the three ties, at random

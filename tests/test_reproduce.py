@@ -147,7 +147,7 @@ def test_interrupted_run_leaves_the_earlier_run_untouched(tmp_path, monkeypatch)
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(reproduce, "_write_figures", interrupt)
+    monkeypatch.setattr(pinleg.viz.plots, "workspace_figure", interrupt)   # a Ctrl-C in the figures step
     with pytest.raises(KeyboardInterrupt):
         reproduce.run(out, samples=12, methods=["analytical", "ccd"], repeats=1, progress=False, animations=False)
     assert (out / "results.json").read_bytes() == before

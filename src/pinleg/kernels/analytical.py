@@ -440,19 +440,19 @@ def newton_root(k, tx, ty, branch, lo, hi, x, q):
 
 
 @njit(cache=True, error_model="numpy")
-def _hermite(gl, ml, gr, mr):
+def hermite(gl, ml, gr, mr):
     """Coefficients (a, b, c) of the cubic Hermite interpolant p(t) = ((a t + b) t + c) t + gl on [0, 1] of the
     slope with p(0) = gl, p'(0) = ml, p(1) = gr, p'(1) = mr."""
     return 2.0 * gl + ml - 2.0 * gr + mr, -3.0 * gl - 2.0 * ml + 3.0 * gr - mr, ml
 
 
 @njit(cache=True, error_model="numpy")
-def _hidden_turn(gl, ml, gr, mr, margin):
+def hidden_turn(gl, ml, gr, mr, margin):
     """Between two points with slopes gl, gr (rates ml, mr on [0, 1]): where the slope's Hermite cubic has more
     roots in (0, 1) than the ends show (two more: a valley and a hump between them), the t in (0, 1) of its turn
     furthest across zero; else, where it turns towards zero and comes within ``margin`` max(|gl|, |gr|) of it, the
     t of that turn; else -1."""
-    a, b, c = _hermite(gl, ml, gr, mr)
+    a, b, c = hermite(gl, ml, gr, mr)
     # p'(t) = 3 a t^2 + 2 b t + c = 0
     if a == 0.0:
         t1, t2 = (-c / (2.0 * b) if b != 0.0 else -1.0), -1.0
@@ -492,7 +492,7 @@ def _root_guess(xl, gl, hl, xr, gr, hr):
     step leaves it."""
     w = xr - xl
     if math.isfinite(gl) and math.isfinite(gr):
-        a, b, c = _hermite(gl, hl * w, gr, hr * w)
+        a, b, c = hermite(gl, hl * w, gr, hr * w)
         lo, hi = 0.0, 1.0
         t = gl / (gl - gr)
         for _ in range(6):
@@ -534,7 +534,7 @@ def _slope_in_angle(k, tx, ty, branch, a, b, cth, sth, q):
 @njit(cache=True, error_model="numpy", inline="always")
 def _split_hidden(k, tx, ty, branch, a, b, pts, n, q):
     """One look for a valley hidden between two neighbouring points of pts[:n] (rows: angle th, dC/dth,
-    d2C/dth2): where the slope's Hermite cubic has two roots more than the points show (:func:`_hidden_turn`), the
+    d2C/dth2): where the slope's Hermite cubic has two roots more than the points show (:func:`hidden_turn`), the
     slope is evaluated at its turn and the point inserted. Returns the new count (n where no segment needs it)."""
     for j in range(n - 1):
         gl, gr = pts[j, 1], pts[j + 1, 1]
@@ -542,7 +542,7 @@ def _split_hidden(k, tx, ty, branch, a, b, pts, n, q):
             continue
         w = pts[j + 1, 0] - pts[j, 0]
         margin = HIDDEN_MARGIN if pts[j, 3] > 0.0 and pts[j + 1, 3] > 0.0 else 0.0
-        t = _hidden_turn(gl, pts[j, 2] * w, gr, pts[j + 1, 2] * w, margin)
+        t = hidden_turn(gl, pts[j, 2] * w, gr, pts[j + 1, 2] * w, margin)
         if t > 0.0:
             th = pts[j, 0] + t * w
             g, h = _slope_in_angle(k, tx, ty, branch, a, b, math.cos(th), math.sin(th), q)
@@ -605,24 +605,25 @@ def _as_point(a, b, x, g, h):
 @njit(cache=True, error_model="numpy", inline="always")
 def _turn_beside(pts, j):
     """Whether the slope's Hermite cubic on either segment next to row j of ``pts`` (a root just inserted; margin 0
-    next to it) shows a hidden valley (:func:`_hidden_turn`), as :func:`_split_hidden` would find."""
+    next to it) shows a hidden valley (:func:`hidden_turn`), as :func:`_split_hidden` would find."""
     for i in (j - 1, j):
         gl, gr = pts[i, 1], pts[i + 1, 1]
         if math.isfinite(gl) and math.isfinite(gr):
             w = pts[i + 1, 0] - pts[i, 0]
-            if _hidden_turn(gl, pts[i, 2] * w, gr, pts[i + 1, 2] * w, 0.0) > 0.0:
+            if hidden_turn(gl, pts[i, 2] * w, gr, pts[i + 1, 2] * w, 0.0) > 0.0:
                 return True
     return False
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _search_interval(k, tx, ty, branch, a, b, nodes, pts, q, best, best_q):
+def _search_interval(k, target, branch, a, b, nodes, pts, q, best, best_q):
     """The comfort minima of one in-limit interval [a, b]: the slopes at ``grid`` Chebyshev angles (``nodes``) and
     at hidden valleys' points (:func:`_sample_slopes`); in every bracket where the slope turns from negative to
     positive, Newton's method (:func:`_refine_bracket`), its root then a point (row flag 2) of the slope as well, so
     that a valley hidden next to it is looked for (:func:`_turn_beside`, :func:`_grow`) and refined in turn.
     ``best`` (5,): (cost, phi, branch, evaluations) of the lowest minimum so far, with its posture in ``best_q``
-    (3,), and the cost of the second lowest minimum, updated in place."""
+    (3,), and the cost of the second lowest minimum, updated in place. ``target`` = (tx, ty) m."""
+    tx, ty = target
     n = _sample_slopes(k, tx, ty, branch, a, b, nodes, pts, q)
     j = 0
     while j < n - 1:
@@ -670,7 +671,7 @@ def comfort_search_into(k, tx, ty, q, work):
     for bi in range(k.n_branches):
         branch = k.branches[bi]
         for i in range(_in_limit_intervals(k, tx, ty, bi, bp, nb, ends, scratch)):
-            _search_interval(k, tx, ty, branch, ends[2 * i], ends[2 * i + 1], nodes, pts, scratch, best, q)
+            _search_interval(k, (tx, ty), branch, ends[2 * i], ends[2 * i + 1], nodes, pts, scratch, best, q)
     return best[1], best[2], int(best[3]), best[0] < math.inf
 
 
@@ -686,8 +687,7 @@ def comfort_search(k, tx, ty, q):
 def comfort_search_packed(a, tx, ty, q):
     """:func:`comfort_search` on the constants :func:`packed` into ``a``: the one-target call (one array and two
     floats cross it)."""
-    k = unpacked(a)
-    return comfort_search_into(k, tx, ty, q, search_work(k.grid))
+    return comfort_search(unpacked(a), tx, ty, q)
 
 
 @njit(cache=True, error_model="numpy")
@@ -762,7 +762,7 @@ def table_nodes(k, targets, phi_out, branch_out, cost_out, second_out):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _table_newton(k, phi_nodes, cells, grid, tx, ty, q):
-    """Newton's method on the slope from the start table (:class:`pinleg.solvers.analytical.StartTable`) for tip
+    """Newton's method on the slope from the start table (:class:`pinleg.solvers.analytical.FootAngleTable`) for tip
     (tx, ty) m: in a safe cell (branch != 0), from the bilinear interpolation of the nodes' optimal foot angles,
     within the cell's bracket. Returns (phi, branch, evaluations), phi nan where the cell is not safe or Newton did
     not converge strictly inside the bracket to a minimum inside the limits; the posture in ``q``."""

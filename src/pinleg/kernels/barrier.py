@@ -29,11 +29,12 @@ trust-constr's rule), or when a step is shorter than xtol (rad), or after max_it
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, copy_into, fk_jacobian_into
+from .planar import PlanarChain, bound, copy_into, fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
@@ -138,12 +139,53 @@ def constraint_hessian(signs, frames, tip, lam, out):
             out[i, j] = -signs[i] * signs[j] * (lam[0] * rx + lam[1] * ry)
 
 
+class BarrierSettings(NamedTuple):
+    """The method's constants, built once per solver: the limits ``lower``, ``upper`` and the comfort ``centre``
+    (nq,) rad, the restarts ``starts`` (k, nq) rad, ``comfort`` (minimise the comfort distance with a vanishing
+    barrier, else the barrier alone), ``max_iterations`` (Newton steps a solve), and the tolerances ``gtol``
+    (KKT residual) and ``xtol`` (step, rad)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    centre: np.ndarray
+    starts: np.ndarray
+    comfort: bool
+    max_iterations: int
+    gtol: float
+    xtol: float
+
+
+class Path(NamedTuple):
+    """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
+    ``iterations``, ``status`` (N,) int64), and ``warm``: a trajectory, each target from the previous answer (the
+    first from q0[0]); else independent targets, target i from q0[i]."""
+
+    targets: np.ndarray
+    q0: np.ndarray
+    q: np.ndarray
+    iterations: np.ndarray
+    status: np.ndarray
+    warm: bool
+
+
+def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Path:
+    """A :class:`Path` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
+    n, nq = len(targets), q0.shape[-1]
+    return Path(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
+                np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.int64), bool(warm))
+
+
+# Inside a solve, ``weights`` = (w_b, w_c), the objective's weights of the barrier and of the comfort term, and
+# ``kin`` = (frames, tip, jac, c, grad, hess): the kinematics at a posture (frames (nq, 3), tip (2,), Jacobian
+# (2, nq)), the constraint c = FK(q) - target (2,) and the objective's gradient and Hessian diagonal (nq,).
+
 @njit(cache=True)
-def _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess):
-    """Kinematics, constraint c = FK(q) - target (into ``c``) and the objective at q; returns (phi, ||c||)."""
+def _state(chain, s, target, q, weights, kin):
+    """Kinematics, constraint c = FK(q) - target and the objective at q, into ``kin``; returns (phi, ||c||)."""
+    frames, tip, jac, c, grad, hess = kin
     fk_jacobian_into(chain, q, frames, tip, jac)
     c[0], c[1] = tip[0] - target[0], tip[1] - target[1]
-    return objective(lower, upper, centre, q, w_b, w_c, grad, hess), math.hypot(c[0], c[1])
+    return objective(s.lower, s.upper, s.centre, q, weights[0], weights[1], grad, hess), math.hypot(c[0], c[1])
 
 
 @njit(cache=True)
@@ -218,8 +260,8 @@ def restore(chain, lower, upper, target, q, max_steps, ctol, xtol):
         if not _bounded_step(lower, upper, q, jac, c, w, step):
             return k, False
         dnorm = _norm(step)
-        alpha, tx, ty = _restore_search(chain, lower, upper, target, q, step, dnorm, cnorm, xtol, trial, frames,
-                                        tip, jac)
+        alpha, tx, ty = _restore_search(chain, (lower, upper), target, q, step, (dnorm, cnorm), xtol, trial,
+                                        (frames, tip, jac))
         if alpha * dnorm <= xtol:
             return k, False
         copy_into(q, trial)
@@ -284,10 +326,14 @@ def _norm(v):
 
 
 @njit(cache=True)
-def _restore_search(chain, lower, upper, target, q, step, dnorm, cnorm, xtol, trial, frames, tip, jac):
+def _restore_search(chain, box, target, q, step, norms, xtol, trial, kin):
     """The restoration's line search: alpha from min(1, MAX_RESTORE_STEP / ||step||), halved until the clipped
-    trial point q + alpha step (into ``trial``; its kinematics into ``frames``, ``tip``, ``jac``) lowers ||c|| by
-    the Armijo share 1e-4 alpha, or until alpha ||step|| <= xtol. Returns (alpha, c of the last trial)."""
+    trial point q + alpha step (into ``trial``; its kinematics into ``kin`` = (frames, tip, jac)) lowers ||c|| by
+    the Armijo share 1e-4 alpha, or until alpha ||step|| <= xtol. ``box`` = (lower, upper), ``norms`` =
+    (||step||, ||c||). Returns (alpha, c of the last trial)."""
+    lower, upper = box
+    dnorm, cnorm = norms
+    frames, tip, jac = kin
     n = q.shape[0]
     alpha = min(1.0, MAX_RESTORE_STEP / dnorm) if dnorm > 0.0 else 0.0
     tx, ty = 0.0, 0.0
@@ -303,15 +349,16 @@ def _restore_search(chain, lower, upper, target, q, step, dnorm, cnorm, xtol, tr
 
 
 @njit(cache=True)
-def newton_kkt(chain, lower, upper, centre, target, q, starts, w_b, w_c, max_iterations, gtol, xtol):
-    """The optimisation for the target (2,) m and the objective weights (w_b, w_c) from q (nq,) rad (strictly inside
-    the limits; overwritten with the answer): :func:`newton` from q; if it does not converge, :func:`restore` from
-    q and then from the rows of ``starts`` (k, nq) (seeded in-limit configurations) in turn, ``RESTORE_STEPS``
-    steps each, with :func:`newton` from each feasible point it finds, until one converges. When none does, q is
-    the first attempt's answer. Returns (all steps, status code)."""
+def newton_kkt(chain, s, target, q, weights):
+    """The optimisation for the target (2,) m and the objective ``weights`` (w_b, w_c) from q (nq,) rad (strictly
+    inside the limits; overwritten with the answer): :func:`newton` from q; if it does not converge,
+    :func:`restore` from q and then from the rows of ``s.starts`` (k, nq) (seeded in-limit configurations) in
+    turn, ``RESTORE_STEPS`` steps each, with :func:`newton` from each feasible point it finds, until one
+    converges. When none does, q is the first attempt's answer. Returns (all steps, status code)."""
+    lower, upper, starts = s.lower, s.upper, s.starts
     n = q.shape[0]
     start, first = q.copy(), np.empty(n)
-    total, status = newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol)
+    total, status = newton(chain, s, target, q, weights)
     if status == CONVERGED:
         return total, status
     copy_into(first, q)
@@ -320,10 +367,10 @@ def newton_kkt(chain, lower, upper, centre, target, q, starts, w_b, w_c, max_ite
         for j in range(n):
             value = start[j] if k < 0 else starts[k, j]
             q[j] = min(max(value, lower[j] + 1e-6), upper[j] - 1e-6)
-        steps, reached = restore(chain, lower, upper, target, q, RESTORE_STEPS, gtol, xtol)
+        steps, reached = restore(chain, lower, upper, target, q, RESTORE_STEPS, s.gtol, s.xtol)
         total += steps
         if reached:
-            steps, status = newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol)
+            steps, status = newton(chain, s, target, q, weights)
             total += steps
             if status == CONVERGED:
                 return total, status
@@ -332,16 +379,18 @@ def newton_kkt(chain, lower, upper, centre, target, q, starts, w_b, w_c, max_ite
 
 
 @njit(cache=True)
-def newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gtol, xtol):
+def newton(chain, s, target, q, weights):
     """Phase 2: Newton-KKT from q (nq,) rad (strictly inside the limits; overwritten with the answer), at most
-    ``max_iterations`` steps (the module docstring). Returns (steps, status code)."""
+    ``s.max_iterations`` steps (the module docstring). Returns (steps, status code)."""
+    gtol, xtol, max_iterations = s.gtol, s.xtol, s.max_iterations
     n = q.shape[0]
     m = n + 2
     frames, tip, jac = np.empty((n, 3)), np.empty(2), np.empty((2, n))
     c, grad, hess = np.empty(2), np.empty(n), np.empty(n)
     t_c, t_grad, t_hess = np.empty(2), np.empty(n), np.empty(n)
     lam, kkt, rhs, sol, trial = np.empty(2), np.empty((m, m)), np.empty(m), np.empty(m), np.empty(n)
-    phi, cnorm = _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
+    kin, trial_kin = (frames, tip, jac, c, grad, hess), (frames, tip, jac, t_c, t_grad, t_hess)
+    phi, cnorm = _state(chain, s, target, q, weights, kin)
     if not math.isfinite(phi):
         return 0, STALLED
     _multipliers(jac, grad, lam)
@@ -349,18 +398,16 @@ def newton(chain, lower, upper, centre, target, q, w_b, w_c, max_iterations, gto
     for it in range(max_iterations):
         if _kkt_converged(jac, c, grad, lam, gtol):
             return it, CONVERGED
-        solved, found, nu, dnorm, slope = _descent_step(chain.signs, frames, tip, jac, c, grad, hess, lam, cnorm,
-                                                        nu, xtol, kkt, rhs, sol)
+        solved, found, nu, dnorm, slope = _descent_step(chain.signs, kin, lam, cnorm, nu, xtol, (kkt, rhs, sol))
         if not solved:
             return it, SINGULAR
         if not found or dnorm <= xtol:
             return it, _feasible_status(c, gtol)
-        alpha = _fraction_to_boundary(lower, upper, q, sol)
-        accepted, alpha, t_phi, t_cn = _merit_search(chain, lower, upper, centre, target, q, sol, alpha,
-                                                     phi + nu * cnorm, slope, nu, w_b, w_c, trial, frames, tip,
-                                                     jac, t_c, t_grad, t_hess)
+        alpha = _fraction_to_boundary(s.lower, s.upper, q, sol)
+        accepted, alpha, t_phi, t_cn = _merit_search(chain, s, target, q, sol, (alpha, phi + nu * cnorm, slope, nu),
+                                                     weights, trial, trial_kin)
         if not accepted:                           # restore the state at q and stop: no decrease found
-            _state(chain, lower, upper, centre, target, q, w_b, w_c, frames, tip, jac, c, grad, hess)
+            _state(chain, s, target, q, weights, kin)
             return it + 1, STALLED
         copy_into(q, trial)
         phi, cnorm = t_phi, t_cn
@@ -391,9 +438,10 @@ def _kkt_converged(jac, c, grad, lam, gtol):
 
 
 @njit(cache=True)
-def _assemble_kkt(signs, frames, tip, jac, c, grad, hess, lam, delta, kkt, rhs):
+def _assemble_kkt(signs, kin, lam, delta, kkt, rhs):
     """The KKT matrix [[W + delta I, J^T], [J, 0]] into ``kkt`` and its right-hand side [-grad phi, -c] into
-    ``rhs``."""
+    ``rhs``, at the state ``kin``."""
+    frames, tip, jac, c, grad, hess = kin
     n = grad.shape[0]
     constraint_hessian(signs, frames, tip, lam, kkt)
     for i in range(n):
@@ -406,17 +454,20 @@ def _assemble_kkt(signs, frames, tip, jac, c, grad, hess, lam, delta, kkt, rhs):
 
 
 @njit(cache=True)
-def _descent_step(signs, frames, tip, jac, c, grad, hess, lam, cnorm, nu, xtol, kkt, rhs, sol):
-    """The Newton-KKT step (dq, lambda+) into ``sol``, with delta raised (from 0, up to 12 tries) until dq descends
-    the merit function (slope grad phi . dq - nu ||c|| < 0) or ||dq|| <= xtol; the penalty nu is raised to
-    1.1 ||lambda+|| + 1e-8 on the way. Returns (solved: False for a singular system, found, nu, ||dq||, slope)."""
+def _descent_step(signs, kin, lam, cnorm, nu, xtol, system):
+    """The Newton-KKT step (dq, lambda+) at the state ``kin`` into ``sol``, with delta raised (from 0, up to 12
+    tries) until dq descends the merit function (slope grad phi . dq - nu ||c|| < 0) or ||dq|| <= xtol; the penalty
+    nu is raised to 1.1 ||lambda+|| + 1e-8 on the way. ``system`` = (kkt, rhs, sol): the linear system's scratch
+    and the step. Returns (solved: False for a singular system, found, nu, ||dq||, slope)."""
+    kkt, rhs, sol = system
+    grad, hess = kin[4], kin[5]
     n = grad.shape[0]
     scale = 0.0
     for j in range(n):
         scale = max(scale, abs(hess[j]))
     delta, dnorm, slope = 0.0, 0.0, 0.0
     for _ in range(12):
-        _assemble_kkt(signs, frames, tip, jac, c, grad, hess, lam, delta, kkt, rhs)
+        _assemble_kkt(signs, kin, lam, delta, kkt, rhs)
         if not solve_linear(kkt, rhs, sol):
             return False, False, nu, dnorm, slope
         nu = max(nu, 1.1 * math.hypot(sol[n], sol[n + 1]) + 1e-8)
@@ -445,17 +496,20 @@ def _fraction_to_boundary(lower, upper, q, step):
 
 
 @njit(cache=True)
-def _merit_search(chain, lower, upper, centre, target, q, sol, alpha, merit, slope, nu, w_b, w_c, trial, frames, tip,
-                  jac, t_c, t_grad, t_hess):
+def _merit_search(chain, s, target, q, sol, line, weights, trial, kin):
     """Backtracking from alpha (halved, at most 40 times) until the pulled trial point (:func:`_pull` of
-    q + alpha dq, into ``trial``; its c, gradient and Hessian into ``t_c``, ``t_grad``, ``t_hess``) meets Armijo's
-    rule on the merit function. Returns (accepted, alpha, phi and ||c|| at the trial)."""
+    q + alpha dq, into ``trial``; its kinematics, c, gradient and Hessian into ``kin``) meets Armijo's rule on the
+    merit function; ``line`` = (alpha, the merit at q, its slope, the penalty nu). Returns (accepted, alpha, phi and
+    ||c|| at the trial)."""
+    alpha, merit, slope, nu = line
+    frames, tip, jac, t_c, t_grad, t_hess = kin
+    lower, upper = s.lower, s.upper
     t_phi, t_cn = 0.0, 0.0
     for _ in range(40):
         for j in range(q.shape[0]):
             trial[j] = q[j] + alpha * sol[j]
         _pull(chain, lower, upper, target, trial, frames, tip, jac, t_c, PULL)
-        t_phi = objective(lower, upper, centre, trial, w_b, w_c, t_grad, t_hess)
+        t_phi = objective(lower, upper, s.centre, trial, weights[0], weights[1], t_grad, t_hess)
         t_cn = math.hypot(t_c[0], t_c[1])
         if t_phi + nu * t_cn <= merit + 1e-4 * alpha * slope:
             return True, alpha, t_phi, t_cn
@@ -464,46 +518,43 @@ def _merit_search(chain, lower, upper, centre, target, q, sol, alpha, merit, slo
 
 
 @njit(cache=True)
-def solve_one(chain, lower, upper, centre, target, q, starts, comfort, max_iterations, gtol, xtol):
+def solve_one(chain, s, target, q):
     """The optimisation method from q (nq,) rad (moved 1e-6 rad inside the limits; overwritten with the answer):
-    ``comfort`` False minimises the barrier b (one Newton-KKT solve); True minimises the comfort distance C with
+    ``s.comfort`` False minimises the barrier b (one Newton-KKT solve); True minimises the comfort distance C with
     the barrier b / k of eq. 27 added, k = 10^2 ... 10^10 (each solve warm-started from the previous). Returns
     (Newton iterations, status code of the last solve)."""
     for j in range(q.shape[0]):
-        q[j] = min(max(q[j], lower[j] + 1e-6), upper[j] - 1e-6)
-    if not comfort:
-        return newton_kkt(chain, lower, upper, centre, target, q, starts, 1.0, 0.0, max_iterations, gtol, xtol)
+        q[j] = min(max(q[j], s.lower[j] + 1e-6), s.upper[j] - 1e-6)
+    if not s.comfort:
+        return newton_kkt(chain, s, target, q, (1.0, 0.0))
     total, status = 0, CONVERGED
     for e in range(2, 11):
-        it, status = newton_kkt(chain, lower, upper, centre, target, q, starts, 10.0 ** -e, 1.0, max_iterations, gtol,
-                                xtol)
+        it, status = newton_kkt(chain, s, target, q, (10.0 ** -e, 1.0))
         total += it
     return total, status
 
 
 @njit(cache=True)
-def solve_path(chain, lower, upper, centre, targets, q0, starts, comfort, max_iterations, gtol, xtol, warm, q_out,
-               iterations, status):
-    """:func:`solve_one` for each row of targets (N, 2) m into q_out (N, nq) rad, iterations and status (N,).
-    ``warm`` True: a trajectory, each target from the previous answer (the first from q0 (1, nq)); False:
-    independent targets, target i from row i of q0 (N, nq)."""
+def solve_path(chain, s, path):
+    """:func:`solve_one` for each target of the :class:`Path` (its answers filled in), with the
+    :class:`BarrierSettings` ``s``."""
+    q_out = path.q
     q = np.empty(q_out.shape[1])
-    for i in range(targets.shape[0]):
-        if warm:
-            copy_into(q, q0[0] if i == 0 else q_out[i - 1])
+    for i in range(path.targets.shape[0]):
+        if path.warm:
+            copy_into(q, path.q0[0] if i == 0 else q_out[i - 1])
         else:
-            copy_into(q, q0[i])
-        iterations[i], status[i] = solve_one(chain, lower, upper, centre, targets[i], q, starts, comfort,
-                                             max_iterations, gtol, xtol)
+            copy_into(q, path.q0[i])
+        path.iterations[i], path.status[i] = solve_one(chain, s, path.targets[i], q)
         copy_into(q_out[i], q)
 
 
-def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray, centre: np.ndarray,
-           starts: np.ndarray) -> None:
-    """Compile (or load from numba's disk cache) the optimisation kernels for these types, outside any timed call."""
-    nq = len(chain.signs)
+def warmup(chain: PlanarChain, s: BarrierSettings):
+    """Compile (or load from numba's disk cache) the optimisation kernels for these types, outside any timed call;
+    :func:`solve_one` and :func:`solve_path` bound to the records' types (:func:`~.planar.bound`)."""
     t = np.zeros((1, 2))
-    solve_one(chain, lower, upper, centre, t[0], centre.copy(), starts, False, 1, 1e-10, 1e-12)
-    ints = [np.empty(1, dtype=np.int64) for _ in range(2)]
-    solve_path(chain, lower, upper, centre, t, centre[None].copy(), starts, False, 1, 1e-10, 1e-12, True,
-               np.empty((1, nq)), *ints)
+    small = s._replace(max_iterations=1)
+    solve_one(chain, small, t[0], s.centre.copy())
+    path = new_path(t, s.centre[None], True)
+    solve_path(chain, small, path)
+    return bound(solve_one, chain, s, t[0], s.centre.copy()), bound(solve_path, chain, s, path)

@@ -16,11 +16,12 @@ once per machine by numba (``cache=True``).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, copy_into, fk_jacobian_into, planar_chain
+from .planar import PlanarChain, bound, copy_into, fk_jacobian_into, planar_chain
 
 #: Sweeps between two recomputations of the levers from the kinematics.
 REFRESH = 25
@@ -130,20 +131,54 @@ def solve_one(chain, lower, upper, target, q, starts, tol, max_sweeps, stall, re
     return iterations, status, used
 
 
+class CCDSettings(NamedTuple):
+    """The method's constants, built once per solver: the limits ``lower``, ``upper`` (nq,) rad, the restarts
+    ``starts`` (R, nq) rad, ``tol`` (m), ``max_sweeps`` per start, ``stall`` (m: the least decrease of a sweep)
+    and ``restart_above`` (m: a start that runs out of sweeps below it is kept)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    starts: np.ndarray
+    tol: float
+    max_sweeps: int
+    stall: float
+    restart_above: float
+
+
+class Path(NamedTuple):
+    """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
+    ``iterations``, ``status``, ``used`` (N,) int64), and ``warm``: a trajectory, each target from the previous
+    answer (the first from q0[0]); else independent targets, target i from q0[i]."""
+
+    targets: np.ndarray
+    q0: np.ndarray
+    q: np.ndarray
+    iterations: np.ndarray
+    status: np.ndarray
+    used: np.ndarray
+    warm: bool
+
+
+def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Path:
+    """A :class:`Path` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
+    n, nq = len(targets), q0.shape[-1]
+    return Path(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
+                np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), bool(warm))
+
+
 @njit(cache=True)
-def solve_path(chain, lower, upper, targets, q0, starts, tol, max_sweeps, stall, restart_above, warm, q_out,
-               iterations, status, used):
-    """:func:`solve_one` for each row of targets (N, 2) m into q_out (N, nq) rad, iterations, status and used (N,).
-    ``warm`` True: a trajectory, each target starting from the previous answer (the first from q0 (nq,));
-    False: independent targets, target i from row i of q0 (N, nq)."""
+def solve_path(chain, s, path):
+    """:func:`solve_one` for each target of the :class:`Path` (its answers filled in), with the
+    :class:`CCDSettings` ``s``."""
+    q_out = path.q
     q = np.empty(q_out.shape[1])
-    for i in range(targets.shape[0]):
-        if warm:
-            copy_into(q, q0[0] if i == 0 else q_out[i - 1])
+    for i in range(path.targets.shape[0]):
+        if path.warm:
+            copy_into(q, path.q0[0] if i == 0 else q_out[i - 1])
         else:
-            copy_into(q, q0[i])
-        iterations[i], status[i], used[i] = solve_one(chain, lower, upper, targets[i], q, starts, tol, max_sweeps,
-                                                      stall, restart_above)
+            copy_into(q, path.q0[i])
+        path.iterations[i], path.status[i], path.used[i] = solve_one(
+            chain, s.lower, s.upper, path.targets[i], q, s.starts, s.tol, s.max_sweeps, s.stall, s.restart_above)
         copy_into(q_out[i], q)
 
 
@@ -162,12 +197,11 @@ def solve_one_fields(fields, lower, upper, target, q, starts, tol, max_sweeps, s
     return solve_one(PlanarChain(*fields), lower, upper, target, q, starts, tol, max_sweeps, stall, restart_above)
 
 
-def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray, starts: np.ndarray) -> None:
-    """Compile (or load from numba's disk cache) the CCD kernels for these types, outside any timed call."""
-    nq = len(chain.signs)
-    q = np.ascontiguousarray(lower, dtype=float).copy()
+def warmup(chain: PlanarChain, s: CCDSettings):
+    """Compile (or load from numba's disk cache) the CCD kernels for these types, outside any timed call; the
+    trajectory and batch call :func:`solve_path` bound to the records' types (:func:`~.planar.bound`)."""
+    q = np.ascontiguousarray(s.lower, dtype=float).copy()
     t = np.zeros((1, 2))
-    solve_one(chain, lower, upper, t[0], q, starts, 1e-9, 1, 0.0, 0.0)
-    solve_one_fields(tuple(chain), lower, upper, t[0], q, starts, 1e-9, 1, 0.0, 0.0)
-    ints = [np.empty(1, dtype=np.int64) for _ in range(3)]
-    solve_path(chain, lower, upper, t, q[None].copy(), starts, 1e-9, 1, 0.0, 0.0, True, np.empty((1, nq)), *ints)
+    solve_one(chain, s.lower, s.upper, t[0], q, s.starts, 1e-9, 1, 0.0, 0.0)
+    solve_one_fields(tuple(chain), s.lower, s.upper, t[0], q, s.starts, 1e-9, 1, 0.0, 0.0)
+    return bound(solve_path, chain, s, new_path(t, q[None], True))

@@ -16,26 +16,25 @@ mu <- max(mu down, mu_min), else mu <- min(mu up, mu_max); mu is ``mu0`` at each
 error decrease stays below 1e-3 for ``patience`` iterations, or whose ``max_iterations`` run out, restarts from the
 next of the ``starts`` (drawn once, inside the limits); the answer is the best posture over all starts.
 
-:func:`lmdls_flat` solves independent targets (each from its start) or a trajectory (each sample from the
-previous answer), :func:`lmdls_one` one target; all run the same per-target loop (:func:`solve_into`), so a
-target gets the same answer alone, in a sequence from the same start, or in a batch.
+:func:`lmdls_flat` solves a :class:`Batch`: independent targets (each from its start) or a trajectory (each sample
+from the previous answer); :func:`lmdls_one` one target; all run the same per-target loop (:func:`solve_into`), so
+a target gets the same answer alone, in a sequence from the same start, or in a batch. The kernels take records
+built once per solver: the chain (:class:`~pinleg.kernels.planar.PlanarChain`), the settings
+(:class:`LMDLSSettings`), the start table (:class:`StartTable`), and per call a :class:`Batch` of targets and
+answers; a solver calls them through entry points bound to the records' types (:func:`warmup`).
 Stop codes: :data:`CONVERGED` (1), :data:`MAX_ITERATIONS` (2), :data:`STALLED` (3).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.core.cpu import CPUTargetOptions
 
-from .planar import PlanarChain, fk_arrays_into, packed_floats, tip_verdict_flat, verdict_constants
+from .planar import NO_REFCOUNTS, PlanarChain, bound, fk_jacobian_into, tip_verdict
 
-#: ``njit`` options of a loop without reference counts (:func:`lmdls_loop`). ``_nrt`` is a private option of
-#: numba's CPU target: where a numba release lacks it, the loop compiles with the counts (same answers, slower).
-NO_REFCOUNTS: dict[str, Any] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 #: Stop codes of the kernels.
 CONVERGED, MAX_ITERATIONS, STALLED = 1, 2, 3
 #: Cap of the adaptive factor mu: keeps D finite whatever ``patience`` is.
@@ -74,25 +73,64 @@ class LMDLSSettings(NamedTuple):
     starts: np.ndarray
 
 
-def lmdls_settings(leg, starts: np.ndarray, *, tol: float, max_iterations: int, patience: int, a: float, b: float,
-                   floor: float, mu0: float, mu_min: float, up: float, down: float,
-                   null_gain: float) -> LMDLSSettings:
-    """The :class:`LMDLSSettings` of a Leg (limits and comfort centre) with the method's options and restarts
-    ``starts`` (R, nq) rad."""
+def lmdls_settings(leg, starts: np.ndarray, options) -> LMDLSSettings:
+    """The :class:`LMDLSSettings` of a Leg (limits and comfort centre) with the method's options (``tol``,
+    ``max_iterations``, ``patience``, ``a``, ``b``, ``floor``, ``mu0``, ``mu_min``, ``up``, ``down``,
+    ``null_gain``: the fields of ``LMDLSOptions``) and restarts ``starts`` (R, nq) rad."""
+    o = options
     span = np.ascontiguousarray(leg.upper - leg.lower, dtype=np.float64)
-    return LMDLSSettings(tol=float(tol), max_iterations=int(max_iterations), patience=int(patience), a=float(a),
-                         b=float(b), floor=float(floor), mu0=float(mu0), mu_min=float(mu_min), up=float(up),
-                         down=float(down), null_gain=float(null_gain),
+    return LMDLSSettings(tol=float(o.tol), max_iterations=int(o.max_iterations), patience=int(o.patience),
+                         a=float(o.a), b=float(o.b), floor=float(o.floor), mu0=float(o.mu0), mu_min=float(o.mu_min),
+                         up=float(o.up), down=float(o.down), null_gain=float(o.null_gain),
                          lower=np.ascontiguousarray(leg.lower, dtype=np.float64),
                          upper=np.ascontiguousarray(leg.upper, dtype=np.float64),
                          centre=np.ascontiguousarray(leg.comfort_centre, dtype=np.float64),
-                         a4=4.0 * a / span**2, span=span, grad_scale=8.0 / span**2,
+                         a4=4.0 * o.a / span**2, span=span, grad_scale=8.0 / span**2,
                          starts=np.ascontiguousarray(starts, dtype=np.float64).reshape(-1, len(span)))
 
 
-class _Work(NamedTuple):
-    """Scratch arrays of one kernel call (the fields in :func:`lmdls_loop`'s order): the kinematics, postures and
-    step of the iteration, the best posture so far, a target's start and the target."""
+class StartTable(NamedTuple):
+    """Answers on a grid of targets, the start of independent targets (:func:`table_start_into`). Node (i, k) is
+    the target (x0 + i h, y0 + k h) m; ``q`` (G, G, nq) rad its answer, ``reached`` (G, G) whether it was
+    reached within the tolerance; ``grid`` = (x0, y0, 1 / h). A table of fewer than 2 x 2 nodes is no table
+    (:func:`no_table`): every target starts from its own q0."""
+
+    q: np.ndarray
+    reached: np.ndarray
+    grid: tuple
+
+
+def no_table(nq: int) -> StartTable:
+    """The empty :class:`StartTable`: the kernels start each target from its q0."""
+    return StartTable(np.empty((0, 0, nq)), np.empty((0, 0), dtype=np.bool_), (0.0, 0.0, 0.0))
+
+
+class Batch(NamedTuple):
+    """One kernel call's targets and answers: ``targets`` (N, 2) m, ``q0`` (1 or N, nq) rad (one row: the same
+    start for all), the answers filled in: ``q`` (N, nq) rad, ``iterations`` (N,) int64 (over all starts),
+    ``codes`` (N,) int8 (stop codes), ``restarts`` (N,) int64 (restarts used); ``warm``: the targets are a
+    trajectory, each from the previous answer (else independent)."""
+
+    targets: np.ndarray
+    q0: np.ndarray
+    q: np.ndarray
+    iterations: np.ndarray
+    codes: np.ndarray
+    restarts: np.ndarray
+    warm: bool
+
+
+def new_batch(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Batch:
+    """A :class:`Batch` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
+    n, nq = len(targets), q0.shape[-1]
+    return Batch(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
+                 np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.int8), np.empty(n, np.int64), bool(warm))
+
+
+class Work(NamedTuple):
+    """Scratch arrays of one kernel call: the kinematics (``frames``, ``tip``, ``jac``; ``tip_n``, ``jac_n`` of the
+    candidate), the postures (``q``, the candidate ``q_n``, the ``best`` so far, a target's ``start``), the step
+    (the weights ``w``, ``dq`` and the null-space scratch ``z``) and the ``target``."""
 
     frames: np.ndarray
     tip: np.ndarray
@@ -110,34 +148,36 @@ class _Work(NamedTuple):
 
 
 @njit(cache=True, error_model="numpy")
-def _work(nq):
-    return _Work(np.empty((nq, 3)), np.empty(2), np.empty((2, nq)), np.empty(2), np.empty((2, nq)), np.empty(nq),
-                 np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(2))
+def new_work(nq):
+    """The :class:`Work` of a chain of nq joints."""
+    return Work(np.empty((nq, 3)), np.empty(2), np.empty((2, nq)), np.empty(2), np.empty((2, nq)), np.empty(nq),
+                np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq), np.empty(2))
 
 
-# The hot loop passes arrays and scalars, never the settings, chain or work tuples: every array taken out of a
-# tuple costs an atomic reference count, and with the tuples passed down to each helper these counts took about
-# half the time of an iteration.
+# The loop (lmdls_loop) runs without numba's reference counting, so the records cost nothing to read there: every
+# array it touches belongs to a record its caller holds for the whole call, and it allocates nothing (no np.empty,
+# no slice assignment, which may copy through a temporary). With the counts on, each array an inlined helper
+# takes out of a record costs an atomic increment and decrement.
 
 @njit(cache=True, error_model="numpy", inline="always")
-def joint_weight(u, a4j, spanj, a, b, floor, inv_mu):
+def joint_weight(s, j, u, inv_mu):
     """W_jj = 1 / D_jj = (1 / mu) / (a |2 u / (q_max,j - q_min,j)|^b + floor) for u = q_j - q_c,j (rad), ``inv_mu`` =
-    1 / mu; for b = 2 as (1 / mu) / (A_j u^2 + floor) with A_j = ``a4j`` = 4 a / (q_max,j - q_min,j)^2. Scalars only
-    (no reference counts when inlined)."""
-    if b == 2.0:
-        return inv_mu / (a4j * (u * u) + floor)
-    return inv_mu / (a * abs(2.0 * u / spanj) ** b + floor)
+    1 / mu; for b = 2 as (1 / mu) / (A_j u^2 + floor) with A_j = ``s.a4[j]`` = 4 a / (q_max,j - q_min,j)^2."""
+    if s.b == 2.0:
+        return inv_mu / (s.a4[j] * (u * u) + s.floor)
+    return inv_mu / (s.a * abs(2.0 * u / s.span[j]) ** s.b + s.floor)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq):
+def weighted_step_into(s, q, mu, jac, e, w, dq):
     """The per-joint weights (:func:`joint_weight`) into ``w`` (nq,) and the damped step of
-    :func:`damped_step_into` into ``dq``, in one pass over the joints for the 2x2 system (one inlined call: each
-    binds its array arguments with a reference count)."""
+    :func:`damped_step_into` for the error e = (ex, ey) m into ``dq``, in one pass over the joints for the 2x2
+    system."""
     inv = 1.0 / mu
+    ex, ey = e[0], e[1]
     a11, a12, a22 = 1.0, 0.0, 1.0
     for j in range(q.shape[0]):
-        w[j] = wj = joint_weight(q[j] - centre[j], a4[j], span[j], a, b, floor, inv)
+        w[j] = wj = joint_weight(s, j, q[j] - s.centre[j], inv)
         wx, wy = wj * jac[0, j], wj * jac[1, j]
         a11 += wx * jac[0, j]
         a12 += wx * jac[1, j]
@@ -169,16 +209,16 @@ def damped_step_into(jac, w, ex, ey, dq):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z):
-    """Adds the null-space comfort motion k f N z / max(1, ||N z||) to ``dq`` (nq,) (module docstring). N = I - J^+ J
-    is the projector onto the complement of J's row space, spanned by the orthonormal u = J_1 / |J_1| and
-    v = (J_2 - (J_2 . u) u) / |...| (Gram-Schmidt; v dropped where J has rank 1, |...| <= 1e-15 |J_2|, as numpy's
-    pinv cuts singular values): N z = z - (z . u) u - (z . v) v, u and v written as rescaled rows of J; ``z``
-    (nq,) is scratch."""
+def null_motion_into(s, q, jac, err, dq, z):
+    """Adds the null-space comfort motion k f N z / max(1, ||N z||) to ``dq`` (nq,) (module docstring), k =
+    ``s.null_gain``, for the tip error ``err`` (m). N = I - J^+ J is the projector onto the complement of J's row
+    space, spanned by the orthonormal u = J_1 / |J_1| and v = (J_2 - (J_2 . u) u) / |...| (Gram-Schmidt; v dropped
+    where J has rank 1, |...| <= 1e-15 |J_2|, as numpy's pinv cuts singular values): N z = z - (z . u) u - (z . v) v,
+    u and v written as rescaled rows of J; ``z`` (nq,) is scratch."""
     n = q.shape[0]
     j1j1, j1j2, j2j2, zj1, zj2 = 0.0, 0.0, 0.0, 0.0, 0.0
     for j in range(n):
-        z[j] = zj = _comfort_descent(q[j], lower[j], upper[j], centre[j], grad_scale[j])
+        z[j] = zj = comfort_descent(s, j, q[j])
         j1j1 += jac[0, j] * jac[0, j]
         j1j2 += jac[0, j] * jac[1, j]
         j2j2 += jac[1, j] * jac[1, j]
@@ -195,128 +235,100 @@ def null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, d
         z[j] -= cu * jac[0, j] + cv * (jac[1, j] - c * jac[0, j])
         length += z[j] * z[j]
     fade = min(1.0, err / NULL_FADE_M)
-    scale = null_gain * (fade * fade) / max(1.0, math.sqrt(length))
+    scale = s.null_gain * (fade * fade) / max(1.0, math.sqrt(length))
     for j in range(n):
         dq[j] += scale * z[j]
 
 
-@njit(cache=True, error_model="numpy")
-def null_motion_add(s, q, jac, err, dq, z):
-    """:func:`null_motion_into` with the constants of the settings ``s``."""
-    null_motion_into(q, s.lower, s.upper, s.centre, s.grad_scale, s.null_gain, jac, err, dq, z)
-
-
 @njit(cache=True, error_model="numpy", inline="always")
-def _comfort_descent(q, lower, upper, centre, grad_scale):
-    """z_j = -dC/dq_j for one joint at q (rad): the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken
-    1e-9 rad inside the limits, plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2 (``grad_scale`` = 8 /
-    (q_max - q_min)^2), negated."""
+def comfort_descent(s, j, q):
+    """z_j = -dC/dq_j for joint j at q (rad): the barrier's gradient 1 / (q_max - q) - 1 / (q - q_min), taken
+    1e-9 rad inside the limits, plus the comfort term's 8 (q - q_c) / (q_max - q_min)^2 (``s.grad_scale``),
+    negated."""
+    lower, upper = s.lower[j], s.upper[j]
     inner = min(max(q, lower + BARRIER_INSET), upper - BARRIER_INSET)
     barrier_grad = 1.0 / (upper - inner) - 1.0 / (inner - lower)
-    return -(barrier_grad + grad_scale * (q - centre))
+    return -(barrier_grad + s.grad_scale[j] * (q - s.centre[j]))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _freeze_blocked(q, dq, lower, upper, w):
+def _freeze_blocked(s, q, dq, w):
     """Sets W_jj = 0 for each joint at a limit that the step dq pushes out of the box; whether there was one."""
     blocked = False
     for j in range(q.shape[0]):
-        if (q[j] <= lower[j] and dq[j] < 0.0) or (q[j] >= upper[j] and dq[j] > 0.0):
+        if (q[j] <= s.lower[j] and dq[j] < 0.0) or (q[j] >= s.upper[j] and dq[j] > 0.0):
             w[j] = 0.0
             blocked = True
     return blocked
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def step_into(q, ex, ey, err, jac, mu, lower, upper, centre, a4, span, grad_scale, a, b, floor, null_gain, w, dq,
-              q_n, z):
-    """The next candidate q_n = clip(q + dq) (module docstring): the damped step with per-joint weights, joints at
-    a limit that it pushes out of the box frozen and the step solved again, plus the null-space motion if on
-    (``z`` (nq,) its scratch)."""
-    weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq)
-    if _freeze_blocked(q, dq, lower, upper, w):
-        damped_step_into(jac, w, ex, ey, dq)
-    if null_gain > 0.0:
-        null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z)
+def candidate_into(s, q, e, jac, mu, work):
+    """The next candidate clip(q + dq) of the iteration into ``work.q_n`` (module docstring) for the tip error
+    e = (ex, ey, |e|) m at q with Jacobian ``jac`` and adaptive factor ``mu``: the damped step with per-joint
+    weights, joints at a limit that it pushes out of the box frozen and the step solved again, plus the null-space
+    motion if on (``work.w``, ``work.dq``, ``work.z`` its scratch)."""
+    w, dq, q_n = work.w, work.dq, work.q_n
+    weighted_step_into(s, q, mu, jac, e, w, dq)
+    if _freeze_blocked(s, q, dq, w):
+        damped_step_into(jac, w, e[0], e[1], dq)
+    if s.null_gain > 0.0:
+        null_motion_into(s, q, jac, e[2], dq, work.z)
     for j in range(q.shape[0]):
-        q_n[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
-
-
-@njit(cache=True, error_model="numpy")
-def candidate_into(s, q, ex, ey, err, jac, mu, w, dq, q_n, z):
-    """:func:`step_into` with the constants of the settings ``s``: one candidate of the iteration."""
-    step_into(q, ex, ey, err, jac, mu, s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.a, s.b, s.floor,
-              s.null_gain, w, dq, q_n, z)
+        q_n[j] = min(max(q[j] + dq[j], s.lower[j]), s.upper[j])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac):
-    """FK and Jacobian of q into ``tip``, ``jac``; returns the tip error (ex, ey, |e|) to ``target`` (2,) m.
-    ``cs`` = (tip joint, tip angle) of the chain."""
-    fk_arrays_into(parents, offsets, angles, signs, levers, cs[0], cs[2], cs[1], q, frames, tip, jac)
+def tip_error(chain, q, target, frames, tip, jac):
+    """FK and Jacobian of q into ``tip``, ``jac``; returns the tip error (ex, ey, |e|) to ``target`` (2,) m."""
+    fk_jacobian_into(chain, q, frames, tip, jac)
     ex, ey = target[0] - tip[0], target[1] - tip[1]
     return ex, ey, math.sqrt(ex * ex + ey * ey)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def solve_into(parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
-               target, q0, known, q_out, row, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best):
-    """One target (2,) m from q0 (nq,) rad (clipped into the limits): the answer into row ``row`` of ``q_out``
-    (N, nq) (no view of the row is made: each would cost a reference count); returns
-    (iterations over all starts, stop code, restarts used, whether ``q``, ``tip`` and ``jac`` end holding the
-    answer and its kinematics). ``known``: they already hold q0 and its kinematics (a trajectory's previous
-    answer), which are then not computed again. The chain's arrays, ``cs`` = (tip joint, tip angle, tip offset),
-    the settings' arrays and scalars ``ss`` (:func:`flat_settings`) and the scratch come one by one (see above). The
-    current and candidate postures and Jacobians live in two buffers each; a taken candidate is copied over the
-    current one."""
-    tol, max_iterations, patience, a, b, floor, mu0, mu_min, up, down, null_gain = ss
+def solve_into(chain, s, q0, known, out, row, work):
+    """One target (``work.target``, m) from q0 (nq,) rad (clipped into the limits): the answer into row ``row``
+    of ``out`` (N, nq) (no view of the row is made); returns (iterations over all starts, stop code, restarts
+    used, whether ``work.q``, ``work.tip`` and ``work.jac`` end holding the answer and its kinematics).
+    ``known``: they already hold q0 and its kinematics (a trajectory's previous answer), which are then not
+    computed again. The current and candidate postures and Jacobians live in two buffers each; a taken candidate
+    is copied over the current one."""
+    q, tip, jac, frames, target = work.q, work.tip, work.jac, work.frames, work.target
     n = q0.shape[0]
     if known:
         ex, ey = target[0] - tip[0], target[1] - tip[1]
         err = math.sqrt(ex * ex + ey * ey)
     else:
         for j in range(n):
-            q[j] = min(max(q0[j], lower[j]), upper[j])
-        ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
-    mu, it, local, stall, used, code = mu0, 0, 0, 0, 0, CONVERGED
+            q[j] = min(max(q0[j], s.lower[j]), s.upper[j])
+        ex, ey, err = tip_error(chain, q, target, frames, tip, jac)
+    mu, it, local, stall, used, code = s.mu0, 0, 0, 0, 0, CONVERGED
     best_err = math.inf
-    tip_joint, tip_angle, tip_offset = cs
-    tx, ty = target[0], target[1]
-    while err > tol:
-        # step_into and _tip_error written out: each inlined call binds its array arguments anew (a reference
-        # count each), and calling them through those two helpers cost about 30 % more per iteration
-        weighted_step_into(q, centre, a4, span, a, b, floor, mu, jac, ex, ey, w, dq)
-        if _freeze_blocked(q, dq, lower, upper, w):
-            damped_step_into(jac, w, ex, ey, dq)
-        if null_gain > 0.0:
-            null_motion_into(q, lower, upper, centre, grad_scale, null_gain, jac, err, dq, z)
-        for j in range(n):
-            q_n[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
-        fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q_n, frames, tip_n,
-                       jac_n)
-        nex, ney = tx - tip_n[0], ty - tip_n[1]
-        nerr = math.sqrt(nex * nex + ney * ney)
+    while err > s.tol:
+        candidate_into(s, q, (ex, ey, err), jac, mu, work)
+        nex, ney, nerr = tip_error(chain, work.q_n, target, frames, work.tip_n, work.jac_n)
         it += 1
         local += 1
         if nerr < err:
             stall = stall + 1 if err - nerr < 1e-3 * err else 0
-            _take(q, tip, jac, q_n, tip_n, jac_n)
+            _take(work)
             ex, ey, err = nex, ney, nerr
-            mu = max(mu * down, mu_min)
+            mu = max(mu * s.down, s.mu_min)
         else:
             stall += 1
-            mu = min(mu * up, MU_MAX)
-        if (stall >= patience or local >= max_iterations) and err > tol:
-            best_err = _keep_best(q, err, best, best_err)
-            if used == starts.shape[0]:
-                code = MAX_ITERATIONS if local >= max_iterations else STALLED
+            mu = min(mu * s.up, MU_MAX)
+        if (stall >= s.patience or local >= s.max_iterations) and err > s.tol:
+            best_err = _keep_best(q, err, work.best, best_err)
+            if used == s.starts.shape[0]:
+                code = MAX_ITERATIONS if local >= s.max_iterations else STALLED
                 break
-            _set_row(q, starts, used)
+            _set_row(q, s.starts, used)
             used += 1
-            ex, ey, err = _tip_error(parents, offsets, angles, signs, levers, cs, q, target, frames, tip, jac)
-            mu, local, stall = mu0, 0, 0
+            ex, ey, err = tip_error(chain, q, target, frames, tip, jac)
+            mu, local, stall = s.mu0, 0, 0
     current = not best_err < err
-    _write_row(q_out, row, q if current else best)
+    _write_row(out, row, q if current else work.best)
     return it, code, used, current
 
 
@@ -336,10 +348,10 @@ def _set_row(dst, src, row):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _write_row(q_out, row, answer):
-    """``answer`` (nq,) into row ``row`` of q_out (N, nq)."""
+def _write_row(out, row, answer):
+    """``answer`` (nq,) into row ``row`` of out (N, nq)."""
     for j in range(answer.shape[0]):
-        q_out[row, j] = answer[j]
+        out[row, j] = answer[j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -352,23 +364,14 @@ def _keep_best(q, err, best, best_err):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _take(q, tip, jac, q_n, tip_n, jac_n):
+def _take(work):
     """The candidate becomes the current posture: q, tip and Jacobian copied over."""
-    tip[0], tip[1] = tip_n[0], tip_n[1]
+    q, jac, q_n, jac_n = work.q, work.jac, work.q_n, work.jac_n
+    work.tip[0], work.tip[1] = work.tip_n[0], work.tip_n[1]
     for j in range(q.shape[0]):
         q[j] = q_n[j]
         jac[0, j] = jac_n[0, j]
         jac[1, j] = jac_n[1, j]
-
-
-class StartTable(NamedTuple):
-    """Answers on a grid of targets, the start of independent targets (:func:`table_start_into`). Node (i, k) is
-    the target (x0 + i h, y0 + k h) m; ``q`` (G, G, nq) rad its answer, ``reached`` (G, G) whether it was
-    reached within the tolerance; ``grid`` = (x0, y0, 1 / h)."""
-
-    q: np.ndarray
-    reached: np.ndarray
-    grid: tuple
 
 
 #: Corners of a cell whose answers differ by more than this (rad, any joint) are not interpolated: they lie on
@@ -377,11 +380,12 @@ TABLE_SPREAD = 0.5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def table_start_into(table_q, reached, grid, centre, tx, ty, start):
-    """The start of target (tx, ty) m from the table into ``start`` (nq,): the bilinear interpolation of the
-    answers at the four nodes around it when all four were reached and agree within :data:`TABLE_SPREAD`, else
-    the answer of the reached corner nearest to it (the largest bilinear weight), else the comfort ``centre``
+def table_start_into(table, centre, tx, ty, start):
+    """The start of target (tx, ty) m from the :class:`StartTable` into ``start`` (nq,): the bilinear interpolation
+    of the answers at the four nodes around it when all four were reached and agree within :data:`TABLE_SPREAD`,
+    else the answer of the reached corner nearest to it (the largest bilinear weight), else the comfort ``centre``
     (no corner reached, or the target off the grid)."""
+    table_q, reached, grid = table.q, table.reached, table.grid
     g = table_q.shape[0]
     fx, fy = (tx - grid[0]) * grid[2], (ty - grid[1]) * grid[2]
     i, k = int(math.floor(fx)), int(math.floor(fy))
@@ -412,121 +416,77 @@ def table_start_into(table_q, reached, grid, centre, tx, ty, start):
         _set_row(start, table_q[ci], ck)
 
 
-@njit(cache=True)
-def flat_chain(chain):
-    """The chain's fields in :func:`lmdls_flat`'s order (parents, offsets, angles, signs, levers, tip joint, tip
-    angle, tip offset)."""
-    return (chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-            chain.tip_angle, chain.tip_offset)
-
-
-@njit(cache=True)
-def flat_settings(s):
-    """The settings' arrays and their scalars as one tuple, in :func:`lmdls_flat`'s order."""
-    return (s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts,
-            (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain))
-
-
 @njit(cache=True, error_model="numpy")
-def lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
-               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
-               codes, restarts, warm):
-    """The kernels' one loop, on the chain's and settings' fields one by one (:func:`flat_chain`,
-    :func:`flat_settings`: a call with the tuples spends tens of microseconds typing them, more with cold caches).
-    Targets (N, 2) m: each from the previous answer when ``warm`` (the first from q0[0], or from its start in the
-    table when ``use_table``), else from its start in the table when ``use_table``, else target i from q0[i] (or
-    q0[0] for all when q0 has one row). Fills q_out (N, nq), iterations, codes and restarts (N,); O(nq) scratch,
-    allocated here for :func:`lmdls_loop`."""
-    frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target = _work(q0.shape[1])
-    lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
-               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
-               codes, restarts, warm, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target)
+def lmdls_flat(chain, s, table, batch):
+    """The kernels' one loop on a :class:`Batch` of targets (N, 2) m: each from the previous answer when warm
+    (the first from q0[0], or from its start in the table), else each from its start in the table, or, with
+    :func:`no_table`, target i from q0[i] (q0[0] for all when q0 has one row). Fills the batch's answers; O(nq)
+    scratch (:class:`Work`), allocated here for :func:`lmdls_loop`."""
+    lmdls_loop(chain, s, table, batch, new_work(batch.q0.shape[1]))
 
 
-# The loop runs without numba's reference counting (the private ``_nrt=False`` flag of ``njit``): every array it
-# touches is an argument that its caller holds for the whole call, and it allocates nothing (no np.empty, no slice
-# assignment, which may copy through a temporary). With the counts on, the arrays each inlined helper binds cost
-# an atomic increment and decrement apiece: about 190 ns a target (two thirds of a target that needs no step) and
-# a third of a batch's time on random targets, measured with ``perf``; the answers are the same, bit for bit.
 @njit(cache=True, error_model="numpy", **NO_REFCOUNTS)
-def lmdls_loop(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
-               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
-               codes, restarts, warm, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best, start, target):
-    """:func:`lmdls_flat` with its scratch given (:class:`_Work`)."""
-    cs = (tip_joint, tip_angle, tip_offset)
+def lmdls_loop(chain, s, table, batch, work):
+    """:func:`lmdls_flat` with its scratch given."""
+    targets, q0, start, target, warm = batch.targets, batch.q0, work.start, work.target, batch.warm
+    use_table = table.q.shape[0] > 1
     shared = q0.shape[0] == 1
     known = False
     _set_row(start, q0, 0)
     for i in range(targets.shape[0]):
         target[0], target[1] = targets[i, 0], targets[i, 1]
         if use_table and (i == 0 or not warm):
-            table_start_into(table_q, table_reached, grid, centre, target[0], target[1], start)
+            table_start_into(table, s.centre, target[0], target[1], start)
         elif not shared and not warm:
             _set_row(start, q0, i)
-        iterations[i], codes[i], restarts[i], current = solve_into(
-            parents, offsets, angles, signs, levers, cs, lower, upper, centre, a4, span, grad_scale, starts, ss,
-            target, start, known, q_out, i, frames, tip, jac, tip_n, jac_n, q, q_n, w, dq, z, best)
+        batch.iterations[i], batch.codes[i], batch.restarts[i], current = solve_into(
+            chain, s, start, known, batch.q, i, work)
         if warm:
-            _set_row(start, q_out, i)
+            _set_row(start, batch.q, i)
             known = current
 
 
-def one_target_constants(chain: PlanarChain, s: LMDLSSettings, lower: np.ndarray,
-                         upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """What :func:`lmdls_one` takes of the chain, the settings and the verdict's limits ``lower``, ``upper`` (nq,)
-    rad: one float array (the chain's offsets, angles, signs, levers, tip offset and tip angle; the settings'
-    lower, upper, centre, a4, span, grad_scale, starts and scalars in :func:`flat_settings`'s order; then
-    ``lower`` and ``upper``) and one int array (the chain's parents, its tip joint, the number of starts)."""
-    scalars = (s.tol, s.max_iterations, s.patience, s.a, s.b, s.floor, s.mu0, s.mu_min, s.up, s.down, s.null_gain)
-    chain_ints, chain_floats = verdict_constants(chain)
-    floats = packed_floats((chain_floats, s.lower, s.upper, s.centre, s.a4, s.span, s.grad_scale, s.starts, scalars,
-                            lower, upper))
-    return floats, np.concatenate([chain_ints, (len(s.starts),)]).astype(np.int64)
+class OneTarget(NamedTuple):
+    """What the one-target call :func:`lmdls_one` takes besides the target: the chain, the settings, the start
+    table (or :func:`no_table`), and the verdict's limits ``lower``, ``upper`` (nq,) rad."""
+
+    chain: PlanarChain
+    settings: LMDLSSettings
+    table: StartTable
+    lower: np.ndarray
+    upper: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
-def lmdls_one(floats, ints, table_q, table_reached, grid, use_table, tx, ty, q0, q_out):
-    """One target (tx, ty) m by :func:`lmdls_flat` from q0 (1, nq) rad (or its start in the table when
-    ``use_table``), on the constants of :func:`one_target_constants` (two arrays cross the call, not the loop's 27
-    arguments, which numba types and unboxes at every call), and the verdict's numbers of the answer
-    (:func:`pinleg.kernels.planar.tip_verdict_flat`). Fills q_out (1, nq); returns (iterations, stop code, restarts
-    used, tip error m (NaN for a non-finite answer), whether lower <= q <= upper)."""
-    n = ints.shape[0] - 2
-    parents, tip_joint, m = ints[:n], ints[n], ints[n + 1]
-    offsets = floats[:2 * n].reshape((n, 2))
-    angles, signs, levers = floats[2 * n:3 * n], floats[3 * n:4 * n], floats[4 * n:5 * n]
-    tip_offset, tip_angle = floats[5 * n:5 * n + 2], floats[5 * n + 2]
-    o = 5 * n + 3
-    lower, upper, centre = floats[o:o + n], floats[o + n:o + 2 * n], floats[o + 2 * n:o + 3 * n]
-    a4, span, grad_scale = floats[o + 3 * n:o + 4 * n], floats[o + 4 * n:o + 5 * n], floats[o + 5 * n:o + 6 * n]
-    o += 6 * n
-    starts = floats[o:o + m * n].reshape((m, n))
-    c = floats[o + m * n:o + m * n + 11]
-    ss = (c[0], int(c[1]), int(c[2]), c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10])
-    o += m * n + 11
+def lmdls_one(one, tx, ty, q0, q_out):
+    """One target (tx, ty) m by :func:`lmdls_flat` from q0 (1, nq) rad (or its start in the table), and the
+    verdict's numbers of the answer (:func:`pinleg.kernels.planar.tip_verdict` against ``one.lower``,
+    ``one.upper``). Fills q_out (1, nq); returns (iterations, stop code, restarts used, tip error m (NaN for a
+    non-finite answer), whether lower <= q <= upper)."""
     targets = np.empty((1, 2))
     targets[0, 0], targets[0, 1] = tx, ty
-    iterations, codes, restarts = np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64)
-    warm = n < 0   # False as a runtime bool: a literal False would compile a second copy of lmdls_flat
-    lmdls_flat(parents, offsets, angles, signs, levers, tip_joint, tip_angle, tip_offset, lower, upper, centre, a4,
-               span, grad_scale, starts, ss, table_q, table_reached, grid, use_table, targets, q0, q_out, iterations,
-               codes, restarts, warm)
-    error, inside = tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle,
-                                     q_out[0], tx, ty, floats[o:o + n], floats[o + n:o + 2 * n])
-    return iterations[0], codes[0], restarts[0], error, inside
+    batch = Batch(targets, q0, q_out, np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64), False)
+    lmdls_flat(one.chain, one.settings, one.table, batch)
+    error, inside = tip_verdict(one.chain, q_out[0], tx, ty, one.lower, one.upper)
+    return batch.iterations[0], batch.codes[0], batch.restarts[0], error, inside
 
-def warmup(chain: PlanarChain, s: LMDLSSettings) -> None:
-    """Compile (or load from numba's disk cache) what the solver calls, outside any timed call: the loop
-    :func:`lmdls_flat` (one target, trajectory, batch, with and without the table), :func:`table_start_into`, the
-    field tuples and the one-target call :func:`lmdls_one`."""
+
+class Kernels(NamedTuple):
+    """A solver's compiled calls, bound to its records' types (:func:`pinleg.kernels.planar.bound`: no per-call
+    typing of the records): ``flat`` (:func:`lmdls_flat`) and ``one`` (:func:`lmdls_one`)."""
+
+    flat: object
+    one: object
+
+
+def warmup(chain: PlanarChain, s: LMDLSSettings, lower: np.ndarray, upper: np.ndarray) -> Kernels:
+    """Compile (or load from numba's disk cache) what the solver calls, outside any timed call, and bind them: the
+    loop :func:`lmdls_flat` (one target, trajectory, batch, with and without the table) and the one-target call
+    :func:`lmdls_one`."""
     nq = len(s.lower)
-    t = np.zeros((1, 2))
-    q0 = np.ascontiguousarray(s.centre)[None]
-    out = np.empty((1, nq))
-    ints = (np.empty(1, np.int64), np.empty(1, np.int8), np.empty(1, np.int64))
     table = StartTable(np.tile(s.centre, (2, 2, 1)), np.ones((2, 2), dtype=np.bool_), (0.0, 0.0, 1.0))
-    args = (*flat_chain(chain), *flat_settings(s), table.q, table.reached, table.grid, True, t, q0, out, *ints, False)
-    lmdls_flat(*args)
-    table_start_into(table.q, table.reached, table.grid, s.centre, 0.0, 0.0, out[0])
-    lmdls_one(*one_target_constants(chain, s, s.lower, s.upper), table.q, table.reached, table.grid, True, 0.0, 0.0,
-              q0, out)
+    batch = new_batch(np.zeros((1, 2)), np.ascontiguousarray(s.centre)[None], False)
+    flat = bound(lmdls_flat, chain, s, table, batch)
+    one = OneTarget(chain, s, table, np.ascontiguousarray(lower, dtype=np.float64),
+                    np.ascontiguousarray(upper, dtype=np.float64))
+    return Kernels(flat, bound(lmdls_one, one, 0.0, 0.0, batch.q0, np.empty((1, nq))))

@@ -164,18 +164,35 @@ def _free_joints(q, g, lower, upper, free):
     return gmax
 
 
+class FitSettings(NamedTuple):
+    """The fit's constants: ``sw`` (M,) the square roots of the markers' weights, the limits ``lower``, ``upper``
+    (nq,) rad, the tolerances ``gtol`` (the gradient on the free joints) and ``xtol`` (rad, the step), and
+    ``max_iterations`` a frame."""
+
+    sw: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    gtol: float
+    xtol: float
+    max_iterations: int
+
+
 @njit(cache=True)
-def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, h, a, g, free, dq, m, q_new, pos, ang, x_new,
-               jac):
+def _try_steps(chain, frames, target, s, q, cost, lam, system, trial):
     """Raise lam until a damped, clipped step does not raise the cost (or lam passes 1e12); returns
-    (cost of q_new, lam); the cost is inf when no step could be computed."""
+    (cost of q_new, lam); the cost is inf when no step could be computed. ``system`` = (h, a, g, free, dq, m): the
+    step's matrix (the Hessian, or a = J^T J), the normal matrix, the gradient, the free joints, the step and its
+    scratch; ``trial`` = (q_new, pos, ang, x_new, jac): the candidate and its kinematics."""
+    h, a, g, free, dq, m = system
+    q_new, pos, ang, x_new, jac = trial
+    lower, upper = s.lower, s.upper
     cost_new = math.inf
     while True:
         if _damped_step(h, a, g, free, lam, dq, m):
             for j in range(q.shape[0]):
                 q_new[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
             kinematics(chain, frames, q_new, pos, ang, x_new, jac, False)
-            cost_new = _cost(x_new, target, sw)
+            cost_new = _cost(x_new, target, s.sw)
             if cost_new <= cost or lam > 1e12:
                 return cost_new, lam
         elif lam > 1e12:
@@ -184,9 +201,11 @@ def _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, h, a, g, f
 
 
 @njit(cache=True)
-def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_iterations, work):
-    """Bounded LM for one frame from q (updated in place); returns (iterations, reason code)."""
+def _fit_frame(chain, frames, target, s, q, work):
+    """Bounded LM for one frame from q (updated in place), with the :class:`FitSettings` ``s``; returns
+    (iterations, reason code)."""
     pos, ang, x, jac, x_new, g, a, h, m, dq, q_new, free = work
+    sw, lower, upper, gtol, xtol, max_iterations = s
     kinematics(chain, frames, q, pos, ang, x, jac, True)
     cost = _cost(x, target, sw)
     lam = 1e-3
@@ -195,8 +214,8 @@ def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_itera
         _normal_equations(frames, pos, x, jac, target, sw, g, a, h)
         if _free_joints(q, g, lower, upper, free) < gtol:
             return it - 1, GRADIENT
-        cost_new, lam = _try_steps(chain, frames, target, sw, lower, upper, q, cost, lam, h if newton else a, a, g,
-                                   free, dq, m, q_new, pos, ang, x_new, jac)
+        cost_new, lam = _try_steps(chain, frames, target, s, q, cost, lam, (h if newton else a, a, g, free, dq, m),
+                                   (q_new, pos, ang, x_new, jac))
         if not cost_new <= cost:  # no step lowers the cost: a minimum to working precision
             return it, STEP
         step = 0.0
@@ -213,16 +232,17 @@ def _fit_frame(chain, frames, target, sw, lower, upper, q, gtol, xtol, max_itera
 
 
 @njit(cache=True)
-def fit_sequence(chain, frames, targets, sw, lower, upper, q0, gtol, xtol, max_iterations, q_out, it_out, code_out):
-    """Fit every frame of targets (N, M, 2) m, frame k from frame k - 1's answer (frame 0 from q0); answers into
-    q_out (N, nq), iteration counts into it_out (N,) and reason codes into code_out (N,)."""
+def fit_sequence(chain, frames, s, targets, q0, out):
+    """Fit every frame of targets (N, M, 2) m, frame k from frame k - 1's answer (frame 0 from q0), with the
+    :class:`FitSettings` ``s``; ``out`` = (q_out (N, nq), it_out (N,), code_out (N,)): the answers, iteration counts
+    and reason codes."""
+    q_out, it_out, code_out = out
     n, nm = q0.shape[0], frames.joint.shape[0]
     work = (np.empty((n, 2)), np.empty(n), np.empty((nm, 2)), np.empty((nm, 2, n)), np.empty((nm, 2)), np.empty(n),
             np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_))
     q = q0.copy()
     for f in range(targets.shape[0]):
-        it_out[f], code_out[f] = _fit_frame(chain, frames, targets[f], sw, lower, upper, q, gtol, xtol,
-                                            max_iterations, work)
+        it_out[f], code_out[f] = _fit_frame(chain, frames, targets[f], s, q, work)
         q_out[f] = q
 
 
@@ -241,6 +261,8 @@ def warmup(chain: PlanarChain, frames: MarkerFrames, lower: np.ndarray, upper: n
     """Compile (or load from numba's disk cache) the kernels for these types, outside any timed call."""
     nq, nm = len(chain.signs), len(frames.joint)
     q0 = np.ascontiguousarray((lower + upper) / 2, dtype=np.float64)
-    fit_sequence(chain, frames, np.zeros((1, nm, 2)), np.ones(nm), lower, upper, q0, 1e-10, 1e-10, 1,
-                 np.empty((1, nq)), np.empty(1, np.int64), np.empty(1, np.int64))
+    s = FitSettings(np.ones(nm), np.ascontiguousarray(lower, dtype=np.float64),
+                    np.ascontiguousarray(upper, dtype=np.float64), 1e-10, 1e-10, 1)
+    fit_sequence(chain, frames, s, np.zeros((1, nm, 2)), q0, (np.empty((1, nq)), np.empty(1, np.int64),
+                                                             np.empty(1, np.int64)))
     positions(chain, frames, q0[None], np.empty((1, nm, 2)))

@@ -11,15 +11,36 @@ cold (as after a garbage collection)."""
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 
+class Weights(NamedTuple):
+    """A network as arrays: ``w1`` (d, h), ``b1`` (h,), ``w2`` (h, nq), ``b2`` (nq,), the standardisations
+    ``x_mean``, ``x_scale`` (d,) m and ``y_mean``, ``y_scale`` (nq,) rad, and the limits ``lower``, ``upper``
+    (nq,) rad its answers are clipped into."""
+
+    w1: np.ndarray
+    b1: np.ndarray
+    w2: np.ndarray
+    b2: np.ndarray
+    x_mean: np.ndarray
+    x_scale: np.ndarray
+    y_mean: np.ndarray
+    y_scale: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
 @njit(cache=True, error_model="numpy")
-def forward_into(targets, w1, b1, w2, b2, x_mean, x_scale, y_mean, y_scale, lower, upper, out):
-    """The network's clipped answers (N, nq) rad into ``out`` for targets (N, d) m; w1 (d, h), b1 (h,), w2 (h, nq),
-    b2 (nq,), the standardisations x_mean, x_scale (d,) and y_mean, y_scale (nq,), the limits (nq,) rad."""
+def forward_into(targets, net, out):
+    """The network's clipped answers (N, nq) rad into ``out`` for targets (N, d) m, the network's :class:`Weights`
+    ``net``."""
+    w1, b1, w2, b2 = net.w1, net.b1, net.w2, net.b2
+    x_mean, x_scale, y_mean, y_scale = net.x_mean, net.x_scale, net.y_mean, net.y_scale
+    lower, upper = net.lower, net.upper
     n, d = targets.shape
     h, m = w2.shape
     hidden = np.empty(h)

@@ -15,11 +15,12 @@ The step norm is capped at ``max_step`` rad. Joint limits are not enforced, as i
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, copy_into, fk_jacobian_into
+from .planar import PlanarChain, bound, copy_into, fk_jacobian_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
@@ -107,18 +108,49 @@ def solve_one(chain, target, q, tol, max_iterations, max_step, rcond):
         steps += 1
 
 
+class MPPISettings(NamedTuple):
+    """The method's constants: ``tol`` (m), ``max_iterations``, ``max_step`` (rad) and ``rcond`` (the
+    pseudo-inverse's cut-off)."""
+
+    tol: float
+    max_iterations: int
+    max_step: float
+    rcond: float
+
+
+class Path(NamedTuple):
+    """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
+    ``iterations``, ``status`` (N,) int64), and ``warm``: a trajectory, each target from the previous answer (the
+    first from q0[0]); else independent targets, target i from q0[i]."""
+
+    targets: np.ndarray
+    q0: np.ndarray
+    q: np.ndarray
+    iterations: np.ndarray
+    status: np.ndarray
+    warm: bool
+
+
+def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Path:
+    """A :class:`Path` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
+    n, nq = len(targets), q0.shape[-1]
+    return Path(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
+                np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.int64), bool(warm))
+
+
 @njit(cache=True)
-def solve_path(chain, targets, q0, tol, max_iterations, max_step, rcond, warm, q_out, iterations, status):
-    """:func:`solve_one` for each row of targets (N, 2) m into q_out (N, nq) rad, iterations and status (N,).
-    ``warm`` True: a trajectory, each target from the previous answer (the first from q0 (1, nq)); False:
-    independent targets, target i from row i of q0 (N, nq)."""
+def solve_path(chain, s, path):
+    """:func:`solve_one` for each target of the :class:`Path` (its answers filled in), with the
+    :class:`MPPISettings` ``s``."""
+    q_out = path.q
     q = np.empty(q_out.shape[1])
-    for i in range(targets.shape[0]):
-        if warm:
-            copy_into(q, q0[0] if i == 0 else q_out[i - 1])
+    for i in range(path.targets.shape[0]):
+        if path.warm:
+            copy_into(q, path.q0[0] if i == 0 else q_out[i - 1])
         else:
-            copy_into(q, q0[i])
-        iterations[i], status[i] = solve_one(chain, targets[i], q, tol, max_iterations, max_step, rcond)
+            copy_into(q, path.q0[i])
+        path.iterations[i], path.status[i] = solve_one(chain, path.targets[i], q, s.tol, s.max_iterations,
+                                                       s.max_step, s.rcond)
         copy_into(q_out[i], q)
 
 
@@ -130,11 +162,11 @@ def solve_one_fields(fields, target, q, tol, max_iterations, max_step, rcond):
     return solve_one(PlanarChain(*fields), target, q, tol, max_iterations, max_step, rcond)
 
 
-def warmup(chain: PlanarChain) -> None:
-    """Compile (or load from numba's disk cache) the MPPI kernels for these types, outside any timed call."""
+def warmup(chain: PlanarChain, s: MPPISettings):
+    """Compile (or load from numba's disk cache) the MPPI kernels for these types, outside any timed call; the
+    trajectory and batch call :func:`solve_path` bound to the records' types (:func:`~.planar.bound`)."""
     nq = len(chain.signs)
     t = np.zeros((1, 2))
     solve_one(chain, t[0], np.zeros(nq), 1e-10, 1, 0.5, 1e-10)
     solve_one_fields(tuple(chain), t[0], np.zeros(nq), 1e-10, 1, 0.5, 1e-10)
-    ints = [np.empty(1, dtype=np.int64) for _ in range(2)]
-    solve_path(chain, t, np.zeros((1, nq)), 1e-10, 1, 0.5, 1e-10, True, np.empty((1, nq)), *ints)
+    return bound(solve_path, chain, s, new_path(t, np.zeros((1, nq)), True))

@@ -32,11 +32,12 @@ other draws).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, copy_into, sincos
+from .planar import PlanarChain, bound, copy_into, sincos
 
 #: Generations run at least before the stop on reaching the tolerance is checked.
 MIN_GENERATIONS = 5
@@ -203,28 +204,21 @@ def sort_indices(idx, count, k1, k2, sign, buf):
 #: Rows of the survival's int64 scratch (:func:`survive_into`): the feasible members sorted by (f1, f2), the new
 #: feasible members (then merged in), the infeasible ones, the feasible ones grouped by front, the sort's buffer,
 #: the fronts' starts, the splitting front's chosen members.
-_ORDER, _FRESH, _INFEASIBLE, _BY_FRONT, _BUFFER, _STARTS, _CHOSEN, _INT_ROWS = 0, 1, 2, 3, 4, 5, 6, 7
+_ORDER, _FRESH, _INFEASIBLE, _BY_FRONT, _BUFFER, _STARTS, _CHOSEN, INT_ROWS = 0, 1, 2, 3, 4, 5, 6, 7
 
 
 @njit(cache=True, error_model="numpy")
-def survive(f1, f2, cv, n, n_survive, keep, rank, crowd, rng):
-    """:func:`survive_into` with its scratch allocated here and no member known sorted."""
-    ints = np.empty((_INT_ROWS, n + 1), dtype=np.int64)
-    floats = np.empty((2, max(n, 1)))
-    return survive_into(f1, f2, cv, n, n_survive, 0, keep, rank, crowd, rng, ints, floats)
-
-
-@njit(cache=True, error_model="numpy")
-def survive_into(f1, f2, cv, n, n_survive, presorted, keep, rank, crowd, rng, ints, floats):
-    """NSGA-II survival of the n members (objectives f1, f2, violation cv): the indices of the n_survive survivors
-    into ``keep``, the feasible ones first in increasing (f1, f2), then the infeasible ones by increasing violation;
-    ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding distance within the front)
-    for the members ranked. Members 0 .. presorted - 1 are feasible and already in increasing (f1, f2) (the
-    survivors of the previous generation, in this order): only the others are sorted, then merged in.
-    ``ints`` (7, >= n + 1) int64 and ``floats`` (2, >= n) are scratch. Returns the number of feasible survivors.
-    Non-dominated sorting of two objectives by one sweep: the feasible members in increasing (f1, f2) (ties by
-    index); each joins the first front none of whose members dominates it, which is the first front whose least f2
+def survive_into(objectives, n, n_survive, presorted, keep, rank, crowd, rng, ints, floats):
+    """NSGA-II survival of the n members (``objectives`` = (f1, f2, cv): the objectives and the violation): the indices
+    of the n_survive survivors into ``keep``, the feasible ones first in increasing (f1, f2), then the infeasible ones
+    by increasing violation; ``rank`` (front number, 0 first; n for infeasible members) and ``crowd`` (crowding
+    distance within the front) for the members ranked. Members 0 .. presorted - 1 are feasible and already in
+    increasing (f1, f2) (the survivors of the previous generation, in this order): only the others are sorted, then
+    merged in. ``ints`` (7, >= n + 1) int64 and ``floats`` (2, >= n) are scratch. Returns the number of feasible
+    survivors. Non-dominated sorting of two objectives by one sweep: the feasible members in increasing (f1, f2) (ties
+    by index); each joins the first front none of whose members dominates it, which is the first front whose least f2
     so far is above its f2 (or equal, from a duplicate of the same f1)."""
+    f1, f2, cv = objectives
     order, fresh, infeasible = ints[_ORDER], ints[_FRESH], ints[_INFEASIBLE]
     n_fresh, ni = 0, 0
     for i in range(n):                          # the others in increasing index, feasible and infeasible apart
@@ -239,7 +233,7 @@ def survive_into(f1, f2, cv, n, n_survive, presorted, keep, rank, crowd, rng, in
     sort_indices(fresh, n_fresh, f1, f2, 1.0, ints[_BUFFER])
     nf = _merge(order, presorted, fresh, n_fresh, f1, f2, ints[_BUFFER])
     n_fronts = _rank_fronts(f1, f2, order, nf, rank, floats[0], floats[1])
-    kept = _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints, floats[0])
+    kept = _keep_fronts((f1, f2), order, nf, (rank, crowd, n_fronts), n_survive, keep, rng, ints, floats[0])
     feasible_kept = kept
     if kept < n_survive:                        # the infeasible ones by increasing violation
         sort_indices(infeasible, ni, cv, cv, 1.0, ints[_BUFFER])
@@ -307,10 +301,13 @@ def _group_fronts(order, nf, rank, n_fronts, by_front, starts):
 
 
 @njit(cache=True, error_model="numpy")
-def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng, ints, values):
+def _keep_fronts(objectives, order, nf, fronts, n_survive, keep, rng, ints, values):
     """Into ``keep`` in the order of ``order[:nf]``: the members of whole fronts, best first, while they fit in
-    n_survive, and of the front that does not fit its members of largest crowding distance (:func:`_choose`).
-    Sets ``crowd`` of the fronts looked at; ``values`` (>= nf,) scratch. Returns how many kept."""
+    n_survive, and of the front that does not fit its members of largest crowding distance (:func:`choose_by_crowding`).
+    Sets ``crowd`` of the fronts looked at; ``values`` (>= nf,) scratch. Returns how many kept. ``objectives`` =
+    (f1, f2), ``fronts`` = (rank, crowd, the number of fronts)."""
+    f1, f2 = objectives
+    rank, crowd, n_fronts = fronts
     by_front, starts, chosen = ints[_BY_FRONT], ints[_STARTS], ints[_CHOSEN]
     _group_fronts(order, nf, rank, n_fronts, by_front, starts)
     # the fronts below ``split`` are kept whole; of front ``split``, when ``partial``, its chosen members
@@ -320,7 +317,7 @@ def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng,
         members = by_front[first:first + size]                 # the front in increasing f1
         crowding(f1, f2, members, size, crowd)
         if kept + size > n_survive:
-            _choose(members, size, n_survive - kept, crowd, chosen, values, rng)
+            choose_by_crowding(members, size, n_survive - kept, crowd, chosen, values, rng)
             split, partial = level, True
             break
         kept += size
@@ -337,13 +334,13 @@ def _keep_fronts(f1, f2, order, nf, rank, crowd, n_fronts, n_survive, keep, rng,
 
 
 @njit(cache=True, error_model="numpy")
-def _choose(members, size, count, crowd, chosen, values, rng):
+def choose_by_crowding(members, size, count, crowd, chosen, values, rng):
     """chosen[i] = 1 for the ``count`` members of ``members[:size]`` with the largest crowding distances, 0 for the
     others; of the members tied at the cut, a uniformly random subset (selection sampling, one draw per tied member
     while the choice is open). ``values`` (>= size,) scratch."""
     for k in range(size):
         values[k] = crowd[members[k]]
-    cut = _kth_smallest(values, size, size - count)          # the count-th largest
+    cut = kth_smallest(values, size, size - count)          # the count-th largest
     above, tied = 0, 0
     for k in range(size):
         above += crowd[members[k]] > cut
@@ -362,7 +359,7 @@ def _choose(members, size, count, crowd, chosen, values, rng):
 
 
 @njit(cache=True, error_model="numpy")
-def _kth_smallest(values, count, k):
+def kth_smallest(values, count, k):
     """The k-th smallest (0-based) of values[:count] (no NaN), reordering them: quickselect, the pivot the median of
     the first, middle and last values."""
     lo, hi = 0, count - 1
@@ -491,16 +488,59 @@ def polynomial_mutation(x, i, lower, upper, eta, rng):
         x[i, j] = min(max(x[i, j] + dq * span, lower[j]), upper[j])
 
 
+class GASettings(NamedTuple):
+    """The method's constants, built once per solver: the box ``lower``, ``upper`` (nq,) rad, ``pop_size``, the
+    first population's spread ``sigma`` (a share of each joint's range), the error ``cap`` (m) of the log
+    objective, ``tol`` (m), ``max_generations``, the distribution indices ``eta_c`` (SBX) and ``eta_m`` (the
+    polynomial mutation), and the ``seed``."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    pop_size: int
+    sigma: float
+    cap: float
+    tol: float
+    max_generations: int
+    eta_c: float
+    eta_m: float
+    seed: int
+
+
+class GAPath(NamedTuple):
+    """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
+    ``generations`` (N,) int64, ``converged`` (N,) bool, ``barriers`` (N,)); ``warm``: each first population
+    around its start (else uniform in the box), ``sequence``: a trajectory, each target's population around the
+    previous answer."""
+
+    targets: np.ndarray
+    q0: np.ndarray
+    q: np.ndarray
+    generations: np.ndarray
+    converged: np.ndarray
+    barriers: np.ndarray
+    warm: bool
+    sequence: bool
+
+
+def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool, sequence: bool) -> GAPath:
+    """A :class:`GAPath` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
+    n, nq = len(targets), q0.shape[-1]
+    return GAPath(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
+                  np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.bool_), np.empty(n), bool(warm),
+                  bool(sequence))
+
+
 @njit(cache=True, error_model="numpy")
-def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, max_generations, eta_c, eta_m,
-              seed, pop):
+def solve_one(chain, s, target, q0, warm, pop):
     """NSGA-II for one target (2,) m. ``warm`` True: the first population is q0 (nq,) and Gaussian draws of
     standard deviation ``sigma`` times each joint's range around it (clipped); False: uniform in the box. Stops
     when a member is within ``tol`` (m) after at least MIN_GENERATIONS generations, or after ``max_generations``
     (the first is the initial population). ``pop`` (pop_size, nq) receives the final population.
     Returns (index of the answer in pop, generations, converged, errors (pop_size,), barriers (pop_size,),
-    ranks (pop_size,)): the answer is the least-barrier member within tol, else the least-error member."""
-    rng = seeded(seed)
+    ranks (pop_size,)): the answer is the least-barrier member within tol, else the least-error member. The
+    constants are those of the :class:`GASettings` ``s``."""
+    lower, upper, pop_size, sigma, cap, tol = s.lower, s.upper, s.pop_size, s.sigma, s.cap, s.tol
+    rng = seeded(s.seed)
     nq = q0.shape[0]
     n2 = 2 * pop_size
     x = np.empty((n2 + 1, nq))                  # the last row: scratch for an odd population's extra child
@@ -509,7 +549,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     keep = np.empty(pop_size, dtype=np.int64)
     x_new, scratch = np.empty((pop_size, nq)), np.empty(pop_size)
     perm, winners = np.empty(2 * pop_size, dtype=np.int64), np.empty(pop_size, dtype=np.int64)
-    ints, floats = np.empty((_INT_ROWS, n2 + 1), dtype=np.int64), np.empty((2, n2))     # survival's scratch
+    ints, floats = np.empty((INT_ROWS, n2 + 1), dtype=np.int64), np.empty((2, n2))     # survival's scratch
     _initial_population(x, pop_size, q0, warm, sigma, lower, upper, rng)
     # rows first .. count - 1 are new: the first pass ranks the initial population alone, the later ones add the
     # children. np.int64(0), not 0: numba compiles a function called with a literal 0 once more, for that literal
@@ -519,7 +559,7 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
     while True:
         _tip_errors(chain, target, x, first, count, error)
         _objectives(lower, upper, cap, x, first, count, error, f1, f2, cv)
-        presorted = survive_into(f1, f2, cv, count, pop_size, presorted, keep, rank, crowd, rng, ints, floats)
+        presorted = survive_into((f1, f2, cv), count, pop_size, presorted, keep, rank, crowd, rng, ints, floats)
         generations += 1
         # the survivors become rows 0 .. pop_size - 1
         _gather_rows(x, keep, x_new)
@@ -528,9 +568,9 @@ def solve_one(chain, lower, upper, target, q0, warm, pop_size, sigma, cap, tol, 
         if generations >= MIN_GENERATIONS and _least(error, pop_size) <= tol:
             converged = True
             break
-        if generations >= max_generations:
+        if generations >= s.max_generations:
             break
-        _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng)
+        _offspring(x, (f1, f2, cv, crowd), (perm, winners), s, rng)
         first, count = pop_size, n2
     for r in range(pop_size):
         copy_into(pop[r], x[r])
@@ -584,10 +624,14 @@ def _least(values, count):
 
 
 @njit(cache=True, error_model="numpy")
-def _offspring(x, f1, f2, cv, crowd, pop_size, perm, winners, lower, upper, eta_c, eta_m, rng):
+def _offspring(x, members, scratch, s, rng):
     """Rows pop_size .. 2 pop_size - 1 of x: children of binary-tournament winners among the first pop_size rows
     (two permutations give pop_size tournaments, whose winners pair up into pop_size / 2 matings: SBX with
-    probability P_CROSS, else copies), each then mutated with probability P_MUTATE."""
+    probability P_CROSS, else copies), each then mutated with probability P_MUTATE. ``members`` = (f1, f2, cv,
+    crowd) of the rows, ``scratch`` = (perm, winners), the constants those of the :class:`GASettings` ``s``."""
+    f1, f2, cv, crowd = members
+    perm, winners = scratch
+    pop_size, lower, upper, eta_c, eta_m = s.pop_size, s.lower, s.upper, s.eta_c, s.eta_m
     nq = x.shape[1]
     n2 = 2 * pop_size
     shuffled(pop_size, perm, rng)
@@ -626,34 +670,36 @@ def _answer(error, f2, pop_size, tol):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_path(chain, lower, upper, targets, q0, warm, pop_size, sigma, cap, tol, max_generations, eta_c, eta_m,
-               seed, sequence, q_out, generations, converged, barriers):
-    """:func:`solve_one` for each row of targets (N, 2) m: the answers into q_out (N, nq) rad, generations,
-    converged and barriers (N,). ``sequence`` True: a trajectory, each target's population around the previous
-    answer (the first around q0[0], or uniform when ``warm`` is False); False: independent targets, each around
-    q0[i] (``warm``) or uniform."""
+def solve_path(chain, s, path):
+    """:func:`solve_one` for each target of the :class:`GAPath` (its answers filled in), with the
+    :class:`GASettings` ``s``: a trajectory (``path.sequence``), each target's population around the previous
+    answer (the first around q0[0], or uniform when not ``path.warm``), or independent targets, each around q0[i]
+    (``path.warm``) or uniform."""
+    q_out = path.q
     nq = q_out.shape[1]
-    pop = np.empty((pop_size, nq))
+    pop = np.empty((s.pop_size, nq))
     start = np.empty(nq)
-    for i in range(targets.shape[0]):
-        if sequence:
-            copy_into(start, q0[0] if i == 0 else q_out[i - 1])
-            here_warm = warm or i > 0
+    for i in range(path.targets.shape[0]):
+        if path.sequence:
+            copy_into(start, path.q0[0] if i == 0 else q_out[i - 1])
+            here_warm = path.warm or i > 0
         else:
-            copy_into(start, q0[i])
-            here_warm = warm
-        best, generations[i], converged[i], _, bar, _ = solve_one(chain, lower, upper, targets[i], start, here_warm,
-                                                                  pop_size, sigma, cap, tol, max_generations, eta_c,
-                                                                  eta_m, seed, pop)
+            copy_into(start, path.q0[i])
+            here_warm = path.warm
+        best, path.generations[i], path.converged[i], _, bar, _ = solve_one(chain, s, path.targets[i], start,
+                                                                            here_warm, pop)
         copy_into(q_out[i], pop[best])
-        barriers[i] = bar[best]
+        path.barriers[i] = bar[best]
 
 
-def warmup(chain: PlanarChain, lower: np.ndarray, upper: np.ndarray) -> None:
-    """Compile (or load from numba's disk cache) the NSGA-II kernels for these types, outside any timed call."""
+def warmup(chain: PlanarChain, s: GASettings):
+    """Compile (or load from numba's disk cache) the NSGA-II kernels for these types, outside any timed call; the
+    trajectory and batch call :func:`solve_path` bound to the records' types (:func:`~.planar.bound`)."""
     nq = len(chain.signs)
     t = np.zeros((1, 2))
-    q0 = np.ascontiguousarray(lower, dtype=float).copy()
-    solve_one(chain, lower, upper, t[0], q0, True, 4, 0.005, 0.01, 1e-4, 1, 5.0, 20.0, 0, np.empty((4, nq)))
-    solve_path(chain, lower, upper, t, q0[None].copy(), True, 4, 0.005, 0.01, 1e-4, 1, 5.0, 20.0, 0, True,
-               np.empty((1, nq)), np.empty(1, dtype=np.int64), np.empty(1, dtype=np.bool_), np.empty(1))
+    q0 = np.ascontiguousarray(s.lower, dtype=float).copy()
+    small = s._replace(pop_size=4, max_generations=1)
+    solve_one(chain, small, t[0], q0, True, np.empty((4, nq)))
+    path = new_path(t, q0[None], True, True)
+    solve_path(chain, small, path)
+    return bound(solve_path, chain, s, path)

@@ -21,10 +21,16 @@ compiled on first use and cached on disk; :func:`warmup` compiles them ahead of 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof
+from numba.core.cpu import CPUTargetOptions
+
+#: ``njit`` options of a loop without reference counts (:func:`tip_errors_loop`, the LMDLS loop). ``_nrt`` is a
+#: private option of numba's CPU target: where a numba release lacks it, the loop compiles with the counts (same
+#: answers, slower).
+NO_REFCOUNTS: dict[str, Any] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 
 
 class PlanarChain(NamedTuple):
@@ -114,18 +120,10 @@ def sincos(x):
 def fk_jacobian_into(chain, q, frames, tip, jac):
     """The tip x(q) into ``tip`` (2,) m and the Jacobian into ``jac`` (2, nq) m/rad for one q (nq,) rad;
     ``frames`` (nq, 3) is scratch, left holding each joint's position P_j (m) and absolute angle A_j (rad).
-    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels
-    (:func:`fk_arrays_into` on the chain's arrays)."""
-    return fk_arrays_into(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-                          chain.tip_offset, chain.tip_angle, q, frames, tip, jac)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, frames, tip, jac):
-    """:func:`fk_jacobian_into` on the chain's fields given one by one (a kernel's hot loop passes arrays, not
-    the :class:`PlanarChain`: each array taken out of a tuple costs a reference count). Inlined into each caller
-    (a call passed the chain's arrays one by one and cost about as much as the kinematics); the frame of joint
-    j - 1 is carried in registers for the next joint (a serial chain reads no frame back)."""
+    Returns the tip angle phi (rad). No allocation: the building block of the solvers' kernels, inlined into each
+    caller; the frame of joint j - 1 is carried in registers for the next joint (a serial chain reads no frame
+    back)."""
+    parents, offsets, angles, signs, levers = chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers
     n = q.shape[0]
     px, py, pa = 0.0, 0.0, 0.0                        # joint j - 1's position and absolute angle
     for j in range(n):
@@ -143,10 +141,11 @@ def fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offse
             y = by + (s * ox + c * oy)
         px, py, pa = x, y, base + angles[j] + signs[j] * q[j]
         frames[j, 0], frames[j, 1], frames[j, 2] = px, py, pa
-    if tip_joint != n - 1:
-        px, py, pa = frames[tip_joint, 0], frames[tip_joint, 1], frames[tip_joint, 2]
+    if chain.tip_joint != n - 1:
+        t = chain.tip_joint
+        px, py, pa = frames[t, 0], frames[t, 1], frames[t, 2]
     s, c = sincos(pa)
-    ox, oy = tip_offset[0], tip_offset[1]
+    ox, oy = chain.tip_offset[0], chain.tip_offset[1]
     tx = px + (c * ox - s * oy)
     ty = py + (s * ox + c * oy)
     tip[0], tip[1] = tx, ty
@@ -154,7 +153,7 @@ def fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offse
         lever = levers[j]
         jac[0, j] = -lever * (ty - frames[j, 1])
         jac[1, j] = lever * (tx - frames[j, 0])
-    return pa + tip_angle
+    return pa + chain.tip_angle
 
 
 @njit(cache=True)
@@ -213,29 +212,50 @@ def planar_fk_jacobian_batch(chain, q):
     return tips, jacs
 
 
-@njit(cache=True, error_model="numpy")
-def tip_errors_into(chain, q, targets, lower, upper, error, inside):
-    """The verdict's numbers for answers q (N, nq) rad to targets (N, 2) m in one pass: the tip distance
-    |x(q_i) - target_i| (m) into ``error`` (N,) and whether lower <= q_i <= upper (every joint) into ``inside``
-    (N,) bool. A row with a non-finite angle gets error NaN and inside False. Returns the number of such rows.
-    (:func:`tip_errors_flat` on the chain's fields.)"""
-    ok = np.empty(q.shape[0], dtype=np.bool_)
-    return tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-                           chain.tip_offset, chain.tip_angle, q, targets, lower, upper, 0.0, False, error, inside,
-                           ok)[0]
+class Bounds(NamedTuple):
+    """What the verdict checks answers against: the limits ``lower``, ``upper`` (nq,) rad, the tolerance ``tol``
+    (m), and ``limits`` (whether success needs the answer inside the limits)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    tol: float
+    limits: bool
+
+
+class Checks(NamedTuple):
+    """The verdict's numbers of N answers, filled by :func:`tip_errors_into`: ``error`` (N,) m, ``inside`` (N,)
+    bool, ``ok`` (N,) bool."""
+
+    error: np.ndarray
+    inside: np.ndarray
+    ok: np.ndarray
+
+
+def new_checks(n: int) -> Checks:
+    """A :class:`Checks` of n answers, allocated."""
+    return Checks(np.empty(n), np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_))
 
 
 @njit(cache=True, error_model="numpy")
-def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, targets, lower,
-                    upper, tol, limits, error, inside, ok):
-    """:func:`tip_errors_into` with the chain's fields one by one (a call with the :class:`PlanarChain` spends
-    microseconds typing it: the verdict calls this one), and the success of each answer into ``ok`` (N,) bool:
-    error <= ``tol`` and, where ``limits``, inside. Returns (rows with a non-finite angle, answers not ok)."""
+def tip_errors_into(chain, q, targets, bounds, out):
+    """The verdict's numbers for answers q (N, nq) rad to targets (N, 2) m in one pass, into the :class:`Checks`
+    ``out``: the tip distance |x(q_i) - target_i| (m), whether lower <= q_i <= upper (every joint), and the success
+    error <= tol and, where ``bounds.limits``, inside. A row with a non-finite angle gets error NaN, inside and ok
+    False. Returns (rows with a non-finite angle, answers not ok). The scratch is allocated here for
+    :func:`tip_errors_loop`."""
+    n = q.shape[1]
+    return tip_errors_loop(chain, q, targets, bounds, out, (np.empty((n, 3)), np.empty(2), np.empty((2, n)),
+                                                            np.empty(n)))
+
+
+@njit(cache=True, error_model="numpy", **NO_REFCOUNTS)
+def tip_errors_loop(chain, q, targets, bounds, out, scratch):
+    """:func:`tip_errors_into` with its scratch (frames (nq, 3), tip (2,), Jacobian (2, nq), a row (nq,)) given;
+    without reference counts (it allocates nothing), so the records cost nothing to read per answer."""
+    frames, tip, jac, qi = scratch
+    lower, upper, tol, limits = bounds.lower, bounds.upper, bounds.tol, bounds.limits
+    error, inside, ok = out.error, out.inside, out.ok
     m, n = q.shape
-    frames = np.empty((n, 3))
-    jac = np.empty((2, n))
-    tip = np.empty(2)
-    qi = np.empty(n)                                  # a scratch row: no view of q made per answer
     bad, failed = 0, 0
     for i in range(m):
         finite, within = True, True
@@ -248,8 +268,7 @@ def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offs
             bad += 1
             failed += 1
             continue
-        fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, qi, frames, tip,
-                       jac)
+        fk_jacobian_into(chain, qi, frames, tip, jac)
         dx, dy = tip[0] - targets[i, 0], tip[1] - targets[i, 1]
         error[i] = e = math.sqrt(dx * dx + dy * dy)
         inside[i] = within
@@ -258,12 +277,11 @@ def tip_errors_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offs
     return bad, failed
 
 
-@njit(cache=True, error_model="numpy")
-def tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, tx, ty, lower,
-                     upper):
-    """The verdict's numbers of :func:`tip_errors_flat` for one answer q (nq,) rad and the target (tx, ty) m, in
+@njit(cache=True, error_model="numpy", inline="always")
+def tip_verdict(chain, q, tx, ty, lower, upper):
+    """The verdict's numbers of :func:`tip_errors_into` for one answer q (nq,) rad and the target (tx, ty) m, in
     the same operations (so the same values): (the tip error (m), NaN where q has a non-finite angle; whether
-    lower <= q <= upper). Two floats in, two values out: the one-target verdict's single compiled call."""
+    lower <= q <= upper)."""
     n = q.shape[0]
     within = True
     for j in range(n):
@@ -274,7 +292,7 @@ def tip_verdict_flat(parents, offsets, angles, signs, levers, tip_joint, tip_off
     frames = np.empty((n, 3))
     jac = np.empty((2, n))
     tip = np.empty(2)
-    fk_arrays_into(parents, offsets, angles, signs, levers, tip_joint, tip_offset, tip_angle, q, frames, tip, jac)
+    fk_jacobian_into(chain, q, frames, tip, jac)
     dx, dy = tip[0] - tx, tip[1] - ty
     return math.sqrt(dx * dx + dy * dy), within
 
@@ -294,13 +312,25 @@ def verdict_constants(chain: PlanarChain) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(cache=True, error_model="numpy")
 def tip_verdict_packed(ints, floats, q, tx, ty, lower, upper):
-    """:func:`tip_verdict_flat` on the chain as :func:`verdict_constants` packed it: seven arguments cross the call
-    instead of thirteen (numba types and unboxes each at every call)."""
+    """:func:`tip_verdict` on the chain as :func:`verdict_constants` packed it: seven arguments cross the call,
+    arrays that numba types at C speed (a :class:`PlanarChain` takes microseconds)."""
     n = ints.shape[0] - 1
-    return tip_verdict_flat(ints[:n], floats[:2 * n].reshape((n, 2)), floats[2 * n:3 * n], floats[3 * n:4 * n],
-                            floats[4 * n:5 * n], ints[n], floats[5 * n:5 * n + 2], floats[5 * n + 2], q, tx, ty,
-                            lower, upper)
+    chain = PlanarChain(ints[:n], floats[3 * n:4 * n], floats[:2 * n].reshape((n, 2)), floats[2 * n:3 * n],
+                        floats[4 * n:5 * n], ints[n], floats[5 * n:5 * n + 2], floats[5 * n + 2])
+    return tip_verdict(chain, q, tx, ty, lower, upper)
 
+
+def bound(dispatcher, *args):
+    """``dispatcher`` (a numba ``njit`` function) compiled, or loaded from its disk cache, for the types of
+    ``args``, and its compiled entry point for those types: a call that skips numba's typing of the arguments at
+    each call (microseconds for a named tuple of arrays, against tens of nanoseconds for an array). For records
+    made once and calls made often: the arguments of a call must have the types of ``args`` (C-contiguous arrays
+    of the same dtypes and dimensions), which the caller guarantees. Where the numba release has no such entry
+    point, the dispatcher itself (the same answers)."""
+    signature = tuple(typeof(a) for a in args)
+    dispatcher.compile(signature)
+    result = getattr(dispatcher, "overloads", {}).get(signature)
+    return getattr(result, "entry_point", None) or dispatcher
 
 
 def warmup(chain: PlanarChain) -> None:
@@ -311,9 +341,5 @@ def warmup(chain: PlanarChain) -> None:
     planar_fk(chain, q[0])
     planar_fk_batch(chain, q)
     planar_fk_jacobian_batch(chain, q)
-    tip_errors_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-                    chain.tip_offset, chain.tip_angle, q, np.zeros((1, 2)), q[0], q[0], 1e-10, True, np.empty(1),
-                    np.empty(1, dtype=np.bool_), np.empty(1, dtype=np.bool_))
-    tip_verdict_flat(chain.parents, chain.offsets, chain.angles, chain.signs, chain.levers, chain.tip_joint,
-                     chain.tip_offset, chain.tip_angle, q[0], 0.0, 0.0, q[0], q[0])
+    tip_errors_into(chain, q, np.zeros((1, 2)), Bounds(q[0], q[0], 1e-10, True), new_checks(1))
     tip_verdict_packed(*verdict_constants(chain), q[0], 0.0, 0.0, q[0], q[0])

@@ -105,10 +105,10 @@ TABLE_SPREAD = 0.2
 TABLE_PAD = 0.05
 
 
-class StartTable(NamedTuple):
-    """The analytical search's start table: the full search's optimal foot angles ``phi`` (G, G) rad at the nodes
-    of a square grid, per cell ``cells`` (G - 1, G - 1, 3): (branch, 0 where not safe; bracket low, high, rad), and
-    ``grid`` (x0, y0, 1 / spacing) (m, m, 1/m)."""
+class FootAngleTable(NamedTuple):
+    """The analytical search's start table of foot angles: the full search's optimal foot angles ``phi`` (G, G) rad
+    at the nodes of a square grid, per cell ``cells`` (G - 1, G - 1, 3): (branch, 0 where not safe; bracket low,
+    high, rad), and ``grid`` (x0, y0, 1 / spacing) (m, m, 1/m)."""
 
     phi: np.ndarray
     cells: np.ndarray
@@ -155,7 +155,7 @@ class AnalyticalSolver(BatchSolver):
         self._live = tuple(b for b in self.branches if self._branch_can_fit(b))
         self.kernel_constants = self._kernel_constants()
         self._packed = kernel.packed(self.kernel_constants)   # the one-target call's form of them
-        self._table: StartTable | None = None
+        self._table: FootAngleTable | None = None
         kernel.warmup(self.kernel_constants)
 
     # ------------------------------------------------------------------ geometry from the model
@@ -296,7 +296,7 @@ class AnalyticalSolver(BatchSolver):
         reference leg's straight knee is its limit and the reach at once): at most 4, else the reach and both knee
         limits (a superset)."""
         k = self._k
-        l1, l2 = k["l1"], k["l2"]
+        l1, l2, _ = self.link_lengths
         ends = {e for b in self._live for piece in self._knee_pieces(b) for e in piece}
         radii: list[float] = []
         for r2 in sorted(l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(e) for e in ends):
@@ -422,13 +422,13 @@ class AnalyticalSolver(BatchSolver):
         return q, phi, branch, feasible, evaluations.astype(int)
 
     # ------------------------------------------------------------------ the start table of batches
-    def start_table(self) -> StartTable:
-        """The start table of batches (:class:`StartTable`), made on first use by :meth:`_build_table`."""
+    def start_table(self) -> FootAngleTable:
+        """The start table of batches (:class:`FootAngleTable`), made on first use by :meth:`_build_table`."""
         if self._table is None:
             self._table = self._build_table()
         return self._table
 
-    def _build_table(self) -> StartTable:
+    def _build_table(self) -> FootAngleTable:
         """The full search at the nodes of a :data:`TABLE_NODES` x :data:`TABLE_NODES` grid over the square around
         the hip that holds the reach (:func:`~pinleg.kernels.analytical.table_nodes`). A cell is safe where all four
         corners have an in-limit optimum of the same branch, their foot angles within :data:`TABLE_SPREAD`, and no
@@ -447,7 +447,7 @@ class AnalyticalSolver(BatchSolver):
         lo, hi = cp.min(0), cp.max(0)
         safe = self._corners(ok.reshape(g, g)).all(0) & (cb == cb[0]).all(0) & (hi - lo <= TABLE_SPREAD)
         cells = np.stack([np.where(safe, cb[0], 0.0), lo - TABLE_PAD, hi + TABLE_PAD], axis=-1)
-        return StartTable(phi.reshape(g, g), np.ascontiguousarray(cells), (float(x0), float(y0), float(1.0 / h)))
+        return FootAngleTable(phi.reshape(g, g), np.ascontiguousarray(cells), (float(x0), float(y0), float(1.0 / h)))
 
     @staticmethod
     def _corners(a: np.ndarray) -> np.ndarray:

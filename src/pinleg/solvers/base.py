@@ -32,7 +32,7 @@ import numpy as np
 
 from ..analysis.workspace import MAX_TARGET_M, check_target
 from ..errors import ConfigurationError, TargetError
-from ..kernels.planar import planar_fk, tip_errors_flat, tip_verdict_packed, verdict_constants
+from ..kernels.planar import Bounds, Checks, bound, planar_fk, tip_errors_into, tip_verdict_packed, verdict_constants
 from ..model.leg import Leg, check_leg
 from ..model.reach import Reach, chain_reach
 from .options import SolverOptions, build_options
@@ -220,8 +220,11 @@ class Task:
         self.reach = chain_reach(leg, dim)
         self._planar = leg.planar_chain if dim == 2 else None
         c = self._planar
-        self._planar_fields = None if c is None else (c.parents, c.offsets, c.angles, c.signs, c.levers, c.tip_joint,
-                                                      c.tip_offset, c.tip_angle)
+        # the batch verdict's kernel, bound to the chain's record (no per-call typing of it)
+        self._tip_errors = None if c is None else bound(
+            tip_errors_into, c, np.zeros((1, leg.nq)), np.zeros((1, 2)),
+            Bounds(np.zeros(leg.nq), np.zeros(leg.nq), 0.0, True),
+            Checks(np.empty(1), np.empty(1, dtype=bool), np.empty(1, dtype=bool)))
         #: The chain as :func:`pinleg.kernels.planar.verdict_constants` packs it for the one-target verdict (None: not
         #: a planar 2-D task).
         self.verdict_constants = None if c is None else verdict_constants(c)
@@ -235,15 +238,18 @@ class Task:
     def tip_errors(self, q: np.ndarray, targets: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float,
                    limits: bool) -> BatchCheck | None:
         """On a planar chain with 2-D targets, the verdict's numbers in one compiled pass
-        (:func:`pinleg.kernels.planar.tip_errors_flat`) as a :class:`BatchCheck` (``ok``: error <= tol and, where
+        (:func:`pinleg.kernels.planar.tip_errors_into`) as a :class:`BatchCheck` (``ok``: error <= tol and, where
         ``limits``, inside; rows with a non-finite angle, answers not ok). None elsewhere."""
-        if self._planar_fields is None:
-            return None
         q = np.ascontiguousarray(q, dtype=float)
-        error, inside, ok = np.empty(len(q)), np.empty(len(q), dtype=bool), np.empty(len(q), dtype=bool)
-        bad, failed = tip_errors_flat(*self._planar_fields, q, np.ascontiguousarray(targets, dtype=float), lower,
-                                      upper, tol, limits, error, inside, ok)
-        return BatchCheck(error, inside, ok, bad, failed)
+        targets = np.ascontiguousarray(targets, dtype=float)
+        if self._tip_errors is None or q.shape != (len(targets), self.leg.nq) or targets.shape[1:] != (2,):
+            return None
+        n = len(q)
+        out = Checks(np.empty(n), np.empty(n, dtype=bool), np.empty(n, dtype=bool))
+        bounds = Bounds(np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float), float(tol),
+                        bool(limits))
+        bad, failed = self._tip_errors(self._planar, q, targets, bounds, out)
+        return BatchCheck(out.error, out.inside, out.ok, bad, failed)
 
     def verdict_one(self, q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> TipCheck | None:
         """On a planar chain with a 2-D target, the verdict's numbers for one contiguous float q (nq,) in one compiled

@@ -102,20 +102,19 @@ class CCDSolver(BatchSolver):
         self._starts = leg.random_configurations(o.restarts, seed=o.seed)   # the k-th restart of every target
         self._limits = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
         self._scalars = (o.tol, o.max_iterations, o.stall, o.restart_above)
+        self._settings = kernel.CCDSettings(*self._limits, np.ascontiguousarray(self._starts, dtype=float),
+                                            float(o.tol), int(o.max_iterations), float(o.stall),
+                                            float(o.restart_above))
         if self._chain is not None:            # compile or load the kernels here, never in a timed call
-            kernel.warmup(self._chain, *self._limits, self._starts)
+            self._solve_path_kernel = kernel.warmup(self._chain, self._settings)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
     def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
         """The kernel on targets (N, 2): a trajectory (``warm``, q0 (1, nq)) or independent targets (q0 (N, nq)).
         Returns (q (N, nq), iterations (N,), reasons, restarts used (N,))."""
-        n, nq = len(targets), self.leg.nq
-        q = np.empty((n, nq))
-        iterations, status, used = (np.empty(n, dtype=np.int64) for _ in range(3))
-        kernel.solve_path(self._chain, *self._limits, np.ascontiguousarray(targets, dtype=float),
-                          np.ascontiguousarray(q0, dtype=float), self._starts, *self._scalars, warm, q, iterations,
-                          status, used)
-        return q, iterations, [_REASONS[c] for c in status.tolist()], used
+        path = kernel.new_path(targets, q0, warm)
+        self._solve_path_kernel(self._chain, self._settings, path)
+        return path.q, path.iterations, [_REASONS[c] for c in path.status.tolist()], path.used
 
     def _solve(self, task, target, q0):
         if self._chain is None or task.dim != 2:

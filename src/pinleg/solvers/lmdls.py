@@ -95,6 +95,8 @@ def damping(leg, q: np.ndarray, a: float, b: float, floor: float) -> np.ndarray:
     The paper's lambda = a (2 (q - q_c) / (q_max - q_min))^b is negative or complex for q < q_c unless b is an
     even integer: the corrected form takes the magnitude and keeps a floor > 0 so that J^T J + D stays invertible
     for a redundant chain (J^T J is singular for J in R^(2x3))."""
+    if b == 2.0:   # the kernels' form: A_i (q_i - q_c,i)^2 with A_i = 4 a / (q_max,i - q_min,i)^2
+        return 4.0 * a / (leg.upper - leg.lower) ** 2 * (np.asarray(q) - leg.comfort_centre) ** 2 + floor
     return a * np.abs(normalised_offset(leg, q)) ** b + floor
 
 
@@ -129,23 +131,19 @@ class LMDLSSolver(BatchSolver):
         super().__init__(leg, **options)
         # the restart configurations, drawn once (eq. 2): the k-th restart of every target starts from starts[k]
         self.starts = leg.random_configurations(self.options.restarts, seed=self.options.seed)
-        self._range = leg.upper - leg.lower
-        self._a4 = 4.0 * self.options.a / self._range**2
         self._chain = leg.planar_chain
         self._table: tuple[kernel.StartTable, ...] | None = None
         #: The compiled kernels' constants (:class:`pinleg.kernels.lmdls.LMDLSSettings`), for direct kernel calls.
-        o = self.options
-        self.kernel_settings = kernel.lmdls_settings(
-            leg, self.starts, tol=o.tol, max_iterations=o.max_iterations, patience=o.patience, a=o.a, b=o.b,
-            floor=o.floor, mu0=o.mu0, mu_min=o.mu_min, up=o.up, down=o.down, null_gain=o.null_gain)
+        self.kernel_settings = kernel.lmdls_settings(leg, self.starts, self.options)
+        self._no_table = kernel.no_table(leg.nq)
         if self._chain is not None:
-            kernel.warmup(self._chain, self.kernel_settings)
-            fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(self.kernel_settings))
-            self._flat: tuple = fields
-            self._no_table: tuple = (np.empty((0, 0, leg.nq)), np.empty((0, 0), dtype=bool), (0.0, 0.0, 0.0), False)
+            # the kernels compiled (or loaded) and bound to the records' types; the one-target call's records: a
+            # given start (no table) now, the table's once it is made
+            self._kernels = kernel.warmup(self._chain, self.kernel_settings, self._lower_array, self._upper_array)
+            self._given = kernel.OneTarget(self._chain, self.kernel_settings, self._no_table, self._lower_array,
+                                           self._upper_array)
+            self._from_table: kernel.OneTarget | None = None
             self._centre_row = np.array(self.default_start()[None], dtype=float)  # the table path's q0 (read only)
-            self._one = kernel.one_target_constants(self._chain, self.kernel_settings, self._lower_array,
-                                                    self._upper_array)   # what the one-target call takes
 
     def _compiled(self, task: Task) -> bool:
         """Whether the compiled kernels solve this task: 2-D targets on a planar chain."""
@@ -162,12 +160,8 @@ class LMDLSSolver(BatchSolver):
     def _weights(self, q: np.ndarray, mu: float) -> np.ndarray:
         """W = D(lambda)^-1 per joint (nq,): (1 / mu) / (a |2 (q_i - q_c,i) / (q_max,i - q_min,i)|^b + floor), for
         b = 2 as (1 / mu) / (A_i (q_i - q_c,i)^2 + floor) with A_i = 4 a / (q_max,i - q_min,i)^2."""
-        u = q - self.leg.comfort_centre
-        if self.options.b == 2.0:
-            d = self._a4 * (u * u) + self.options.floor
-        else:
-            d = self.options.a * np.abs(2.0 * u / self._range) ** self.options.b + self.options.floor
-        return (1.0 / mu) / d
+        o = self.options
+        return (1.0 / mu) / damping(self.leg, q, o.a, o.b, o.floor)
 
     def reference_step(self, q, e, jac, mu):
         """The next candidate clip(q + dq) (nq,): dq = W J^T (J W J^T + I)^-1 e (:func:`dls_step`, the same step as
@@ -253,14 +247,13 @@ class LMDLSSolver(BatchSolver):
         solver shared by threads keeps no scratch."""
         q_out = np.empty((1, self.leg.nq))
         if q0 is None:
-            table = self.start_table()
-            table_args: tuple = (table.q, table.reached, table.grid, True)
-            start = self._centre_row
+            if self._from_table is None:
+                self._from_table = self._given._replace(table=self.start_table())
+            one, start = self._from_table, self._centre_row
         else:
-            table_args, start = self._no_table, np.ascontiguousarray(q0[None], dtype=float)
+            one, start = self._given, np.ascontiguousarray(q0[None], dtype=float)
         tx, ty = target.tolist()
-        args = (*self._one, *table_args, tx, ty, start, q_out)
-        it, code, used, error, inside = kernel.lmdls_one(*args)
+        it, code, used, error, inside = self._kernels.one(one, tx, ty, start, q_out)
         return RawSolution(q_out[0], int(it), _REASONS[code], {"restarts": int(used)}, "", TipCheck(error, inside))
 
     def _solve_path(self, task, targets, q0):
@@ -274,12 +267,9 @@ class LMDLSSolver(BatchSolver):
     def _kernel_sequence(self, targets: np.ndarray, q: np.ndarray | None) -> RawBatch:
         """The compiled trajectory: targets (n, 2) m from q (nq,) rad (None: the first sample's start in the table),
         in one call."""
-        n = len(targets)
-        q_out = np.empty((n, self.leg.nq))
-        iterations, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, np.int64)
-        q0 = self.default_start()[None] if q is None else np.array(q, dtype=float)[None]
-        self._run(targets, q0, q_out, iterations, codes, used, warm=True, table=q is None)
-        return RawBatch(q_out, iterations, ReasonCodes(codes, _REASONS))
+        q0 = self._centre_row if q is None else np.array(q, dtype=float)[None]
+        b = self._run(targets, q0, True, self.start_table() if q is None else self._no_table)
+        return RawBatch(b.q, b.iterations, ReasonCodes(b.codes, _REASONS))
 
     def _reference_sequence(self, task, targets: np.ndarray, q: np.ndarray) -> RawBatch:
         """The trajectory by :meth:`solve_reference`, each target from the previous answer (the first from q)."""
@@ -296,13 +286,12 @@ class LMDLSSolver(BatchSolver):
         a planar chain each target's start in the table (:meth:`start_table`), else the comfort centre): the batch
         kernel in one call (O(nq) scratch per target, no temporaries of size N), else the reference loop target by
         target."""
-        n = len(targets)
         if self._compiled(task):
-            q_out = np.empty((n, self.leg.nq))
-            it, codes, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-            self._run(targets, self._centre_row if q0 is None else q0, q_out, it, codes, used, warm=False,
-                      table=q0 is None)
-            return RawBatch(q_out, it, ReasonCodes(codes, _REASONS), {"restarts": used})
+            if q0 is None:
+                b = self._run(targets, self._centre_row, False, self.start_table())
+            else:
+                b = self._run(targets, q0, False, self._no_table)
+            return RawBatch(b.q, b.iterations, ReasonCodes(b.codes, _REASONS), {"restarts": b.restarts})
         q0 = self.default_start()[None] if q0 is None else q0
         parts = [self.solve_reference(task, t, q0[0 if len(q0) == 1 else i]) for i, t in enumerate(targets)]
         return RawBatch(np.array([p.q for p in parts]), np.array([p.iterations for p in parts]),
@@ -413,30 +402,19 @@ class LMDLSSolver(BatchSolver):
         if not which.any():
             return False
         s = self.kernel_settings if restarts else self.kernel_settings._replace(starts=np.empty((0, self.leg.nq)))
-        n = int(which.sum())
-        q = np.empty((n, self.leg.nq))
-        it, codes, used = np.empty(n, np.int64), np.empty(n, np.int8), np.empty(n, np.int64)
-        fields = tuple(kernel.flat_chain(self._chain)) + tuple(kernel.flat_settings(s))
-        table_args = self._no_table if coarse is None else (coarse.q, coarse.reached, coarse.grid, True)
-        self._run(nodes[which], starts[which], q, it, codes, used, warm=False, table=False, fields=fields,
-                  table_args=table_args)
-        ok = codes == kernel.CONVERGED
+        b = self._run(nodes[which], starts[which], False, self._no_table if coarse is None else coarse, s)
+        ok = b.codes == kernel.CONVERGED
         sel = np.argwhere(which)[ok]
-        table_q[sel[:, 0], sel[:, 1]] = q[ok]
+        table_q[sel[:, 0], sel[:, 1]] = b.q[ok]
         reached[sel[:, 0], sel[:, 1]] = True
         return bool(ok.any())
 
-    def _run(self, targets, q0, q_out, iterations, codes, used, warm: bool, table: bool,
-             fields: tuple | None = None, table_args: tuple | None = None) -> None:
+    def _run(self, targets, q0, warm: bool, table: kernel.StartTable,
+             settings: kernel.LMDLSSettings | None = None) -> kernel.Batch:
         """The compiled loop (:func:`pinleg.kernels.lmdls.lmdls_flat`) on targets (N, 2) from q0 (1 or N, nq),
-        warm-started or not, the first (or every) start from the table or not; fills the output arrays. ``fields``:
-        the chain's and settings' fields (None: this solver's); ``table_args``: another table's fields, when not
-        ``table`` (None: no table)."""
-        if table:
-            t = self.start_table()
-            table_args = (t.q, t.reached, t.grid, True)
-        elif table_args is None:
-            table_args = self._no_table
-        args = (*(self._flat if fields is None else fields), *table_args, np.ascontiguousarray(targets, dtype=float),
-                np.ascontiguousarray(q0, dtype=float), q_out, iterations, codes, used, warm)
-        kernel.lmdls_flat(*args)
+        warm-started (a trajectory) or not, from the start ``table`` (its first, or every, start) or, with the
+        empty table, from q0; ``settings``: the kernel's constants (None: this solver's). The filled
+        :class:`~pinleg.kernels.lmdls.Batch`."""
+        batch = kernel.new_batch(targets, q0, warm)
+        self._kernels.flat(self._chain, self.kernel_settings if settings is None else settings, table, batch)
+        return batch

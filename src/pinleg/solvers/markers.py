@@ -294,11 +294,14 @@ def _fit_planar(frames, data, sw, q, leg, gtol, xtol, max_iterations, progress):
     iterations = np.empty(n, dtype=np.int64)
     codes = np.empty(n, dtype=np.int64)
     targets = np.ascontiguousarray(data.transpose(1, 0, 2))
+    settings = kernel.FitSettings(np.ascontiguousarray(sw, dtype=float), np.ascontiguousarray(leg.lower, dtype=float),
+                                  np.ascontiguousarray(leg.upper, dtype=float), float(gtol), float(xtol),
+                                  int(max_iterations))
     step = n if progress is None else PROGRESS_CHUNK
     for a in range(0, n, step):
         b = min(a + step, n)
-        kernel.fit_sequence(leg.planar_chain, frames, targets[a:b], sw, leg.lower, leg.upper, q.copy(), float(gtol),
-                            float(xtol), int(max_iterations), out[a:b], iterations[a:b], codes[a:b])
+        kernel.fit_sequence(leg.planar_chain, frames, settings, targets[a:b], q.copy(),
+                            (out[a:b], iterations[a:b], codes[a:b]))
         q = out[b - 1]
         if progress is not None:
             progress(b, n)

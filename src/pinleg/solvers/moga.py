@@ -103,19 +103,18 @@ class MOGASolver(BatchSolver):
     own_default = True
     Options = MOGAOptions
     options: MOGAOptions
-    _box: tuple[np.ndarray, np.ndarray]                  # (nq,) lower and upper joint limits [rad]
-    # pop_size, sigma, error_cap [m], tol [m], generations, crossover eta, mutation eta, seed
-    _scalars: tuple[int, float, float, float, int, float, float, int]
+    _settings: kernel.GASettings                         # the box and the GA's constants, the kernels' record
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
         self._chain = serial_chain(leg)       # the compiled kernel's chain, None where it does not apply
-        self._box = (np.ascontiguousarray(leg.lower, dtype=float), np.ascontiguousarray(leg.upper, dtype=float))
         o = self.options
-        self._scalars = (o.pop_size, o.sigma, o.error_cap, o.tol, o.max_iterations, ETA_CROSSOVER, ETA_MUTATION,
-                         o.seed)
+        self._settings = kernel.GASettings(np.ascontiguousarray(leg.lower, dtype=float),
+                                           np.ascontiguousarray(leg.upper, dtype=float), int(o.pop_size),
+                                           float(o.sigma), float(o.error_cap), float(o.tol), int(o.max_iterations),
+                                           float(ETA_CROSSOVER), float(ETA_MUTATION), int(o.seed))
         if self._chain is not None:            # compile or load the kernels here, never in a timed call
-            kernel.warmup(self._chain, *self._box)
+            self._solve_path_kernel = kernel.warmup(self._chain, self._settings)
 
     def _kernel(self, task) -> bool:
         return self._chain is not None and task.dim == 2
@@ -173,8 +172,8 @@ class MOGASolver(BatchSolver):
         pop = np.empty((self.options.pop_size, self.leg.nq))
         start = self.leg.comfort_centre if q0 is None else np.asarray(q0, dtype=float)
         best, generations, converged, error, bar, rank = kernel.solve_one(
-            self._chain, *self._box, np.ascontiguousarray(target, dtype=float), np.ascontiguousarray(start),
-            q0 is not None, *self._scalars, pop)
+            self._chain, self._settings, np.ascontiguousarray(target, dtype=float), np.ascontiguousarray(start),
+            q0 is not None, pop)
         q = pop[best].copy()
         extra = {"generations": int(generations), "evaluations": int(generations) * self.options.pop_size,
                  "barrier": float(bar[best]), "polished": False}
@@ -188,12 +187,10 @@ class MOGASolver(BatchSolver):
         """The kernel on targets (N, 2): a trajectory (``sequence``, from q0 (1, nq) or None) or independent targets
         (q0 (N, nq) or None). Returns (q (N, nq), generations (N,), reasons)."""
         n = len(targets)
-        q = np.empty((n, self.leg.nq))
-        generations, converged, bars = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_), np.empty(n)
         start = np.tile(self.leg.comfort_centre, (1 if sequence else n, 1)) if q0 is None else q0
-        kernel.solve_path(self._chain, *self._box, np.ascontiguousarray(targets, dtype=float),
-                          np.ascontiguousarray(start, dtype=float), q0 is not None, *self._scalars, sequence, q,
-                          generations, converged, bars)
+        path = kernel.new_path(targets, start, q0 is not None, sequence)
+        self._solve_path_kernel(self._chain, self._settings, path)
+        q, generations, converged = path.q, path.generations, path.converged
         reasons = [self._reason(c) for c in converged.tolist()]
         if self.options.polish:
             task = self.task(2)

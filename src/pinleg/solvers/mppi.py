@@ -62,19 +62,18 @@ class MPPISolver(BatchSolver):
         self._chain = chain_kernel.serial_chain(leg)   # None where the kernel does not apply
         self._chain_fields = None if self._chain is None else tuple(self._chain)   # the one-target call's form
         self._scalars = (self.tol, self.max_iterations, self.options.max_step, self.options.rcond)
+        self._settings = kernel.MPPISettings(float(self.tol), int(self.max_iterations), float(self.options.max_step),
+                                             float(self.options.rcond))
         if self._chain is not None:            # compile or load the kernels here, never in a timed call
-            kernel.warmup(self._chain)
+            self._solve_path_kernel = kernel.warmup(self._chain, self._settings)
 
     # ------------------------------------------------------------------ the compiled kernel (2-D, serial chain)
     def _kernel_path(self, targets: np.ndarray, q0: np.ndarray, warm: bool):
         """The kernel on targets (N, 2): a trajectory (``warm``, q0 (1, nq)) or independent targets (q0 (N, nq)).
         Returns (q (N, nq), iterations (N,), reasons)."""
-        n = len(targets)
-        q = np.empty((n, self.leg.nq))
-        iterations, status = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-        kernel.solve_path(self._chain, np.ascontiguousarray(targets, dtype=float),
-                          np.ascontiguousarray(q0, dtype=float), *self._scalars, warm, q, iterations, status)
-        return q, iterations, [_REASONS[c] for c in status.tolist()]
+        path = kernel.new_path(targets, q0, warm)
+        self._solve_path_kernel(self._chain, self._settings, path)
+        return path.q, path.iterations, [_REASONS[c] for c in path.status.tolist()]
 
     def _solve(self, task, target, q0):
         if self._chain is None or task.dim != 2:

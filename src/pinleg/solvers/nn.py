@@ -54,7 +54,8 @@ from threadpoolctl import threadpool_limits
 from ..analysis.workspace import PAPER_WORKSPACE_SAMPLES, sample_workspace
 from ..errors import CacheError, OptionError, TargetError
 from ..io.atomic import write_atomic
-from ..kernels.mlp import forward_into
+from ..kernels.mlp import Weights, forward_into
+from ..kernels.planar import bound
 from . import register
 from ._common import clip
 from .base import RawBatch, StopReason, Task
@@ -114,6 +115,7 @@ class _Network:
     def __init__(self, **arrays):
         for k in self.ARRAYS:
             setattr(self, k, np.ascontiguousarray(arrays[k], dtype=float))
+        self._weights: tuple | None = None   # (the limits' bytes, the kernel's Weights, forward_into bound to them)
 
     def predict(self, targets: np.ndarray) -> np.ndarray:
         """q (N, nq) = de-standardised W2 s(W1 u + b1) + b2 for targets (N, d): the numpy form, the reference of
@@ -125,8 +127,14 @@ class _Network:
         """:meth:`predict` clipped into [lower, upper], for contiguous float targets (N, d): one compiled call
         (:func:`pinleg.kernels.mlp.forward_into`)."""
         out = np.empty((len(targets), len(self.b2)))
-        forward_into(targets, self.w1, self.b1, self.w2, self.b2, self.x_mean, self.x_scale, self.y_mean,
-                     self.y_scale, lower, upper, out)
+        key = (np.asarray(lower, dtype=float).tobytes(), np.asarray(upper, dtype=float).tobytes())
+        if self._weights is None or self._weights[0] != key:   # the record made once per pair of limits
+            weights = Weights(self.w1, self.b1, self.w2, self.b2, self.x_mean, self.x_scale, self.y_mean,
+                              self.y_scale, np.ascontiguousarray(lower, dtype=float),
+                              np.ascontiguousarray(upper, dtype=float))
+            self._weights = (key, weights, bound(forward_into, targets, weights, out))
+        _, weights, forward = self._weights
+        forward(targets, weights, out)
         return out
 
     def to_bytes(self, meta: dict) -> bytes:

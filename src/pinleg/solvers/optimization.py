@@ -93,8 +93,7 @@ class OptimizationSolver(BatchSolver):
     respects_limits = True
     Options = OptimizationOptions
     options: OptimizationOptions
-    _box: tuple[np.ndarray, np.ndarray, np.ndarray]      # (nq,) lower and upper limits, comfort centre [rad]
-    _scalars: tuple[bool, int, float, float]             # comfort objective?, max iterations, gtol, xtol [rad]
+    _settings: kernel.BarrierSettings                    # the limits, comfort centre, restarts and tolerances
 
     def __init__(self, leg, **options):
         super().__init__(leg, **options)
@@ -106,11 +105,12 @@ class OptimizationSolver(BatchSolver):
             self._f = (lambda q: float(comfort_cost(leg, q)), lambda q: comfort_grad(leg, q),
                        lambda q: comfort_hess(leg, q))
         self._chain = serial_chain(leg)           # the compiled kernel's chain, None where it does not apply
-        self._box = tuple(np.ascontiguousarray(v, dtype=float) for v in (leg.lower, leg.upper, leg.comfort_centre))
-        self._starts = leg.random_configurations(o.restarts, seed=o.seed)
-        self._scalars = (o.objective == "comfort", o.max_iterations, o.gtol, o.xtol)
+        box = tuple(np.ascontiguousarray(v, dtype=float) for v in (leg.lower, leg.upper, leg.comfort_centre))
+        starts = np.ascontiguousarray(leg.random_configurations(o.restarts, seed=o.seed), dtype=float)
+        self._settings = kernel.BarrierSettings(*box, starts, o.objective == "comfort", int(o.max_iterations),
+                                                float(o.gtol), float(o.xtol))
         if self._chain is not None:            # compile or load the kernels here, never in a timed call
-            kernel.warmup(self._chain, *self._box, self._starts)
+            self._solve_one_kernel, self._solve_path_kernel = kernel.warmup(self._chain, self._settings)
 
     def _kernel(self, task) -> bool:
         return self._chain is not None and task.dim == 2
@@ -119,8 +119,8 @@ class OptimizationSolver(BatchSolver):
         """One interior-point solve from start: (q, iterations, message)."""
         if self._kernel(task):
             q = np.array(start, dtype=float)
-            iterations, status = kernel.solve_one(self._chain, *self._box, np.ascontiguousarray(target, dtype=float),
-                                                  q, self._starts, *self._scalars)
+            iterations, status = self._solve_one_kernel(self._chain, self._settings,
+                                                        np.ascontiguousarray(target, dtype=float), q)
             return q, int(iterations), _MESSAGES[status]
         leg = self.leg
         fun, grad, hess = self._f
@@ -182,8 +182,9 @@ class OptimizationSolver(BatchSolver):
         start, done = np.ascontiguousarray(q0, dtype=float), 0
         while done < n:
             part = slice(done, n)
-            kernel.solve_path(self._chain, *self._box, targets[part], start if warm else start[part], self._starts,
-                              *self._scalars, warm, q[part], iterations[part], status[part])
+            path = kernel.Path(targets[part], start if warm else start[part], q[part], iterations[part],
+                               status[part], warm)
+            self._solve_path_kernel(self._chain, self._settings, path)
             error = task.error(q[part], targets[part])
             bad = np.flatnonzero(error > self.tol)
             if not bad.size:

@@ -83,8 +83,7 @@ def animation_html(scene: AnimatedScene, speed: float = 1.0, loop: bool = True, 
 
 
 def save_animation_html(leg, t, q_by_name: dict, path, targets=None, *, layout: str = "ghost",
-                        speed: float = 1.0, loop: bool = True, camera: Camera | None = None,
-                        title: str | None = None, max_fps: float = 120.0) -> Path:
+                        camera: Camera | None = None, **replay) -> Path:
     """Save the replay of one or several joint trajectories of ``leg`` as ONE self-contained HTML file.
 
     ``t`` (N,) s, strictly increasing; ``q_by_name`` {method name: q (N, nq) rad}; ``path`` the .html file
@@ -92,10 +91,11 @@ def save_animation_html(leg, t, q_by_name: dict, path, targets=None, *, layout: 
     moving marker. Keyword options: ``layout`` "ghost" (coloured transparent copies in one place) or "side"
     (copies offset laterally); ``speed`` (0.25: four times slower than real time); ``loop``; ``camera``
     (:class:`~pinleg.viz.scene.Camera`); ``title``; ``max_fps``: keyframes per second of replay at most (the
-    viewer interpolates between them; 120 keeps a 1 kHz trajectory smooth and the file small). Returns the path.
+    viewer interpolates between them; 120 keeps a 1 kHz trajectory smooth and the file small). ``speed``
+    (1.0), ``loop`` (True), ``title`` (None) and ``max_fps`` (120.0) go to :func:`animation_html`. Returns the path.
     """
     scene = LegScene(leg, t, q_by_name, targets, layout=layout, camera=camera)
-    page = animation_html(scene, speed=speed, loop=loop, title=title, max_fps=max_fps)
+    page = animation_html(scene, **replay)
     return write_atomic(Path(path), page)
 
 

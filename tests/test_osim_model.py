@@ -394,3 +394,17 @@ def test_joints_and_bodies_among_the_model_components_equal_opensim(tmp_path):
     for k, q in enumerate(qs):
         np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
         np.testing.assert_allclose(model.body_origins(q)[:-1], bodies[k], rtol=0, atol=1e-9)
+
+
+def test_check_script_finds_the_example_models_agree_and_a_broken_one_refused(tmp_path, capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("check_osim_models", DATA.parents[2] / "scripts" /
+                                                  "check_osim_models.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    (tmp_path / "broken.osim").write_text("<OpenSimDocument><Model name='m'>")
+    assert script.main([str(SUBJECT), str(tmp_path), "--configurations", "2"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[2].startswith("| subject01_simbody.osim | agrees | 23 | 39 |")
+    assert rows[3].startswith("| broken.osim | pinleg refuses |") and "malformed XML" in rows[3]

@@ -60,8 +60,15 @@ def _objects(cmds, under: str) -> dict[str, dict]:
 
 
 def _meshes(cmds) -> dict[str, dict]:
-    """The bodies' mesh objects by path."""
-    return {c["path"]: c for c in cmds if c["type"] == "set_object" and re.search(r"/bodies/[^/]+/mesh\d+$", c["path"])}
+    """The bodies' and the ground's mesh objects by path."""
+    return {c["path"]: c for c in cmds
+            if c["type"] == "set_object" and re.search(r"/(bodies/[^/]+|ground)/mesh\d+$", c["path"])}
+
+
+def _node_of(model, frame: str) -> str:
+    """The replay's node of the body (or the ground) a frame moves with."""
+    body = model.frame_placement(frame)[0]
+    return "/meshcat/pinleg/ground" if body == "/ground" else f"/meshcat/pinleg/bodies/{body.rsplit('/', 1)[-1]}"
 
 
 def _transforms(cmds) -> dict[str, np.ndarray]:
@@ -103,17 +110,18 @@ def test_replay_holds_the_meshes_the_markers_and_the_model_fk(model, motion, mar
     _page_is_self_contained(page)
     assert isinstance(rec, ReplayFile) and rec.size == rec.path.stat().st_size and not list(tmp_path.glob(".*.tmp"))
     assert rec.frames == t.size and rec.missing == () and rec.capsules == ()
-    assert len(rec.meshes) == len(model.meshes) == 19
+    assert len(rec.meshes) == len(model.meshes) == 20  # 19 bones and the treadmill (on the ground)
     cmds = decode_commands(page)
     meshes = _meshes(cmds)
     transforms = _transforms(cmds)
     # every mesh the model names, whole (as many vertices as its .vtp file), scaled by its scale factors
-    by_body = {}
+    by_node = {}
     for m in model.meshes:
-        by_body.setdefault(m.frame.rsplit("/", 1)[-1], []).append(m)
-    for body, ms in by_body.items():
+        by_node.setdefault(_node_of(model, m.frame), []).append(m)
+    assert "/meshcat/pinleg/ground" in by_node
+    for node, ms in by_node.items():
         for i, m in enumerate(ms):
-            path = f"/meshcat/pinleg/bodies/{body}/mesh{i}"
+            path = f"{node}/mesh{i}"
             position = meshes[path]["object"]["geometries"][0]["data"]["attributes"]["position"]
             assert len(position["array"].data) == 12 * _vtp_points(DATA / "Geometry" / m.file)
             assert np.allclose(transforms[path], np.diag([*m.scale, 1.0]))
@@ -151,7 +159,7 @@ def test_capsules_stand_in_without_the_geometry_folder(model, motion, tmp_path):
     rec = save_replay_html(bare, (t, q), tmp_path / "caps.html")
     _page_is_self_contained(rec.path.read_text())
     assert rec.meshes == () and rec.capsules == bare.body_names
-    assert len(rec.missing) == 19 and all("not found" in line for line in rec.missing)  # each mesh listed once
+    assert len(rec.missing) == 20 and all("not found" in line for line in rec.missing)  # each mesh listed once
     assert {line.split()[0] for line in rec.missing} == {m.file for m in model.meshes}
     cmds = decode_commands(rec.path.read_text())
     assert not _meshes(cmds)
@@ -172,12 +180,12 @@ def test_one_missing_and_one_broken_mesh_are_listed_not_raised(model, motion, tm
     (tmp_path / "Geometry" / "femur_r.vtp").unlink()
     (tmp_path / "Geometry" / "tibia_l.vtp").write_text('<?xml version="1.0"?>\n<VTKFile type="PolyData">')
     rec = save_replay_html(read_model(path), (t, q), tmp_path / "partial.html")
-    assert rec.capsules == ("femur_r", "tibia_l") and len(rec.meshes) == 17
+    assert rec.capsules == ("femur_r", "tibia_l") and len(rec.meshes) == 18
     assert [line.split()[0] for line in rec.missing] == ["femur_r.vtp", "tibia_l.vtp"]
     assert "not found" in rec.missing[0] and "tibia_l.vtp" in rec.missing[1]
     cmds = decode_commands(rec.path.read_text())
     assert "/meshcat/pinleg/bodies/femur_r/capsule0/cylinder" in _objects(cmds, "/capsule")
-    assert "/meshcat/pinleg/bodies/femur_l/mesh0" in _meshes(cmds) and len(_meshes(cmds)) == 17
+    assert "/meshcat/pinleg/bodies/femur_l/mesh0" in _meshes(cmds) and len(_meshes(cmds)) == 18
     out, err = capfd.readouterr()
     assert err == "" and out == ""  # listed in the result, nothing printed (VTK's messages silenced)
 
@@ -190,12 +198,12 @@ def test_meshes_found_in_the_models_folder_and_in_extra_folders(model, motion, t
     path = _bare_model(flat)
     for f in (DATA / "Geometry").glob("*.vtp"):
         shutil.copy(f, flat / f.name)  # next to the model file
-    assert len(save_replay_html(read_model(path), short, tmp_path / "a.html").meshes) == 19
+    assert len(save_replay_html(read_model(path), short, tmp_path / "a.html").meshes) == 20
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     alone = _bare_model(elsewhere)
     rec = save_replay_html(read_model(alone), short, tmp_path / "b.html", geometry=[DATA / "Geometry"])
-    assert len(rec.meshes) == 19 and rec.missing == ()
+    assert len(rec.meshes) == 20 and rec.missing == ()
     none = save_replay_html(model, short, tmp_path / "c.html", geometry=None)  # capsules asked for
     assert none.meshes == () and len(none.capsules) == 12 and all("not drawn" in m for m in none.missing)
 
@@ -354,10 +362,40 @@ def test_big_meshes_are_decimated_and_without_vtk_capsules_stand_in(model, motio
     small = save_replay_html(model, short, tmp_path / "small.html", max_triangles=300)
     faces = {path: len(c["object"]["geometries"][0]["data"]["index"]["array"].data) // 12
              for path, c in _meshes(decode_commands(small.path.read_text())).items()}
-    assert len(faces) == 19 and max(faces.values()) <= 330
+    assert len(faces) == 20 and max(faces.values()) <= 330
     assert faces["/meshcat/pinleg/bodies/femur_r/mesh0"] < 908  # the .vtp's 908 triangles, decimated
     assert small.size < full.size - 500_000
     monkeypatch.setitem(sys.modules, "vtkmodules.vtkIOXML", None)  # as if vtk were not installed
     bare = save_replay_html(model, short, tmp_path / "novtk.html")
     assert bare.meshes == () and len(bare.capsules) == 12
-    assert len(bare.missing) == 19 and all("vtk package is not installed" in m for m in bare.missing)
+    assert len(bare.missing) == 20 and all("vtk package is not installed" in m for m in bare.missing)
+
+
+def test_a_mesh_on_an_offset_frame_moves_with_its_body(model, motion, tmp_path):
+    """The femur's mesh moved onto a PhysicalOffsetFrame of the femur (translated and turned): drawn under the
+    femur's node at the frame's offset, then scaled."""
+    t, q = motion
+    text = MODEL.read_text()
+    start = text.index('<Mesh name="femur_r_geom_1">')
+    end = text.index("</Mesh>", start) + len("</Mesh>")
+    mesh = text[start:end]
+    frame = ('<PhysicalOffsetFrame name="femur_r_bone"><socket_parent>..</socket_parent>'
+             "<translation>0.01 -0.2 0.03</translation><orientation>0 0 0.5</orientation>"
+             f"<attached_geometry>{mesh}</attached_geometry></PhysicalOffsetFrame>")
+    body = text.index('<Body name="femur_r">')
+    body_end = text.index("</Body>", body)
+    inside = text[body:body_end].replace(mesh, "")
+    inside = inside.replace("<components>", f"<components>{frame}", 1) if "<components>" in inside else \
+        inside + f"<components>{frame}</components>"
+    (tmp_path / "Geometry").mkdir()
+    shutil.copy(DATA / "Geometry" / "femur_r.vtp", tmp_path / "Geometry")
+    (tmp_path / "moved.osim").write_text(text[:body] + inside + text[body_end:])
+    moved = read_model(tmp_path / "moved.osim")
+    femur = [m for m in moved.meshes if m.file == "femur_r.vtp"]
+    assert len(femur) == 1 and femur[0].frame == "/bodyset/femur_r/femur_r_bone"
+    rec = save_replay_html(moved, (t[:3], q[:3]), tmp_path / "moved.html")
+    assert "femur_r" not in rec.capsules
+    placement = _transforms(decode_commands(rec.path.read_text()))["/meshcat/pinleg/bodies/femur_r/mesh0"]
+    c, s = np.cos(0.5), np.sin(0.5)
+    assert np.allclose(placement[:3, 3], [0.01, -0.2, 0.03])
+    assert np.allclose(placement[:3, :3], np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) * femur[0].scale)

@@ -32,10 +32,12 @@ from ..viz.replay import animation_html, key_frames
 from ..viz.scene import SIDE_VIEW, Camera, css_colour, draw_stage, frame_points
 from .geometry import SurfaceMesh, find_mesh_file, read_surface
 from .model import OsimModel
+from .tree import GROUND
 
 #: OpenSim's ground (x forward, y up, z to the right) turned to meshcat's (z up): p_meshcat = R p_opensim
 Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 BONE = (0.80, 0.70, 0.52)
+GROUND_GEOMETRY = (0.55, 0.57, 0.62)  # a treadmill, a floor: grey, not bone
 MODEL_MARKER = (0.90, 0.20, 0.55)
 MEASURED_MARKER = (0.12, 0.47, 0.71)
 MARKER_RADIUS_M = 0.012
@@ -148,8 +150,8 @@ def _nearest_rows(times: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------------------- the bodies
 class _BodyDrawing(NamedTuple):
-    """What one body carries: meshes (mesh, scale (3,)), capsules ((3,) start, (3,) end in the body frame)
-    and markers (name, (3,) location)."""
+    """What one body (or the ground) carries: meshes (mesh, 4x4 placement in the body frame, the mesh's scale
+    included), capsules ((3,) start, (3,) end in the body frame) and markers (name, (3,) location)."""
 
     meshes: list[tuple[SurfaceMesh, np.ndarray]]
     capsules: list[tuple[np.ndarray, np.ndarray]]
@@ -158,9 +160,10 @@ class _BodyDrawing(NamedTuple):
     def local_points(self) -> np.ndarray:
         """Points in the body frame whose box holds everything drawn (for framing the camera)."""
         pts = [np.zeros((1, 3))]
-        for mesh, scale in self.meshes:
-            v = mesh.vertices * scale
-            pts.append(np.array([v.min(axis=0), v.max(axis=0)]))
+        for mesh, placement in self.meshes:
+            lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            pts.append(corners @ placement[:3, :3].T + placement[:3, 3])
         pts += [np.array(c) for c in self.capsules]
         pts += [loc[None] for _, loc in self.markers]
         return np.concatenate(pts)
@@ -185,36 +188,49 @@ def _capsules(model: OsimModel) -> dict[str, list[tuple[np.ndarray, np.ndarray]]
     return out
 
 
-def body_drawings(model: OsimModel, search, max_triangles: int) -> tuple[dict[str, _BodyDrawing], ReplayFile]:
-    """Per body path, what it carries; and the record of what was drawn (meshes, missing, capsules; the
-    ReplayFile's path, size and frames are left empty)."""
-    meshes: dict[str, list[tuple[SurfaceMesh, np.ndarray]]] = {b.path: [] for b in model.bodies}
+def _mesh_placement(model: OsimModel, mesh) -> tuple[str, np.ndarray]:
+    """The body (or ``/ground``) a mesh moves with, and its 4x4 placement in that body's frame (the frame's
+    offset, then the mesh's scale factors)."""
+    body, offset = model.frame_placement(mesh.frame)
+    T = _pose(offset.R, offset.p)
+    return body, T @ np.diag([*np.asarray(mesh.scale, dtype=float), 1.0])
+
+
+def _read_meshes(model: OsimModel, search, max_triangles: int):
+    """{body path: [(mesh, placement)]}, the files drawn, the lines of the missing ones and the bodies whose
+    meshes are not all drawn."""
+    meshes: dict[str, list[tuple[SurfaceMesh, np.ndarray]]] = {}
     incomplete, drawn, missing = set(), [], []
     for m in model.meshes:
-        if m.frame not in meshes:
-            missing.append(f"{m.file} ({m.frame}): attached to a frame that is not a body")
-            continue
+        body, placement = _mesh_placement(model, m)
         found = None if search is None else find_mesh_file(m.file, model.path, search)
-        if found is None:
-            missing.append(f"{m.file} ({m.frame}): " + ("meshes not drawn" if search is None else "not found"))
-            incomplete.add(m.frame)
-            continue
         try:
-            meshes[m.frame].append((read_surface(found, max_triangles), np.asarray(m.scale, dtype=float)))
+            if found is None:
+                raise DataError("meshes not drawn" if search is None else "not found")
+            meshes.setdefault(body, []).append((read_surface(found, max_triangles), placement))
             drawn.append(str(found))
         except DataError as exc:
             missing.append(f"{m.file} ({m.frame}): {exc}")
-            incomplete.add(m.frame)
+            incomplete.add(body)
+    return meshes, drawn, missing, incomplete
+
+
+def body_drawings(model: OsimModel, search, max_triangles: int) -> tuple[dict[str, _BodyDrawing], ReplayFile]:
+    """Per body path (and ``/ground``), what it carries; and the record of what was drawn (meshes, missing,
+    capsules; the ReplayFile's path, size and frames are left empty)."""
+    meshes, drawn, missing, incomplete = _read_meshes(model, search, max_triangles)
     capsules = _capsules(model)
     markers: dict[str, list[tuple[str, np.ndarray]]] = {}
     for mk in model.markers:
         markers.setdefault(mk.body, []).append((mk.name, np.asarray(mk.location, dtype=float)))
     out, capsuled = {}, []
     for b in model.bodies:
-        use = b.path in incomplete or not meshes[b.path]
+        use = b.path in incomplete or not meshes.get(b.path)
         if use:
             capsuled.append(b.name)
-        out[b.path] = _BodyDrawing(meshes[b.path], capsules[b.path] if use else [], markers.get(b.path, []))
+        out[b.path] = _BodyDrawing(meshes.get(b.path, []), capsules[b.path] if use else [], markers.get(b.path, []))
+    out[GROUND] = _BodyDrawing(meshes.get(GROUND, []), [], [m for body, ms in markers.items()
+                                                            if body not in out for m in ms])
     record = ReplayFile(Path(), 0, 0, tuple(drawn), tuple(missing), tuple(capsuled))
     return out, record
 
@@ -233,8 +249,6 @@ class OsimScene:
         self.camera = camera or SIDE_VIEW
         self.drawings, self.record = body_drawings(model, search, max_triangles)
         self.poses = [model.body_transforms(qk) for qk in self.q]
-        self.ground_markers = [(mk.name, np.asarray(mk.location, dtype=float)) for mk in model.markers
-                               if mk.body not in self.drawings]
         self._frame()
 
     @property
@@ -259,7 +273,7 @@ class OsimScene:
         if self.measured is not None:
             finite = self.measured.positions[np.all(np.isfinite(self.measured.positions), axis=2)]
             pts.append(finite.reshape(-1, 3))
-        pts += [loc[None] for _, loc in self.ground_markers]
+        pts.append(self.drawings[GROUND].local_points())
         self.stage = frame_points(np.concatenate(pts), Y_UP, PAD_M, self.camera)
         self.camera_position, self.floor_z = self.stage.camera_position, self.stage.floor_z
 
@@ -274,11 +288,7 @@ class OsimScene:
         root.set_transform(self.stage.root_transform)
         for i, body in enumerate(self.model.bodies):
             _draw_body(root[self._body_node(i)], self.drawings[body.path])
-        for name, loc in self.ground_markers:
-            T = np.eye(4)
-            T[:3, 3] = loc
-            root[f"ground/markers/{_node(name)}"].set_object(mg.Sphere(MARKER_RADIUS_M), _material(MODEL_MARKER))
-            root[f"ground/markers/{_node(name)}"].set_transform(T)
+        _draw_body(root["ground"], self.drawings[GROUND], GROUND_GEOMETRY)
         if self.measured is not None:
             for name in self.measured.names:
                 root[f"measured/{_node(name)}"].set_object(mg.Sphere(MARKER_RADIUS_M), _material(MEASURED_MARKER))
@@ -345,11 +355,11 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return T
 
 
-def _draw_body(node, drawing: _BodyDrawing) -> None:
+def _draw_body(node, drawing: _BodyDrawing, colour=BONE) -> None:
     """A body's meshes, capsules and markers under its node (in the body frame)."""
-    for i, (mesh, scale) in enumerate(drawing.meshes):
-        node[f"mesh{i}"].set_object(mg.Mesh(_ShadedMesh(mesh), _material(BONE)))
-        node[f"mesh{i}"].set_transform(np.diag([*scale, 1.0]))
+    for i, (mesh, placement) in enumerate(drawing.meshes):
+        node[f"mesh{i}"].set_object(mg.Mesh(_ShadedMesh(mesh), _material(colour)))
+        node[f"mesh{i}"].set_transform(placement)
     for i, (a, b) in enumerate(drawing.capsules):
         _draw_capsule(node[f"capsule{i}"], a, b)
     for name, loc in drawing.markers:

@@ -408,3 +408,33 @@ def test_check_script_finds_the_example_models_agree_and_a_broken_one_refused(tm
     rows = capsys.readouterr().out.splitlines()
     assert rows[2].startswith("| subject01_simbody.osim | agrees | 23 | 39 |")
     assert rows[3].startswith("| broken.osim | pinleg refuses |") and "malformed XML" in rows[3]
+
+
+def station(name, frame, location):
+    return (f'<Station name="{name}"><socket_parent_frame>{frame}</socket_parent_frame><location>{location}'
+            "</location></Station>")
+
+
+def test_station_defined_frames_equal_opensim(tmp_path):
+    """A StationDefinedFrame (OpenSim 4.5) on four stations of b4, one station on an offset frame, with axes
+    other than the defaults: the pin joint hangs from it and a marker sits on it."""
+    stations = (station("sa", "/bodyset/b4", "0.1 0.02 -0.03") + station("sb", "/bodyset/b4", "-0.05 0.2 0.04")
+                + station("sc", "/f3", "0.03 -0.1 0.15") + station("so", "/bodyset/b4", "0.01 0.01 0.02"))
+    sdf = ('<StationDefinedFrame name="sdf"><ab_axis>-y</ab_axis><ab_x_ac_axis>+x</ab_x_ac_axis>'
+           "<socket_point_a>/sa</socket_point_a><socket_point_b>/sb</socket_point_b>"
+           "<socket_point_c>/sc</socket_point_c><socket_origin_point>/so</socket_origin_point></StationDefinedFrame>")
+    text = every_joint_model_text()
+    head, tail = text.rsplit("<components>", 1)
+    text = head + "<components>" + offset_frame("f3", "/bodyset/b4", "0.2 0 0", "0 0.3 0") + stations + sdf + tail
+    text = replace_once(text, "<socket_parent_frame>pin_p</socket_parent_frame>",
+                        "<socket_parent_frame>/sdf</socket_parent_frame>")
+    text = replace_once(text, "</objects></MarkerSet>",
+                        marker("on_sdf", "/sdf", "0.05 0.1 -0.2") + "</objects></MarkerSet>")
+    path = tmp_path / "stations.osim"
+    path.write_text(text)
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=8)
+    _, _, _, markers, bodies, _ = opensim_positions(path, qs)
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)

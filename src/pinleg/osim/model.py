@@ -16,6 +16,7 @@ from .bodies import Body, Marker, Mesh, frame_meshes, marker_elements, owned_fra
 from .constraints import Coupler, read_constraints
 from .frames import OffsetFrame, Transform
 from .joints import JOINT_TAGS, UNSUPPORTED_JOINTS, Coordinate, Joint, read_joint, read_offset_joint
+from .stations import StationFrame, components, read_stations, station_frame
 from .tree import GROUND, Frames, TreeBody, build_tree, pack
 from .xmlvalues import Source, child_text, objects, parse_document
 
@@ -158,6 +159,7 @@ def _read_parts(model: ET.Element, source: Source, version: int) -> dict[str, An
     bodies, joints = _bodies_and_joints(model, source, version)
     offsets, meshes = _frames_and_meshes(model, bodies, joints, source)
     frames = Frames(bodies, offsets, source.file)
+    _add_station_frames(model, frames, source)
     couplers, ignored_constraints = read_constraints(model, source)
     coordinates = _coordinates(joints, couplers)
     names = [c.name for c in coordinates]
@@ -222,6 +224,31 @@ def _frames_and_meshes(model: ET.Element, bodies: list[Body], joints: list[Joint
         offsets.extend(owned_frames(ground, GROUND, source))
         meshes.extend(read_meshes(ground, GROUND) + frame_meshes(ground, GROUND))
     return offsets, meshes
+
+
+def _add_station_frames(model: ET.Element, frames: Frames, source: Source) -> None:
+    """The StationDefinedFrames among the model's, ground's and bodies' components, added to ``frames`` (one
+    may stand on stations of another)."""
+    owned = components(model, "/")
+    for element, path in _body_elements(model):
+        owned.extend(components(element, path))
+    ground = model.find("Ground")
+    if ground is not None:
+        owned.extend(components(ground, GROUND))
+    stations, pending = read_stations(owned, source)
+    by_path = {s.path: s for s in stations}
+    while pending:
+        placed: list[StationFrame] = []
+        failure: ModelError | None = None
+        for frame in pending:
+            try:
+                frames.offsets[frame.path] = station_frame(frame, by_path, frames)
+                placed.append(frame)
+            except ModelError as exc:
+                failure = exc
+        if not placed and failure is not None:
+            raise failure
+        pending = [f for f in pending if f not in placed]
 
 
 def _coordinates(joints: list[Joint], couplers: list[Coupler]) -> list[Coordinate]:

@@ -40,3 +40,52 @@ def human_leg() -> pinleg.Leg:
 def human_leg_3d() -> pinleg.Leg:
     return pinleg.Leg.from_urdf(human_urdf_path(), tip="left_foot", joints=HUMAN_JOINTS_3D,
                                 tip_offset=HUMAN_TOE_OFFSET, tip_name="left_toe")
+
+
+# ---------------------------------------------------------------------------------------------------- OpenSim IK
+OSIM_DATA = Path(__file__).resolve().parents[1] / "examples" / "data" / "opensim_gait2392"
+
+
+def opensim_tool_run(folder: Path, setup_name: str, accuracy: float | None = None, end: float | None = None,
+                     model_name: str | None = None) -> Path:
+    """Run OpenSim's InverseKinematicsTool on ``folder/setup_name`` (accuracy and end time changed when given,
+    the model replaced by ``model_name``); returns the .mot it wrote (``opensim_<accuracy>.mot`` in folder)."""
+    import contextlib
+    import io
+    import os
+
+    import opensim
+
+    opensim.Logger.removeFileSink()
+    opensim.Logger.setLevelString("error")
+    tool = opensim.InverseKinematicsTool(str(folder / setup_name))
+    if accuracy is not None:
+        tool.set_accuracy(accuracy)
+    if end is not None:
+        tool.setEndTime(end)
+    tool.set_model_file(str(folder / (model_name or tool.get_model_file().strip())))
+    out = folder / f"opensim_{tool.get_accuracy():g}.mot"
+    tool.set_output_motion_file(str(out))
+    tool.set_report_errors(False)
+    here = os.getcwd()
+    try:
+        os.chdir(folder)
+        with contextlib.redirect_stdout(io.StringIO()):
+            tool.run()
+    finally:
+        os.chdir(here)
+    return out
+
+
+@pytest.fixture(scope="session")
+def gait2392_opensim(tmp_path_factory):
+    """OpenSim's tool on the gait2392 walk, in a copy of its folder: (folder, {accuracy: .mot}) at the setup's
+    own accuracy (1e-5) and converged (1e-9). Run once per test session."""
+    import shutil
+
+    folder = tmp_path_factory.mktemp("gait2392_opensim")
+    for f in OSIM_DATA.iterdir():
+        if f.suffix in (".xml", ".osim", ".trc"):
+            shutil.copy(f, folder / f.name)
+    runs = {acc: opensim_tool_run(folder, "subject01_Setup_IK.xml", acc) for acc in (1e-5, 1e-9)}
+    return folder, runs

@@ -239,3 +239,13 @@ def test_opensim_reads_the_mot_files_of_pinleg_solve(tmp_path, capsys):
         np.testing.assert_allclose(values, np.degrees(q), atol=1e-10)
         np.testing.assert_allclose(time, t, atol=1e-12)
     capsys.readouterr()
+
+
+def test_mot_angles_converts_only_the_angle_columns(tmp_path, motion):
+    t, q = motion
+    path = write_mot(tmp_path / "mixed.mot", t, q, ["tilt", "tx", "knee"], angles=[True, False, True])
+    first = [float(v) for v in path.read_text().splitlines()[7].split("\t")]
+    assert np.allclose(first[1:], [np.degrees(q[0, 0]), q[0, 1], np.degrees(q[0, 2])], rtol=1e-15)
+    with pytest.raises(ConfigurationError, match="one flag per column"):
+        write_mot(tmp_path / "bad.mot", t, q, NAMES, angles=[True])
+    assert not (tmp_path / "bad.mot").exists()

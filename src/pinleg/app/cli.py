@@ -1,4 +1,4 @@
-"""The ``pinleg`` command line: ``reproduce``, ``solve``, ``animate``.
+"""The ``pinleg`` command line: ``reproduce``, ``solve``, ``animate``, ``ik``.
 
 Errors are one line on stderr and a non-zero exit status, never a traceback. Degrees at this edge only.
 """
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_solve(sub)
     _add_animate(sub)
+    _add_ik(sub)
     return parser
 
 
@@ -374,6 +375,52 @@ def _stream_animation(viewer, leg, traj, q_by_name: dict, args) -> None:
           f"({stats.frames_skipped} skipped to keep time)", flush=True)
     if viewer.server is not None:
         time.sleep(args.hold)
+
+
+# ---- ik ----------------------------------------------------------------------
+_IK_DESCRIPTION = """\
+Marker IK on an OpenSim model, as OpenSim's InverseKinematicsTool does it, converged:
+
+  pinleg ik SETUP.xml                    run an InverseKinematicsTool setup as it is: its model, marker file,
+                                         time range, tasks; writes its output_motion_file and, as the tool,
+                                         <results_directory>/<name>_ik_marker_errors.sto (report_errors) and
+                                         _ik_model_marker_locations.sto (report_marker_locations)
+  pinleg ik --model M.osim --markers T.trc|T.c3d [--tasks TASKS.xml] [--time 0.5 2.5] --out X.mot
+
+Paths in a setup are relative to its folder. Exit 0: every frame converged; 1: some did not; 2: bad input
+(one line on stderr, nothing written)."""
+
+
+def _add_ik(sub):
+    p = sub.add_parser("ik", help="run an OpenSim IK setup (or a model and a marker file): OpenSim's .mot and .sto",
+                       description=_IK_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("setup", nargs="?", default=None, metavar="SETUP.xml", help="an InverseKinematicsTool setup")
+    p.add_argument("--model", default=None, metavar="M.osim", help="the OpenSim model (without a setup)")
+    p.add_argument("--markers", default=None, metavar="FILE", help="the marker trial, .trc or .c3d (units from its "
+                                                                      "header)")
+    p.add_argument("--tasks", default=None, metavar="TASKS.xml",
+                   help="an IKTaskSet file (marker and coordinate tasks; default: every marker, weight 1)")
+    p.add_argument("--time", type=_finite_float, nargs=2, default=None, metavar=("START", "END"),
+                   help="the time range (s; default: the whole trial)")
+    p.add_argument("--out", default=None, metavar="X.mot", help="the motion file to write (OpenSim's, degrees)")
+    p.add_argument("--errors", default=None, metavar="E.sto", help="also write the marker errors per frame")
+    p.add_argument("--tolerance", type=_ik_tolerance, default=None, metavar="T",
+                   help="stop a frame when the distance to its optimum is estimated below T (rad or m; default 1e-6)")
+    p.add_argument("--quiet", action="store_true", help="no summary line on stdout")
+    p.set_defaults(func=_ik)
+
+
+def _ik_tolerance(text):
+    value = _finite_float(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1), got {text!r}")
+    return value
+
+
+def _ik(args):
+    from .ik_command import run_ik
+
+    return run_ik(args)
 
 
 def main(argv=None) -> int:

@@ -108,11 +108,18 @@ def _parse(path, lines, sep, ncol) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------------- .mot
-def write_mot(path, t, q, names, name: str | None = None, in_degrees: bool = True) -> Path:
+def write_mot(path, t, q, names, name: str | None = None, in_degrees: bool = True, angles=None) -> Path:
     """Write an OpenSim motion file: ``q`` (N, nq) in rad, stored in degrees (``in_degrees=True``, the
-    default, converted here) or radians; ``name`` is the first header line (default: the file's stem)."""
+    default, converted here) or radians; ``name`` is the first header line (default: the file's stem).
+    ``angles``: (nq,) bools, the columns that are angles (converted to degrees; the others, translations in m,
+    written as they are); default: every column."""
     t, q, names = _check(t, q, names)
-    values = np.degrees(q) if in_degrees else q
+    values = q
+    if in_degrees:
+        mask = np.ones(q.shape[1], dtype=bool) if angles is None else np.asarray(angles, dtype=bool)
+        if mask.shape != (q.shape[1],):
+            raise ConfigurationError(f"angles must hold one flag per column of q ({q.shape[1]}), got {mask.shape}")
+        values = np.where(mask, np.degrees(q), q)
     title = name if name is not None else Path(path).stem
     if "\n" in title or not title.strip():
         raise ConfigurationError(f"the .mot name must be one non-empty line, got {title!r}")

@@ -1,0 +1,67 @@
+"""What ``pinleg ik`` does once its arguments are parsed: run an OpenSim ``InverseKinematicsTool`` setup
+(:func:`pinleg.osim.run_setup`), or IK on a model and a marker file, and write OpenSim's files.
+
+Kept apart from :mod:`pinleg.app.cli` so that parsing imports nothing heavy. Exit status: 0 every frame
+converged, 1 some frame did not (its reason in the summary), 2 bad input (a :class:`pinleg.errors.PinlegError`,
+one line, handled by the CLI; nothing written).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import OptionError
+
+
+def _options(args):
+    from ..osim.ik import IKOptions
+
+    return IKOptions(tolerance=args.tolerance) if args.tolerance is not None else IKOptions()
+
+
+def _summary(label: str, result, written) -> str:
+    """One line: frames, converged share, RMS and largest marker error (mm), the files written."""
+    worst = int(np.argmax(result.marker_max))
+    bad = int((~result.success).sum())
+    note = "" if bad == 0 else f", {bad} not converged ({result.reason[int(np.flatnonzero(~result.success)[0])]})"
+    return (f"{label}: {len(result.time)} frames{note}; marker error RMS {1000 * np.mean(result.marker_rms):.1f} mm "
+            f"(mean), max {1000 * result.marker_max[worst]:.1f} mm ({result.worst_marker[worst]} at "
+            f"t = {result.time[worst]:g} s); wrote {', '.join(map(str, written))}")
+
+
+def run_ik(args) -> int:
+    """Run ``pinleg ik`` for parsed ``args``; returns the exit status."""
+    if args.setup is not None:
+        if any(v is not None for v in (args.model, args.markers, args.tasks, args.time, args.out)):
+            raise OptionError("give a SETUP.xml or --model/--markers/--out, not both")
+        from ..osim.tool import run_setup
+
+        run = run_setup(args.setup, _options(args))
+        result, written, label = run.result, run.written, run.setup.name or Path(args.setup).name
+    else:
+        result, written, label = _run_files(args)
+    if not args.quiet:
+        print(_summary(label, result, written), flush=True)
+    return 0 if bool(result.success.all()) else 1
+
+
+def _run_files(args):
+    missing = [flag for flag, v in (("--model", args.model), ("--markers", args.markers), ("--out", args.out))
+               if v is None]
+    if missing:
+        raise OptionError(f"give a SETUP.xml, or {', '.join(missing)} (with --model M.osim --markers T.trc "
+                          f"--out X.mot)")
+    if not str(args.out).lower().endswith((".mot", ".sto")):
+        raise OptionError(f"--out {args.out}: the file must end in .mot")
+    if args.time is not None and not args.time[1] >= args.time[0]:
+        raise OptionError(f"--time {args.time[0]:g} {args.time[1]:g}: the end must not come before the start")
+    from ..osim.tool import solve_files, write_errors, write_motion
+
+    model, result = solve_files(args.model, args.markers, args.tasks, tuple(args.time) if args.time else None,
+                                _options(args))
+    written = [write_motion(args.out, model, result)]
+    if args.errors is not None:
+        written.append(write_errors(args.errors, result))
+    return result, written, Path(args.markers).name

@@ -1,0 +1,120 @@
+"""pinleg.osim.setup: OpenSim InverseKinematicsTool setups and IKTaskSet files read as OpenSim reads them."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+from pinleg.errors import DataError
+from pinleg.osim import read_setup, read_tasks
+
+DATA = Path(__file__).resolve().parents[1] / "examples" / "data" / "opensim_gait2392"
+SETUP = DATA / "subject01_Setup_IK.xml"
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def tool(body: str, version: str = "40000", name: str = ' name="trial"') -> str:
+    return (f'<?xml version="1.0" encoding="UTF-8" ?>\n<OpenSimDocument Version="{version}">\n'
+            f"<InverseKinematicsTool{name}>{body}</InverseKinematicsTool>\n</OpenSimDocument>\n")
+
+
+def test_gait2392_setup_reads_its_values_and_tasks():
+    setup = read_setup(SETUP)
+    assert setup.name == "subject01" and setup.version == 30000
+    assert setup.model_file.path == DATA / "subject01_simbody.osim"
+    assert setup.marker_file.written == "subject01_walk1.trc"
+    assert setup.coordinate_file is None  # <coordinate_file></coordinate_file>
+    assert setup.time_range == (0.5, 2.5) and setup.accuracy == 1e-5 and setup.constraint_weight == 20
+    assert setup.report_errors and not setup.report_marker_locations
+    assert setup.output_motion_file.path == DATA / "subject01_walk1_ik.mot"
+    assert setup.errors_file() == DATA / "subject01_ik_marker_errors.sto"
+    weights = setup.tasks.marker_weights()
+    assert len(weights) == 31 and weights["R.ASIS"] == 10 and weights["Top.Head"] == 0.1
+    assert [(t.name, t.weight, t.value_type) for t in setup.tasks.coordinates][0] == \
+        ("subtalar_angle_r", 1000, "default_value")
+
+
+def test_paths_are_the_setup_folder_s_whatever_the_working_directory(tmp_path):
+    here = os.getcwd()
+    try:
+        os.chdir(tmp_path)
+        setup = read_setup(os.path.relpath(SETUP, tmp_path))
+    finally:
+        os.chdir(here)
+    assert setup.model_file.path == DATA / "subject01_simbody.osim"
+    assert setup.results_directory.path == DATA
+
+
+def test_values_are_trimmed_unassigned_is_no_file_and_defaults_are_the_tool_s(tmp_path):
+    path = write(tmp_path / "s.xml", tool(
+        "<model_file> ../m.osim </model_file><marker_file>\n t.trc\t</marker_file>"
+        "<coordinate_file>Unassigned</coordinate_file><output_motion_file> out/x.mot </output_motion_file>"
+        "<results_directory></results_directory><constraint_weight>Inf</constraint_weight>"
+        "<IKTaskSet><objects><IKMarkerTask name=\"A\"><apply> true </apply><weight>   20.0 </weight></IKMarkerTask>"
+        "<IKMarkerTask name=\"B\"><apply>false</apply><weight>5</weight></IKMarkerTask>"
+        "<IKMarkerTask name=\"C\"/><IKCoordinateTask name=\"knee\"><value_type>manual_value</value_type>"
+        "<value>0.25</value><weight>3</weight></IKCoordinateTask></objects></IKTaskSet>", version="30000"))
+    setup = read_setup(path)
+    assert setup.model_file.path == (tmp_path / ".." / "m.osim").resolve()
+    assert setup.marker_file.written == "t.trc" and setup.coordinate_file is None
+    assert setup.output_motion_file.path == tmp_path / "out" / "x.mot"
+    assert setup.results_directory.path == tmp_path
+    assert setup.time_range == (-math.inf, math.inf) and setup.accuracy == 1e-5
+    assert setup.constraint_weight == math.inf and setup.report_errors and not setup.report_marker_locations
+    assert setup.tasks.marker_weights() == {"A": 20.0, "C": 0.0}  # B not applied; no <weight>: OpenSim's 0
+    knee = setup.tasks.coordinates[0]
+    assert (knee.value_type, knee.value, knee.weight, knee.apply) == ("manual_value", 0.25, 3.0, True)
+
+
+def test_no_marker_task_means_every_marker():
+    assert read_tasks_from_text("<IKTaskSet><objects/></IKTaskSet>").marker_weights() is None
+
+
+def read_tasks_from_text(text: str):
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        return read_tasks(write(Path(folder) / "t.xml", text))
+
+
+def test_task_set_file_is_read_relative_to_the_setup(tmp_path):
+    (tmp_path / "tasks").mkdir()
+    write(tmp_path / "tasks" / "ik_tasks.xml", "  \n\t <?xml version=\"1.0\"?>\n<IKTaskSet name=\"x\"><objects>"
+          "<IKMarkerTask name=\"RASI\"><weight>7</weight></IKMarkerTask></objects></IKTaskSet>")
+    setup = read_setup(write(tmp_path / "s.xml", tool('<IKTaskSet file="tasks/ik_tasks.xml"/>')))
+    assert setup.tasks.marker_weights() == {"RASI": 7.0}  # white space before the declaration, as OpenSim reads
+
+
+@pytest.mark.parametrize("body, words", [
+    ("<time_range>0.5</time_range>", "two numbers"),
+    ("<time_range>2 1</time_range>", "later end"),
+    ("<accuracy>fast</accuracy>", "accuracy must be a number"),
+    ("<report_errors>yes please</report_errors>", "true or false"),
+    ("<IKTaskSet><objects><IKCoordinateTask name=\"k\"><value_type>fromfile</value_type></IKCoordinateTask>"
+     "</objects></IKTaskSet>", "value_type"),
+    ("<IKTaskSet><objects><IKMarkerTask name=\"A\"><weight>-1</weight></IKMarkerTask></objects></IKTaskSet>",
+     ">= 0"),
+])
+def test_bad_values_are_one_line_errors_naming_the_file(tmp_path, body, words):
+    path = write(tmp_path / "bad.xml", tool(body))
+    with pytest.raises(DataError, match=words) as info:
+        read_setup(path)
+    assert "bad.xml" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_malformed_xml_missing_files_and_other_documents(tmp_path):
+    with pytest.raises(DataError, match="malformed XML"):
+        read_setup(write(tmp_path / "m.xml", "<OpenSimDocument><InverseKinematicsTool>"))
+    with pytest.raises(DataError, match="file not found"):
+        read_setup(tmp_path / "none.xml")
+    with pytest.raises(DataError, match="not an InverseKinematicsTool setup"):
+        read_setup(write(tmp_path / "scale.xml", "<OpenSimDocument><ScaleTool/></OpenSimDocument>"))
+    with pytest.raises(DataError, match="missing_tasks.xml"):
+        read_setup(write(tmp_path / "s.xml", tool('<IKTaskSet file="missing_tasks.xml"/>')))

@@ -11,5 +11,14 @@ from .setup import CoordinateTask, IKSetup, IKTasks, MarkerTask, read_setup, rea
 from .tool import ToolRun, run_setup
 
 __all__ = ["Body", "Coordinate", "CoordinateTask", "IKOptions", "IKSetup", "IKTasks", "Marker", "MarkerTask",
-           "OsimIKResult", "OsimModel", "Piecewise", "ToolRun", "read_model", "read_setup", "read_tasks", "run_setup",
-           "solve_ik"]
+           "OsimIKResult", "OsimModel", "Piecewise", "ReplayFile", "ToolRun", "read_model", "read_setup", "read_tasks",
+           "run_setup", "save_replay_html", "solve_ik"]
+
+
+def __getattr__(name: str):
+    """The replay (it imports the viewer: meshcat, Pinocchio's visualizer) is imported when first asked for."""
+    if name in ("save_replay_html", "ReplayFile"):
+        from . import replay
+
+        return getattr(replay, name)
+    raise AttributeError(f"module 'pinleg.osim' has no attribute {name!r}")

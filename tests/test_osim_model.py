@@ -122,10 +122,15 @@ def test_unknown_joint_type_names_the_element():
         read_model(text)
 
 
-def test_pinocchio_model_places_the_markers_and_bodies_the_same():
+@pytest.mark.parametrize("which", ["subject01", "every_joint"])
+def test_pinocchio_model_places_the_markers_and_bodies_the_same(which, tmp_path):
     import pinocchio as pin
 
-    model = read_model(SUBJECT)
+    path = SUBJECT
+    if which == "every_joint":
+        path = tmp_path / "every_joint.osim"
+        path.write_text(every_joint_model_text())
+    model = read_model(path)
     pm = model.pin_model
     data = pm.createData()
     assert pin.computeTotalMass(pm) == pytest.approx(sum(b.mass for b in model.bodies))
@@ -348,8 +353,6 @@ def replace_once(text, old, new):
         "</PinJoint>", "</EllipsoidJoint>"), "EllipsoidJoint 'pin': EllipsoidJoint is not supported"),
     (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b44"
                             "</socket_parent>"), "names the frame '/bodyset/b44'"),
-    (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b6"
-                            "</socket_parent>"), "joint 'slider' is reversed"),  # universal moves b6, not b4
     (lambda t: t.replace("<JointSet><objects>", "<JointSet><objects>" + joint("PinJoint", "extra", "/bodyset/b2",
                                                                               "/bodyset/b5", [coordinate("extra")])),
      "joint 'extra' closes a kinematic loop"),
@@ -438,3 +441,20 @@ def test_station_defined_frames_equal_opensim(tmp_path):
     for k, q in enumerate(qs):
         np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
         np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+
+
+def test_a_reversed_joint_equals_opensim(tmp_path):
+    """The ball joint's frames swapped: its child (on b1) is placed first, so the joint runs from child to
+    parent, as Simbody reverses the mobilizer."""
+    path = tmp_path / "reversed.osim"
+    path.write_text(replace_once(every_joint_model_text(), "<socket_parent_frame>ball_p</socket_parent_frame>"
+                                 "<socket_child_frame>ball_c</socket_child_frame>", "<socket_parent_frame>ball_c"
+                                 "</socket_parent_frame><socket_child_frame>ball_p</socket_child_frame>"))
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=9)
+    names, _, _, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(model.marker_jacobian(qs[0]), finite_difference_jacobian(model, qs[0]), atol=1e-7)

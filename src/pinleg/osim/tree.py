@@ -74,7 +74,9 @@ class Frames:
 
 
 def build_tree(joints: list[Joint], frames: Frames, coord_index: dict[str, int]) -> list[TreeBody]:
-    """The bodies in topological order from ground, each with the operations of its joint."""
+    """The bodies in topological order from ground, each with the operations of its joint. A joint whose child
+    is placed before its parent is reversed, as Simbody reverses its mobilizer: the parent body is placed from
+    the child through the inverse of the same X_FM(q)."""
     placed = {GROUND: -1}
     tree: list[TreeBody] = []
     pending = list(joints)
@@ -86,14 +88,14 @@ def build_tree(joints: list[Joint], frames: Frames, coord_index: dict[str, int])
             if parent in placed and child in placed:
                 raise ModelError(f"{frames.label}: joint '{joint.name}' closes a kinematic loop ('{child}' is "
                                  "already placed); pinleg models trees only")
-            if child in placed and parent not in placed:
-                raise ModelError(f"{frames.label}: joint '{joint.name}' is reversed (its child '{child}' is nearer "
-                                 "ground than its parent); pinleg does not model reversed joints")
-            if parent not in placed:
+            if parent not in placed and child not in placed:
                 continue
             ops = _joint_ops(joint, x_pf, x_cm, coord_index)
-            placed[child] = len(tree)
-            tree.append(TreeBody(child, placed[parent], joint.name, ops))
+            outboard, inboard = (child, parent) if parent in placed else (parent, child)
+            if parent not in placed:
+                ops = _reversed(ops)
+            placed[outboard] = len(tree)
+            tree.append(TreeBody(outboard, placed[inboard], joint.name, ops))
             pending.remove(joint)
             progress = True
         if not progress:
@@ -103,6 +105,19 @@ def build_tree(joints: list[Joint], frames: Frames, coord_index: dict[str, int])
     if loose:
         raise ModelError(f"{frames.label}: body '{loose[0]}' is attached by no joint")
     return tree
+
+
+def _reversed(ops: tuple[Op, ...]) -> tuple[Op, ...]:
+    """The inverse sequence: the operations in reverse order, each inverted (a fixed transform's inverse, a
+    translation or rotation by -f)."""
+    inverse = []
+    for op in reversed(ops):
+        if op.kind == FIXED:
+            inverse.append(op._replace(transform=op.transform.inverse()))
+        else:
+            assert op.function is not None
+            inverse.append(op._replace(function=op.function.scaled(-1.0)))
+    return tuple(inverse)
 
 
 def _joint_ops(joint: Joint, x_pf: Transform, x_cm: Transform, coord_index: dict[str, int]) -> tuple[Op, ...]:

@@ -4,6 +4,7 @@ keyframe at the model's own forward kinematics; rendered by headless Chromium an
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import shutil
@@ -14,10 +15,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from pinleg.app.cli import main
 from pinleg.errors import ConfigurationError, DataError, TrajectoryError
 from pinleg.io.jointfiles import read_mot
 from pinleg.io.readers import read_markers
-from pinleg.osim import ReplayFile, read_model, save_replay_html
+from pinleg.osim import ReplayFile, read_model, save_replay_html, solve_ik
 from pinleg.viz import decode_commands, screenshot
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data" / "opensim_gait2392"
@@ -228,8 +230,10 @@ def test_bad_input_names_what_is_wrong_and_writes_nothing(model, motion, markers
         save_replay_html(model, (t, q[:, :5]), out)
     with pytest.raises(TrajectoryError, match="strictly increasing"):
         save_replay_html(model, (t[::-1], q), out)
+    result = solve_ik(model, markers, time_range=(1.0, 1.05))
+    other = dataclasses.replace(result, coordinate_names=tuple(reversed(result.coordinate_names)))
     with pytest.raises(ConfigurationError, match="not the model's"):
-        save_replay_html(model, _Result(t, q, tuple(reversed(model.coordinate_names))), out)
+        save_replay_html(model, other, out)
     with pytest.raises(DataError, match="cover"):
         save_replay_html(model, (t + 10.0, q), out, measured=markers)
     with pytest.raises(DataError, match=r"must have shape \(31, 3\)"):
@@ -237,11 +241,15 @@ def test_bad_input_names_what_is_wrong_and_writes_nothing(model, motion, markers
     assert not out.exists() and not list(tmp_path.iterdir())
 
 
-class _Result:
-    """What an IK result gives a replay: time, values and the coordinate names."""
-
-    def __init__(self, time, values, coordinate_names):
-        self.time, self.values, self.coordinate_names = time, values, coordinate_names
+def test_an_ik_result_replays_as_its_time_and_values(model, markers, tmp_path):
+    result = solve_ik(model, markers, time_range=(1.0, 1.1))
+    rec = save_replay_html(model, result, tmp_path / "ik.html", measured=markers)
+    assert rec.frames == len(result.time) == 7
+    clips = _clips(decode_commands(rec.path.read_text()))
+    R, p = model.body_transforms(result.values[-1])
+    last = clips["/meshcat/pinleg/bodies/tibia_r"]
+    assert np.allclose(last[".position"][-1]["value"], p[model.body_names.index("tibia_r")], atol=1e-12)
+    assert last[".position"][-1]["time"] == pytest.approx(result.time[-1] - result.time[0])
 
 
 # ---------------------------------------------------------------------------------------------- Chromium
@@ -399,3 +407,45 @@ def test_a_mesh_on_an_offset_frame_moves_with_its_body(model, motion, tmp_path):
     c, s = np.cos(0.5), np.sin(0.5)
     assert np.allclose(placement[:3, 3], [0.01, -0.2, 0.03])
     assert np.allclose(placement[:3, :3], np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) * femur[0].scale)
+
+
+# ---------------------------------------------------------------------------------------------- pinleg ik --html
+def test_pinleg_ik_html_with_the_models_meshes(model, tmp_path, capsys):
+    argv = ["ik", "--model", str(MODEL), "--markers", str(DATA / "subject01_walk1.trc"), "--time", "1", "1.1",
+            "--out", str(tmp_path / "walk.mot"), "--html", str(tmp_path / "walk.html")]
+    assert main(argv) == 0
+    summary, line = capsys.readouterr().out.splitlines()
+    assert str(tmp_path / "walk.html") in summary
+    assert line.startswith(f"{tmp_path / 'walk.html'}: replay of 7 frames") and "20 meshes drawn" in line
+    assert "capsules" not in line and "not found" not in line
+    page = (tmp_path / "walk.html").read_text()
+    _page_is_self_contained(page)
+    clips = _clips(decode_commands(page))
+    # the pelvis moves as the .mot says (its origin is the ground_pelvis joint's translation)
+    t, q, names = read_mot(tmp_path / "walk.mot")  # inDegrees=yes: read_mot gives every column in radians
+    pelvis = np.degrees(q[:, [names.index(n) for n in ("pelvis_tx", "pelvis_ty", "pelvis_tz")]])  # metres
+    shown = np.array([key["value"] for key in clips["/meshcat/pinleg/bodies/pelvis"][".position"]])
+    assert shown.shape == (7, 3) and np.allclose(shown, pelvis, atol=1e-6)
+    assert set(n for n in clips if "/measured/" in n) >= {"/meshcat/pinleg/measured/R.ASIS"}
+
+
+def test_pinleg_ik_setup_html_without_geometry_lists_the_meshes_once(tmp_path, capsys):
+    for f in DATA.iterdir():
+        if f.suffix in (".xml", ".osim", ".trc"):
+            shutil.copy(f, tmp_path / f.name)
+    setup = tmp_path / "subject01_Setup_IK.xml"
+    setup.write_text(setup.read_text().replace(" 0.5 2.5", " 0.5 0.6"))
+    assert main(["ik", str(setup), "--html", str(tmp_path / "out" / "walk.html")]) == 0
+    line = capsys.readouterr().out.splitlines()[1]
+    assert "0 meshes drawn, capsules for 12 bodies (pelvis, femur_r," in line
+    assert "20 meshes not found: sacrum.vtp, pelvis.vtp" in line and line.count("femur_r.vtp") == 1
+    assert (tmp_path / "out" / "walk.html").is_file()
+
+
+def test_pinleg_ik_html_bad_name_is_one_line_and_nothing_written(tmp_path, capsys):
+    argv = ["ik", "--model", str(MODEL), "--markers", str(DATA / "subject01_walk1.trc"), "--time", "1", "1.1",
+            "--out", str(tmp_path / "walk.mot"), "--html", str(tmp_path / "walk.png")]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "--html" in err and "must end in .html" in err
+    assert not list(tmp_path.iterdir())

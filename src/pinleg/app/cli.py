@@ -396,6 +396,9 @@ Marker IK on an OpenSim model, as OpenSim's InverseKinematicsTool does it, conve
                                          _ik_model_marker_locations.sto (report_marker_locations)
   pinleg ik --model M.osim --markers T.trc|T.c3d [--tasks TASKS.xml] [--time 0.5 2.5] --out X.mot
 
+--html FILE.html (with either form) also writes the replay (pinleg.osim.save_replay_html) and prints one line
+saying what it drew: the meshes, or the bodies drawn as capsules and the meshes not found.
+
 Paths in a setup are relative to its folder. Exit 0: every frame converged; 1: some did not; 2: bad input
 (one line on stderr, nothing written)."""
 
@@ -413,6 +416,9 @@ def _add_ik(sub):
                    help="the time range (s; default: the whole trial)")
     p.add_argument("--out", default=None, metavar="X.mot", help="the motion file to write (OpenSim's, degrees)")
     p.add_argument("--errors", default=None, metavar="E.sto", help="also write the marker errors per frame")
+    p.add_argument("--html", default=None, metavar="FILE.html",
+                   help="also write a self-contained HTML replay of the model moving: its bones' meshes when its "
+                        "Geometry folder is found (else capsules), its markers and the measured ones")
     p.add_argument("--tolerance", type=_ik_tolerance, default=None, metavar="T",
                    help="stop a frame when the distance to its optimum is estimated below T (rad or m; default 1e-6)")
     p.add_argument("--quiet", action="store_true", help="no summary line on stdout")

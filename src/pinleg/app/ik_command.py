@@ -33,18 +33,61 @@ def _summary(label: str, result, written) -> str:
 
 def run_ik(args) -> int:
     """Run ``pinleg ik`` for parsed ``args``; returns the exit status."""
+    html = getattr(args, "html", None)
+    if html is not None and not str(html).lower().endswith((".html", ".htm")):
+        raise OptionError(f"--html {html}: the file must end in .html")
     if args.setup is not None:
         if any(v is not None for v in (args.model, args.markers, args.tasks, args.time, args.out)):
             raise OptionError("give a SETUP.xml or --model/--markers/--out, not both")
         from ..osim.tool import run_setup
 
         run = run_setup(args.setup, _options(args))
-        result, written, label = run.result, run.written, run.setup.name or Path(args.setup).name
+        result, written, label = run.result, list(run.written), run.setup.name or Path(args.setup).name
+        setup = run.setup
     else:
         result, written, label = _run_files(args)
+        setup = None
+    replay = _save_replay(args, setup, result) if html is not None else None
+    if replay is not None:
+        written.append(replay.path)
     if not args.quiet:
         print(_summary(label, result, written), flush=True)
+        if replay is not None:
+            print(_replay_line(replay), flush=True)
     return 0 if bool(result.success.all()) else 1
+
+
+def _save_replay(args, setup, result):
+    """``--html``: the replay of the result on the setup's (or ``--model``'s) model with the trial's markers
+    (read again: both were read and checked by the IK)."""
+    from ..osim.replay import save_replay_html
+
+    if setup is not None:
+        from ..osim.tool import load_inputs
+
+        model, markers = load_inputs(setup)[:2]
+    else:
+        from ..io.readers import read_markers
+        from ..osim.model import read_model
+
+        model, markers = read_model(args.model), read_markers(args.markers)
+    return save_replay_html(model, result, args.html, measured=markers)
+
+
+def _replay_line(replay) -> str:
+    """One line: the replay's size and frames, the meshes drawn, the bodies drawn as capsules, and the meshes
+    not drawn grouped by why (each named once)."""
+    line = (f"{replay.path}: replay of {replay.frames} frames, {replay.size / 1e6:.2f} MB, {len(replay.meshes)} "
+            "meshes drawn")
+    if replay.capsules:
+        line += f", capsules for {len(replay.capsules)} bodies ({', '.join(replay.capsules)})"
+    why: dict[str, list[str]] = {}
+    for entry in replay.missing:  # "FILE (FRAME): [FILE: ]REASON"
+        file, reason = entry.split(" (", 1)[0], entry.split("): ", 1)[-1]
+        why.setdefault(reason.removeprefix(f"{Path(file).name}: "), []).append(file)
+    for reason, files in why.items():
+        line += f"; {len(files)} meshes {reason}: {', '.join(files)}"
+    return line
 
 
 def _run_files(args):

@@ -78,7 +78,7 @@ def _vtk_reader(path: Path):
     finally:
         vtkObject.SetGlobalWarningDisplay(shown)
     if errors:
-        raise DataError(f"{path}: VTK cannot read it as a {path.suffix} mesh (malformed or truncated)")
+        raise DataError(f"{path.name}: VTK cannot read it as a {path.suffix} mesh (malformed or truncated)")
     return reader
 
 

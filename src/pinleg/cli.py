@@ -1,4 +1,4 @@
-"""The ``pinleg`` command line: ``reproduce``, ``solve``, ``animate``.
+"""The ``pinleg`` command line: ``reproduce``, ``solve``, ``animate``, ``batch``.
 
 Errors are one line on stderr and a non-zero exit status, never a traceback. Degrees at this edge only.
 """
@@ -8,13 +8,25 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import NamedTuple
 
 from . import _interrupt as interrupt
 from .errors import OptionError, PinlegError
 
 
+class CommandFiles(NamedTuple):
+    """The arguments of a sub-command that name the files it reads and writes (their ``dest`` names): what
+    lets ``pinleg batch`` run it as a job (inputs relative to the jobs file, outputs to the batch's folder)."""
+
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad argument as one line on stderr (exit 2)."""
+    """argparse that reports a bad argument as one line on stderr (exit 2); ``commands``: the sub-commands'
+    parsers by name."""
+
+    commands: dict[str, argparse.ArgumentParser] = {}
 
     def error(self, message):
         self.exit(2, f"pinleg {self.prog.split()[-1]}: error: {message}\n" if " " in self.prog
@@ -28,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_solve(sub)
     _add_animate(sub)
+    _add_batch(sub)
+    parser.commands = dict(sub.choices)
     return parser
 
 
@@ -192,7 +206,8 @@ def _add_solve(sub):
     m.add_argument("--tol", type=_finite_float, default=None, metavar="M", help="success tolerance (m)")
     m.add_argument("--max-iterations", type=_int_at_least(1), default=None, metavar="N", help="iteration cap")
     m.add_argument("--seed", type=_int_at_least(0), default=None, help="seed, for the methods that draw at random")
-    p.set_defaults(func=_solve)
+    p.set_defaults(func=_solve, files=CommandFiles(inputs=("path", "markers", "scale_from", "urdf"),
+                                                   outputs=("out", "osim")))
 
 
 def _solve(args):
@@ -376,11 +391,48 @@ def _stream_animation(viewer, leg, traj, q_by_name: dict, args) -> None:
         time.sleep(args.hold)
 
 
+# ---- batch -----------------------------------------------------------------
+_BATCH_DESCRIPTION = """\
+Run many pinleg commands on Dask: JOBS holds one command a line without the word pinleg (e.g. 'solve --markers
+s01.c3d --map RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe --out s01.mot'); blank lines and # comments
+are skipped. Input paths are relative to the jobs file, output paths to DIR. Each job writes the files it
+writes alone, byte for byte, each whole; DIR/summary.csv has one row a job (status, outputs, frames, seconds,
+error, RMS marker errors, checksums).
+Without --scheduler a local cluster runs the jobs (one single-threaded worker process a core, or --workers N).
+Exit status: 0 every job ok; 1 some job failed (the summary says which and why); 2 a bad jobs file (nothing
+runs); 130 interrupted (the finished rows are in the summary)."""
+
+
+def _add_batch(sub):
+    p = sub.add_parser("batch", help="run many jobs (one pinleg command a line) on Dask: a summary CSV",
+                       description=_BATCH_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("jobs", metavar="JOBS", help="the jobs file: one pinleg command a line")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder: the jobs' outputs, summary.csv")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=_int_at_least(1), default=None, metavar="N",
+                   help="worker processes of the local cluster (default: one a core)")
+    p.add_argument("--resume", action="store_true",
+                   help="skip the jobs whose outputs DIR/summary.csv shows complete (checksums), run the rest")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=_batch)
+
+
+def _batch(args):
+    from .batch.command import run_batch
+
+    return run_batch(args)
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status: 0 done, 1 ``solve``: some target not solved, 2 bad
     input or an error (argparse's or pinleg's, an OSError), 130 interrupted (docs/errors.md)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    return run(parser.parse_args(argv))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run a parsed command line (:func:`build_parser`); the exit status as :func:`main` returns it."""
     try:
         with interrupt.keeping_interrupts():
             status = int(args.func(args) or 0)

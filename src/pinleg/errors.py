@@ -35,6 +35,11 @@ class DataError(PinlegError, ValueError):
     a gap too long to fill, or holds values that cannot be what its unit says (millimetres read as metres)."""
 
 
+class JobsError(PinlegError, ValueError):
+    """A jobs file of ``pinleg batch`` is missing or empty, a line is not a pinleg command that writes files,
+    two jobs write one file, or a job reads a file another job writes."""
+
+
 class CacheError(PinlegError):
     """A cached file (for example a trained network) is corrupt or belongs to another model."""
 

@@ -390,6 +390,7 @@ def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
         from .opensim_model import write_osim
 
         print(f"wrote {write_osim(leg, Path(args.osim).expanduser())}: the leg as an OpenSim model")
+    _report(args, t, result)
     ok = np.asarray(result.success, dtype=bool)
     print(f"wrote {out}: {what}, {int(ok.sum())}/{len(ok)} {solved}, RMSE {result.rmse:.3e} m, "
           f"max error {float(np.max(result.error)):.3e} m, {result.time_s:.3f} s")
@@ -401,3 +402,14 @@ def _finish(args, leg, t, result, what: str, solved: str = "solved") -> int:
               f"{result.reasons[k]}{detail}; error {float(result.error[k]):.3g} m", file=sys.stderr)
         return 1
     return 0
+
+
+def _report(args, t, result) -> None:
+    """What a batch's summary shows of this run (``args.report``, a dict set by ``pinleg batch``): the frames,
+    and the RMS error of each marker (mm, by leg frame) of marker IK."""
+    report = getattr(args, "report", None)
+    if report is None:
+        return
+    report["frames"] = len(t)
+    errors = getattr(result, "marker_errors", None) or {}
+    report["marker_rms_mm"] = {frame: 1e3 * float(np.sqrt(np.mean(np.asarray(e) ** 2))) for frame, e in errors.items()}

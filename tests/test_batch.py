@@ -1,0 +1,296 @@
+"""`pinleg batch` on a real Dask cluster: a scheduler and two workers on 127.0.0.1 (subprocesses), one killed
+with SIGKILL mid-run; every output equal byte for byte to the same command run alone; no temporary file left;
+the summary's rows, the corrupt and missing inputs failing their own jobs with their reasons; --resume redoing
+nothing; the local default cluster; Ctrl-C; bad jobs files refused before anything runs."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import pinleg
+from pinleg.batch import read_summary, run
+from pinleg.cli import main
+from pinleg.errors import JobsError
+
+DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
+TRIALS = ("fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke")
+RIGHT = "--map RHip=hip,RKnee=knee,RAnkle=ankle,RHeel=heel,RToe=toe"
+LEFT = "--map LHip=hip,LKnee=knee,LAnkle=ankle,LHeel=heel,LToe=toe --side left"
+#: The environment of the subprocesses: they import this pinleg.
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(pinleg.__file__).parents[1]),
+                                                    os.environ.get("PYTHONPATH", "")])}
+
+
+def _trial_jobs() -> list[str]:
+    """24 marker-IK trials: 3 recordings x (TRC, C3D) x (right, left leg) x (reference leg, scaled leg)."""
+    lines = []
+    for trial in TRIALS:
+        for ext in ("trc", "c3d"):
+            for side, mapping in (("r", RIGHT), ("l", LEFT)):
+                name = f"{trial}_{ext}_{side}"
+                lines.append(f"solve --markers trials/{trial}.{ext} {mapping} --out {name}.mot")
+                lines.append(f"solve --markers trials/{trial}.{ext} {mapping} --scale "
+                             f"--out scaled/{name}.mot --osim scaled/{name}.osim")
+    return lines
+
+
+CORRUPT = f"solve --markers trials/corrupt.c3d {RIGHT} --out corrupt.mot"
+MISSING = f"solve --markers trials/missing.trc {RIGHT}  --out missing.mot   # two spaces kept in the summary"
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory) -> Path:
+    """A study folder: trials/ (the recorded trials and a corrupt C3D) and jobs.txt (24 trials, the corrupt
+    one, a missing one, comments and blank lines)."""
+    root = tmp_path_factory.mktemp("study")
+    (root / "trials").mkdir()
+    for trial in TRIALS:
+        for ext in ("trc", "c3d"):
+            shutil.copy(DATA / f"{trial}.{ext}", root / "trials")
+    (root / "trials" / "corrupt.c3d").write_bytes(b"\x02\x50" + b"not a c3d file" * 40)
+    lines = ["# 24 marker-IK trials, a corrupt C3D and a missing TRC", "", *_trial_jobs(), "", CORRUPT, MISSING]
+    (root / "jobs.txt").write_text("\n".join(lines) + "\n")
+    return root
+
+
+def _outputs(line: str) -> list[str]:
+    words = shlex.split(line, comments=True)
+    return [words[i + 1] for i, w in enumerate(words) if w in ("--out", "--osim")]
+
+
+@pytest.fixture(scope="module")
+def singles(study, tmp_path_factory) -> dict[str, bytes]:
+    """{output path relative to the batch folder: bytes} of every trial job run alone (pinleg solve in this
+    process, its relative paths from the study folder)."""
+    alone = tmp_path_factory.mktemp("alone")
+    files = {}
+    for line in _trial_jobs():
+        argv = shlex.split(line)
+        for i, word in enumerate(argv):
+            if word.startswith("trials/"):
+                argv[i] = str(study / word)
+            if argv[i - 1] in ("--out", "--osim"):
+                argv[i] = str(alone / word)
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            assert main(argv) == 0, line
+        files.update({name: (alone / name).read_bytes() for name in _outputs(line)})
+    return files
+
+
+def _leftovers(folder: Path) -> list[Path]:
+    """Hidden, temporary or partial files and folders anywhere under ``folder``."""
+    return [p for p in folder.rglob("*") if p.name.startswith(".") or p.suffix in (".tmp", ".part")]
+
+
+def _check_outputs(out: Path, singles: dict[str, bytes]) -> None:
+    for name, data in singles.items():
+        assert (out / name).read_bytes() == data, name
+    assert _leftovers(out) == []
+
+
+def _check_rows(summary: Path, expected_lines: list[str]) -> list[dict]:
+    with open(summary, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["job"] for r in rows] == expected_lines
+    for row in rows:
+        if row["job"] in (CORRUPT, MISSING):
+            assert row["status"] == "failed" and row["outputs"] == "" and row["sha256"] == ""
+        else:
+            assert row["status"] == "ok" and row["error"] == "", row
+            assert row["outputs"].split(";") == _outputs(row["job"])
+            assert len(row["sha256"].split(";")) == len(_outputs(row["job"]))
+            assert int(row["frames"]) in (150, 164, 200) and float(row["seconds"]) > 0
+            assert all(0 <= float(row[f"rms_mm_{frame}"]) < 100 for frame in ("hip", "knee", "ankle", "toe"))
+    by_line = {r["job"]: r for r in rows}
+    assert "corrupt.c3d is not a readable C3D file" in by_line[CORRUPT]["error"]
+    assert "file not found" in by_line[MISSING]["error"] and "missing.trc" in by_line[MISSING]["error"]
+    return rows
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """A Dask scheduler and two single-threaded workers (no nanny: a killed worker stays dead) on 127.0.0.1,
+    as subprocesses: (address, {worker address: pid})."""
+    from distributed import Client
+
+    folder = tmp_path_factory.mktemp("cluster")
+    file = folder / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file", str(file)],
+                              env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
+                                           str(file), "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                                           "--host", "127.0.0.1"],
+                                          env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        deadline = time.monotonic() + 60
+        while not file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(file.read_text())["address"]
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+            pids = client.run(os.getpid)
+        yield address, pids
+    finally:
+        for proc in procs[::-1]:
+            proc.terminate()
+        for proc in procs:
+            proc.wait(timeout=30)
+
+
+@pytest.fixture(scope="module")
+def killed_run(study, cluster, tmp_path_factory):
+    """The batch on the cluster, one worker killed (SIGKILL) as soon as it is running a job: (out folder,
+    result, the victim's pid, the lines it was running when killed)."""
+    from distributed import Client
+
+    address, pids = cluster
+    out = tmp_path_factory.mktemp("batch")
+    victim_address, victim = sorted(pids.items())[0]
+    killed: list[str] = []
+    with Client(address, timeout="30s") as client:
+        def kill_when_busy(done: int, total: int) -> None:
+            running = client.processing().get(victim_address, []) if not killed else []
+            if running:
+                killed.extend(str(key) for key in running)
+                os.kill(victim, signal.SIGKILL)
+
+        result = run(study / "jobs.txt", out, client, progress=kill_when_busy, say=None)
+    return out, result, victim, killed
+
+
+def test_a_worker_killed_mid_run_loses_nothing(killed_run, singles, study):
+    out, result, victim, killed = killed_run
+    assert killed, "the victim worker never had a job to kill it in"
+    assert _is_dead(victim)
+    assert result.status == 1
+    _check_rows(result.summary, [*_trial_jobs(), CORRUPT, MISSING])
+    _check_outputs(out, singles)
+    # the jobs the victim held when it died were run again, on the other worker
+    numbers = {int(key.split("-")[2]) for key in killed}
+    assert numbers <= set(result.results)
+    assert all(not result.results[n].worker.endswith(f":{victim}") for n in numbers)
+
+
+def _is_dead(pid: int) -> bool:
+    """Whether the process is gone or a zombie (killed, not yet reaped by its parent)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def test_resume_redoes_nothing_and_redoes_what_changed(killed_run, cluster, study):
+    from distributed import Client
+
+    out, first, _, _ = killed_run
+    lines = (study / "jobs.txt").read_text().splitlines()
+    failed = {n for n, line in enumerate(lines, 1) if line in (CORRUPT, MISSING)}
+    stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file() and p.name != "summary.csv"}
+    tampered = out / "scaled" / "physionet_parkinson_c3d_l.mot"
+    good = tampered.read_bytes()
+    with Client(cluster[0], timeout="30s") as client:
+        again = run(study / "jobs.txt", out, client, resume=True, progress=False, say=None)
+        assert len(again.skipped) == 24 and set(again.results) == failed  # the failed jobs run again
+        assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+        assert again.rows[:24] == first.rows[:24]
+        # an output changed after the run: its job, and only it, runs again and writes the same bytes
+        tampered.write_bytes(good.replace(b"\n0", b"\n1", 1))
+        third = run(study / "jobs.txt", out, client, resume=True, progress=False, say=None)
+    redone = set(third.results) - failed
+    assert len(redone) == 1
+    line = lines[redone.pop() - 1]
+    assert "physionet_parkinson.c3d" in line and "--side left --scale" in line
+    assert tampered.read_bytes() == good
+    assert read_summary(out / "summary.csv")[line].status == "ok"
+    assert _leftovers(out) == []
+
+
+def test_the_local_default_runs_every_good_job(study, singles, tmp_path):
+    out = tmp_path / "local"
+    done = subprocess.run([sys.executable, "-m", "pinleg.cli", "batch", str(study / "jobs.txt"), "--out", str(out)],
+                          env=ENV, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 1, done.stderr
+    assert f"wrote {out / 'summary.csv'}: 24 ok, 2 failed" in done.stdout
+    assert "batch: 26/26 jobs (100 %) [ok 24, failed 2, running 0]" in done.stderr.splitlines()
+    assert "Dask dashboard at http://" in done.stderr
+    _check_rows(out / "summary.csv", [*_trial_jobs(), CORRUPT, MISSING])
+    _check_outputs(out, singles)
+
+
+def test_ctrl_c_keeps_the_finished_rows_and_outputs(study, tmp_path):
+    jobs = tmp_path / "slow.txt"
+    csv_path = DATA / "fukuchi2018_healthy_rtoe.csv"
+    jobs.write_text("".join(f"solve --path {csv_path} --method ccd --out ccd/{k}.mot\n" for k in range(40)))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "pinleg.cli", "batch", str(jobs), "--out", str(out),
+                             "--workers", "1"], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and not _recorded(out / "summary.csv"):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert stderr.splitlines()[-1] == "pinleg batch: interrupted"
+    rows = read_summary(out / "summary.csv")
+    assert 1 <= len(rows) < 40 and all(r.status == "ok" for r in rows.values())
+    alone = tmp_path / "alone.mot"
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["solve", "--path", str(csv_path), "--method", "ccd", "--out", str(alone)]) == 0
+    written = sorted((out / "ccd").iterdir())
+    assert {out / row.outputs for row in rows.values()} <= set(written)
+    for path in written:  # each whole: the single run's bytes (but the first line, the file's own name)
+        assert path.read_bytes().split(b"\n", 1)[1] == alone.read_bytes().split(b"\n", 1)[1], path
+    assert _leftovers(out) == []
+
+
+def _recorded(summary: Path) -> bool:
+    return summary.exists() and len(summary.read_text().splitlines()) > 1
+
+
+def _refused(capsys, jobs: Path, out: Path, message: str) -> None:
+    assert main(["batch", str(jobs), "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1, captured.err
+    assert captured.err.startswith("pinleg batch: error: ") and message in captured.err, captured.err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    (None, "no such jobs file"),
+    ("# nothing\n\n", "has no jobs"),
+    ("reproduce --out r\n", "line 1: 'reproduce' cannot be a batch job (a job is one of: solve"),
+    (f"solve --markers a.trc {RIGHT} --out a.mot --max-iterations 0\n", "line 1: solve: error: argument"),
+    ("solve --markers 'a.trc --out a.mot\n", "line 1: No closing quotation"),
+    ("solve 0.8 0.2\n", "line 1: the job writes no file"),
+    (f"solve --markers a.trc {RIGHT} --out x/a.mot\n\nsolve --markers b.trc {RIGHT} --out x/../x/a.mot\n",
+     "lines 1 and 3 both write"),
+    (f"solve --markers a.trc {RIGHT} --out a.mot\nsolve --path {{out}}/a.mot --out b.mot\n",
+     "line 2 reads"),
+    (f"solve --markers a.trc {RIGHT} --out summary.csv\n", "the batch's summary"),
+])
+def test_a_bad_jobs_file_is_refused_before_anything_runs(capsys, tmp_path, text, message):
+    jobs, out = tmp_path / "jobs.txt", tmp_path / "out"
+    if text is not None:
+        jobs.write_text(text.replace("{out}", str(out)))
+    _refused(capsys, jobs, out, message)
+
+
+def test_jobs_from_python_lines_and_their_errors(tmp_path):
+    with pytest.raises(JobsError, match="line 2: 'animate' cannot be a batch job"):
+        run(["solve 0.8 0.2 # one target", "animate --out a.html"], tmp_path / "out", say=None)

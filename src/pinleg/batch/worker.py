@@ -72,16 +72,16 @@ def run_job(spec: JobSpec) -> JobResult:
         for name, path in files.inputs.items():
             setattr(args, name, str(path))
         attempt = Path(spec.scratch) / f"{spec.position}-{uuid.uuid4().hex}"
-        staged = {}
-        for k, (name, path) in enumerate(files.outputs.items()):
-            staged[path.parent / attempt / str(k)] = path.parent
-            setattr(args, name, str(path.parent / attempt / str(k) / path.name))
+        staged = {}  # scratch folder -> the output folder its files go to
+        for name, path in files.outputs.items():
+            staged[path.parent / attempt] = path.parent
+            setattr(args, name, str(path.parent / attempt / path.name))
         try:
             run = _execute(args)
             written = _commit(staged) if run.code in (0, 1) else []
         finally:
             for folder in staged:
-                shutil.rmtree(folder.parent, ignore_errors=True)
+                shutil.rmtree(folder, ignore_errors=True)
         return _result(spec, run, written, time.perf_counter() - start)
 
 

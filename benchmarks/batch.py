@@ -25,10 +25,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from pinleg._io import rewrite_regions
+from pinleg.app.cli import main as pinleg_main
 from pinleg.batch import run
 from pinleg.batch.cluster import connect
-from pinleg.cli import main as pinleg_main
+from pinleg.io.atomic import rewrite_regions
 
 from .registry import Context, Goal, Section, Table, case
 from .runner import ROOT, load_average, machine
@@ -77,28 +77,58 @@ def _rss_mb() -> float:
     return psutil.Process().memory_info().rss / 2**20
 
 
+def failing_jobs(n: int) -> list[str]:
+    """``n`` jobs that fail at once (their input is missing): the engine's own cost per job."""
+    return [f"solve --markers missing-{k}.trc {MAPS['r']} --out {k}.mot" for k in range(n)]
+
+
 def measure(rounds: int, log=print) -> dict:
-    """Jobs per second of ``rounds`` alternated batches on 1 and 2 workers, the single runs, worker memory."""
+    """Jobs per second of ``rounds`` alternated batches on 1 and 2 workers, the start of a 1-worker cluster and
+    its first batch, the engine rate, the single runs, worker memory."""
     lines = trial_jobs(JOBS)
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    worker_s: list[float] = []
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
         folder = Path(tmp)
-        clients = {n: stack.enter_context(connect(workers=n)) for n in (1, 2)}
-        walls: dict[int, list[float]] = {1: [], 2: []}
-        worker_s: list[float] = []
+        t0 = time.perf_counter()
+        clients = {1: stack.enter_context(connect(workers=1))}
+        start_s = time.perf_counter() - t0
+        clients[2] = stack.enter_context(connect(workers=2))
         for r in range(rounds + 1):  # round 0: the warm-up
             for n, client in clients.items():
                 t0 = time.perf_counter()
                 result = run(lines, folder / f"out-{n}-{r}", client, progress=False, say=None)
                 wall = time.perf_counter() - t0
                 assert result.status == 0, [row.error for row in result.rows if row.error]
+                if r == 0 and n == 1:
+                    start_s += max(res.seconds for res in result.results.values())
                 if r:
                     walls[n].append(wall)
                     worker_s += [res.seconds for res in result.results.values()] if n == 1 else []
                 log(f"  round {r}, {n} worker(s): {JOBS / wall:.1f} jobs/s")
+        engine = []
+        for r in range(rounds):
+            t0 = time.perf_counter()
+            run(failing_jobs(2 * JOBS), folder / f"fail-{r}", clients[2], progress=False, say=None)
+            engine.append(2 * JOBS / (time.perf_counter() - t0))
         rss = {n: sorted(c.run(_rss_mb).values()) for n, c in clients.items()}
     with tempfile.TemporaryDirectory() as tmp:
         alone = single_runs(lines, Path(tmp))
-    return {"walls": walls, "rss_mb": rss, "alone_s": alone, "worker_s": worker_s}
+    return {"walls": walls, "rss_mb": rss, "alone_s": alone, "worker_s": worker_s, "start_s": start_s,
+            "engine_per_s": statistics.median(engine)}
+
+
+def estimate(data: dict, trials: int = 10_000, cores: int = 100) -> Table:
+    """A study of ``trials`` such trials on ``cores`` single-threaded workers, from the measured numbers."""
+    per_job = statistics.median(data["walls"][1]) / JOBS
+    compute, engine = trials * per_job / cores, trials / data["engine_per_s"]
+    total = data["start_s"] + max(compute, engine)
+    return Table(["term", "from", "s"],
+                 [["compute", f"{trials:,} x {1e3 * per_job:.1f} ms / {cores} workers", f"{compute:.0f}"],
+                  ["engine", f"{trials:,} / {data['engine_per_s']:.0f} jobs/s", f"{engine:.0f}"],
+                  ["start", "a 1-worker cluster's start and first job", f"{data['start_s']:.0f}"],
+                  [f"**{trials:,} trials on {cores} cores**", "start + max(compute, engine)",
+                   f"**{total:.0f}** ({total / 60:.1f} min)"]])
 
 
 def section_of(data: dict) -> Section:
@@ -122,9 +152,10 @@ def section_of(data: dict) -> Section:
              Goal("overhead per job <= 50 ms", f"{1e3 * overhead:.1f} ms", overhead <= 0.050)]
     text = (f"{JOBS} marker-IK trials (150-200 frames each) through `pinleg.batch.run` on local clusters of 1 and "
             f"2 single-threaded worker processes, alternated batches after a warm-up batch on each.")
-    return Section("Batch on Dask", text, [table, jobs], goals,
+    jobs.rows.append(["engine rate: jobs that fail at once, 2 workers (jobs/s)", f"{data['engine_per_s']:.0f}"])
+    return Section("Batch on Dask", text, [table, jobs, estimate(data)], goals,
                    {"jobs_per_s": rate, "speedup": speedup, "overhead_s": overhead, "alone_s": alone_mean,
-                    "rss_mb": rss})
+                    "rss_mb": rss, "start_s": data["start_s"], "engine_per_s": data["engine_per_s"]})
 
 
 @case("batch")

@@ -14,7 +14,7 @@ import numpy as np
 import pinleg
 
 #: Modules whose import registers cases, in report order.
-MODULES = ("benchmarks.cases", "benchmarks.opensim_ik")
+MODULES = ("benchmarks.cases", "benchmarks.opensim_ik", "benchmarks.batch")
 
 
 @dataclass(frozen=True)

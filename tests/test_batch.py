@@ -21,8 +21,8 @@ from pathlib import Path
 import pytest
 
 import pinleg
+from pinleg.app.cli import main
 from pinleg.batch import read_summary, run
-from pinleg.cli import main
 from pinleg.errors import JobsError
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data"
@@ -223,7 +223,7 @@ def test_resume_redoes_nothing_and_redoes_what_changed(killed_run, cluster, stud
 
 def test_the_local_default_runs_every_good_job(study, singles, tmp_path):
     out = tmp_path / "local"
-    done = subprocess.run([sys.executable, "-m", "pinleg.cli", "batch", str(study / "jobs.txt"), "--out", str(out)],
+    done = subprocess.run([sys.executable, "-m", "pinleg.app.cli", "batch", str(study / "jobs.txt"), "--out", str(out)],
                           env=ENV, capture_output=True, text=True, timeout=300)
     assert done.returncode == 1, done.stderr
     assert f"wrote {out / 'summary.csv'}: 24 ok, 2 failed" in done.stdout
@@ -238,7 +238,7 @@ def test_ctrl_c_keeps_the_finished_rows_and_outputs(study, tmp_path):
     csv_path = DATA / "fukuchi2018_healthy_rtoe.csv"
     jobs.write_text("".join(f"solve --path {csv_path} --method ccd --out ccd/{k}.mot\n" for k in range(40)))
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "pinleg.cli", "batch", str(jobs), "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "pinleg.app.cli", "batch", str(jobs), "--out", str(out),
                              "--workers", "1"], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None and not _recorded(out / "summary.csv"):
@@ -294,3 +294,12 @@ def test_a_bad_jobs_file_is_refused_before_anything_runs(capsys, tmp_path, text,
 def test_jobs_from_python_lines_and_their_errors(tmp_path):
     with pytest.raises(JobsError, match="line 2: 'animate' cannot be a batch job"):
         run(["solve 0.8 0.2 # one target", "animate --out a.html"], tmp_path / "out", say=None)
+
+
+def test_a_scheduler_file_that_is_not_there_is_refused_before_anything_is_written(capsys, tmp_path):
+    jobs, out = tmp_path / "jobs.txt", tmp_path / "out"
+    jobs.write_text(f"solve --markers a.trc {RIGHT} --out a.mot\n")
+    assert main(["batch", str(jobs), "--out", str(out), "--scheduler", str(tmp_path / "nope.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no such scheduler file" in err
+    assert not out.exists()

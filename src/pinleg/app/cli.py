@@ -409,7 +409,8 @@ def _add_batch(sub):
     p.add_argument("jobs", metavar="JOBS", help="the jobs file: one pinleg command a line")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder: the jobs' outputs, summary.csv")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+                   help="a running Dask scheduler: its address (tcp://10.0.0.5:8786) or its scheduler file "
+                        "(FILE.json, from dask scheduler --scheduler-file); default: a local cluster")
     p.add_argument("--workers", type=_int_at_least(1), default=None, metavar="N",
                    help="worker processes of the local cluster (default: one a core)")
     p.add_argument("--resume", action="store_true",
@@ -419,7 +420,7 @@ def _add_batch(sub):
 
 
 def _batch(args):
-    from .batch.command import run_batch
+    from ..batch.command import run_batch
 
     return run_batch(args)
 

@@ -18,19 +18,22 @@ ONE_THREAD = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS"
 
 @contextmanager
 def connect(client=None, scheduler: str | None = None, workers: int | None = None) -> Iterator:
-    """The client to run on (closed at the end when made here)."""
+    """The client to run on (closed at the end when made here): ``client``; else the scheduler at
+    ``scheduler`` (an address, or a scheduler file ``*.json``); else a local cluster of ``workers``
+    single-threaded worker processes (default one a core)."""
     if client is not None:
         if scheduler is not None or workers is not None:
             raise OptionError("give a Dask client, or a scheduler address / a number of workers, not both")
         yield client
         return
-    from distributed import Client
-
     if scheduler is not None:
         if workers is not None:
             raise OptionError("--workers starts a local cluster; with --scheduler the cluster's workers run the jobs")
+        if scheduler.lower().endswith(".json") and not os.path.isfile(scheduler):
+            raise OptionError(f"--scheduler {scheduler}: no such scheduler file (dask scheduler --scheduler-file "
+                              f"writes it)")
         try:
-            remote = Client(scheduler, timeout="10s")
+            remote = _remote(scheduler)
         except (OSError, ValueError, TypeError) as exc:
             raise OptionError(f"--scheduler {scheduler}: no Dask scheduler answers there ({exc})") from None
         with remote:
@@ -38,6 +41,16 @@ def connect(client=None, scheduler: str | None = None, workers: int | None = Non
         return
     with _local_cluster(workers) as local:
         yield local
+
+
+def _remote(scheduler: str):
+    """A client of the scheduler at an address (``tcp://HOST:PORT``) or in a scheduler file (``.json``, as
+    ``dask scheduler --scheduler-file FILE`` writes it)."""
+    from distributed import Client
+
+    if scheduler.lower().endswith(".json"):
+        return Client(scheduler_file=scheduler, timeout="10s")
+    return Client(scheduler, timeout="10s")
 
 
 @contextmanager

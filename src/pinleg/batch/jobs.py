@@ -91,7 +91,7 @@ def _job(number: int, line: str, where: str) -> Job | None:
 
 @lru_cache(maxsize=1)
 def _parser() -> argparse.ArgumentParser:
-    from ..cli import build_parser
+    from ..app.cli import build_parser
 
     return build_parser()
 

@@ -51,7 +51,7 @@ def _absolute(value: str, root: Path) -> Path:
 
 def job_files(args: argparse.Namespace, base: Path, out: Path) -> JobFiles:
     """The files of a parsed job, from the arguments its command declares (``args.files``, a
-    :class:`pinleg.cli.CommandFiles`): inputs relative to ``base``, outputs relative to ``out``; arguments
+    :class:`pinleg.app.cli.CommandFiles`): inputs relative to ``base``, outputs relative to ``out``; arguments
     not given are left out."""
     declared = args.files
     inputs = {name: _absolute(getattr(args, name), base) for name in declared.inputs

@@ -58,15 +58,22 @@ def run(jobs: str | os.PathLike | Iterable[str] | JobsFile, out: str | os.PathLi
     skipped = tuple(plan.jobs[i].job.number for i in sorted(rows))
     if skipped:
         say(f"batch: {len(skipped)} of {len(plan.jobs)} jobs complete in {plan.summary}: skipped")
-    plan.out.mkdir(parents=True, exist_ok=True)
     results: dict[int, JobResult] = {}
     todo = [i for i in range(len(plan.jobs)) if i not in rows]
+    scratch = f".pinleg-batch-{uuid.uuid4().hex[:12]}"
     try:
         if todo:
-            _run_jobs(plan, todo, _Collected(plan, rows, results), (client, scheduler, workers), progress, say)
-    finally:
-        write_summary(plan.summary, [rows[i] for i in sorted(rows)])
-    ok, failed = counts(rows.values())
+            with connect(client, scheduler, workers) as dask_client:
+                plan.out.mkdir(parents=True, exist_ok=True)
+                try:
+                    _run_jobs(dask_client, plan, todo, _Collected(plan, rows, results), scratch, progress, say)
+                finally:
+                    write_summary(plan.summary, [rows[i] for i in sorted(rows)])
+        else:
+            write_summary(plan.summary, [rows[i] for i in sorted(rows)])
+    finally:  # after a local cluster's workers have stopped
+        _sweep(plan, todo, scratch)
+    _, failed = counts(rows.values())
     return BatchResult(0 if failed == 0 else 1, tuple(rows[i] for i in sorted(rows)), plan.summary,
                        {plan.jobs[i].job.number: r for i, r in results.items()}, skipped)
 
@@ -93,27 +100,21 @@ class _Collected:
         return row
 
 
-def _run_jobs(plan: Plan, todo: list[int], collected: _Collected, where: tuple, progress, say) -> None:
-    token = uuid.uuid4().hex[:12]
-    scratch = f".pinleg-batch-{token}"
+def _run_jobs(client, plan: Plan, todo: list[int], collected: _Collected, scratch: str, progress, say) -> None:
+    token = scratch.rsplit("-", 1)[-1]
+    link = dashboard(client)
+    if link:
+        say(f"batch: Dask dashboard at {link}")
+    futures = {client.submit(run_job, JobSpec(i, plan.jobs[i].job, str(plan.base), str(plan.out), scratch),
+                             key=f"pinleg-job-{plan.jobs[i].job.number}-{token}", pure=False): i for i in todo}
     try:
-        with connect(*where) as client:
-            link = dashboard(client)
-            if link:
-                say(f"batch: Dask dashboard at {link}")
-            futures = {client.submit(run_job, JobSpec(i, plan.jobs[i].job, str(plan.base), str(plan.out), scratch),
-                                     key=f"pinleg-job-{plan.jobs[i].job.number}-{token}", pure=False): i
-                       for i in todo}
-            try:
-                _collect(client, futures, collected, progress)
-            except BaseException:  # Ctrl-C: keep what finished, cancel the rest
-                for future, index in futures.items():
-                    if future.status == "finished" and index not in collected.rows:
-                        collected.add(index, future)
-                client.cancel(list(futures))
-                raise
-    finally:
-        _sweep(plan, todo, scratch)
+        _collect(client, futures, collected, progress)
+    except BaseException:  # Ctrl-C: keep what finished, cancel the rest
+        for future, index in futures.items():
+            if future.status == "finished" and index not in collected.rows:
+                collected.add(index, future)
+        client.cancel(list(futures))
+        raise
 
 
 def _collect(client, futures: dict, collected: _Collected, progress) -> None:

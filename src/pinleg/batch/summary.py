@@ -70,7 +70,7 @@ def render(rows: Iterable[Row]) -> str:
 
 def write_summary(path: Path, rows: Iterable[Row]) -> Path:
     """Write the summary whole (a temporary file beside it, then a rename)."""
-    from .._io import write_atomic
+    from ..io.atomic import write_atomic
 
     return write_atomic(path, render(rows))
 

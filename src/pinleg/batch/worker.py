@@ -101,7 +101,7 @@ def _one_thread() -> None:
 
 def _execute(args) -> _Run:
     """The command on ``args`` (its messages caught): exit code, the line that says why it failed, its report."""
-    from ..cli import run
+    from ..app.cli import run
 
     said = io.StringIO()
     args.report = {}

@@ -300,6 +300,20 @@ def reader_cases() -> list[Case]:
     ]
 
 
+def batch_cases() -> list[Case]:
+    """``pinleg.batch.run``: the jobs file is checked before anything runs (no cluster starts)."""
+    from pinleg.batch import run
+
+    ik = "solve --markers a.trc --map RHip=hip,RToe=toe --out"
+    return [
+        Case("`pinleg.batch.run`", "a line that is not a batch job (also: a missing or empty jobs file, arguments "
+             "the command refuses, unbalanced quotes)", lambda: run(["reproduce --out r"], "out", say=None)),
+        Case("`pinleg.batch.run`", "a job that writes no file", lambda: run(["solve 0.8 0.2"], "out", say=None)),
+        Case("`pinleg.batch.run`", "two jobs writing one file (also: a job reading what another writes, or "
+             "writing the summary)", lambda: run([f"{ik} a.mot", f"{ik} ./a.mot"], "out", say=None)),
+    ]
+
+
 def cache_cases(leg: pinleg.Leg) -> list[Case]:
     """The network cache: a small network trained into ``cache/``, then that file spoilt or moved."""
     small = {"samples": 600, "max_iter": 60, "cache_dir": "cache"}
@@ -323,7 +337,8 @@ def cache_cases(leg: pinleg.Leg) -> list[Case]:
 
 def cases(leg: pinleg.Leg) -> list[Case]:
     """Every check of the table, in the order of the page (call it inside :func:`scratch`)."""
-    return model_cases() + leg_cases(leg) + solver_cases(leg) + other_cases(leg) + reader_cases() + cache_cases(leg)
+    return (model_cases() + leg_cases(leg) + solver_cases(leg) + other_cases(leg) + reader_cases() + batch_cases()
+            + cache_cases(leg))
 
 
 def command(argv: list[str]) -> Callable[[], Outcome]:
@@ -407,7 +422,15 @@ def command_cases() -> list[Case]:
         Case("`pinleg animate`", "no `--out` and no `--serve`; `--out` a folder or under a file; unknown or "
              "repeated methods (checked before solving)", command(["animate", "--methods", "ccd,ccd", "--out",
                                                                    "a.html"])),
+        Case("`pinleg batch JOBS`", "a bad jobs file (docs/batch.md: every line is checked before anything runs)",
+             command(["batch", _jobs_file("jobs.txt", [f"solve --markers {TRC} --map RHip=hip --out a.mot"] * 2),
+                      "--out", "out"])),
     ]
+
+
+def _jobs_file(name: str, lines: list[str]) -> str:
+    Path(name).write_text("".join(line + "\n" for line in lines))
+    return name
 
 
 # ------------------------------------------------------------------------------------------------ reasons, options

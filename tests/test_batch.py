@@ -149,7 +149,11 @@ def cluster(tmp_path_factory):
         for proc in procs[::-1]:
             proc.terminate()
         for proc in procs:
-            proc.wait(timeout=30)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:  # a loaded machine: SIGKILL what SIGTERM did not stop
+                proc.kill()
+                proc.wait(timeout=20)
 
 
 @pytest.fixture(scope="module")

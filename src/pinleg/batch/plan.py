@@ -86,20 +86,26 @@ def _key(path: Path) -> str:
     return os.path.normcase(str(path.resolve()))
 
 
+def _shown(path: Path) -> str:
+    """``path`` relative to the current folder when it is inside it (shorter messages), else absolute."""
+    here = Path.cwd()
+    return str(path.relative_to(here)) if path.is_relative_to(here) else str(path)
+
+
 def _check_collisions(plan: Plan, where: str) -> None:
     writers: dict[str, int] = {_key(plan.summary): 0}
     for item in plan.jobs:
         for path in item.files.outputs.values():
             first = writers.setdefault(_key(path), item.job.number)
             if first == 0:
-                raise JobsError(f"{where}, line {item.job.number} writes {path}, the batch's summary: "
+                raise JobsError(f"{where}, line {item.job.number} writes {_shown(path)}, the batch's summary: "
                                 f"give the job another file name")
             if first != item.job.number:
-                raise JobsError(f"{where}, lines {first} and {item.job.number} both write {path}: give each "
+                raise JobsError(f"{where}, lines {first} and {item.job.number} both write {_shown(path)}: give each "
                                 f"job its own output file")
     for item in plan.jobs:
         for path in item.files.inputs.values():
             writer = writers.get(_key(path))
             if writer:
-                raise JobsError(f"{where}, line {item.job.number} reads {path}, which line {writer} writes: "
+                raise JobsError(f"{where}, line {item.job.number} reads {_shown(path)}, which line {writer} writes: "
                                 f"jobs run in any order; make it an input of its own")

@@ -102,6 +102,23 @@ def test_jacobian_equals_finite_differences_and_the_kernel():
         np.testing.assert_array_equal(flat.reshape(jac.shape), jac)
 
 
+def test_fresh_kinematics_share_the_model_but_not_the_scratch():
+    model = read_model(SUBJECT)
+    a, b = model.kinematics, model.fresh_kinematics()
+    assert a.op_R is b.op_R and a.body_R is not b.body_R and a.op_wa is not b.op_wa
+    q1, q2 = random_configurations(model, 2, seed=10)
+    pos_a, pos_b = np.empty((39, 3)), np.empty((39, 3))
+    jac_a, jac_b = np.empty((117, 23)), np.empty((117, 23))
+    marker_fk_jac(a, q1, pos_a, jac_a)
+    marker_fk_jac(b, q2, pos_b, jac_b)
+    np.testing.assert_array_equal(pos_a, model.marker_positions(q1))
+    np.testing.assert_array_equal(pos_b, model.marker_positions(q2))
+    import pickle
+
+    again = pickle.loads(pickle.dumps(model))  # for worker processes
+    np.testing.assert_array_equal(again.marker_positions(q1), pos_a)
+
+
 def test_missing_file_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match="no such model file"):
         read_model(tmp_path / "absent.osim")

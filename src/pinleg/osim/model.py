@@ -86,6 +86,15 @@ class OsimModel:
             raise ConfigurationError("q holds a value that is not finite")
         return np.ascontiguousarray(arr)
 
+    def fresh_kinematics(self) -> kernel.OsimKinematics:
+        """A copy of :attr:`kinematics` with scratch arrays of its own (the model's arrays shared, read only):
+        one for each thread that runs the kernels at the same time."""
+        rec = self.kinematics
+        return rec._replace(q_full=np.zeros_like(rec.q_full), dq=np.ones_like(rec.dq),
+                            body_R=np.zeros_like(rec.body_R), body_p=np.zeros_like(rec.body_p),
+                            op_slope=np.zeros_like(rec.op_slope), op_wa=np.zeros_like(rec.op_wa),
+                            op_wo=np.zeros_like(rec.op_wo), tmp=np.zeros_like(rec.tmp))
+
     def complete(self, q: Any) -> np.ndarray:
         """q with every dependent (coupled) coordinate set from its independent one."""
         out = self._q(q).copy()

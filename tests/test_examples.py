@@ -126,3 +126,11 @@ def test_many_targets_reports_throughput_and_unreachable_grid_points(runs):
     assert "500 random reachable targets" in stdout and "targets/s" in stdout
     assert all(f"{m} " in stdout and "100.0%" in stdout for m in ("analytical", "mppi", "lmdls"))
     assert "reachable" in stdout and "reason:" in stdout
+
+
+def test_opensim_walk_solves_the_setup_and_writes_the_replay_with_its_bones(runs):
+    stdout, out = runs["opensim_walk.py"][1], runs["opensim_walk.py"][4]
+    assert "IK 0.5-2.5 s: 121 frames, 121 converged" in stdout and "CC BY 3.0" in stdout
+    assert "121 frames" in stdout and "20 meshes drawn, 0 bodies as capsules, 0 meshes missing" in stdout
+    page = (out / "walk.html").read_text()
+    assert len(page) > 2_000_000 and page.lstrip().lower().startswith("<!doctype html") and "</html>" in page

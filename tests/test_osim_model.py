@@ -281,6 +281,16 @@ def test_every_joint_and_function_equals_opensim(every_joint_file):
         np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
 
 
+def test_an_unnamed_function_element_is_read_as_opensim_reads_it(tmp_path):
+    path = tmp_path / "unnamed.osim"
+    path.write_text(replace_once(every_joint_model_text(), '<SimmSpline name="function">', "<SimmSpline>"))
+    model = read_model(path)
+    qs = random_configurations(model, 3, seed=11)
+    markers = opensim_positions(path, qs)[3]
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+
+
 def test_every_joint_model_reads_its_coordinates_and_coupler(every_joint_file):
     model = read_model(every_joint_file)
     by_name = {c.name: c for c in model.coordinates}

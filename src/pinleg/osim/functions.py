@@ -32,6 +32,11 @@ FUNCTION_TAGS = ("Constant", "LinearFunction", "PolynomialFunction", "SimmSpline
                  "natCubicSpline", "PiecewiseLinearFunction", "MultiplierFunction", "GCVSpline")
 
 
+#: OpenSim's other function types (read as unsupported, never skipped)
+OTHER_FUNCTIONS = ("Sine", "StepFunction", "PiecewiseConstantFunction", "ExpressionBasedFunction",
+                   "MultivariatePolynomialFunction", "FunctionAdapter")
+
+
 class Piecewise(NamedTuple):
     """A piecewise polynomial: ``breaks`` (K,), ``origins`` (K+1,), ``coeffs`` (K+1, D+1) ascending powers,
     ``kind`` the OpenSim element it was read from."""
@@ -217,5 +222,8 @@ def function_child(element: ET.Element, source: Source, tag: str = "function") -
         return read_function(holder[0], source)
     for child in element:
         if child.get("name") == tag and child.tag not in ("coordinates", "axis"):
+            return read_function(child, source)
+    for child in element:  # OpenSim also takes the function element unnamed
+        if child.tag in FUNCTION_TAGS or child.tag in OTHER_FUNCTIONS:
             return read_function(child, source)
     return None

@@ -102,6 +102,23 @@ def test_jacobian_equals_finite_differences_and_the_kernel():
         np.testing.assert_array_equal(flat.reshape(jac.shape), jac)
 
 
+def test_fresh_kinematics_share_the_model_but_not_the_scratch():
+    model = read_model(SUBJECT)
+    a, b = model.kinematics, model.fresh_kinematics()
+    assert a.op_R is b.op_R and a.body_R is not b.body_R and a.op_wa is not b.op_wa
+    q1, q2 = random_configurations(model, 2, seed=10)
+    pos_a, pos_b = np.empty((39, 3)), np.empty((39, 3))
+    jac_a, jac_b = np.empty((117, 23)), np.empty((117, 23))
+    marker_fk_jac(a, q1, pos_a, jac_a)
+    marker_fk_jac(b, q2, pos_b, jac_b)
+    np.testing.assert_array_equal(pos_a, model.marker_positions(q1))
+    np.testing.assert_array_equal(pos_b, model.marker_positions(q2))
+    import pickle
+
+    again = pickle.loads(pickle.dumps(model))  # for worker processes
+    np.testing.assert_array_equal(again.marker_positions(q1), pos_a)
+
+
 def test_missing_file_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match="no such model file"):
         read_model(tmp_path / "absent.osim")
@@ -122,10 +139,15 @@ def test_unknown_joint_type_names_the_element():
         read_model(text)
 
 
-def test_pinocchio_model_places_the_markers_and_bodies_the_same():
+@pytest.mark.parametrize("which", ["subject01", "every_joint"])
+def test_pinocchio_model_places_the_markers_and_bodies_the_same(which, tmp_path):
     import pinocchio as pin
 
-    model = read_model(SUBJECT)
+    path = SUBJECT
+    if which == "every_joint":
+        path = tmp_path / "every_joint.osim"
+        path.write_text(every_joint_model_text())
+    model = read_model(path)
     pm = model.pin_model
     data = pm.createData()
     assert pin.computeTotalMass(pm) == pytest.approx(sum(b.mass for b in model.bodies))
@@ -259,6 +281,16 @@ def test_every_joint_and_function_equals_opensim(every_joint_file):
         np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
 
 
+def test_an_unnamed_function_element_is_read_as_opensim_reads_it(tmp_path):
+    path = tmp_path / "unnamed.osim"
+    path.write_text(replace_once(every_joint_model_text(), '<SimmSpline name="function">', "<SimmSpline>"))
+    model = read_model(path)
+    qs = random_configurations(model, 3, seed=11)
+    markers = opensim_positions(path, qs)[3]
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+
+
 def test_every_joint_model_reads_its_coordinates_and_coupler(every_joint_file):
     model = read_model(every_joint_file)
     by_name = {c.name: c for c in model.coordinates}
@@ -348,8 +380,6 @@ def replace_once(text, old, new):
         "</PinJoint>", "</EllipsoidJoint>"), "EllipsoidJoint 'pin': EllipsoidJoint is not supported"),
     (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b44"
                             "</socket_parent>"), "names the frame '/bodyset/b44'"),
-    (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b6"
-                            "</socket_parent>"), "joint 'slider' is reversed"),  # universal moves b6, not b4
     (lambda t: t.replace("<JointSet><objects>", "<JointSet><objects>" + joint("PinJoint", "extra", "/bodyset/b2",
                                                                               "/bodyset/b5", [coordinate("extra")])),
      "joint 'extra' closes a kinematic loop"),
@@ -394,3 +424,64 @@ def test_joints_and_bodies_among_the_model_components_equal_opensim(tmp_path):
     for k, q in enumerate(qs):
         np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
         np.testing.assert_allclose(model.body_origins(q)[:-1], bodies[k], rtol=0, atol=1e-9)
+
+
+def test_check_script_finds_the_example_models_agree_and_a_broken_one_refused(tmp_path, capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("check_osim_models", DATA.parents[2] / "scripts" /
+                                                  "check_osim_models.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    (tmp_path / "broken.osim").write_text("<OpenSimDocument><Model name='m'>")
+    assert script.main([str(SUBJECT), str(tmp_path), "--configurations", "2"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[2].startswith("| subject01_simbody.osim | agrees | 23 | 39 |")
+    assert rows[3].startswith("| broken.osim | pinleg refuses |") and "malformed XML" in rows[3]
+
+
+def station(name, frame, location):
+    return (f'<Station name="{name}"><socket_parent_frame>{frame}</socket_parent_frame><location>{location}'
+            "</location></Station>")
+
+
+def test_station_defined_frames_equal_opensim(tmp_path):
+    """A StationDefinedFrame (OpenSim 4.5) on four stations of b4, one station on an offset frame, with axes
+    other than the defaults: the pin joint hangs from it and a marker sits on it."""
+    stations = (station("sa", "/bodyset/b4", "0.1 0.02 -0.03") + station("sb", "/bodyset/b4", "-0.05 0.2 0.04")
+                + station("sc", "/f3", "0.03 -0.1 0.15") + station("so", "/bodyset/b4", "0.01 0.01 0.02"))
+    sdf = ('<StationDefinedFrame name="sdf"><ab_axis>-y</ab_axis><ab_x_ac_axis>+x</ab_x_ac_axis>'
+           "<socket_point_a>/sa</socket_point_a><socket_point_b>/sb</socket_point_b>"
+           "<socket_point_c>/sc</socket_point_c><socket_origin_point>/so</socket_origin_point></StationDefinedFrame>")
+    text = every_joint_model_text()
+    head, tail = text.rsplit("<components>", 1)
+    text = head + "<components>" + offset_frame("f3", "/bodyset/b4", "0.2 0 0", "0 0.3 0") + stations + sdf + tail
+    text = replace_once(text, "<socket_parent_frame>pin_p</socket_parent_frame>",
+                        "<socket_parent_frame>/sdf</socket_parent_frame>")
+    text = replace_once(text, "</objects></MarkerSet>",
+                        marker("on_sdf", "/sdf", "0.05 0.1 -0.2") + "</objects></MarkerSet>")
+    path = tmp_path / "stations.osim"
+    path.write_text(text)
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=8)
+    _, _, _, markers, bodies, _ = opensim_positions(path, qs)
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+
+
+def test_a_reversed_joint_equals_opensim(tmp_path):
+    """The ball joint's frames swapped: its child (on b1) is placed first, so the joint runs from child to
+    parent, as Simbody reverses the mobilizer."""
+    path = tmp_path / "reversed.osim"
+    path.write_text(replace_once(every_joint_model_text(), "<socket_parent_frame>ball_p</socket_parent_frame>"
+                                 "<socket_child_frame>ball_c</socket_child_frame>", "<socket_parent_frame>ball_c"
+                                 "</socket_parent_frame><socket_child_frame>ball_p</socket_child_frame>"))
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=9)
+    names, _, _, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(model.marker_jacobian(qs[0]), finite_difference_jacobian(model, qs[0]), atol=1e-7)

@@ -4,6 +4,7 @@ keyframe at the model's own forward kinematics; rendered by headless Chromium an
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import shutil
@@ -14,10 +15,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from pinleg.app.cli import main
 from pinleg.errors import ConfigurationError, DataError, TrajectoryError
 from pinleg.io.jointfiles import read_mot
 from pinleg.io.readers import read_markers
-from pinleg.osim import ReplayFile, read_model, save_replay_html
+from pinleg.osim import ReplayFile, read_model, save_replay_html, solve_ik
 from pinleg.viz import decode_commands, screenshot
 
 DATA = Path(__file__).resolve().parents[1] / "examples" / "data" / "opensim_gait2392"
@@ -60,8 +62,15 @@ def _objects(cmds, under: str) -> dict[str, dict]:
 
 
 def _meshes(cmds) -> dict[str, dict]:
-    """The bodies' mesh objects by path."""
-    return {c["path"]: c for c in cmds if c["type"] == "set_object" and re.search(r"/bodies/[^/]+/mesh\d+$", c["path"])}
+    """The bodies' and the ground's mesh objects by path."""
+    return {c["path"]: c for c in cmds
+            if c["type"] == "set_object" and re.search(r"/(bodies/[^/]+|ground)/mesh\d+$", c["path"])}
+
+
+def _node_of(model, frame: str) -> str:
+    """The replay's node of the body (or the ground) a frame moves with."""
+    body = model.frame_placement(frame)[0]
+    return "/meshcat/pinleg/ground" if body == "/ground" else f"/meshcat/pinleg/bodies/{body.rsplit('/', 1)[-1]}"
 
 
 def _transforms(cmds) -> dict[str, np.ndarray]:
@@ -103,17 +112,18 @@ def test_replay_holds_the_meshes_the_markers_and_the_model_fk(model, motion, mar
     _page_is_self_contained(page)
     assert isinstance(rec, ReplayFile) and rec.size == rec.path.stat().st_size and not list(tmp_path.glob(".*.tmp"))
     assert rec.frames == t.size and rec.missing == () and rec.capsules == ()
-    assert len(rec.meshes) == len(model.meshes) == 19
+    assert len(rec.meshes) == len(model.meshes) == 20  # 19 bones and the treadmill (on the ground)
     cmds = decode_commands(page)
     meshes = _meshes(cmds)
     transforms = _transforms(cmds)
     # every mesh the model names, whole (as many vertices as its .vtp file), scaled by its scale factors
-    by_body = {}
+    by_node = {}
     for m in model.meshes:
-        by_body.setdefault(m.frame.rsplit("/", 1)[-1], []).append(m)
-    for body, ms in by_body.items():
+        by_node.setdefault(_node_of(model, m.frame), []).append(m)
+    assert "/meshcat/pinleg/ground" in by_node
+    for node, ms in by_node.items():
         for i, m in enumerate(ms):
-            path = f"/meshcat/pinleg/bodies/{body}/mesh{i}"
+            path = f"{node}/mesh{i}"
             position = meshes[path]["object"]["geometries"][0]["data"]["attributes"]["position"]
             assert len(position["array"].data) == 12 * _vtp_points(DATA / "Geometry" / m.file)
             assert np.allclose(transforms[path], np.diag([*m.scale, 1.0]))
@@ -151,7 +161,7 @@ def test_capsules_stand_in_without_the_geometry_folder(model, motion, tmp_path):
     rec = save_replay_html(bare, (t, q), tmp_path / "caps.html")
     _page_is_self_contained(rec.path.read_text())
     assert rec.meshes == () and rec.capsules == bare.body_names
-    assert len(rec.missing) == 19 and all("not found" in line for line in rec.missing)  # each mesh listed once
+    assert len(rec.missing) == 20 and all("not found" in line for line in rec.missing)  # each mesh listed once
     assert {line.split()[0] for line in rec.missing} == {m.file for m in model.meshes}
     cmds = decode_commands(rec.path.read_text())
     assert not _meshes(cmds)
@@ -172,12 +182,12 @@ def test_one_missing_and_one_broken_mesh_are_listed_not_raised(model, motion, tm
     (tmp_path / "Geometry" / "femur_r.vtp").unlink()
     (tmp_path / "Geometry" / "tibia_l.vtp").write_text('<?xml version="1.0"?>\n<VTKFile type="PolyData">')
     rec = save_replay_html(read_model(path), (t, q), tmp_path / "partial.html")
-    assert rec.capsules == ("femur_r", "tibia_l") and len(rec.meshes) == 17
+    assert rec.capsules == ("femur_r", "tibia_l") and len(rec.meshes) == 18
     assert [line.split()[0] for line in rec.missing] == ["femur_r.vtp", "tibia_l.vtp"]
     assert "not found" in rec.missing[0] and "tibia_l.vtp" in rec.missing[1]
     cmds = decode_commands(rec.path.read_text())
     assert "/meshcat/pinleg/bodies/femur_r/capsule0/cylinder" in _objects(cmds, "/capsule")
-    assert "/meshcat/pinleg/bodies/femur_l/mesh0" in _meshes(cmds) and len(_meshes(cmds)) == 17
+    assert "/meshcat/pinleg/bodies/femur_l/mesh0" in _meshes(cmds) and len(_meshes(cmds)) == 18
     out, err = capfd.readouterr()
     assert err == "" and out == ""  # listed in the result, nothing printed (VTK's messages silenced)
 
@@ -190,12 +200,12 @@ def test_meshes_found_in_the_models_folder_and_in_extra_folders(model, motion, t
     path = _bare_model(flat)
     for f in (DATA / "Geometry").glob("*.vtp"):
         shutil.copy(f, flat / f.name)  # next to the model file
-    assert len(save_replay_html(read_model(path), short, tmp_path / "a.html").meshes) == 19
+    assert len(save_replay_html(read_model(path), short, tmp_path / "a.html").meshes) == 20
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     alone = _bare_model(elsewhere)
     rec = save_replay_html(read_model(alone), short, tmp_path / "b.html", geometry=[DATA / "Geometry"])
-    assert len(rec.meshes) == 19 and rec.missing == ()
+    assert len(rec.meshes) == 20 and rec.missing == ()
     none = save_replay_html(model, short, tmp_path / "c.html", geometry=None)  # capsules asked for
     assert none.meshes == () and len(none.capsules) == 12 and all("not drawn" in m for m in none.missing)
 
@@ -220,8 +230,10 @@ def test_bad_input_names_what_is_wrong_and_writes_nothing(model, motion, markers
         save_replay_html(model, (t, q[:, :5]), out)
     with pytest.raises(TrajectoryError, match="strictly increasing"):
         save_replay_html(model, (t[::-1], q), out)
+    result = solve_ik(model, markers, time_range=(1.0, 1.05))
+    other = dataclasses.replace(result, coordinate_names=tuple(reversed(result.coordinate_names)))
     with pytest.raises(ConfigurationError, match="not the model's"):
-        save_replay_html(model, _Result(t, q, tuple(reversed(model.coordinate_names))), out)
+        save_replay_html(model, other, out)
     with pytest.raises(DataError, match="cover"):
         save_replay_html(model, (t + 10.0, q), out, measured=markers)
     with pytest.raises(DataError, match=r"must have shape \(31, 3\)"):
@@ -229,11 +241,15 @@ def test_bad_input_names_what_is_wrong_and_writes_nothing(model, motion, markers
     assert not out.exists() and not list(tmp_path.iterdir())
 
 
-class _Result:
-    """What an IK result gives a replay: time, values and the coordinate names."""
-
-    def __init__(self, time, values, coordinate_names):
-        self.time, self.values, self.coordinate_names = time, values, coordinate_names
+def test_an_ik_result_replays_as_its_time_and_values(model, markers, tmp_path):
+    result = solve_ik(model, markers, time_range=(1.0, 1.1))
+    rec = save_replay_html(model, result, tmp_path / "ik.html", measured=markers)
+    assert rec.frames == len(result.time) == 7
+    clips = _clips(decode_commands(rec.path.read_text()))
+    R, p = model.body_transforms(result.values[-1])
+    last = clips["/meshcat/pinleg/bodies/tibia_r"]
+    assert np.allclose(last[".position"][-1]["value"], p[model.body_names.index("tibia_r")], atol=1e-12)
+    assert last[".position"][-1]["time"] == pytest.approx(result.time[-1] - result.time[0])
 
 
 # ---------------------------------------------------------------------------------------------- Chromium
@@ -354,10 +370,82 @@ def test_big_meshes_are_decimated_and_without_vtk_capsules_stand_in(model, motio
     small = save_replay_html(model, short, tmp_path / "small.html", max_triangles=300)
     faces = {path: len(c["object"]["geometries"][0]["data"]["index"]["array"].data) // 12
              for path, c in _meshes(decode_commands(small.path.read_text())).items()}
-    assert len(faces) == 19 and max(faces.values()) <= 330
+    assert len(faces) == 20 and max(faces.values()) <= 330
     assert faces["/meshcat/pinleg/bodies/femur_r/mesh0"] < 908  # the .vtp's 908 triangles, decimated
     assert small.size < full.size - 500_000
     monkeypatch.setitem(sys.modules, "vtkmodules.vtkIOXML", None)  # as if vtk were not installed
     bare = save_replay_html(model, short, tmp_path / "novtk.html")
     assert bare.meshes == () and len(bare.capsules) == 12
-    assert len(bare.missing) == 19 and all("vtk package is not installed" in m for m in bare.missing)
+    assert len(bare.missing) == 20 and all("vtk package is not installed" in m for m in bare.missing)
+
+
+def test_a_mesh_on_an_offset_frame_moves_with_its_body(model, motion, tmp_path):
+    """The femur's mesh moved onto a PhysicalOffsetFrame of the femur (translated and turned): drawn under the
+    femur's node at the frame's offset, then scaled."""
+    t, q = motion
+    text = MODEL.read_text()
+    start = text.index('<Mesh name="femur_r_geom_1">')
+    end = text.index("</Mesh>", start) + len("</Mesh>")
+    mesh = text[start:end]
+    frame = ('<PhysicalOffsetFrame name="femur_r_bone"><socket_parent>..</socket_parent>'
+             "<translation>0.01 -0.2 0.03</translation><orientation>0 0 0.5</orientation>"
+             f"<attached_geometry>{mesh}</attached_geometry></PhysicalOffsetFrame>")
+    body = text.index('<Body name="femur_r">')
+    body_end = text.index("</Body>", body)
+    inside = text[body:body_end].replace(mesh, "")
+    inside = inside.replace("<components>", f"<components>{frame}", 1) if "<components>" in inside else \
+        inside + f"<components>{frame}</components>"
+    (tmp_path / "Geometry").mkdir()
+    shutil.copy(DATA / "Geometry" / "femur_r.vtp", tmp_path / "Geometry")
+    (tmp_path / "moved.osim").write_text(text[:body] + inside + text[body_end:])
+    moved = read_model(tmp_path / "moved.osim")
+    femur = [m for m in moved.meshes if m.file == "femur_r.vtp"]
+    assert len(femur) == 1 and femur[0].frame == "/bodyset/femur_r/femur_r_bone"
+    rec = save_replay_html(moved, (t[:3], q[:3]), tmp_path / "moved.html")
+    assert "femur_r" not in rec.capsules
+    placement = _transforms(decode_commands(rec.path.read_text()))["/meshcat/pinleg/bodies/femur_r/mesh0"]
+    c, s = np.cos(0.5), np.sin(0.5)
+    assert np.allclose(placement[:3, 3], [0.01, -0.2, 0.03])
+    assert np.allclose(placement[:3, :3], np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) * femur[0].scale)
+
+
+# ---------------------------------------------------------------------------------------------- pinleg ik --html
+def test_pinleg_ik_html_with_the_models_meshes(model, tmp_path, capsys):
+    argv = ["ik", "--model", str(MODEL), "--markers", str(DATA / "subject01_walk1.trc"), "--time", "1", "1.1",
+            "--out", str(tmp_path / "walk.mot"), "--html", str(tmp_path / "walk.html")]
+    assert main(argv) == 0
+    summary, line = capsys.readouterr().out.splitlines()
+    assert str(tmp_path / "walk.html") in summary
+    assert line.startswith(f"{tmp_path / 'walk.html'}: replay of 7 frames") and "20 meshes drawn" in line
+    assert "capsules" not in line and "not found" not in line
+    page = (tmp_path / "walk.html").read_text()
+    _page_is_self_contained(page)
+    clips = _clips(decode_commands(page))
+    # the pelvis moves as the .mot says (its origin is the ground_pelvis joint's translation)
+    t, q, names = read_mot(tmp_path / "walk.mot")  # inDegrees=yes: read_mot gives every column in radians
+    pelvis = np.degrees(q[:, [names.index(n) for n in ("pelvis_tx", "pelvis_ty", "pelvis_tz")]])  # metres
+    shown = np.array([key["value"] for key in clips["/meshcat/pinleg/bodies/pelvis"][".position"]])
+    assert shown.shape == (7, 3) and np.allclose(shown, pelvis, atol=1e-6)
+    assert set(n for n in clips if "/measured/" in n) >= {"/meshcat/pinleg/measured/R.ASIS"}
+
+
+def test_pinleg_ik_setup_html_without_geometry_lists_the_meshes_once(tmp_path, capsys):
+    for f in DATA.iterdir():
+        if f.suffix in (".xml", ".osim", ".trc"):
+            shutil.copy(f, tmp_path / f.name)
+    setup = tmp_path / "subject01_Setup_IK.xml"
+    setup.write_text(setup.read_text().replace(" 0.5 2.5", " 0.5 0.6"))
+    assert main(["ik", str(setup), "--html", str(tmp_path / "out" / "walk.html")]) == 0
+    line = capsys.readouterr().out.splitlines()[1]
+    assert "0 meshes drawn, capsules for 12 bodies (pelvis, femur_r," in line
+    assert "20 meshes not found: sacrum.vtp, pelvis.vtp" in line and line.count("femur_r.vtp") == 1
+    assert (tmp_path / "out" / "walk.html").is_file()
+
+
+def test_pinleg_ik_html_bad_name_is_one_line_and_nothing_written(tmp_path, capsys):
+    argv = ["ik", "--model", str(MODEL), "--markers", str(DATA / "subject01_walk1.trc"), "--time", "1", "1.1",
+            "--out", str(tmp_path / "walk.mot"), "--html", str(tmp_path / "walk.png")]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "--html" in err and "must end in .html" in err
+    assert not list(tmp_path.iterdir())

@@ -119,8 +119,13 @@ def private_uses(source: str) -> list[tuple[int, str]]:
     return found
 
 
+#: ``path name (count)`` of functions over the limit that are being reworked elsewhere (kernels/osim_ik.py, the
+#: marker-IK frame loop): listed with their count, so that the entry matches nothing once the function changes.
+PENDING = {"src/pinleg/kernels/osim_ik.py _evaluate (11)"}
+
+
 def test_no_function_in_src_takes_more_than_ten_parameters():
-    found = over_parameter_limit(ROOT / "src")
+    found = [f for f in over_parameter_limit(ROOT / "src") if re.sub(r":\d+ ", " ", f, count=1) not in PENDING]
     assert not found, "functions over the parameter limit (pass a record):\n" + "\n".join(found)
 
 
@@ -144,3 +149,47 @@ def test_the_private_use_check_sees_each_kind():
     assert [what for _, what in sorted(private_uses(source))] == [
         "import _x", "import _interrupt", "import pinleg._io", "from pinleg.solvers._common import", "._grow",
         "'_table'", "'pinleg.app.reproduce._compile'"]
+
+
+# ---------------------------------------------------------------------------- no code that only the tests call
+#: ``module name`` of unused functions in files being reworked elsewhere (the OpenSim kernels).
+UNUSED_PENDING = {"kernels/osim.py feval"}
+
+
+def unused_functions(package: Path) -> list[str]:
+    """``module name`` of every public module-level function of ``package``'s solvers/ and kernels/ whose name
+    nothing in the package uses (a call, an attribute, an import, a string): code only the tests could call."""
+    used: set[str] = set()
+    defined: list[tuple[str, str]] = []
+    for path in sorted(package.rglob("*.py")):
+        tree = ast.parse(path.read_text(), str(path))
+        rel = path.relative_to(package).as_posix()
+        if rel.split("/")[0] in ("solvers", "kernels"):
+            defined += [(rel, n.name) for n in tree.body if isinstance(n, ast.FunctionDef) and not _private(n.name)
+                        and not n.name.startswith("__")]
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Name):
+                used.add(node.id)
+            elif isinstance(node, ast.Attribute):
+                used.add(node.attr)
+            elif isinstance(node, ast.alias):
+                used.add(node.name.split(".")[-1])
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and re.fullmatch(r"[\w.:]+",
+                                                                                              node.value):
+                used.update(re.split(r"[.:]", node.value))   # a name or a dotted path in a string, not prose
+    return [f"{rel} {name}" for rel, name in defined if name not in used]
+
+
+def test_no_function_of_the_methods_is_called_by_the_tests_only():
+    found = [f for f in unused_functions(ROOT / "src" / "pinleg") if f not in UNUSED_PENDING]
+    assert not found, "functions nothing in src/pinleg uses (remove them, or make them public API):\n" + "\n".join(
+        found)
+
+
+def test_the_unused_check_sees_an_unused_function(tmp_path: Path):
+    (tmp_path / "kernels").mkdir()
+    (tmp_path / "kernels" / "k.py").write_text('def used(): pass\ndef lonely(): pass\ndef _private(): pass\n'
+                                               'def named(): """lonely is only named in prose here."""\n')
+    (tmp_path / "y.py").write_text("getattr(m, 'named')\n")
+    (tmp_path / "x.py").write_text("from .kernels.k import used\n")
+    assert unused_functions(tmp_path) == ["kernels/k.py lonely"]

@@ -6,9 +6,12 @@ Per frame the cost is OpenSim's assembly goal (Simbody's ``Markers`` and ``QValu
     F(q) = 1/(2 W) sum_i w_i |x_i(q) - m_i|^2 + 1/2 sum_j c_j (q_j - t_j)^2,   W = sum_i w_i
 
 over the tracked markers i observed in the frame (a NaN marker drops out of the sums, W included) and the
-coordinate tasks j; x_i(q) and its Jacobian come from :func:`pinleg.kernels.osim.marker_fk_jac`. The
-Gauss-Newton matrix H = J^T S J + C and the gradient g = J^T S e + C (q - t) (S = w_i / W on a marker's rows) are
-summed over each marker's support only (the free coordinates that move it). The markers' second-order term
+coordinate tasks j. The kinematics are the model's record (:class:`pinleg.kernels.osim.OsimKinematics`: its
+operations, functions and couplers), evaluated here for the tracked markers only, each body's frame held in
+scalars while its operations apply (:func:`_forward`), and the Jacobian written over the free coordinates that
+move each marker (its support), not over every coordinate of every marker. The Gauss-Newton matrix
+H = J^T S J + C and the gradient g = J^T S e + C (q - t) (S = w_i / W on a marker's rows) are
+summed over each marker's support only. The markers' second-order term
 sum_i w_i e_i . d2x_i/dq2 comes from the kinematics the FK leaves (each operation's axis a_k and origin o_k in
 ground): for operations j before (or equal to) k on a chain, d2x / dtheta_j dtheta_k = a_j x v_k when j rotates
 (v_k = a_k x (x - o_k), or a_k for a translation), 0 when it translates, so a pair adds g_j g_k a_j . U_k with
@@ -39,7 +42,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .osim import ROTATE, TRANSLATE, marker_fk_jac, marker_positions_into
+from .osim import FIXED, ROTATE, TRANSLATE, complete_into, feval
 
 #: status codes of a frame
 CONVERGED, MAX_ITERATIONS, NO_MARKERS, FAILED = 0, 1, 2, 3
@@ -53,9 +56,8 @@ class IKProblem(NamedTuple):
     coordinate's free index (-1: not free); lower, upper (F,) bounds (+-inf where not clamped); root (F,) bool:
     the root joint's free coordinates (the first frame's first fit); task_free (C,) int: the free index of each
     coordinate task; task_weight (C,); task_target (N, C) rad or m; support_ptr (K+1,), support_idx: the free
-    indices that move each marker (CSR), support_col: their coordinate indices; q0 (n,) the default pose;
-    n_model_markers: the rows of the model's marker positions; tolerance (rad or m); max_iterations;
-    extrapolate, predict: how a frame starts (see the module doc)"""
+    indices that move each marker (CSR); q0 (n,) the default pose; tolerance (rad or m); max_iterations;
+    extrapolate, predict: how a frame starts (see the module doc)."""
 
     measured: np.ndarray
     marker_index: np.ndarray
@@ -70,9 +72,7 @@ class IKProblem(NamedTuple):
     task_target: np.ndarray
     support_ptr: np.ndarray
     support_idx: np.ndarray
-    support_col: np.ndarray
     q0: np.ndarray
-    n_model_markers: int
     tolerance: float
     max_iterations: int
     extrapolate: bool
@@ -90,18 +90,31 @@ class IKOutput(NamedTuple):
     status: np.ndarray
 
 
-class Work(NamedTuple):
-    """Scratch of one call: positions/Jacobian at the current point and at the trial, the normal matrix and
-    gradient at both, the reduced system, the step, the trial point and the held mask."""
+class Point(NamedTuple):
+    """The terms of F at one configuration: tracked marker positions (K, 3), their Jacobian (3K, F) over the
+    supports, the Gauss-Newton matrix (F, F), the gradient (F,) and the second-order term (F, F)."""
 
     pos: np.ndarray
     jac: np.ndarray
-    pos_t: np.ndarray
-    jac_t: np.ndarray
     hess: np.ndarray
     grad: np.ndarray
-    hess_t: np.ndarray
-    grad_t: np.ndarray
+    curv: np.ndarray
+
+
+class Work(NamedTuple):
+    """Scratch of one call: the terms at the current point and at the trial; the bodies' frames (B, 3, 3),
+    (B, 3) and the operations' ground axes, origins and d theta / dq (O, 3), (O, 3), (O,) of the last FK; the
+    body moments (B, 13); the reduced system, the step, the trial point, the held mask and the moved indices;
+    the marker block (3, F); state[0]: the size of the last factorised system (0: none); lag (F,)."""
+
+    cur: Point
+    trial: Point
+    body_R: np.ndarray
+    body_p: np.ndarray
+    axis: np.ndarray
+    origin: np.ndarray
+    slope: np.ndarray
+    agg: np.ndarray
     chol: np.ndarray
     rhs: np.ndarray
     step: np.ndarray
@@ -109,9 +122,6 @@ class Work(NamedTuple):
     held: np.ndarray
     free_index: np.ndarray
     block: np.ndarray
-    curv: np.ndarray
-    curv_t: np.ndarray
-    agg: np.ndarray
     state: np.ndarray
     lag: np.ndarray
 
@@ -123,15 +133,132 @@ def make_output(n_frames: int, n_markers: int, n_coordinates: int) -> IKOutput:
 
 
 @njit(cache=True)
-def _work(n_model_markers, n, nf, n_bodies):
-    m3 = 3 * n_model_markers
-    return Work(np.zeros((n_model_markers, 3)), np.zeros((m3, n)), np.zeros((n_model_markers, 3)),
-                np.zeros((m3, n)), np.zeros((nf, nf)), np.zeros(nf), np.zeros((nf, nf)), np.zeros(nf),
-                np.zeros((nf, nf)), np.zeros(nf), np.zeros(nf), np.zeros(n), np.zeros(nf, dtype=np.bool_),
-                np.zeros(nf, dtype=np.int64), np.zeros((3, nf)), np.zeros((nf, nf)), np.zeros((nf, nf)),
-                np.zeros((n_bodies, 13)), np.zeros(1, dtype=np.int64), np.zeros(nf))
+def _point(k, nf):
+    return Point(np.zeros((k, 3)), np.zeros((3 * k, nf)), np.zeros((nf, nf)), np.zeros(nf), np.zeros((nf, nf)))
 
 
+@njit(cache=True)
+def _work(rec, k, n, nf):
+    nb, no = rec.body_parent.shape[0], rec.op_kind.shape[0]
+    return Work(_point(k, nf), _point(k, nf), np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((no, 3)),
+                np.zeros((no, 3)), np.zeros(no), np.zeros((nb, 13)), np.zeros((nf, nf)), np.zeros(nf), np.zeros(nf),
+                np.zeros(n), np.zeros(nf, dtype=np.bool_), np.zeros(nf, dtype=np.int64), np.zeros((3, nf)),
+                np.zeros(1, dtype=np.int64), np.zeros(nf))
+
+
+# ---------------------------------------------------------------------------------------------------- kinematics
+@njit(cache=True, inline="always")
+def _times(r, m):
+    """The 3x3 product r m of two row-major 9-tuples."""
+    return (r[0] * m[0] + r[1] * m[3] + r[2] * m[6], r[0] * m[1] + r[1] * m[4] + r[2] * m[7],
+            r[0] * m[2] + r[1] * m[5] + r[2] * m[8], r[3] * m[0] + r[4] * m[3] + r[5] * m[6],
+            r[3] * m[1] + r[4] * m[4] + r[5] * m[7], r[3] * m[2] + r[4] * m[5] + r[5] * m[8],
+            r[6] * m[0] + r[7] * m[3] + r[8] * m[6], r[6] * m[1] + r[7] * m[4] + r[8] * m[7],
+            r[6] * m[2] + r[7] * m[5] + r[8] * m[8])
+
+
+@njit(cache=True, inline="always")
+def _rotation(u0, u1, u2, theta):
+    """Rot(u, theta) as a row-major 9-tuple (Rodrigues)."""
+    c, s = math.cos(theta), math.sin(theta)
+    t = 1.0 - c
+    return (t * u0 * u0 + c, t * u0 * u1 - s * u2, t * u0 * u2 + s * u1, t * u0 * u1 + s * u2, t * u1 * u1 + c,
+            t * u1 * u2 - s * u0, t * u0 * u2 - s * u1, t * u1 * u2 + s * u0, t * u2 * u2 + c)
+
+
+@njit(cache=True)
+def _body_start(work, parent):
+    if parent < 0:
+        return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+    R, p = work.body_R[parent], work.body_p[parent]
+    return (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2]), (p[0], p[1], p[2])
+
+
+@njit(cache=True)
+def _moving(rec, k, r, p, work):
+    """Operation k (TRANSLATE or ROTATE) on the frame (r, p); its ground axis, origin and slope kept."""
+    c = rec.op_coord[k]
+    value, slope = feval(rec, rec.op_func[k], rec.q_full[c])
+    work.slope[k] = slope * rec.dq[c]
+    u0, u1, u2 = rec.op_axis[k, 0], rec.op_axis[k, 1], rec.op_axis[k, 2]
+    a0, a1, a2 = r[0] * u0 + r[1] * u1 + r[2] * u2, r[3] * u0 + r[4] * u1 + r[5] * u2, r[6] * u0 + r[7] * u1 + r[8] * u2
+    work.axis[k, 0], work.axis[k, 1], work.axis[k, 2] = a0, a1, a2
+    if rec.op_kind[k] == TRANSLATE:
+        return r, (p[0] + value * a0, p[1] + value * a1, p[2] + value * a2)
+    work.origin[k, 0], work.origin[k, 1], work.origin[k, 2] = p[0], p[1], p[2]
+    return _times(r, _rotation(u0, u1, u2, value)), p
+
+
+@njit(cache=True)
+def _forward(rec, q, work):
+    """Every body's frame in ground at q (coupled coordinates completed) into work.body_R, work.body_p, with
+    the moving operations' axes, origins and slopes."""
+    complete_into(rec, q, rec.q_full)
+    for b in range(rec.body_parent.shape[0]):
+        r, p = _body_start(work, rec.body_parent[b])
+        for k in range(rec.body_op_ptr[b], rec.body_op_ptr[b + 1]):
+            if rec.op_kind[k] == FIXED:
+                t, M = rec.op_p[k], rec.op_R[k]
+                p = (p[0] + r[0] * t[0] + r[1] * t[1] + r[2] * t[2], p[1] + r[3] * t[0] + r[4] * t[1] + r[5] * t[2],
+                     p[2] + r[6] * t[0] + r[7] * t[1] + r[8] * t[2])
+                r = _times(r, (M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2], M[2, 0], M[2, 1], M[2, 2]))
+            else:
+                r, p = _moving(rec, k, r, p, work)
+        for i in range(3):
+            work.body_p[b, i] = p[i]
+            for j in range(3):
+                work.body_R[b, i, j] = r[3 * i + j]
+
+
+@njit(cache=True)
+def _marker_place(rec, prob, work, k, pos):
+    """Tracked marker k's position in ground into pos[k] (after :func:`_forward`); its body (-1: ground)."""
+    m = prob.marker_index[k]
+    b = rec.marker_body[m]
+    loc = rec.marker_loc[m]
+    if b < 0:
+        pos[k, 0], pos[k, 1], pos[k, 2] = loc[0], loc[1], loc[2]
+        return b
+    R, p = work.body_R[b], work.body_p[b]
+    for i in range(3):
+        pos[k, i] = p[i] + R[i, 0] * loc[0] + R[i, 1] * loc[1] + R[i, 2] * loc[2]
+    return b
+
+
+@njit(cache=True)
+def _marker_rows(rec, prob, work, k, b, pt):
+    """Rows 3k..3k+2 of the Jacobian over marker k's support: sum over the operations moving its body of
+    slope * (a for a translation, a x (x - o) for a rotation), in the column of the free coordinate."""
+    for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
+        u = prob.support_idx[s]
+        pt.jac[3 * k, u] = pt.jac[3 * k + 1, u] = pt.jac[3 * k + 2, u] = 0.0
+    x0, x1, x2 = pt.pos[k, 0], pt.pos[k, 1], pt.pos[k, 2]
+    for j in range(rec.chain_ptr[b], rec.chain_ptr[b + 1]):
+        op = rec.chain_ops[j]
+        u = prob.free_of[rec.coord_root[rec.op_coord[op]]]
+        g = work.slope[op]
+        if u < 0 or g == 0.0:
+            continue
+        a0, a1, a2 = work.axis[op, 0], work.axis[op, 1], work.axis[op, 2]
+        if rec.op_kind[op] == ROTATE:
+            d0, d1, d2 = x0 - work.origin[op, 0], x1 - work.origin[op, 1], x2 - work.origin[op, 2]
+            a0, a1, a2 = a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
+        pt.jac[3 * k, u] += g * a0
+        pt.jac[3 * k + 1, u] += g * a1
+        pt.jac[3 * k + 2, u] += g * a2
+
+
+@njit(cache=True)
+def _kinematics(rec, prob, x, work, pt, with_jacobian):
+    """FK at x: the tracked markers' positions into pt.pos and, if asked, their Jacobian into pt.jac."""
+    _forward(rec, x, work)
+    for k in range(prob.marker_index.shape[0]):
+        b = _marker_place(rec, prob, work, k, pt.pos)
+        if with_jacobian and b >= 0:
+            _marker_rows(rec, prob, work, k, b, pt)
+
+
+# ---------------------------------------------------------------------------------------------------- F, H, g
 @njit(cache=True)
 def _observed_weight(meas, weight):
     """W: the summed weight of the markers observed (finite) in a frame."""
@@ -143,43 +270,43 @@ def _observed_weight(meas, weight):
 
 
 @njit(cache=True)
-def _marker_terms(prob, meas, wtot, pos, jac, hess, grad, block):
+def _marker_terms(prob, meas, wtot, pt, block):
     """The markers' share of F, added with theirs of H (upper triangle) and g: each marker's Jacobian over its
     support gathered into ``block`` (3, F), then its outer product."""
     cost = 0.0
+    jac, hess, grad = pt.jac, pt.hess, pt.grad
     for k in range(meas.shape[0]):
         if not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
             continue
         w = prob.marker_weight[k] / wtot
-        m = prob.marker_index[k]
         lo, hi = prob.support_ptr[k], prob.support_ptr[k + 1]
-        e0, e1, e2 = pos[m, 0] - meas[k, 0], pos[m, 1] - meas[k, 1], pos[m, 2] - meas[k, 2]
+        e0, e1, e2 = pt.pos[k, 0] - meas[k, 0], pt.pos[k, 1] - meas[k, 1], pt.pos[k, 2] - meas[k, 2]
         cost += 0.5 * w * (e0 * e0 + e1 * e1 + e2 * e2)
         for s in range(lo, hi):
-            c = prob.support_col[s]
-            b0, b1, b2 = jac[3 * m, c], jac[3 * m + 1, c], jac[3 * m + 2, c]
+            u = prob.support_idx[s]
+            b0, b1, b2 = jac[3 * k, u], jac[3 * k + 1, u], jac[3 * k + 2, u]
             block[0, s - lo], block[1, s - lo], block[2, s - lo] = w * b0, w * b1, w * b2
-            grad[prob.support_idx[s]] += w * (b0 * e0 + b1 * e1 + b2 * e2)
+            grad[u] += w * (b0 * e0 + b1 * e1 + b2 * e2)
         for s in range(lo, hi):
             u = prob.support_idx[s]
-            c = prob.support_col[s]
-            j0, j1, j2 = jac[3 * m, c], jac[3 * m + 1, c], jac[3 * m + 2, c]
+            j0, j1, j2 = jac[3 * k, u], jac[3 * k + 1, u], jac[3 * k + 2, u]
             for t in range(s - lo, hi - lo):
                 hess[u, prob.support_idx[lo + t]] += j0 * block[0, t] + j1 * block[1, t] + j2 * block[2, t]
     return cost
 
 
 @njit(cache=True)
-def _normal_equations(prob, f, x, pos, jac, hess, grad, block):
-    """F at x for frame f (pos, jac already evaluated there), with H and g into hess, grad; -1 if no marker
-    of the frame is observed and no task applies (nothing to fit)."""
+def _normal_equations(prob, f, x, pt, block):
+    """F at x for frame f (pt.pos, pt.jac already evaluated there), with H and g into pt; -1 if no marker of
+    the frame is observed and no task applies (nothing to fit)."""
+    hess, grad = pt.hess, pt.grad
     hess[:, :] = 0.0
     grad[:] = 0.0
     meas = prob.measured[f]
     wtot = _observed_weight(meas, prob.marker_weight)
     if wtot == 0.0 and prob.task_free.shape[0] == 0:
         return -1.0
-    cost = _marker_terms(prob, meas, wtot, pos, jac, hess, grad, block) if wtot > 0.0 else 0.0
+    cost = _marker_terms(prob, meas, wtot, pt, block) if wtot > 0.0 else 0.0
     for c in range(prob.task_free.shape[0]):
         u = prob.task_free[c]
         d = x[prob.free[u]] - prob.task_target[f, c]
@@ -198,17 +325,16 @@ def _aggregates(rec, prob, meas, wtot, pos, agg):
     (agg[:, 0:9], row-major), E = sum w e (agg[:, 9:12]), s = sum w x.e (agg[:, 12]); e = x - m."""
     agg[:, :] = 0.0
     for k in range(meas.shape[0]):
-        m = prob.marker_index[k]
-        b = rec.marker_body[m]
+        b = rec.marker_body[prob.marker_index[k]]
         if b < 0 or not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
             continue
         w = prob.marker_weight[k] / wtot
         for i in range(3):
-            e_i = pos[m, i] - meas[k, i]
+            e_i = pos[k, i] - meas[k, i]
             for j in range(3):
-                agg[b, 3 * j + i] += w * pos[m, j] * e_i
+                agg[b, 3 * j + i] += w * pos[k, j] * e_i
             agg[b, 9 + i] += w * e_i
-            agg[b, 12] += w * pos[m, i] * e_i
+            agg[b, 12] += w * pos[k, i] * e_i
     for b in range(agg.shape[0] - 1, -1, -1):
         parent = rec.body_parent[b]
         if parent >= 0:
@@ -216,14 +342,14 @@ def _aggregates(rec, prob, meas, wtot, pos, agg):
 
 
 @njit(cache=True)
-def _moment(rec, k, agg_b):
+def _moment(rec, work, k, agg_b):
     """U_k = sum_i w_i v_k(x_i) x e_i over the markers op k moves: a x E for a translation, P a - o (E.a) -
     a (s - o.E) for a rotation about the axis a through o (v_k = a x (x - o))."""
-    a = rec.op_wa[k]
+    a = work.axis[k]
     ex, ey, ez = agg_b[9], agg_b[10], agg_b[11]
     if rec.op_kind[k] == TRANSLATE:
         return a[1] * ez - a[2] * ey, a[2] * ex - a[0] * ez, a[0] * ey - a[1] * ex
-    o = rec.op_wo[k]
+    o = work.origin[k]
     ea = ex * a[0] + ey * a[1] + ez * a[2]
     so = agg_b[12] - (o[0] * ex + o[1] * ey + o[2] * ez)
     u0 = agg_b[0] * a[0] + agg_b[1] * a[1] + agg_b[2] * a[2] - o[0] * ea - a[0] * so
@@ -233,17 +359,10 @@ def _moment(rec, k, agg_b):
 
 
 @njit(cache=True)
-def _op_column(rec, prob, k):
-    """(free index of the coordinate op k moves, d theta_k / d q of it); -1 when that coordinate is not free."""
-    c = rec.op_coord[k]
-    return prob.free_of[rec.coord_root[c]], rec.op_slope[k] * rec.dq[c]
-
-
-@njit(cache=True)
-def _curvature(rec, prob, agg, curv):
-    """The second-order term of the markers' Hessian, curv = sum_i w_i sum_a e_ia d2 x_ia / dq2, from the
-    kinematics left by the last FK: for operations j before (or equal to) k on a chain, d2 x / d theta_j
-    d theta_k = a_j x v_k when j rotates (0 when it translates), so the pair adds g_j g_k a_j . U_k."""
+def _curvature(rec, prob, work, curv):
+    """The second-order term of the markers' Hessian, curv = sum_i w_i sum_a e_ia d2 x_ia / dq2 (see the module
+    doc), from work.agg and the kinematics of the last FK: an ordered pair of operations j <= k on a chain adds
+    g_j g_k a_j . U_k when j rotates."""
     curv[:, :] = 0.0
     for b in range(rec.body_parent.shape[0]):
         parent = rec.body_parent[b]
@@ -251,34 +370,33 @@ def _curvature(rec, prob, agg, curv):
         inherited = rec.chain_ptr[parent + 1] - rec.chain_ptr[parent] if parent >= 0 else 0
         for kk in range(first + inherited, rec.chain_ptr[b + 1]):
             k = rec.chain_ops[kk]
-            uk, gk = _op_column(rec, prob, k)
+            uk, gk = prob.free_of[rec.coord_root[rec.op_coord[k]]], work.slope[k]
             if uk < 0 or gk == 0.0:
                 continue
-            m0, m1, m2 = _moment(rec, k, agg[b])
+            m0, m1, m2 = _moment(rec, work, k, work.agg[b])
             for jj in range(first, kk + 1):
                 j = rec.chain_ops[jj]
-                uj, gj = _op_column(rec, prob, j)
+                uj = prob.free_of[rec.coord_root[rec.op_coord[j]]]
                 if rec.op_kind[j] != ROTATE or uj < 0:
                     continue
-                c = gj * gk * (rec.op_wa[j, 0] * m0 + rec.op_wa[j, 1] * m1 + rec.op_wa[j, 2] * m2)
+                c = work.slope[j] * gk * (work.axis[j, 0] * m0 + work.axis[j, 1] * m1 + work.axis[j, 2] * m2)
                 curv[uj, uk] += c
                 if jj != kk:
                     curv[uk, uj] += c
 
 
 @njit(cache=True)
-def _evaluate(rec, prob, f, x, pos, jac, hess, grad, block, curv, agg):
-    """FK and Jacobian at x, then F, H and g of frame f (see :func:`_normal_equations`) and the second-order
-    term into curv."""
-    marker_fk_jac(rec, x, pos, jac)
-    cost = _normal_equations(prob, f, x, pos, jac, hess, grad, block)
+def _evaluate(rec, prob, f, x, work, pt):
+    """FK and Jacobian at x, then F, H, g and the second-order term of frame f into pt; F (-1: nothing to fit)."""
+    _kinematics(rec, prob, x, work, pt, True)
+    cost = _normal_equations(prob, f, x, pt, work.block)
     meas = prob.measured[f]
     wtot = _observed_weight(meas, prob.marker_weight)
     if wtot > 0.0:
-        _aggregates(rec, prob, meas, wtot, pos, agg)
-        _curvature(rec, prob, agg, curv)
+        _aggregates(rec, prob, meas, wtot, pt.pos, work.agg)
+        _curvature(rec, prob, work, pt.curv)
     else:
-        curv[:, :] = 0.0
+        pt.curv[:, :] = 0.0
     return cost
 
 
@@ -337,7 +455,7 @@ def _step(prob, x, work, mu, newton):
     """The damped step over the coordinates not held (Newton's with the second-order term when ``newton``,
     else Gauss-Newton's), projected on the bounds, into work.x_t; returns the largest coordinate change, or -1
     when the damped matrix is not positive definite."""
-    idx, hess, chol, rhs = work.free_index, work.hess, work.chol, work.rhs
+    idx, hess, curv, chol, rhs = work.free_index, work.cur.hess, work.cur.curv, work.chol, work.rhs
     n = 0
     for u in range(prob.free.shape[0]):
         if not work.held[u]:
@@ -349,9 +467,9 @@ def _step(prob, x, work, mu, newton):
     eps = 1e-12 * (scale + 1e-300)
     for a in range(n):
         for b in range(n):
-            chol[a, b] = hess[idx[a], idx[b]] + (work.curv[idx[a], idx[b]] if newton else 0.0)
+            chol[a, b] = hess[idx[a], idx[b]] + (curv[idx[a], idx[b]] if newton else 0.0)
         chol[a, a] += mu * hess[idx[a], idx[a]] + eps
-        rhs[a] = -work.grad[idx[a]]
+        rhs[a] = -work.cur.grad[idx[a]]
     if not _cholesky(chol, n):
         work.state[0] = 0
         return -1.0
@@ -369,12 +487,12 @@ def _step(prob, x, work, mu, newton):
 
 @njit(cache=True)
 def _accept(work):
-    """The trial point's kinematics, H and g become the current ones."""
-    work.pos[:, :] = work.pos_t
-    work.jac[:, :] = work.jac_t
-    work.hess[:, :] = work.hess_t
-    work.grad[:] = work.grad_t
-    work.curv[:, :] = work.curv_t
+    """The trial point's terms become the current ones."""
+    work.cur.pos[:, :] = work.trial.pos
+    work.cur.jac[:, :] = work.trial.jac
+    work.cur.hess[:, :] = work.trial.hess
+    work.cur.grad[:] = work.trial.grad
+    work.cur.curv[:, :] = work.trial.curv
 
 
 @njit(cache=True)
@@ -385,9 +503,8 @@ def _cost_at(prob, f, x, pos):
     cost = 0.0
     for k in range(meas.shape[0]):
         if wtot > 0.0 and math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
-            m = prob.marker_index[k]
             for a in range(3):
-                e = pos[m, a] - meas[k, a]
+                e = pos[k, a] - meas[k, a]
                 cost += 0.5 * prob.marker_weight[k] / wtot * e * e
     for c in range(prob.task_free.shape[0]):
         d = x[prob.free[prob.task_free[c]]] - prob.task_target[f, c]
@@ -399,23 +516,23 @@ def _cost_at(prob, f, x, pos):
 def _finish(rec, prob, f, x, work):
     """The last step taken without a check (see :func:`_fit`): x moves to work.x_t, the kinematics there."""
     x[:] = work.x_t
-    marker_positions_into(rec, x, work.pos)
-    return _cost_at(prob, f, x, work.pos)
+    _kinematics(rec, prob, x, work, work.cur, False)
+    return _cost_at(prob, f, x, work.cur.pos)
 
 
 @njit(cache=True)
 def _fit(rec, prob, f, x, work, active):
     """Fit frame f from x (updated in place) over the ``active`` free coordinates; returns (cost, steps,
-    status), the kinematics at the answer left in work.pos. A Newton step that is short enough (10 |dq|^2 below
+    status), the kinematics at the answer left in work.cur. A Newton step that is short enough (10 |dq|^2 below
     the tolerance: what quadratic convergence leaves after it) is taken without a check and ends the fit."""
-    cost = _evaluate(rec, prob, f, x, work.pos, work.jac, work.hess, work.grad, work.block, work.curv, work.agg)
+    cost = _evaluate(rec, prob, f, x, work, work.cur)
     if cost < 0.0:
         return 0.0, 0, NO_MARKERS
     if not math.isfinite(cost):
         return cost, 0, FAILED
     mu = 1e-6
     for it in range(prob.max_iterations):
-        if _hold(prob, x, work.grad, active, work.held) == 0:
+        if _hold(prob, x, work.cur.grad, active, work.held) == 0:
             return cost, it, CONVERGED
         newton = True
         longest = _step(prob, x, work, mu, True)
@@ -427,8 +544,7 @@ def _fit(rec, prob, f, x, work, active):
             continue
         if longest < prob.tolerance or (newton and 10.0 * longest * longest < prob.tolerance):
             return _finish(rec, prob, f, x, work), it + 1, CONVERGED
-        trial = _evaluate(rec, prob, f, work.x_t, work.pos_t, work.jac_t, work.hess_t, work.grad_t, work.block,
-                          work.curv_t, work.agg)
+        trial = _evaluate(rec, prob, f, work.x_t, work, work.trial)
         if trial <= cost:
             x[:] = work.x_t
             cost = trial
@@ -462,11 +578,10 @@ def _gradient_change(prob, f, work, dg):
         if wtot == 0.0 or not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
             continue
         w = prob.marker_weight[k] / wtot
-        m = prob.marker_index[k]
         for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
-            c = prob.support_col[s]
+            u = prob.support_idx[s]
             for a in range(3):
-                dg[prob.support_idx[s]] -= w * work.jac[3 * m + a, c] * (meas[k, a] - prev[k, a])
+                dg[u] -= w * work.cur.jac[3 * k + a, u] * (meas[k, a] - prev[k, a])
     for c in range(prob.task_free.shape[0]):
         dg[prob.task_free[c]] -= prob.task_weight[c] * (prob.task_target[f, c] - prob.task_target[f - 1, c])
 
@@ -479,7 +594,7 @@ def _predict(prob, f, x, work):
     n = work.state[0]
     if n <= 0 or not _same_observations(prob.measured[f], prob.measured[f - 1]):
         return False
-    dg = work.grad_t  # scratch: the trial buffers are rewritten by the next evaluation
+    dg = work.trial.grad  # scratch: the trial terms are rewritten by the next evaluation
     _gradient_change(prob, f, work, dg)
     for a in range(n):
         work.rhs[a] = -dg[work.free_index[a]]
@@ -496,7 +611,7 @@ def _predict(prob, f, x, work):
 
 @njit(cache=True)
 def _record(prob, f, x, work, result, out):
-    """Store frame f's answer x and its per-marker squared errors (from work.pos)."""
+    """Store frame f's answer x and its per-marker squared errors (from work.cur.pos)."""
     cost, steps, status = result
     out.q[f] = x
     out.cost[f] = cost
@@ -504,10 +619,9 @@ def _record(prob, f, x, work, result, out):
     out.status[f] = status
     meas = prob.measured[f]
     for k in range(meas.shape[0]):
-        m = prob.marker_index[k]
         e = 0.0
         for a in range(3):
-            d = work.pos[m, a] - meas[k, a]
+            d = work.cur.pos[k, a] - meas[k, a]
             e += d * d
         out.sq_error[f, k] = e if math.isfinite(e) else 0.0
 
@@ -515,7 +629,7 @@ def _record(prob, f, x, work, result, out):
 @njit(cache=True)
 def _first_frame(rec, prob, x, work, active):
     """Frame 0 from the default pose: a direct fit, and a fit after the root joint alone; the lower cost is
-    kept in x (and its kinematics in work.pos)."""
+    kept in x (and its kinematics in work.cur)."""
     x[:] = prob.q0
     direct = _fit(rec, prob, 0, x, work, active)
     if not prob.root.any():
@@ -526,7 +640,7 @@ def _first_frame(rec, prob, x, work, active):
     if staged[0] < direct[0] or direct[2] != CONVERGED:
         x[:] = y
         return staged
-    return _fit(rec, prob, 0, x, work, active)  # refit the direct answer: work.pos at x again (one evaluation)
+    return _fit(rec, prob, 0, x, work, active)  # refit the direct answer: work.cur at x again (one evaluation)
 
 
 @njit(cache=True)
@@ -553,7 +667,7 @@ def solve_frames(rec, prob, out):
     """Every frame of ``prob`` into ``out`` (see the module doc); rec: the model's kinematics record."""
     n_frames = prob.measured.shape[0]
     n = prob.q0.shape[0]
-    work = _work(prob.n_model_markers, n, prob.free.shape[0], rec.body_parent.shape[0])
+    work = _work(rec, prob.marker_index.shape[0], n, prob.free.shape[0])
     active = np.ones(prob.free.shape[0], dtype=np.bool_)
     x = prob.q0.copy()
     for f in range(n_frames):
@@ -570,10 +684,9 @@ def solve_frames(rec, prob, out):
 
 
 @njit(cache=True)
-def marker_positions(rec, q, rows, out):
-    """The model's markers ``rows`` (K,) at each configuration q (N, n) into out (N, K, 3) m."""
-    pos = np.zeros((rec.marker_body.shape[0], 3))
+def marker_positions(rec, prob, q, out):
+    """The tracked markers of ``prob`` at each configuration q (N, n) into out (N, K, 3) m."""
+    work = _work(rec, prob.marker_index.shape[0], q.shape[1], prob.free.shape[0])
     for f in range(q.shape[0]):
-        marker_positions_into(rec, q[f], pos)
-        for k in range(rows.shape[0]):
-            out[f, k] = pos[rows[k]]
+        _kinematics(rec, prob, q[f], work, work.cur, False)
+        out[f] = work.cur.pos

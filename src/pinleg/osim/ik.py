@@ -164,22 +164,18 @@ def _task_target(task: CoordinateTask, coordinate, times: np.ndarray, coordinate
 
 
 # ---------------------------------------------------------------------------------------------------- problem
-def _supports(model, free: np.ndarray, rows: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """CSR lists of the free coordinates (free indices) that move each tracked marker: the nonzero Jacobian
-    columns at the default pose and at two seeded random poses inside the ranges."""
-    rng = np.random.default_rng(seed)
-    lo = np.array([c.range[0] for c in model.coordinates], dtype=float)
-    hi = np.array([c.range[1] for c in model.coordinates], dtype=float)
-    q0 = default_pose(model)
-    moved = np.zeros((len(rows), len(free)), dtype=bool)
-    for q in (q0, *(q0 + (rng.uniform(lo, hi) - q0) * 0.5 for _ in range(2))):
-        q = q.copy()
-        q[~free_mask(model)] = q0[~free_mask(model)]
-        jac = np.asarray(model.marker_jacobian(q))[rows]  # (K, 3, n)
-        moved |= np.any(jac[:, :, free] != 0.0, axis=1)
-    counts = moved.sum(axis=1)
-    ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    idx = np.concatenate([np.flatnonzero(row) for row in moved]).astype(np.int64)
+def _supports(model, free: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists of the free coordinates (free indices) that move each tracked marker: those of the operations
+    on its body's chain in the kinematics record (a coupled coordinate counts as its independent one)."""
+    rec = model.kinematics
+    free_of = _free_of(free, len(model.coordinates))
+    lists = []
+    for row in rows:
+        body = int(rec.marker_body[row])
+        ops = rec.chain_ops[rec.chain_ptr[body]:rec.chain_ptr[body + 1]] if body >= 0 else []
+        lists.append(sorted({int(free_of[rec.coord_root[rec.op_coord[k]]]) for k in ops} - {-1}))
+    ptr = np.concatenate([[0], np.cumsum([len(x) for x in lists])]).astype(np.int64)
+    idx = np.array([u for x in lists for u in x], dtype=np.int64)
     return ptr, idx
 
 
@@ -241,7 +237,7 @@ def _problem(model, trial: _Trial, tasks: tuple[list[int], np.ndarray, np.ndarra
         lower=lower, upper=upper,
         root=_root(model, free), task_free=np.array([position[j] for j in task_index], dtype=np.int64),
         task_weight=np.asarray(task_weight, dtype=float), task_target=np.ascontiguousarray(task_target, dtype=float),
-        support_ptr=ptr, support_idx=idx, support_col=free[idx], q0=q0, n_model_markers=len(model.markers),
+        support_ptr=ptr, support_idx=idx, q0=q0,
         tolerance=float(options.tolerance), max_iterations=int(options.max_iterations),
         extrapolate=bool(options.extrapolate), predict=bool(options.predict))
 
@@ -277,7 +273,7 @@ def _result(model, trial: _Trial, prob: kernel.IKProblem, out: kernel.IKOutput, 
     worst = out.sq_error.argmax(axis=1)
     peak = out.sq_error.max(axis=1)
     positions = np.empty_like(trial.measured)
-    kernel.marker_positions(model.kinematics, values, prob.marker_index, positions)
+    kernel.marker_positions(model.kinematics, prob, values, positions)
     return OsimIKResult(
         time=trial.time, coordinate_names=tuple(model.coordinate_names), values=values,
         marker_names=tuple(trial.names), total_squared_error=total,

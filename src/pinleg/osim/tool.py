@@ -54,7 +54,7 @@ def read_coordinate_file(path: Path, model, shown: str) -> tuple[np.ndarray, lis
         t, values, names = read_mot(path)
     except PinlegError as exc:
         raise DataError(f"{shown}: {exc}") from None
-    in_degrees = "indegrees=yes" in path.read_text().split("endheader")[0].replace(" ", "").lower()
+    in_degrees = "indegrees=yes" in Path(path).read_text().split("endheader")[0].replace(" ", "").lower()
     if in_degrees:  # read_mot converted every column; undo it where the coordinate is not an angle
         motion = {c.name: c.motion for c in model.coordinates}
         for k, name in enumerate(names):

@@ -48,3 +48,37 @@ def test_a_setup_naming_a_missing_model_fails_the_check(tmp_path, capsys):
     row = capsys.readouterr().out.strip().splitlines()[-1]
     assert row.startswith("| setup.xml | 0 |") and "FAILS: exit None, no .mot, model" in row
     assert "nowhere.osim: model file not found" in row
+
+
+def test_other_task_sets_agree_too(tmp_path, capsys):
+    """The gait2392 pipeline with other tasks: the task set in its own IKTaskSet file, two from_file tasks on a
+    30 Hz coordinate file (frames between its rows) and a manual_value task, over 0.5-1.0 s."""
+    import numpy as np
+
+    from pinleg.io.jointfiles import write_mot
+
+    data = tmp_path / "variant"
+    shutil.copytree(OSIM_DATA, data)
+    t = np.arange(0.4, 1.1, 1 / 30)
+    knee, hip = -0.6 + 0.4 * np.sin(2 * np.pi * t), 0.2 * np.cos(2 * np.pi * t)
+    write_mot(data / "targets.mot", t, np.column_stack([knee, hip]), ["knee_angle_r", "hip_flexion_l"])
+    setup = (data / "subject01_Setup_IK.xml").read_text()
+    start, end = setup.index("<IKTaskSet"), setup.index("</IKTaskSet>") + len("</IKTaskSet>")
+    extra = (
+        '<IKCoordinateTask name="knee_angle_r"><weight>20</weight><value_type>from_file</value_type></IKCoordinateTask>'
+        '<IKCoordinateTask name="hip_flexion_l"><weight>5</weight><value_type>from_file</value_type></IKCoordinateTask>'
+        '<IKCoordinateTask name="lumbar_bending"><weight>10</weight><value_type>manual_value</value_type>'
+        "<value>0.05</value></IKCoordinateTask></objects>"
+    )
+    tasks = setup[start:end].replace("</objects>", extra, 1)
+    (data / "tasks.xml").write_text(
+        f'<?xml version="1.0" encoding="UTF-8" ?>\n<OpenSimDocument Version="40000">{tasks}</OpenSimDocument>'
+    )
+    setup = setup[:start] + '<IKTaskSet file="tasks.xml"/>' + setup[end:]
+    setup = setup.replace("<coordinate_file></coordinate_file>", "<coordinate_file> targets.mot </coordinate_file>")
+    setup = setup.replace("<time_range> 0.5 2.5</time_range>", "<time_range> 0.5 1.0</time_range>")
+    (data / "subject01_Setup_IK.xml").write_text(setup)
+    assert "targets.mot" in setup and "0.5 1.0" in setup
+    assert check_script().main([str(data), "--configurations", "2"]) == 0
+    row = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "| 31 |" in row and row.endswith("| agrees |"), row

@@ -118,3 +118,36 @@ def test_malformed_xml_missing_files_and_other_documents(tmp_path):
         read_setup(write(tmp_path / "scale.xml", "<OpenSimDocument><ScaleTool/></OpenSimDocument>"))
     with pytest.raises(DataError, match="missing_tasks.xml"):
         read_setup(write(tmp_path / "s.xml", tool('<IKTaskSet file="missing_tasks.xml"/>')))
+
+
+def test_from_file_targets_are_opensim_s_quintic_spline_of_the_coordinate_file():
+    """A from_file task's target at any time, between the file's rows and outside them, is the value of
+    OpenSim's GCVSplineSet(5, file) (the tool's interpolant): a natural quintic, not scipy's not-a-knot one."""
+    import numpy as np
+    import opensim
+
+    from pinleg.osim import CoordinateTask, IKTasks, read_model
+    from pinleg.osim.ik import coordinate_targets
+
+    model = read_model(DATA / "subject01_simbody.osim")
+    rng = np.random.default_rng(3)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.05, 1.0, 8))])
+    values = rng.normal(size=(len(t), 2))
+    names = ["knee_angle_r", "hip_flexion_l"]
+    storage = opensim.Storage()
+    labels = opensim.ArrayStr()
+    for label in ["time", *names]:
+        labels.append(label)
+    storage.setColumnLabels(labels)
+    for k, tk in enumerate(t):
+        storage.append(float(tk), opensim.Vector(list(values[k])))
+    splines = opensim.GCVSplineSet(5, storage)
+    times = np.linspace(-0.1, 1.1, 37)
+    expected = np.array([[splines.get(j).calcValue(opensim.Vector(1, float(x))) for j in range(2)] for x in times])
+    tasks = IKTasks(coordinates=tuple(CoordinateTask(n, 1.0, True, "from_file") for n in names))
+    index, weights, targets = coordinate_targets(model, tasks, times, (t, names, values))
+    assert index == [model.coordinate_names.index(n) for n in names] and weights.tolist() == [1.0, 1.0]
+    np.testing.assert_allclose(targets, expected, rtol=0, atol=1e-10)
+    for bad_t, words in ((t[:5], "needs at least 6"), (np.r_[t[:4], t[3], t[5:]], "increase strictly")):
+        with pytest.raises(DataError, match=words):
+            coordinate_targets(model, tasks, times, (bad_t, names, values[: len(bad_t)]))

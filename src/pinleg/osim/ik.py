@@ -157,10 +157,17 @@ def _task_target(task: CoordinateTask, coordinate, times: np.ndarray, coordinate
     t, names, values = coordinate_file
     if task.name not in names:
         raise DataError(f"{source}: the coordinate file has no column {task.name!r} (coordinate task from_file)")
-    from scipy.interpolate import make_interp_spline
+    from .gcvspline import natural_spline
 
-    spline = make_interp_spline(t, values[:, list(names).index(task.name)], k=min(5, len(t) - 1))
-    return np.asarray(spline(times), dtype=float)
+    column = np.asarray(values[:, list(names).index(task.name)], dtype=float)
+    if np.any(np.diff(t) <= 0.0):
+        raise DataError(f"{source}: the times of the coordinate file must increase strictly (from_file task "
+                        f"{task.name!r})")
+    if len(t) < 6:  # GCVSPL's n >= 2 m: OpenSim's tool refuses such a file too
+        raise DataError(f"{source}: the coordinate file holds {len(t)} rows; the quintic spline of a from_file "
+                        "task (OpenSim's) needs at least 6")
+    spline = natural_spline(np.asarray(t, dtype=float), column, 3)
+    return np.array([spline(float(x)) for x in times])
 
 
 # ---------------------------------------------------------------------------------------------------- problem

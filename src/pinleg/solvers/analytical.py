@@ -143,6 +143,7 @@ class AnalyticalSolver(BatchSolver):
 
     name = "analytical"
     respects_limits = True
+    own_default = True   # a closed form needs no start: q0 None reaches the core as None (a given q0 is checked)
     Options = AnalyticalOptions
     options: AnalyticalOptions
 

@@ -259,7 +259,7 @@ class Task:
             return None
         tx, ty = target.tolist()
         ints, floats = self.verdict_constants
-        return TipCheck(*tip_verdict_packed(ints, floats, q, tx, ty, lower, upper))
+        return TipCheck._make(tip_verdict_packed(ints, floats, q, tx, ty, lower, upper))   # _make: no unpacking
 
     def error_one(self, q: np.ndarray, target: np.ndarray) -> float:
         """|FK(q) - target| (m) for one contiguous float q (nq,) and target (d,): on a planar chain the compiled

@@ -42,7 +42,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .osim import FIXED, ROTATE, TRANSLATE, complete_into, feval
+from .osim import FIXED, ROTATE, TRANSLATE, _horner, _piece, complete_into
 
 #: status codes of a frame
 CONVERGED, MAX_ITERATIONS, NO_MARKERS, FAILED = 0, 1, 2, 3
@@ -80,10 +80,12 @@ class IKProblem(NamedTuple):
 
 
 class IKOutput(NamedTuple):
-    """Filled by :func:`solve_frames`: q (N, n); sq_error (N, K) m^2, each tracked marker's squared distance (0
-    when missing); cost (N,) F at the answer; iterations (N,) int, steps taken; status (N,) int (CONVERGED...)."""
+    """Filled by :func:`solve_frames`: q (N, n), every coordinate (the dependent ones completed); positions
+    (N, K, 3) m, the tracked markers at q; sq_error (N, K) m^2, each tracked marker's squared distance (0 when
+    missing); cost (N,) F at the answer; iterations (N,) int, steps taken; status (N,) int (CONVERGED...)."""
 
     q: np.ndarray
+    positions: np.ndarray
     sq_error: np.ndarray
     cost: np.ndarray
     iterations: np.ndarray
@@ -105,7 +107,8 @@ class Work(NamedTuple):
     """Scratch of one call: the terms at the current point and at the trial; the bodies' frames (B, 3, 3),
     (B, 3) and the operations' ground axes, origins and d theta / dq (O, 3), (O, 3), (O,) of the last FK; the
     body moments (B, 13); the reduced system, the step, the trial point, the held mask and the moved indices;
-    the marker block (3, F); state[0]: the size of the last factorised system (0: none); lag (F,)."""
+    the marker block (3, F); state[0]: the size of the last factorised system (0: none); lag (F,); op_free (O,)
+    int: the free index of the coordinate moving each operation (-1: none)."""
 
     cur: Point
     trial: Point
@@ -124,12 +127,14 @@ class Work(NamedTuple):
     block: np.ndarray
     state: np.ndarray
     lag: np.ndarray
+    op_free: np.ndarray
 
 
 def make_output(n_frames: int, n_markers: int, n_coordinates: int) -> IKOutput:
     """Empty output arrays for :func:`solve_frames`."""
-    return IKOutput(np.zeros((n_frames, n_coordinates)), np.zeros((n_frames, n_markers)), np.zeros(n_frames),
-                    np.zeros(n_frames, dtype=np.int64), np.zeros(n_frames, dtype=np.int64))
+    return IKOutput(np.zeros((n_frames, n_coordinates)), np.zeros((n_frames, n_markers, 3)),
+                    np.zeros((n_frames, n_markers)), np.zeros(n_frames), np.zeros(n_frames, dtype=np.int64),
+                    np.zeros(n_frames, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -138,15 +143,22 @@ def _point(k, nf):
 
 
 @njit(cache=True)
-def _work(rec, k, n, nf):
+def _work(rec, prob):
+    k, n, nf = prob.marker_index.shape[0], prob.q0.shape[0], prob.free.shape[0]
     nb, no = rec.body_parent.shape[0], rec.op_kind.shape[0]
+    op_free = np.full(no, -1, dtype=np.int64)
+    for op in range(no):
+        if rec.op_kind[op] != FIXED:
+            op_free[op] = prob.free_of[rec.coord_root[rec.op_coord[op]]]
     return Work(_point(k, nf), _point(k, nf), np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((no, 3)),
                 np.zeros((no, 3)), np.zeros(no), np.zeros((nb, 13)), np.zeros((nf, nf)), np.zeros(nf), np.zeros(nf),
                 np.zeros(n), np.zeros(nf, dtype=np.bool_), np.zeros(nf, dtype=np.int64), np.zeros((3, nf)),
-                np.zeros(1, dtype=np.int64), np.zeros(nf))
+                np.zeros(1, dtype=np.int64), np.zeros(nf), op_free)
 
 
 # ---------------------------------------------------------------------------------------------------- kinematics
+# Record arguments (NamedTuples of arrays) cost a reference count per array at every call: the per-marker and
+# per-operation work below runs in loops over plain arrays, records passed only once per evaluation.
 @njit(cache=True, inline="always")
 def _times(r, m):
     """The 3x3 product r m of two row-major 9-tuples."""
@@ -166,96 +178,109 @@ def _rotation(u0, u1, u2, theta):
             t * u1 * u2 - s * u0, t * u0 * u2 - s * u1, t * u1 * u2 + s * u0, t * u2 * u2 + c)
 
 
-@njit(cache=True)
-def _body_start(work, parent):
-    if parent < 0:
+@njit(cache=True, inline="always")
+def _frame_of(body_R, body_p, b):
+    """Body b's frame as (row-major 9-tuple, 3-tuple); ground's for b < 0."""
+    if b < 0:
         return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
-    R, p = work.body_R[parent], work.body_p[parent]
-    return (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2]), (p[0], p[1], p[2])
+    return ((body_R[b, 0, 0], body_R[b, 0, 1], body_R[b, 0, 2], body_R[b, 1, 0], body_R[b, 1, 1], body_R[b, 1, 2],
+             body_R[b, 2, 0], body_R[b, 2, 1], body_R[b, 2, 2]), (body_p[b, 0], body_p[b, 1], body_p[b, 2]))
 
 
-@njit(cache=True)
-def _moving(rec, k, r, p, work):
-    """Operation k (TRANSLATE or ROTATE) on the frame (r, p); its ground axis, origin and slope kept."""
-    c = rec.op_coord[k]
-    value, slope = feval(rec, rec.op_func[k], rec.q_full[c])
-    work.slope[k] = slope * rec.dq[c]
-    u0, u1, u2 = rec.op_axis[k, 0], rec.op_axis[k, 1], rec.op_axis[k, 2]
-    a0, a1, a2 = r[0] * u0 + r[1] * u1 + r[2] * u2, r[3] * u0 + r[4] * u1 + r[5] * u2, r[6] * u0 + r[7] * u1 + r[8] * u2
-    work.axis[k, 0], work.axis[k, 1], work.axis[k, 2] = a0, a1, a2
-    if rec.op_kind[k] == TRANSLATE:
-        return r, (p[0] + value * a0, p[1] + value * a1, p[2] + value * a2)
-    work.origin[k, 0], work.origin[k, 1], work.origin[k, 2] = p[0], p[1], p[2]
-    return _times(r, _rotation(u0, u1, u2, value)), p
+@njit(cache=True, inline="always")
+def _fixed_op(op_R, op_p, k, r, p):
+    """The frame (r, p) times FIXED operation k's transform."""
+    t0, t1, t2 = op_p[k, 0], op_p[k, 1], op_p[k, 2]
+    p = (p[0] + r[0] * t0 + r[1] * t1 + r[2] * t2, p[1] + r[3] * t0 + r[4] * t1 + r[5] * t2,
+         p[2] + r[6] * t0 + r[7] * t1 + r[8] * t2)
+    m = (op_R[k, 0, 0], op_R[k, 0, 1], op_R[k, 0, 2], op_R[k, 1, 0], op_R[k, 1, 1], op_R[k, 1, 2], op_R[k, 2, 0],
+         op_R[k, 2, 1], op_R[k, 2, 2])
+    return _times(r, m), p
 
 
 @njit(cache=True)
 def _forward(rec, q, work):
     """Every body's frame in ground at q (coupled coordinates completed) into work.body_R, work.body_p, with
-    the moving operations' axes, origins and slopes."""
+    the moving operations' ground axes, origins and slopes (d theta / d q of the independent coordinate)."""
     complete_into(rec, q, rec.q_full)
+    kind, axis_in, qf, dq = rec.op_kind, rec.op_axis, rec.q_full, rec.dq
+    body_R, body_p, axis, origin = work.body_R, work.body_p, work.axis, work.origin
     for b in range(rec.body_parent.shape[0]):
-        r, p = _body_start(work, rec.body_parent[b])
+        r, p = _frame_of(body_R, body_p, rec.body_parent[b])
         for k in range(rec.body_op_ptr[b], rec.body_op_ptr[b + 1]):
-            if rec.op_kind[k] == FIXED:
-                t, M = rec.op_p[k], rec.op_R[k]
-                p = (p[0] + r[0] * t[0] + r[1] * t[1] + r[2] * t[2], p[1] + r[3] * t[0] + r[4] * t[1] + r[5] * t[2],
-                     p[2] + r[6] * t[0] + r[7] * t[1] + r[8] * t[2])
-                r = _times(r, (M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2], M[2, 0], M[2, 1], M[2, 2]))
+            if kind[k] == FIXED:
+                r, p = _fixed_op(rec.op_R, rec.op_p, k, r, p)
+                continue
+            c = rec.op_coord[k]
+            piece = _piece(rec.fn_break_ptr, rec.fn_breaks, rec.fn_piece_ptr, rec.op_func[k], qf[c])
+            value, slope = _horner(rec.fn_origins, rec.fn_coeffs, piece, qf[c])
+            work.slope[k] = slope * dq[c]
+            u0, u1, u2 = axis_in[k, 0], axis_in[k, 1], axis_in[k, 2]
+            a0 = r[0] * u0 + r[1] * u1 + r[2] * u2
+            a1 = r[3] * u0 + r[4] * u1 + r[5] * u2
+            a2 = r[6] * u0 + r[7] * u1 + r[8] * u2
+            axis[k, 0], axis[k, 1], axis[k, 2] = a0, a1, a2
+            origin[k, 0], origin[k, 1], origin[k, 2] = p[0], p[1], p[2]
+            if kind[k] == TRANSLATE:
+                p = (p[0] + value * a0, p[1] + value * a1, p[2] + value * a2)
             else:
-                r, p = _moving(rec, k, r, p, work)
+                r = _times(r, _rotation(u0, u1, u2, value))
         for i in range(3):
-            work.body_p[b, i] = p[i]
+            body_p[b, i] = p[i]
             for j in range(3):
-                work.body_R[b, i, j] = r[3 * i + j]
+                body_R[b, i, j] = r[3 * i + j]
 
 
 @njit(cache=True)
-def _marker_place(rec, prob, work, k, pos):
-    """Tracked marker k's position in ground into pos[k] (after :func:`_forward`); its body (-1: ground)."""
-    m = prob.marker_index[k]
-    b = rec.marker_body[m]
-    loc = rec.marker_loc[m]
-    if b < 0:
-        pos[k, 0], pos[k, 1], pos[k, 2] = loc[0], loc[1], loc[2]
-        return b
-    R, p = work.body_R[b], work.body_p[b]
-    for i in range(3):
-        pos[k, i] = p[i] + R[i, 0] * loc[0] + R[i, 1] * loc[1] + R[i, 2] * loc[2]
-    return b
-
-
-@njit(cache=True)
-def _marker_rows(rec, prob, work, k, b, pt):
-    """Rows 3k..3k+2 of the Jacobian over marker k's support: sum over the operations moving its body of
-    slope * (a for a translation, a x (x - o) for a rotation), in the column of the free coordinate."""
-    for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
-        u = prob.support_idx[s]
-        pt.jac[3 * k, u] = pt.jac[3 * k + 1, u] = pt.jac[3 * k + 2, u] = 0.0
-    x0, x1, x2 = pt.pos[k, 0], pt.pos[k, 1], pt.pos[k, 2]
-    for j in range(rec.chain_ptr[b], rec.chain_ptr[b + 1]):
-        op = rec.chain_ops[j]
-        u = prob.free_of[rec.coord_root[rec.op_coord[op]]]
-        g = work.slope[op]
-        if u < 0 or g == 0.0:
+def _place(rec, prob, work, pos):
+    """The tracked markers' positions in ground into pos (K, 3), after :func:`_forward`."""
+    body_R, body_p, loc = work.body_R, work.body_p, rec.marker_loc
+    for k in range(prob.marker_index.shape[0]):
+        m = prob.marker_index[k]
+        b = rec.marker_body[m]
+        if b < 0:
+            pos[k, 0], pos[k, 1], pos[k, 2] = loc[m, 0], loc[m, 1], loc[m, 2]
             continue
-        a0, a1, a2 = work.axis[op, 0], work.axis[op, 1], work.axis[op, 2]
-        if rec.op_kind[op] == ROTATE:
-            d0, d1, d2 = x0 - work.origin[op, 0], x1 - work.origin[op, 1], x2 - work.origin[op, 2]
-            a0, a1, a2 = a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
-        pt.jac[3 * k, u] += g * a0
-        pt.jac[3 * k + 1, u] += g * a1
-        pt.jac[3 * k + 2, u] += g * a2
+        for i in range(3):
+            pos[k, i] = body_p[b, i] + body_R[b, i, 0] * loc[m, 0] + body_R[b, i, 1] * loc[m, 1] \
+                + body_R[b, i, 2] * loc[m, 2]
+
+
+@njit(cache=True)
+def _jacobian(rec, prob, work, pt):
+    """The tracked markers' Jacobian over their supports into pt.jac (after :func:`_place`): per marker, the sum
+    over the operations moving its body of slope * (a for a translation, a x (x - o) for a rotation), in the
+    column of the operation's free coordinate (work.op_free)."""
+    jac, pos, axis, origin, slope, col = pt.jac, pt.pos, work.axis, work.origin, work.slope, work.op_free
+    for k in range(prob.marker_index.shape[0]):
+        for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
+            u = prob.support_idx[s]
+            jac[3 * k, u] = jac[3 * k + 1, u] = jac[3 * k + 2, u] = 0.0
+        b = rec.marker_body[prob.marker_index[k]]
+        if b < 0:
+            continue
+        x0, x1, x2 = pos[k, 0], pos[k, 1], pos[k, 2]
+        for j in range(rec.chain_ptr[b], rec.chain_ptr[b + 1]):
+            op = rec.chain_ops[j]
+            u, g = col[op], slope[op]
+            if u < 0 or g == 0.0:
+                continue
+            a0, a1, a2 = axis[op, 0], axis[op, 1], axis[op, 2]
+            if rec.op_kind[op] == ROTATE:
+                d0, d1, d2 = x0 - origin[op, 0], x1 - origin[op, 1], x2 - origin[op, 2]
+                a0, a1, a2 = a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
+            jac[3 * k, u] += g * a0
+            jac[3 * k + 1, u] += g * a1
+            jac[3 * k + 2, u] += g * a2
 
 
 @njit(cache=True)
 def _kinematics(rec, prob, x, work, pt, with_jacobian):
     """FK at x: the tracked markers' positions into pt.pos and, if asked, their Jacobian into pt.jac."""
     _forward(rec, x, work)
-    for k in range(prob.marker_index.shape[0]):
-        b = _marker_place(rec, prob, work, k, pt.pos)
-        if with_jacobian and b >= 0:
-            _marker_rows(rec, prob, work, k, b, pt)
+    _place(rec, prob, work, pt.pos)
+    if with_jacobian:
+        _jacobian(rec, prob, work, pt)
 
 
 # ---------------------------------------------------------------------------------------------------- F, H, g
@@ -341,45 +366,45 @@ def _aggregates(rec, prob, meas, wtot, pos, agg):
             agg[parent, :] += agg[b, :]
 
 
-@njit(cache=True)
-def _moment(rec, work, k, agg_b):
-    """U_k = sum_i w_i v_k(x_i) x e_i over the markers op k moves: a x E for a translation, P a - o (E.a) -
-    a (s - o.E) for a rotation about the axis a through o (v_k = a x (x - o))."""
-    a = work.axis[k]
-    ex, ey, ez = agg_b[9], agg_b[10], agg_b[11]
-    if rec.op_kind[k] == TRANSLATE:
-        return a[1] * ez - a[2] * ey, a[2] * ex - a[0] * ez, a[0] * ey - a[1] * ex
-    o = work.origin[k]
-    ea = ex * a[0] + ey * a[1] + ez * a[2]
-    so = agg_b[12] - (o[0] * ex + o[1] * ey + o[2] * ez)
-    u0 = agg_b[0] * a[0] + agg_b[1] * a[1] + agg_b[2] * a[2] - o[0] * ea - a[0] * so
-    u1 = agg_b[3] * a[0] + agg_b[4] * a[1] + agg_b[5] * a[2] - o[1] * ea - a[1] * so
-    u2 = agg_b[6] * a[0] + agg_b[7] * a[1] + agg_b[8] * a[2] - o[2] * ea - a[2] * so
+@njit(cache=True, inline="always")
+def _moment(translate, axis, origin, agg, b, k):
+    """U_k = sum_i w_i v_k(x_i) x e_i over the markers op k moves (those of body b's subtree): a x E for a
+    translation, P a - o (E.a) - a (s - o.E) for a rotation about the axis a through o (v_k = a x (x - o))."""
+    a0, a1, a2 = axis[k, 0], axis[k, 1], axis[k, 2]
+    ex, ey, ez = agg[b, 9], agg[b, 10], agg[b, 11]
+    if translate:
+        return a1 * ez - a2 * ey, a2 * ex - a0 * ez, a0 * ey - a1 * ex
+    o0, o1, o2 = origin[k, 0], origin[k, 1], origin[k, 2]
+    ea = ex * a0 + ey * a1 + ez * a2
+    so = agg[b, 12] - (o0 * ex + o1 * ey + o2 * ez)
+    u0 = agg[b, 0] * a0 + agg[b, 1] * a1 + agg[b, 2] * a2 - o0 * ea - a0 * so
+    u1 = agg[b, 3] * a0 + agg[b, 4] * a1 + agg[b, 5] * a2 - o1 * ea - a1 * so
+    u2 = agg[b, 6] * a0 + agg[b, 7] * a1 + agg[b, 8] * a2 - o2 * ea - a2 * so
     return u0, u1, u2
 
 
 @njit(cache=True)
-def _curvature(rec, prob, work, curv):
+def _curvature(rec, work, curv):
     """The second-order term of the markers' Hessian, curv = sum_i w_i sum_a e_ia d2 x_ia / dq2 (see the module
     doc), from work.agg and the kinematics of the last FK: an ordered pair of operations j <= k on a chain adds
     g_j g_k a_j . U_k when j rotates."""
     curv[:, :] = 0.0
+    kind, ops, ptr, col, slope, axis = rec.op_kind, rec.chain_ops, rec.chain_ptr, work.op_free, work.slope, work.axis
     for b in range(rec.body_parent.shape[0]):
         parent = rec.body_parent[b]
-        first = rec.chain_ptr[b]
-        inherited = rec.chain_ptr[parent + 1] - rec.chain_ptr[parent] if parent >= 0 else 0
-        for kk in range(first + inherited, rec.chain_ptr[b + 1]):
-            k = rec.chain_ops[kk]
-            uk, gk = prob.free_of[rec.coord_root[rec.op_coord[k]]], work.slope[k]
+        inherited = ptr[parent + 1] - ptr[parent] if parent >= 0 else 0
+        for kk in range(ptr[b] + inherited, ptr[b + 1]):
+            k = ops[kk]
+            uk, gk = col[k], slope[k]
             if uk < 0 or gk == 0.0:
                 continue
-            m0, m1, m2 = _moment(rec, work, k, work.agg[b])
-            for jj in range(first, kk + 1):
-                j = rec.chain_ops[jj]
-                uj = prob.free_of[rec.coord_root[rec.op_coord[j]]]
-                if rec.op_kind[j] != ROTATE or uj < 0:
+            m0, m1, m2 = _moment(kind[k] == TRANSLATE, axis, work.origin, work.agg, b, k)
+            for jj in range(ptr[b], kk + 1):
+                j = ops[jj]
+                uj = col[j]
+                if kind[j] != ROTATE or uj < 0:
                     continue
-                c = work.slope[j] * gk * (work.axis[j, 0] * m0 + work.axis[j, 1] * m1 + work.axis[j, 2] * m2)
+                c = slope[j] * gk * (axis[j, 0] * m0 + axis[j, 1] * m1 + axis[j, 2] * m2)
                 curv[uj, uk] += c
                 if jj != kk:
                     curv[uk, uj] += c
@@ -394,7 +419,7 @@ def _evaluate(rec, prob, f, x, work, pt):
     wtot = _observed_weight(meas, prob.marker_weight)
     if wtot > 0.0:
         _aggregates(rec, prob, meas, wtot, pt.pos, work.agg)
-        _curvature(rec, prob, work, pt.curv)
+        _curvature(rec, work, pt.curv)
     else:
         pt.curv[:, :] = 0.0
     return cost
@@ -611,7 +636,7 @@ def _predict(prob, f, x, work):
 
 @njit(cache=True)
 def _record(prob, f, x, work, result, out):
-    """Store frame f's answer x and its per-marker squared errors (from work.cur.pos)."""
+    """Store frame f's answer x, its markers (work.cur.pos) and their squared errors."""
     cost, steps, status = result
     out.q[f] = x
     out.cost[f] = cost
@@ -621,6 +646,7 @@ def _record(prob, f, x, work, result, out):
     for k in range(meas.shape[0]):
         e = 0.0
         for a in range(3):
+            out.positions[f, k, a] = work.cur.pos[k, a]
             d = work.cur.pos[k, a] - meas[k, a]
             e += d * d
         out.sq_error[f, k] = e if math.isfinite(e) else 0.0
@@ -664,10 +690,10 @@ def _carry(prob, f, x, out, work, predicted):
 
 @njit(cache=True)
 def solve_frames(rec, prob, out):
-    """Every frame of ``prob`` into ``out`` (see the module doc); rec: the model's kinematics record."""
+    """Every frame of ``prob`` into ``out`` (see the module doc; out.q holds every coordinate, the dependent ones
+    completed); rec: the model's kinematics record."""
     n_frames = prob.measured.shape[0]
-    n = prob.q0.shape[0]
-    work = _work(rec, prob.marker_index.shape[0], n, prob.free.shape[0])
+    work = _work(rec, prob)
     active = np.ones(prob.free.shape[0], dtype=np.bool_)
     x = prob.q0.copy()
     for f in range(n_frames):
@@ -681,12 +707,4 @@ def solve_frames(rec, prob, out):
             result = _fit(rec, prob, f, x, work, active)
             _carry(prob, f, x, out, work, predicted)
         _record(prob, f, x, work, result, out)
-
-
-@njit(cache=True)
-def marker_positions(rec, prob, q, out):
-    """The tracked markers of ``prob`` at each configuration q (N, n) into out (N, K, 3) m."""
-    work = _work(rec, prob.marker_index.shape[0], q.shape[1], prob.free.shape[0])
-    for f in range(q.shape[0]):
-        _kinematics(rec, prob, q[f], work, work.cur, False)
-        out[f] = work.cur.pos
+        complete_into(rec, out.q[f], out.q[f])  # the dependent coordinates too

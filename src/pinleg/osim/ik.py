@@ -264,20 +264,18 @@ def solve_ik(model, markers: MarkerData, tasks: IKTasks | None = None, time_rang
     start = clock.perf_counter()
     kernel.solve_frames(model.kinematics, prob, out)
     elapsed = clock.perf_counter() - start
-    return _result(model, trial, prob, out, elapsed)
+    return _result(model, trial, out, elapsed)
 
 
-def _result(model, trial: _Trial, prob: kernel.IKProblem, out: kernel.IKOutput, elapsed: float) -> OsimIKResult:
-    values = np.array([np.asarray(model.complete(q), dtype=float) for q in out.q])
+def _result(model, trial: _Trial, out: kernel.IKOutput, elapsed: float) -> OsimIKResult:
     total = out.sq_error.sum(axis=1)
     worst = out.sq_error.argmax(axis=1)
     peak = out.sq_error.max(axis=1)
-    positions = np.empty_like(trial.measured)
-    kernel.marker_positions(model.kinematics, prob, values, positions)
+    names = np.array([*trial.names, ""], dtype=object)
     return OsimIKResult(
-        time=trial.time, coordinate_names=tuple(model.coordinate_names), values=values,
+        time=trial.time, coordinate_names=tuple(model.coordinate_names), values=out.q,
         marker_names=tuple(trial.names), total_squared_error=total,
         marker_rms=np.sqrt(total / len(trial.names)), marker_max=np.sqrt(peak),
-        worst_marker=tuple(trial.names[k] if p > 0 else "" for k, p in zip(worst, peak)),
-        cost=out.cost.copy(), iterations=out.iterations.copy(), success=out.status == kernel.CONVERGED,
-        reason=tuple(REASONS[int(s)] for s in out.status), marker_positions=positions, time_s=elapsed)
+        worst_marker=tuple(names[np.where(peak > 0, worst, len(trial.names))]),
+        cost=out.cost, iterations=out.iterations, success=out.status == kernel.CONVERGED,
+        reason=tuple(REASONS[s] for s in out.status.tolist()), marker_positions=out.positions, time_s=elapsed)

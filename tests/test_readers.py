@@ -105,6 +105,22 @@ def test_long_gap_refused_with_frames(tmp_path):
         fill_gaps(np.full((4, 3), np.nan), "X")
 
 
+def test_header_values_split_at_white_space_as_opensim_does(tmp_path):
+    """A header value line with doubled tabs and padding (opensim-models' Rajagopal walking trial): read as
+    OpenSim's TRCFileAdapter reads it, each value the next token."""
+    import opensim
+
+    lines = _write_trc(tmp_path / "good.trc", _ramp()).read_text().splitlines()
+    lines[2] = "  100.0\t\t  100.0\t\t    30\t\t     2\t\t mm\t  100.0\t      1\t    30"
+    padded = tmp_path / "padded.trc"
+    padded.write_text("\n".join(lines) + "\n")
+    data = read_trc(padded)
+    assert data.rate == 100.0 and data.unit == "mm" and len(data.t) == 30 and data.names == ("A", "B")
+    np.testing.assert_allclose(data.marker("B"), _ramp()[:, 1] / 1000, atol=1e-9)
+    table = opensim.TimeSeriesTableVec3(str(padded))
+    assert table.getNumRows() == 30 and table.getTableMetaDataAsString("NumFrames") == "30"
+
+
 @pytest.mark.parametrize("kind", ["empty", "header only", "rows missing", "last row cut", "text"])
 def test_bad_trc(tmp_path, kind):
     good = _write_trc(tmp_path / "good.trc", _ramp()).read_text()

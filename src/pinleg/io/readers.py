@@ -172,8 +172,9 @@ def _read_text(path: Path, kind: str) -> str:
 
 
 def _trc_header(path: Path, key_line: str, value_line: str) -> tuple[float, int, int, str]:
-    """(DataRate [Hz], NumFrames, NumMarkers, Units) from the TRC header's key and value lines."""
-    header = {k.strip(): v.strip() for k, v in zip(key_line.split("\t"), value_line.split("\t"))}
+    """(DataRate [Hz], NumFrames, NumMarkers, Units) from the TRC header's key and value lines, each split at
+    runs of white space as OpenSim's TRCFileAdapter splits them (a value line with doubled tabs reads the same)."""
+    header = dict(zip(key_line.split(), value_line.split()))
     try:
         return float(header["DataRate"]), int(header["NumFrames"]), int(header["NumMarkers"]), header["Units"]
     except (KeyError, ValueError):

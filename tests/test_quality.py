@@ -119,13 +119,8 @@ def private_uses(source: str) -> list[tuple[int, str]]:
     return found
 
 
-#: ``path name (count)`` of functions over the limit that are being reworked elsewhere (kernels/osim_ik.py, the
-#: marker-IK frame loop): listed with their count, so that the entry matches nothing once the function changes.
-PENDING = {"src/pinleg/kernels/osim_ik.py _evaluate (11)"}
-
-
 def test_no_function_in_src_takes_more_than_ten_parameters():
-    found = [f for f in over_parameter_limit(ROOT / "src") if re.sub(r":\d+ ", " ", f, count=1) not in PENDING]
+    found = over_parameter_limit(ROOT / "src")
     assert not found, "functions over the parameter limit (pass a record):\n" + "\n".join(found)
 
 

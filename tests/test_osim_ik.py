@@ -116,6 +116,28 @@ def test_opensim_loads_the_motion_file(tmp_path, pinleg_run, model):
     assert np.allclose([row.get(i) for i in range(row.size())], pinleg_run.result.values[10], atol=1e-7)
 
 
+def test_the_files_hold_every_value_to_fourteen_digits_under_write_mot_s_header(tmp_path, pinleg_run, model):
+    from dataclasses import replace
+
+    from pinleg.io.jointfiles import write_mot
+    from pinleg.osim.tool import write_motion
+
+    r = pinleg_run.result
+    rng = np.random.default_rng(7)
+    values = rng.normal(size=r.values.shape) * 10.0 ** rng.integers(-9, 9, size=r.values.shape)
+    values[0, :6] = [0.0, 1e-5, 123456.5, -1e-300, 1e17, -0.5]
+    path = write_motion(tmp_path / "a.mot", model, replace(r, values=values))
+    rot = rotational(model)
+    reference = write_mot(tmp_path / "b.mot", r.time, values, list(r.coordinate_names), name="Coordinates",
+                          in_degrees=True, angles=rot).read_text().splitlines()
+    lines = path.read_text().splitlines()
+    end = lines.index("endheader")
+    assert lines[: end + 2] == reference[: end + 2] and len(lines) == len(reference)
+    cells = np.array([[float(c) for c in line.split("\t")] for line in lines[end + 2:]])
+    expected = np.column_stack([r.time, np.where(rot, np.degrees(values), values)])
+    np.testing.assert_allclose(cells, expected, rtol=1e-14, atol=0)
+
+
 def changed_pipeline(folder):
     """A copy of the walk with hip_flexion_r clamped to [-0.1, 0.25] rad (the walk reaches 0.4), knee_angle_l
     locked at -0.3 rad, and R.Thigh.Front and L.Heel missing in frames 40-49 and 60-64 of the file."""

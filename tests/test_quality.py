@@ -121,7 +121,7 @@ def private_uses(source: str) -> list[tuple[int, str]]:
 
 #: ``path name (count)`` of functions over the limit that are being reworked elsewhere (kernels/osim_ik.py, the
 #: marker-IK frame loop): listed with their count, so that the entry matches nothing once the function changes.
-PENDING = {"src/pinleg/kernels/osim_ik.py _evaluate (11)"}
+PENDING: set[str] = set()
 
 
 def test_no_function_in_src_takes_more_than_ten_parameters():
@@ -153,7 +153,7 @@ def test_the_private_use_check_sees_each_kind():
 
 # ---------------------------------------------------------------------------- no code that only the tests call
 #: ``module name`` of unused functions in files being reworked elsewhere (the OpenSim kernels).
-UNUSED_PENDING = {"kernels/osim.py feval"}
+UNUSED_PENDING: set[str] = set()
 
 
 def unused_functions(package: Path) -> list[str]:

@@ -86,13 +86,6 @@ def _horner(origins, coeffs, piece, x):
 
 
 @njit(cache=True)
-def feval(rec, f, x):
-    """(f(x), f'(x)) of function f of the record."""
-    piece = _piece(rec.fn_break_ptr, rec.fn_breaks, rec.fn_piece_ptr, f, x)
-    return _horner(rec.fn_origins, rec.fn_coeffs, piece, x)
-
-
-@njit(cache=True)
 def complete_into(rec, q, out):
     """out = q with every coupled coordinate set from its independent one (out may be q); rec.dq their
     derivatives."""

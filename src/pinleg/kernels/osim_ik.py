@@ -24,7 +24,11 @@ positive definite) over the free coordinates not held at a bound (a clamped coor
 gradient points outwards is held), is projected on the bounds, and is kept only if F does not rise (mu /10
 then, else x10). A frame stops when a step is shorter than ``tolerance`` (the largest coordinate change, rad or
 m), or takes without a check a Newton step whose 10 |dq|^2 is below the tolerance (what quadratic convergence
-leaves after it), or when a rejected step is already that short.
+leaves after it), or when a rejected step is already that short. After a Newton step dq1 that moved every free
+coordinate and is short enough (100 |dq1|^3 below the tolerance), the next step is a chord step: the same
+factorised matrix, the gradient at the new point (its FK and Jacobian, no new matrix); its error is about
+10 |dq1| |dq2| (the matrix is off by O(dq1)), and when that is below the tolerance (and F did not rise) the
+frame ends there; else the full evaluation follows.
 
 A frame starts from the previous answer moved by the first-order response to the change of the measurements
 (the previous frame's factorised matrix and Jacobian: dq = -H^-1 dg, dg = -J^T S dm - C dt) plus what that
@@ -511,6 +515,16 @@ def _step(prob, x, work, mu, newton):
 
 
 @njit(cache=True)
+def _damped_step(prob, x, work, mu):
+    """(length, Newton's or not) of the damped step into work.x_t: Newton's, else Gauss-Newton's when Newton's
+    matrix is not positive definite; length -1 when neither is."""
+    longest = _step(prob, x, work, mu, True)
+    if longest >= 0.0:
+        return longest, True
+    return _step(prob, x, work, mu, False), False
+
+
+@njit(cache=True)
 def _accept(work):
     """The trial point's terms become the current ones."""
     work.cur.pos[:, :] = work.trial.pos
@@ -546,6 +560,62 @@ def _finish(rec, prob, f, x, work):
 
 
 @njit(cache=True)
+def _gradient(prob, f, x, pt):
+    """F at x for frame f with its gradient into pt.grad (pt.pos and pt.jac evaluated there)."""
+    grad = pt.grad
+    grad[:] = 0.0
+    meas = prob.measured[f]
+    wtot = _observed_weight(meas, prob.marker_weight)
+    cost = 0.0
+    for k in range(meas.shape[0]):
+        if wtot == 0.0 or not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
+            continue
+        w = prob.marker_weight[k] / wtot
+        e0, e1, e2 = pt.pos[k, 0] - meas[k, 0], pt.pos[k, 1] - meas[k, 1], pt.pos[k, 2] - meas[k, 2]
+        cost += 0.5 * w * (e0 * e0 + e1 * e1 + e2 * e2)
+        for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
+            u = prob.support_idx[s]
+            grad[u] += w * (pt.jac[3 * k, u] * e0 + pt.jac[3 * k + 1, u] * e1 + pt.jac[3 * k + 2, u] * e2)
+    for c in range(prob.task_free.shape[0]):
+        u = prob.task_free[c]
+        d = x[prob.free[u]] - prob.task_target[f, c]
+        cost += 0.5 * prob.task_weight[c] * d * d
+        grad[u] += prob.task_weight[c] * d
+    return cost
+
+
+@njit(cache=True)
+def _chord(rec, prob, f, x, work, cost, first):
+    """After a Newton step of length ``first`` from x to work.x_t that moved every free coordinate: a chord
+    step from x_t with the same factorised matrix and the gradient at x_t (no new matrix). Its error is about
+    10 ``first`` times its length (the matrix is off by O(first)); when that is below the tolerance and F did not
+    rise at x_t, x takes both steps and the fit ends: returns F there. Else -1 (x unchanged); not tried when
+    that error is not expected below the tolerance (the next step about 10 ``first``^2 long)."""
+    if not 100.0 * first**3 < prob.tolerance or work.state[0] != prob.free.shape[0]:
+        return -1.0
+    _kinematics(rec, prob, work.x_t, work, work.trial, True)
+    if not _gradient(prob, f, work.x_t, work.trial) <= cost:
+        return -1.0
+    n = work.state[0]
+    for a in range(n):
+        work.rhs[a] = -work.trial.grad[work.free_index[a]]
+    _triangular_solves(work.chol, work.rhs, n)
+    longest = 0.0
+    for a in range(n):
+        u = work.free_index[a]
+        j = prob.free[u]
+        moved = min(max(work.x_t[j] + work.rhs[a], prob.lower[u]), prob.upper[u]) - work.x_t[j]
+        longest = max(longest, abs(moved))
+    if not 10.0 * first * longest < prob.tolerance:
+        return -1.0
+    for a in range(n):
+        u = work.free_index[a]
+        j = prob.free[u]
+        work.x_t[j] = min(max(work.x_t[j] + work.rhs[a], prob.lower[u]), prob.upper[u])
+    return _finish(rec, prob, f, x, work)
+
+
+@njit(cache=True)
 def _fit(rec, prob, f, x, work, active):
     """Fit frame f from x (updated in place) over the ``active`` free coordinates; returns (cost, steps,
     status), the kinematics at the answer left in work.cur. A Newton step that is short enough (10 |dq|^2 below
@@ -559,16 +629,15 @@ def _fit(rec, prob, f, x, work, active):
     for it in range(prob.max_iterations):
         if _hold(prob, x, work.cur.grad, active, work.held) == 0:
             return cost, it, CONVERGED
-        newton = True
-        longest = _step(prob, x, work, mu, True)
-        if longest < 0.0:
-            newton = False
-            longest = _step(prob, x, work, mu, False)
+        longest, newton = _damped_step(prob, x, work, mu)
         if longest < 0.0:
             mu *= 10.0
             continue
         if longest < prob.tolerance or (newton and 10.0 * longest * longest < prob.tolerance):
             return _finish(rec, prob, f, x, work), it + 1, CONVERGED
+        chord = _chord(rec, prob, f, x, work, cost, longest) if newton else -1.0
+        if chord >= 0.0:
+            return chord, it + 2, CONVERGED
         trial = _evaluate(rec, prob, f, work.x_t, work, work.trial)
         if trial <= cost:
             x[:] = work.x_t

@@ -122,31 +122,35 @@ def solve_files(model_path, marker_path, tasks_path=None, time_range=None,
 
 
 # ---------------------------------------------------------------------------------------------------- files
+def _write_table(path, title: str, t: np.ndarray, values: np.ndarray, labels: list[str], in_degrees: bool) -> Path:
+    """An OpenSim storage file (the header :func:`pinleg.io.jointfiles.write_mot` writes), its rows compiled
+    (:mod:`pinleg.osim.numbers`: Python's formatting would cost more than the IK's frames); whole or not at all."""
+    from ..io.atomic import write_atomic
+    from .numbers import table_rows
+
+    header = (f"{title}\nversion=1\nnRows={len(t)}\nnColumns={len(labels) + 1}\n"
+              f"inDegrees={'yes' if in_degrees else 'no'}\nendheader\n")
+    return write_atomic(path, header + "\t".join(["time", *labels]) + "\n" + table_rows(t, values))
+
+
 def write_motion(path, model, result: OsimIKResult) -> Path:
     """OpenSim's motion file of ``result``: rotational coordinates in degrees, ``inDegrees=yes``."""
-    from ..io.jointfiles import write_mot
-
-    rotational = [c.motion == "rotational" for c in model.coordinates]
-    return write_mot(path, result.time, result.values, list(result.coordinate_names), name="Coordinates",
-                     in_degrees=True, angles=rotational)
+    rotational = np.array([c.motion == "rotational" for c in model.coordinates], dtype=bool)
+    values = np.where(rotational, np.degrees(result.values), result.values)
+    return _write_table(path, "Coordinates", result.time, values, list(result.coordinate_names), True)
 
 
 def write_errors(path, result: OsimIKResult) -> Path:
     """The tool's marker-error file: total squared error, RMS and largest marker error per frame."""
-    from ..io.jointfiles import write_mot
-
     table = np.column_stack([result.total_squared_error, result.marker_rms, result.marker_max])
-    return write_mot(path, result.time, table, list(ERROR_COLUMNS), name="Model Marker Errors from IK",
-                     in_degrees=False)
+    return _write_table(path, "Model Marker Errors from IK", result.time, table, list(ERROR_COLUMNS), False)
 
 
 def write_locations(path, result: OsimIKResult) -> Path:
     """The tool's model-marker-location file: ``<marker>_tx, _ty, _tz`` per tracked marker (m)."""
-    from ..io.jointfiles import write_mot
-
     labels = [f"{name}_{axis}" for name in result.marker_names for axis in ("tx", "ty", "tz")]
     table = result.marker_positions.reshape(len(result.time), -1)
-    return write_mot(path, result.time, table, labels, name="Model Marker Locations from IK", in_degrees=False)
+    return _write_table(path, "Model Marker Locations from IK", result.time, table, labels, False)
 
 
 def write_results(setup: IKSetup, model, result: OsimIKResult) -> tuple[Path, ...]:

@@ -4,7 +4,8 @@ Pipelines: the gait2392 example of examples/data (``subject01_Setup_IK.xml``: 12
 coordinates), and any other ``InverseKinematicsTool`` setup listed in the environment variable
 ``PINLEG_OSIM_SETUPS`` (paths separated by ``os.pathsep``). Each runs in a temporary copy of the files it names
 (both tools write beside the setup), from a working directory that is not the setup's, in one warm process.
-Per pipeline, the runs alternated (OpenSim whole, OpenSim one frame, pinleg whole, pinleg one frame, ...):
+Per pipeline, the runs alternated in rounds (OpenSim whole, OpenSim one frame, then ``OURS`` runs of each of
+pinleg's: pinleg whole, one frame, solve alone whole, one frame):
 
 - the whole run: OpenSim's ``tool.run()`` on the setup as it is (its own ``accuracy``) and pinleg's
   ``run_setup(path)`` (reading the model and markers, solving, writing the same files);
@@ -14,7 +15,8 @@ Per pipeline, the runs alternated (OpenSim whole, OpenSim one frame, pinleg whol
 - the answer: every coordinate of ``run_setup`` against OpenSim's tool run to convergence (``accuracy`` 1e-9):
   the largest RMS and the largest deviation over the coordinates (rotations in degrees, translations in mm).
 
-Medians of the runs, and the best run (the least disturbed by other processes) in brackets.
+Medians of the runs' wall times, and the best run (the least disturbed by other processes) in brackets; and
+the per-frame ratio of the medians of the processes' CPU times (steadier on a loaded machine).
 ``python -m benchmarks.osim_ik [--quick] [--docs]``; ``--docs`` writes the table into its region of
 docs/benchmarks.md.
 """
@@ -39,6 +41,8 @@ from .runner import ROOT
 EXAMPLE = ROOT / "examples" / "data" / "opensim_gait2392" / "subject01_Setup_IK.xml"
 DOCS = ROOT / "docs" / "benchmarks.md"
 REGION = "osim-ik-speed"
+#: pinleg runs per OpenSim run (they are short: more of them steady the medians of their differences).
+OURS = 5
 
 
 @contextlib.contextmanager
@@ -93,8 +97,8 @@ def variant(setup_path: Path, suffix: str, **values: str) -> Path:
     return out
 
 
-def opensim_run(setup_path: Path) -> float:
-    """Wall time (s) of ``tool.run()`` on the setup (OpenSim reads the model path relative to the working
+def opensim_run(setup_path: Path) -> tuple[float, float]:
+    """(wall, CPU) time (s) of ``tool.run()`` on the setup (OpenSim reads the model path relative to the working
     directory, unlike the setup's other paths: it is made absolute)."""
     import opensim
 
@@ -103,23 +107,26 @@ def opensim_run(setup_path: Path) -> float:
     tool = opensim.InverseKinematicsTool(str(setup_path))
     tool.set_model_file(str(read_setup(setup_path).model_file.path))
     with quiet_stdout():
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         tool.run()
-        return time.perf_counter() - start
+        return time.perf_counter() - start, time.process_time() - cpu
 
 
-def timed(fn, *args) -> float:
-    t0 = time.perf_counter()
+def timed(fn, *args) -> tuple[float, float]:
+    """(wall, CPU) time (s) of ``fn(*args)``."""
+    start, cpu = time.perf_counter(), time.process_time()
     fn(*args)
-    return time.perf_counter() - t0
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
-def alternated(runs: dict, repeats: int) -> dict[str, np.ndarray]:
-    """Each callable of ``runs`` ``repeats`` times, alternated; their times (s)."""
-    times: dict[str, list[float]] = {name: [] for name in runs}
+def alternated(runs: dict, repeats: int, ours: int) -> dict[str, np.ndarray]:
+    """The callables of ``runs`` in rounds (each OpenSim run, then ``ours`` runs of each pinleg one), ``repeats``
+    rounds; their (wall, CPU) times (s), (runs, 2)."""
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
     for _ in range(repeats):
         for name, fn in runs.items():
-            times[name].append(fn())
+            for _ in range(1 if name.startswith("tool") else ours):
+                times[name].append(fn())
     return {name: np.array(t) for name, t in times.items()}
 
 
@@ -154,9 +161,10 @@ def measure(setup_path: Path, repeats: int) -> dict:
             "ours": lambda: timed(run_setup, setup_path), "ours_one": lambda: timed(run_setup, one),
             "solve": lambda: timed(solve_ik, model, markers, setup.tasks, span, coordinates),
             "solve_one": lambda: timed(solve_ik, model, markers, setup.tasks, (start, start), coordinates)}
-    t = alternated(runs, repeats)
-    med = {k: float(np.median(v)) for k, v in t.items()}
-    low = {k: float(v.min()) for k, v in t.items()}
+    t = alternated(runs, repeats, OURS)
+    med = {k: float(np.median(v[:, 0])) for k, v in t.items()}
+    low = {k: float(v[:, 0].min()) for k, v in t.items()}
+    cpu = {k: float(np.median(v[:, 1])) for k, v in t.items()}
 
     def per_frame(stat: dict, name: str) -> float:
         return (stat[name] - stat[name + "_one"]) / (frames - 1)
@@ -167,6 +175,7 @@ def measure(setup_path: Path, repeats: int) -> dict:
     for key in ("tool", "ours", "solve"):
         row[f"{key}_frame"] = (per_frame(med, key), per_frame(low, key))
         row[f"{key}_run"] = (med[key], low[key])
+        row[f"{key}_frame_cpu"] = per_frame(cpu, key)
     return row | deviation(setup_path, model, first.result.values)
 
 
@@ -183,13 +192,16 @@ def _ratio(a: tuple[float, float], b: tuple[float, float]) -> str:
 
 
 HEADERS = ["pipeline", "frames", "setup accuracy", "OpenSim per frame", "pinleg per frame (run_setup)",
-           "per frame ratio", "pinleg per frame (solve_ik)", "OpenSim run()", "pinleg run_setup", "whole ratio",
-           "vs OpenSim at 1e-9: RMS / max (deg)", "RMS / max (mm)"]
+           "per frame ratio", "per frame ratio, CPU time", "pinleg per frame (solve_ik)", "OpenSim run()",
+           "pinleg run_setup", "whole ratio", "vs OpenSim at 1e-9: RMS / max (deg)", "RMS / max (mm)"]
 
 
 def _row(r: dict) -> list[str]:
+    from .report import fmt_ratio
+
     return [r["name"], str(r["frames"]), f"{r['accuracy']:g}", _pair(r["tool_frame"]), _pair(r["ours_frame"]),
-            _ratio(r["tool_frame"], r["ours_frame"]), _pair(r["solve_frame"]), _pair(r["tool_run"]),
+            _ratio(r["tool_frame"], r["ours_frame"]), fmt_ratio(r["tool_frame_cpu"] / r["ours_frame_cpu"]),
+            _pair(r["solve_frame"]), _pair(r["tool_run"]),
             _pair(r["ours_run"]), _ratio(r["tool_run"], r["ours_run"]), f"{r['rms_deg']:.4f} / {r['max_deg']:.4f}",
             f"{r['rms_mm']:.4f} / {r['max_mm']:.4f}"]
 
@@ -212,10 +224,13 @@ def osim_ik(ctx: Context) -> Section:
             os.chdir(here)
     text = (f"OpenSim {opensim.__version__}'s `InverseKinematicsTool.run()` and pinleg's `run_setup` on the same "
             "setup files (a copy of each pipeline, a working directory that is not the setup's, one warm process, "
-            f"{repeats} alternated runs of each; medians, the best run in brackets). Per frame: (whole run - "
+            f"{repeats} rounds, each OpenSim's runs then {OURS} of each of pinleg's; medians, the best run in "
+            "brackets). Per frame: (whole run - "
             "one-frame run) / (frames - 1), the one-frame run being the setup with its time range cut to its first "
             "frame; OpenSim at the setup's own accuracy, pinleg converged (its default tolerance). The solve_ik "
-            "column is the same difference for the solve alone, on the inputs in memory. Deviation: every "
+            "column is the same difference for the solve alone, on the inputs in memory. The CPU-time ratio is "
+            "that of the medians of the processes' CPU times (steadier than wall times on a loaded machine). "
+            "Deviation: every "
             "coordinate of pinleg's answer against OpenSim's tool run at accuracy 1e-9, the largest RMS and the "
             "largest value over the coordinates.")
     frame = min(r["tool_frame"][0] / r["ours_frame"][0] for r in rows)

@@ -9,9 +9,11 @@ trial, one stride (or 1.5 s where no stride is annotated) of the hip, knee, ankl
   Z up);
 
 and ``fukuchi2018_healthy_rtoe.csv``: the right toe of the healthy trial as a path in R0 (``t,x,y``, metres,
-relative to the right hip), through :func:`pinleg.io.lab.markers_to_r0`.
+relative to the right hip), through :func:`pinleg.io.lab.markers_to_r0`. With ``--slow FILE`` (the treadmill
+trial WBDS19walkT01.c3d of Fukuchi et al. 2018), also ``fukuchi2018_slow.c3d``: its first 4 s, all 22
+anatomical markers, millimetres, its own axes.
 
-    python scripts/make_excerpts.py FOLDER_WITH_THE_JSON_TRIALS [--out examples/data]
+    python scripts/make_excerpts.py [FOLDER_WITH_THE_JSON_TRIALS] [--slow WBDS19walkT01.c3d] [--out examples/data]
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ WINDOWS = {"fukuchi2018_healthy": (83, 246), "physionet_parkinson": (106, 305), 
 LANDMARKS = {f"{side}_{part}": f"{side[0].upper()}{part.capitalize()}"
              for side in ("right", "left") for part in ("hip", "knee", "ankle", "heel", "toe")}
 Z_UP = {"vancriekinge2023_stroke"}
+#: Frames of the treadmill trial's excerpt (4 s at 150 Hz: two strides of each leg at 0.47 m/s).
+SLOW_FRAMES = 600
 
 
 def load(path: Path) -> tuple[float, list[str], np.ndarray]:
@@ -72,14 +76,37 @@ def write_c3d(path: Path, rate: float, names: list[str], pos_mm: np.ndarray) -> 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("trials", type=Path, help="folder with the recorded JSON trials")
+    parser.add_argument("trials", type=Path, nargs="?", help="folder with the recorded JSON trials")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "examples" / "data")
+    parser.add_argument("--slow", type=Path, default=None,
+                        help="the treadmill trial WBDS19walkT01.c3d: also write fukuchi2018_slow.c3d")
     args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.slow is not None:
+        write_slow(args.slow, args.out / "fukuchi2018_slow.c3d")
+    if args.trials is not None:
+        write_trials(args.trials, args.out)
+
+
+def write_slow(source: Path, path: Path) -> None:
+    """The first :data:`SLOW_FRAMES` frames of the treadmill trial, every marker, unchanged (mm, its own axes)."""
+    import ezc3d
+
+    c3d = ezc3d.c3d(str(source))
+    names = [str(n) for n in c3d["parameters"]["POINT"]["LABELS"]["value"]]
+    pos = np.asarray(c3d["data"]["points"][:3, :, :SLOW_FRAMES], dtype=float).transpose(2, 1, 0)
+    rate = float(np.ravel(c3d["parameters"]["POINT"]["RATE"]["value"])[0])
+    write_c3d(path, rate, names, pos)
+    print(f"wrote {path.name}: {len(pos)} frames at {rate:g} Hz, {len(names)} markers")
+
+
+def write_trials(trials: Path, out: Path) -> None:
+    """The excerpts of the gaitkit JSON trials (module docstring)."""
     from pinleg.io.atomic import write_atomic
     from pinleg.io.lab import markers_to_r0
     from pinleg.io.readers import read_trc
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    args = argparse.Namespace(trials=trials, out=out)
     for stem in WINDOWS:
         rate, names, pos = load(args.trials / f"{stem}.json")
         write_c3d(args.out / f"{stem}.c3d", rate, names, pos)

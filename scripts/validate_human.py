@@ -30,7 +30,7 @@ from fit_human_prior import convert  # noqa: E402
 
 import pinleg  # noqa: E402
 from pinleg.analysis.realism import FAST_OPTIONS, Case, first_cycle, plot_realism, run_case, table_markdown  # noqa: E402
-from pinleg.motion.gait import SPEED_MODEL, Recording, change_speed, resample_cycle  # noqa: E402
+from pinleg.motion.gait import SPEED_MODEL, Recording, change_speed, resample_cycle, speed_change  # noqa: E402
 from pinleg.solvers.human import fit_prior, save_prior  # noqa: E402
 
 
@@ -45,8 +45,8 @@ def legs(tmp: Path) -> dict:
 
 
 def walker(rec: Recording) -> str:
-    """Who walked: the trial (both legs of it), or "group" for the normative curves."""
-    return "group" if rec.frame == "pelvis" else rec.name.rsplit("_", 1)[0]
+    """Who walked: the trial (both legs of it), or "group" for the normative curves (Recording.who)."""
+    return rec.who
 
 
 def variants(rec: Recording) -> dict:
@@ -64,8 +64,8 @@ def variants(rec: Recording) -> dict:
     out[" warp"] = rec._replace(q=warped, cycle=warp)
     shift = -10.0 if rec.frame == "pelvis" else 10.0
     out[f" hip{shift:+.0f}"] = rec._replace(q=rec.q + np.radians([shift, 0.0, 0.0]))
-    for speed, change in SPEED_MODEL.items():
-        out[f" {speed:.1f} m/s"] = rec._replace(q=change_speed(rec.q, rec.cycle, change))
+    for speed in SPEED_MODEL:  # from the recording's own speed (comfortable where it states none)
+        out[f" {speed:.1f} m/s"] = rec._replace(q=change_speed(rec.q, rec.cycle, speed_change(rec.speed, speed)))
     return out
 
 
@@ -85,6 +85,8 @@ def summary(cases: list[Case], extra: list[Case]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, required=True)
+    ap.add_argument("--trials", type=Path, default=None,
+                    help="folder of the anatomical-marker C3D trials (fit_human_prior.py's MARKER_TRIALS)")
     ap.add_argument("--methods", default="human")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
@@ -92,7 +94,8 @@ def main(argv=None) -> int:
     ap.add_argument("--legs", choices=("all", "reference"), default="all")
     ap.add_argument("--priors", type=Path, default=None,
                     help="keep the fold priors in this folder and reuse those already there (default: a temporary "
-                         "folder); a folder is only valid for one recipe and seed")
+                         "folder); a folder is only valid for one recipe and seed. With --group walker, the shipped "
+                         "src/pinleg/models/human_folds (fit_human_prior.py --folds) are these priors")
     ap.add_argument("--figure", type=Path, default=None,
                     help="also draw one held-out cycle (the worst human case on the reference leg, or --figure-of), "
                          "every method against the recording, to this PNG")
@@ -102,7 +105,7 @@ def main(argv=None) -> int:
                          "both group curves)")
     args = ap.parse_args(argv)
     methods = args.methods.split(",")
-    recs = convert(args.data)
+    recs = convert(args.data, args.trials)
     with tempfile.TemporaryDirectory(prefix="pinleg-cv-") as tmp:
         if args.priors:
             args.priors.mkdir(parents=True, exist_ok=True)

@@ -131,6 +131,26 @@ def test_away_from_gait_solves_exactly_and_comfortably(leg, solver, kind):
         assert np.degrees(np.mean(np.abs(res.q - comfort.q))) < 3.0
 
 
+def test_the_paper_path_takes_at_most_100_times_the_analytical_method(leg, solver):
+    """Far from gait (the paper's Table 3 path) human's frame search and projection stay cheap: at most 100 times
+    the analytical method's time on the same path (the fastest of 7 alternated runs each, warm: the run least
+    disturbed by other processes)."""
+    import time
+
+    path = pinleg.paper_trajectory().position
+    analytical = pinleg.make_solver(leg, "analytical")
+    times: dict[str, list[float]] = {"human": [], "analytical": []}
+    results = {}
+    for _ in range(8):
+        for name, s in (("human", solver), ("analytical", analytical)):
+            t0 = time.perf_counter()
+            results[name] = pinleg.solve_trajectory(leg, path, solver=s)
+            times[name].append(time.perf_counter() - t0)
+    ratio = min(times["human"][1:]) / min(times["analytical"][1:])
+    assert ratio <= 100.0, ratio
+    assert_exact(leg, results["human"], path)
+
+
 def test_independent_targets_from_positions_alone(leg, solver, recordings):
     q_rec, path = recorded_path(recordings[2], leg)
     three = path[[0, 40, 80]]

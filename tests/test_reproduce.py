@@ -205,7 +205,12 @@ def test_docs_regions_are_rewritten_from_the_run(run_dir, tmp_path):
         assert reproduce_docs.num(r["rmse_m"], ".1e") in row and reproduce_docs.share(r["success_fraction"]) in row
         assert f"| {name} | {reproduce_docs.num(r['rmse_m'], '.2g')} |" in methods
     cycles = [v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith("/lmdls")]
-    assert f"| lmdls | {np.mean(cycles):.1f} | {np.max(cycles):.1f} | {len(cycles)} |" in results
+    assert f"| lmdls | {np.mean(cycles):.1f} | {np.max(cycles):.1f} | {len(cycles)} | — (no fit) | — |" in results
+    held, inside = ([v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith(end)]
+                    for end in ("/human", "/human (in-sample)"))
+    assert (f"| human | {np.mean(held):.1f} | {np.max(held):.1f} | {len(held)} | {np.mean(inside):.1f} | "
+            f"{np.max(inside):.1f} |") in results
+    assert "held out" in results.split("<!-- BEGIN reproduce-realism")[1].split("\n")[1]
     # the hand-written text outside the regions is untouched
     assert results.split("<!-- BEGIN reproduce-run")[0] == before.split("<!-- BEGIN reproduce-run")[0]
     assert results.split("<!-- END reproduce-realism -->")[1] == before.split("<!-- END reproduce-realism -->")[1]
@@ -231,6 +236,28 @@ def test_docs_rewrite_the_readme_table_beside_the_docs_folder(run_dir, tmp_path)
                    for line in readme.splitlines())
     assert readme.split("<!-- BEGIN reproduce-run")[0] == (repo / "README.md").read_text().split(
         "<!-- BEGIN reproduce-run")[0]
+
+
+def test_docs_figures_are_the_runs(run_dir, tmp_path):
+    """--docs copies the run's figures over those the docs folder shows (and only those): figures and tables of
+    the docs come from one run."""
+    from pathlib import Path
+
+    from pinleg.app import reproduce_docs
+
+    out, doc = run_dir
+    repo = Path(__file__).resolve().parents[1]
+    (tmp_path / "figures").mkdir()
+    for name in reproduce_docs.REGIONS:
+        (tmp_path / name).write_text((repo / "docs" / name).read_text())
+    for name in ("comparison.png", "realism.png", "human_cv.png"):
+        (tmp_path / "figures" / name).write_bytes(b"an older figure")
+    written = reproduce_docs.write_docs(doc, tmp_path, "pinleg reproduce --out X --docs docs", figures=out / "figures")
+    for name in ("comparison.png", "realism.png"):
+        assert (tmp_path / "figures" / name).read_bytes() == (out / "figures" / name).read_bytes()
+        assert tmp_path / "figures" / name in written
+    assert (tmp_path / "figures" / "human_cv.png").read_bytes() == b"an older figure"  # not a figure of the run
+    assert not (tmp_path / "figures" / "workspace_trajectory.png").exists()
 
 
 def test_shares_keep_a_decimal_unless_exact():

@@ -82,9 +82,10 @@ def table_markdown(cases: list[Case], per_joint: bool = False) -> str:
 
     lines = ["| recording | leg | " + " | ".join(methods) + " |", "|---|---|" + "---:|" * len(methods)]
     for rec, leg in rows:
-        lines.append(f"| {rec} | {leg} | " + " | ".join(cell(get[(rec, leg, m)]) for m in methods) + " |")
+        lines.append(f"| {rec} | {leg} | " + " | ".join(cell(get[(rec, leg, m)]) if (rec, leg, m) in get else "—"
+                                                         for m in methods) + " |")
     for label, fn in (("mean", np.mean), ("worst", np.max)):
-        vals = [fn([get[(r, lg, m)].rms_all_deg for r, lg in rows]) for m in methods]
+        vals = [fn([get[(r, lg, m)].rms_all_deg for r, lg in rows if (r, lg, m) in get]) for m in methods]
         lines.append(f"| **{label}** | | " + " | ".join(f"**{v:.1f}**" for v in vals) + " |")
     return "\n".join(lines) + "\n"
 
@@ -104,24 +105,49 @@ class RealismOutput(NamedTuple):
     markdown: str
 
 
+#: The label of ``human`` with the shipped prior, fitted on every recording (its in-sample figure).
+IN_SAMPLE = "human (in-sample)"
+
+
+def held_out_cases(leg: Leg, recordings, options: dict | None = None) -> list[Case]:
+    """``human`` on each recording with the prior fitted without its walker
+    (:func:`pinleg.solvers.human.held_out_prior`); a recording whose walker has no held-out prior is left out."""
+    from ..solvers.human import held_out_prior
+
+    out = []
+    for rec in recordings:
+        prior = held_out_prior(rec.who)
+        if prior is not None:
+            opts = {**(options or {}), "prior": str(prior)}
+            out.append(run_case(rec, leg, "reference", "human", **opts))
+    return out
+
+
 def write_outputs(out, leg: Leg, methods, options: dict | None = None) -> RealismOutput:
     """``pinleg reproduce``'s realism step: every method on the first cycle of each shipped group curve and of
     the right leg of each trial (:data:`REPRODUCE_SAMPLES` samples) with the run's ``options`` ({method:
-    {option: value}}); writes ``realism.md`` and ``figures/realism.png`` (the marker walk of a healthy adult) in
-    ``out``."""
+    {option: value}}): ``human`` held out (each walker with the prior fitted without it, :func:`held_out_cases`)
+    and, beside it, in-sample (:data:`IN_SAMPLE`, the shipped prior, fitted on every recording); the other
+    methods need no fit. Writes ``realism.md`` and ``figures/realism.png`` (the marker walk of a healthy adult,
+    ``human`` held out) in ``out``."""
     from ..io.atomic import write_atomic
 
+    options = options or {}
     recs = [first_cycle(r, REPRODUCE_SAMPLES) for r in load_recordings() if not r.name.endswith("_left")]
-    cases = realism_table({"reference": leg}, methods, recs, options or {})
+    plain = [m for m in methods if m != "human"]
+    cases = realism_table({"reference": leg}, plain, recs, options)
+    if "human" in methods:
+        cases += held_out_cases(leg, recs, options.get("human"))
+        cases += [c._replace(method=IN_SAMPLE) for c in realism_table({"reference": leg}, ["human"], recs, options)]
     text = ("## Realism: recorded gait -> toe path -> each method -> RMS angle deviation\n\n"
             f"The first gait cycle of each group curve and of each trial's right leg at {REPRODUCE_SAMPLES} "
-            "samples; RMS over the samples and the "
-            "three joints (deg) of each method's postures from the recorded ones (pinleg.analysis.realism).\n\n"
-            + table_markdown(cases))
+            "samples; RMS over the samples and the three joints (deg) of each method's postures from the recorded "
+            "ones (pinleg.analysis.realism). `human`: held out, each walker solved with the prior fitted without "
+            f"that walker; `{IN_SAMPLE}`: the shipped prior, fitted on every recording here (not an accuracy "
+            "on a new walker). The other methods need no fit.\n\n" + table_markdown(cases))
     write_atomic(Path(out) / "realism.md", text)
-    shown = next(r for r in recs if r.name.startswith("fukuchi")) if any(
-        r.name.startswith("fukuchi") for r in recs) else recs[0]
-    plot_realism(cases, shown, leg, Path(out) / "figures" / "realism.png")
+    shown = next((r for r in recs if r.name.startswith("fukuchi")), recs[0])
+    plot_realism([c for c in cases if c.method != IN_SAMPLE], shown, leg, Path(out) / "figures" / "realism.png")
     numbers = {f"{c.recording}/{c.method}": {"rms_deg": c.rms_deg.tolist(), "rms_all_deg": c.rms_all_deg,
                                              "rmse_m": c.rmse_m} for c in cases}
     return RealismOutput(numbers, text)
@@ -143,7 +169,7 @@ def plot_realism(cases: list[Case], recording: Recording, leg: Leg, path) -> Non
     mine = [c for c in cases if c.recording == recording.name]
     for j, (ax, title) in enumerate(zip(axes, ("hip", "knee", "ankle"))):
         for c in mine:
-            lw = 2.2 if c.method == "human" else 1.0
+            lw = 2.2 if c.method.startswith("human") else 1.0
             ax.plot(x, np.degrees(c.q[:, j]), lw=lw, label=f"{c.method} ({c.rms_deg[j]:.1f})")
         ax.plot(x, np.degrees(q_rec[:, j]), "k--", lw=2.0, label="recorded")
         ax.set_title(f"{title} (deg)")

@@ -101,6 +101,8 @@ def _reproduce_command(args) -> str:
 
 
 def _reproduce(args):
+    from pathlib import Path
+
     from .reproduce import run
     from .reproduce_docs import check_docs, write_docs
 
@@ -111,7 +113,7 @@ def _reproduce(args):
     doc = run(args.out, samples=args.samples, seed=args.seed, methods=args.methods, repeats=args.repeats,
               progress=not args.quiet, workspace_samples=args.workspace_samples, animations=not args.no_animations)
     if args.docs is not None:
-        for path in write_docs(doc, args.docs, _reproduce_command(args)):
+        for path in write_docs(doc, args.docs, _reproduce_command(args), figures=Path(args.out) / "figures"):
             print(f"wrote {path}")
     width = max(len(n) for n in doc["methods"])
     print(f"{'method':<{width}}  {'time (ms)':>10}  {'RMSE (m)':>10}  {'max err (m)':>11}  {'I_c':>8}")

@@ -10,7 +10,8 @@ content of a run's ``results.json`` (:func:`pinleg.app.reproduce.run`).
   ``reproduce-ranges`` (joint ranges beside the paper's captions), ``reproduce-network`` (the network on its
   two training sets), ``reproduce-realism`` (each method's RMS deviation from recorded gait, over the cycles);
 - docs/methods.md: ``reproduce-methods`` (every method on the paper path);
-- docs/methods-learned.md: ``reproduce-nn`` (the networks' training reports).
+- docs/methods-learned.md: ``reproduce-nn`` (the networks' training reports);
+- docs/figures/: the run's figures that the docs show (``comparison.png``, ``realism.png``), copied from the run.
 
 Shares are printed with one decimal unless they are exactly 0 or 100 % (499 of 501 is 99.6 %, not 100 %).
 """
@@ -150,14 +151,25 @@ def network_region(doc: dict) -> str:
 
 
 def realism_region(doc: dict) -> str:
-    """Per method, the RMS angle deviation (deg) from the recorded cycles: mean and worst over the cycles."""
+    """Per method, the RMS angle deviation (deg) from the recorded cycles, mean and worst over the cycles: held out
+    (``human`` with each walker left out of its fit; the methods that need no fit, their plain figure), and
+    beside it ``human``'s in-sample figure (the shipped prior, fitted on every cycle), named so."""
     by_method: dict[str, list[float]] = {}
     for key, v in (doc.get("realism") or {}).items():
         by_method.setdefault(key.rsplit("/", 1)[1], []).append(float(v["rms_all_deg"]))
     if not by_method:
         return "(the realism step was not run.)"
-    rows = [[m, f"{np.mean(d):.1f}", f"{np.max(d):.1f}", str(len(d))] for m, d in by_method.items()]
-    return _table(["Method", "mean RMS deviation (deg)", "worst cycle (deg)", "cycles"], rows)
+    from ..analysis.realism import IN_SAMPLE
+
+    inside = by_method.pop(IN_SAMPLE, None)
+    rows = []
+    for m, d in by_method.items():
+        fitted = inside if m == "human" and inside else None
+        rows.append([m, f"{np.mean(d):.1f}", f"{np.max(d):.1f}", str(len(d)),
+                     f"{np.mean(fitted):.1f}" if fitted else "— (no fit)",
+                     f"{np.max(fitted):.1f}" if fitted else "—"])
+    return _table(["Method", "held out: mean RMS deviation (deg)", "held out: worst cycle (deg)", "cycles",
+                   "in-sample: mean (deg)", "in-sample: worst (deg)"], rows)
 
 
 # ------------------------------------------------------------------------------------ methods.md, methods-learned.md
@@ -215,13 +227,32 @@ def check_docs(folder) -> Path:
 README_REGIONS = ("reproduce-run", "reproduce-table5")
 
 
-def write_docs(doc: dict, folder, command: str) -> list[Path]:
+def write_docs(doc: dict, folder, command: str, figures=None) -> list[Path]:
     """Rewrite the regions of the files of :data:`REGIONS` in ``folder`` from ``doc``, and those of
-    :data:`README_REGIONS` in ``folder``/../README.md when that file marks them; returns the files written."""
+    :data:`README_REGIONS` in ``folder``/../README.md when that file marks them; with ``figures`` (the run's
+    ``figures/`` folder), also the figures of ``folder``/figures that the run drew (:func:`copy_figures`), so that
+    the docs' figures and tables come from the same run. Returns the files written."""
     folder = check_docs(folder)
     parts = regions(doc, command)
     written = [rewrite_regions(folder / name, file_parts) for name, file_parts in parts.items()]
     readme = folder.parent / "README.md"
     if readme.is_file() and all(f"<!-- BEGIN {r} " in readme.read_text() for r in README_REGIONS):
         written.append(rewrite_regions(readme, {r: parts["results.md"][r] for r in README_REGIONS}))
+    if figures is not None:
+        written += copy_figures(figures, folder / "figures")
+    return written
+
+
+def copy_figures(run_figures, docs_figures) -> list[Path]:
+    """Every PNG of ``docs_figures`` that the run also drew (same name in ``run_figures``), replaced by the run's
+    (each written whole); the docs folder decides which figures it shows. Returns the files written."""
+    from ..io.atomic import write_atomic
+
+    run_figures, docs_figures = Path(run_figures), Path(docs_figures)
+    written = []
+    for shown in sorted(docs_figures.glob("*.png")):
+        drawn = run_figures / shown.name
+        if drawn.is_file():
+            write_atomic(shown, drawn.read_bytes())
+            written.append(shown)
     return written

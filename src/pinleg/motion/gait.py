@@ -45,13 +45,22 @@ class SagittalAngles(NamedTuple):
 class Recording(NamedTuple):
     """A recorded gait cycle sequence in pinleg's convention: ``name``, ``q`` (N, 3) rad over whole cycles
     (first to last initial contact), ``cycle`` (N,) position in the gait cycle in [0, 1) per sample (0 at initial
-    contact), ``frame`` ("pelvis" or "laboratory": what the hip angle is measured from), ``source``."""
+    contact), ``frame`` ("pelvis" or "laboratory": what the hip angle is measured from), ``source``, ``speed``
+    (m/s, the walking speed where the recording states it; None: taken as :data:`COMFORTABLE_SPEED`) and
+    ``walker`` (who walked: both legs of a trial share it, both group curves are "group"; "" : the name)."""
 
     name: str
     q: np.ndarray
     cycle: np.ndarray
     frame: str
     source: str
+    speed: float | None = None
+    walker: str = ""
+
+    @property
+    def who(self) -> str:
+        """The walker, or the recording's name where none is given."""
+        return self.walker or self.name
 
 
 def clinical_to_q(hip_flexion, knee_flexion, ankle_dorsiflexion) -> np.ndarray:
@@ -85,16 +94,93 @@ def sagittal_angles(frames: list, side: str, fps: float) -> SagittalAngles:
     if not np.all(np.isfinite(pelvis)):
         raise PinlegError(f"{side}: landmark positions have non-finite values")
     vertical, walk, sign = _axes(pelvis, pts["ankle"])
+    return _angles({**pts, "pelvis": pelvis}, vertical, walk, sign, fps)
 
-    def sag(p):  # (forward, up) in m
-        return np.stack([sign * p[:, walk], p[:, vertical]], axis=1) / 1000.0
 
-    hip, knee, ankle, heel, toe = (sag(pts[n]) for n in names)
+#: Harrington et al. (2007), J Biomech 40(3):595-602, the regressions on pelvic width PW (ASIS to ASIS) and depth
+#: PD (mid-ASIS to mid-PSIS) alone: the hip centre from mid-ASIS in the pelvis frame (x anterior, y superior,
+#: z lateral), x = -0.24 PD - 9.9 mm, y = -0.30 PW - 10.9 mm, z = 0.33 PW + 7.3 mm. Here (slope, offset in m).
+HARRINGTON = {"anterior": (-0.24, -0.0099), "superior": (-0.30, -0.0109), "lateral": (0.33, 0.0073)}
+
+
+class HipCentres(NamedTuple):
+    """Both hip centres (N, 3) m in the markers' axes, and the pelvis width and depth (N,) m they come from."""
+
+    right: np.ndarray
+    left: np.ndarray
+    width: np.ndarray
+    depth: np.ndarray
+
+
+def harrington_hip_centres(r_asis, l_asis, r_psis, l_psis) -> HipCentres:
+    """The hip centres from the four pelvis markers (N, 3) m by :data:`HARRINGTON`, frame by frame: the pelvis
+    frame's z from the left to the right ASIS, x (anterior) the mid-PSIS -> mid-ASIS direction made normal to z,
+    y = z x x (superior)."""
+    ra, la, rp, lp = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (r_asis, l_asis, r_psis, l_psis))
+    if not all(np.all(np.isfinite(v)) for v in (ra, la, rp, lp)):
+        raise PinlegError("pelvis markers (ASIS, PSIS) have missing or non-finite values: fill the gaps first")
+    mid_asis, mid_psis = (ra + la) / 2, (rp + lp) / 2
+    width = np.linalg.norm(ra - la, axis=1)
+    depth = np.linalg.norm(mid_asis - mid_psis, axis=1)
+    z = (ra - la) / width[:, None]
+    fwd = mid_asis - mid_psis
+    x = fwd - np.sum(fwd * z, axis=1)[:, None] * z
+    x /= np.linalg.norm(x, axis=1)[:, None]
+    y = np.cross(z, x)
+    (ka, ca), (ks, cs), (kl, cl) = (HARRINGTON[k] for k in ("anterior", "superior", "lateral"))
+    base = mid_asis + (ka * depth + ca)[:, None] * x + (ks * width + cs)[:, None] * y
+    side = (kl * width + cl)[:, None] * z
+    return HipCentres(base + side, base - side, width, depth)
+
+
+def marker_landmarks(positions: dict, side: str) -> dict[str, np.ndarray]:
+    """One leg's landmarks (N, 3) m from anatomical skin markers named as in the Fukuchi et al. (2018) and Shida
+    et al. (2023) sets (``R.ASIS``, ``R.PSIS``, ``R.Knee``, ``R.Ankle``, ``R.Heel``, ``R.MT1``, ``R.MT5`` and
+    ``L.``): hip = the Harrington hip centre, knee = the lateral knee marker, ankle = the lateral malleolus, heel,
+    toe = the middle of the first and fifth metatarsal heads (the lateral offsets drop out in the sagittal
+    projection), and ``pelvis_forward``, the mid-PSIS -> mid-ASIS direction (the walking direction on a
+    treadmill, where the hips do not travel)."""
+    s = {"right": "R", "left": "L"}[side]
+    try:
+        hips = harrington_hip_centres(*(positions[k] for k in ("R.ASIS", "L.ASIS", "R.PSIS", "L.PSIS")))
+        out = {"hip": hips.right if s == "R" else hips.left, "knee": positions[f"{s}.Knee"],
+               "ankle": positions[f"{s}.Ankle"], "heel": positions[f"{s}.Heel"],
+               "toe": (positions[f"{s}.MT1"] + positions[f"{s}.MT5"]) / 2}
+    except KeyError as exc:
+        raise PinlegError(f"marker {exc.args[0]} is missing: the trial needs R/L.ASIS, R/L.PSIS and the {s}. "
+                          "Knee, Ankle, Heel, MT1, MT5 markers") from None
+    mid = lambda a, b: (positions[a] + positions[b]) / 2  # noqa: E731
+    out["pelvis_forward"] = mid("R.ASIS", "L.ASIS") - mid("R.PSIS", "L.PSIS")
+    out["pelvis"] = (hips.right + hips.left) / 2
+    return out
+
+
+def landmark_angles(points: dict[str, np.ndarray], fps: float) -> SagittalAngles:
+    """pinleg postures of one leg from its landmarks (N, 3) m (:func:`marker_landmarks`: hip, knee, ankle, heel,
+    toe, pelvis = the middle of both hips, pelvis_forward): the vertical is the axis along which the hip sits
+    highest above the ankle, the walking direction the horizontal axis of the pelvis's forward direction (its
+    sign, forward); each segment projected onto that plane, angles as :func:`sagittal_angles`."""
+    for name in ("hip", "knee", "ankle", "heel", "toe", "pelvis"):
+        if not np.all(np.isfinite(points[name])):
+            raise PinlegError(f"landmark {name} has missing or non-finite values: fill the gaps first")
+    vertical = int(np.argmax(np.mean(points["hip"] - points["ankle"], axis=0)))
+    horizontal = [a for a in range(3) if a != vertical]
+    ahead = np.mean(points["pelvis_forward"], axis=0)
+    walk = horizontal[int(np.argmax(np.abs(ahead[horizontal])))]
+    return _angles(points, vertical, walk, float(np.sign(ahead[walk]) or 1.0), fps)
+
+
+def _angles(points: dict[str, np.ndarray], vertical: int, walk: int, sign: float, fps: float) -> SagittalAngles:
+    """The sagittal angles (:class:`SagittalAngles`) of landmarks (N, 3) in any unit, given the axes."""
+    def sag(p):  # (forward, up)
+        return np.stack([sign * p[:, walk], p[:, vertical]], axis=1)
+
+    hip, knee, ankle, heel, toe = (sag(points[n]) for n in ("hip", "knee", "ankle", "heel", "toe"))
     thigh = _angle_from_down(knee - hip)
     shank = _angle_from_down(ankle - knee)
     foot = _angle_from_down(toe - heel)                 # about +90 deg when the foot is flat
     q = np.stack([thigh, np.unwrap(thigh - shank), np.pi / 2 + np.unwrap(foot - shank - np.pi / 2)], axis=1)
-    return SagittalAngles(q=q, heel_strikes=heel_strikes(heel[:, 0] - sag(pelvis)[:, 0]), fps=float(fps))
+    return SagittalAngles(q=q, heel_strikes=heel_strikes(heel[:, 0] - sag(points["pelvis"])[:, 0]), fps=float(fps))
 
 
 def heel_strikes(heel_ahead: np.ndarray) -> np.ndarray:
@@ -131,7 +217,8 @@ def load_recordings() -> list[Recording]:
     out = []
     for r in data["recordings"]:
         out.append(Recording(name=r["name"], q=np.radians(np.array(r["q_deg"], dtype=float)),
-                             cycle=np.array(r["cycle"], dtype=float), frame=r["frame"], source=r["source"]))
+                             cycle=np.array(r["cycle"], dtype=float), frame=r["frame"], source=r["source"],
+                             speed=r.get("speed_m_s"), walker=r.get("walker", "")))
     return out
 
 
@@ -159,16 +246,33 @@ class SpeedChange(NamedTuple):
 
 #: The walking speed (m/s) a recording is taken to be at: comfortable walking (the SPEED_MODEL ratios are to it).
 COMFORTABLE_SPEED = 1.3
-#: Modelling assumptions (not fitted; docs/human.md "Speed"): joint excursions at a walking speed (m/s) as
-#: ratios to comfortable walking (about 1.3 m/s), rounded from the trends reported for healthy adults (hip range
-#: about 30 / 42 / 52 deg, knee loading-response flexion about 7 / 19 / 27 deg, knee swing peak about
-#: 53 / 61 / 66 deg, ankle range about 20 / 28 / 34 deg at 0.5 / 1.3 / 2.0 m/s).
+#: Modelling assumptions (docs/human.md "Speed"): joint excursions at a walking speed (m/s) as ratios to
+#: comfortable walking (about 1.3 m/s). The fast end is rounded from the trends reported for healthy adults (hip
+#: range about 42 / 52 deg, knee loading-response flexion about 19 / 27 deg, knee swing peak about 61 / 66 deg,
+#: ankle range about 28 / 34 deg at 1.3 / 2.0 m/s); the slow end's hip and knee-stance ratios are rounded from the
+#: treadmill walker at 0.47 m/s (hip range 0.85-0.89, knee loading-response flexion 0.71-0.77 of comfortable
+#: walkers' over 30 cycles), the swing and ankle ratios from the same trends.
 SPEED_MODEL = {
-    0.5: SpeedChange(hip=0.70, knee_stance=0.35, knee_swing=0.85, ankle=0.70),
-    0.8: SpeedChange(hip=0.85, knee_stance=0.65, knee_swing=0.93, ankle=0.85),
+    0.5: SpeedChange(hip=0.80, knee_stance=0.70, knee_swing=0.85, ankle=0.70),
+    0.8: SpeedChange(hip=0.90, knee_stance=0.85, knee_swing=0.93, ankle=0.85),
     1.7: SpeedChange(hip=1.12, knee_stance=1.25, knee_swing=1.04, ankle=1.12),
     2.0: SpeedChange(hip=1.22, knee_stance=1.40, knee_swing=1.07, ankle=1.22),
 }
+
+
+def speed_ratios(speed: float) -> SpeedChange:
+    """The :data:`SPEED_MODEL` ratios at ``speed`` (m/s): interpolated between the model's speeds and
+    :data:`COMFORTABLE_SPEED` (all 1), held at the model's ends beyond them."""
+    speeds = sorted([*SPEED_MODEL, COMFORTABLE_SPEED])
+    table = np.array([SPEED_MODEL.get(v, SpeedChange(1.0, 1.0, 1.0, 1.0)) for v in speeds])
+    return SpeedChange(*(float(np.interp(speed, speeds, table[:, j])) for j in range(table.shape[1])))
+
+
+def speed_change(source: float | None, target: float) -> SpeedChange:
+    """How a recording walked at ``source`` m/s (None: :data:`COMFORTABLE_SPEED`) changes when walked at
+    ``target`` m/s: the model's ratios at the target over those at the source (:func:`speed_ratios`)."""
+    to, at = speed_ratios(target), speed_ratios(COMFORTABLE_SPEED if source is None else source)
+    return SpeedChange(*(a / b for a, b in zip(to, at)))
 
 
 def _smoothstep(x: np.ndarray, a: float, b: float) -> np.ndarray:

@@ -96,8 +96,9 @@ ROTATIONS_DEG = tuple(float(v) for v in np.arange(-30.0, 31.0, 5.0))
 FRAME_SEARCH = 0.6
 #: Samples of a path (spread evenly along it) on which the frame search is decided and its rotations compared.
 FRAME_SAMPLES = 24
-#: The shipped prior.
+#: The shipped prior, and the folder of the shipped priors each fitted without one walker (:func:`held_out_prior`).
 PRIOR_FILE = "human_prior.npz"
+FOLDS_DIR = "human_folds"
 
 
 # ---------------------------------------------------------------------------------------------- features
@@ -254,6 +255,13 @@ def save_prior(prior: Prior, path) -> None:
     write_atomic(Path(path), buf.getvalue())
 
 
+def held_out_prior(walker: str) -> Path | None:
+    """The shipped prior fitted without ``walker``'s recordings (models/human_folds/prior-WALKER.npz, from
+    ``scripts/fit_human_prior.py --folds``; walkers as :attr:`pinleg.motion.gait.Recording.who`), or None."""
+    src = resources.files("pinleg").joinpath("models").joinpath(FOLDS_DIR).joinpath(f"prior-{walker}.npz")
+    return Path(str(src)) if src.is_file() else None
+
+
 def load_prior(path=None) -> Prior:
     """The prior from a .npz written by :func:`save_prior` (None: the shipped models/human_prior.npz)."""
     if path is None:
@@ -303,30 +311,27 @@ def _amplitude(rng) -> np.ndarray:
     return np.array([hip, hip * rng.uniform(k0, k1), rng.uniform(a0, a1)])
 
 
-def _speed_change(rng):
-    """A seeded :class:`pinleg.motion.gait.SpeedChange`: a speed uniform in :data:`SPEED_RANGE`, the factors of
-    :data:`pinleg.motion.gait.SPEED_MODEL` interpolated at it (1 at
-    :data:`pinleg.motion.gait.COMFORTABLE_SPEED`, held at the model's ends beyond it), each times its own uniform
-    1 +- :data:`SPEED_JITTER`."""
-    from ..motion.gait import COMFORTABLE_SPEED, SPEED_MODEL, SpeedChange
+def _speed_change(rng, source: float | None):
+    """A seeded :class:`pinleg.motion.gait.SpeedChange` for a recording walked at ``source`` m/s (None:
+    :data:`pinleg.motion.gait.COMFORTABLE_SPEED`): a speed uniform in :data:`SPEED_RANGE`, the ratios of
+    :func:`pinleg.motion.gait.speed_change` from the source to it, each times its own uniform 1 +-
+    :data:`SPEED_JITTER`."""
+    from ..motion.gait import SpeedChange, speed_change
 
-    speeds = sorted([*SPEED_MODEL, COMFORTABLE_SPEED])
-    table = np.array([SPEED_MODEL.get(v, SpeedChange(1.0, 1.0, 1.0, 1.0)) for v in speeds])
-    v = rng.uniform(*SPEED_RANGE)
-    factors = [np.interp(v, speeds, table[:, j]) * rng.uniform(1 - SPEED_JITTER, 1 + SPEED_JITTER)
-               for j in range(table.shape[1])]
-    return SpeedChange(*factors)
+    change = speed_change(source, rng.uniform(*SPEED_RANGE))
+    return SpeedChange(*(f * rng.uniform(1 - SPEED_JITTER, 1 + SPEED_JITTER) for f in change))
 
 
-def _variants(base: np.ndarray, rng) -> list[np.ndarray]:
-    """A resampled cycle (n, 3) starting at initial contact, and its changed excursions: :data:`AMPLITUDE_DRAWS`
-    scalings about the mean (:func:`_amplitude`) and :data:`SPEED_DRAWS` walking speeds (:func:`_speed_change`)."""
+def _variants(base: np.ndarray, rng, speed: float | None = None) -> list[np.ndarray]:
+    """A resampled cycle (n, 3) starting at initial contact, walked at ``speed`` m/s (None: comfortable), and its
+    changed excursions: :data:`AMPLITUDE_DRAWS` scalings about the mean (:func:`_amplitude`) and
+    :data:`SPEED_DRAWS` walking speeds (:func:`_speed_change`)."""
     from ..motion.gait import change_speed
 
     mean = base.mean(axis=0)
     out = [base] + [mean + _amplitude(rng) * (base - mean) for _ in range(AMPLITUDE_DRAWS)]
     cycle = np.arange(len(base)) / len(base)
-    return out + [change_speed(base, cycle, _speed_change(rng)) for _ in range(SPEED_DRAWS)]
+    return out + [change_speed(base, cycle, _speed_change(rng, speed)) for _ in range(SPEED_DRAWS)]
 
 
 def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingSet:
@@ -344,7 +349,7 @@ def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingS
         for cyc in _cycles(rec):
             base = resample_cycle(cyc, samples)
             for shift in np.radians(HIP_SHIFTS_DEG):
-                for changed in _variants(base, rng):
+                for changed in _variants(base, rng, rec.speed):
                     q = np.clip(changed + np.array([shift, 0.0, 0.0]), lo, hi)
                     u = (leg.fk(q) - hip) / length
                     xs.append(path_features(u, closed=True))
@@ -613,5 +618,5 @@ class HumanSolver(BatchSolver):
         return self.finish_many(task, targets, raw, time.perf_counter() - t0)
 
 
-__all__ = ["HumanSolver", "Prior", "Network", "TrainingSet", "fit_prior", "load_prior", "save_prior",
+__all__ = ["HumanSolver", "Prior", "Network", "TrainingSet", "fit_prior", "load_prior", "save_prior", "held_out_prior",
            "path_features", "training_set", "ARC_OFFSETS", "MIN_SAMPLES"]

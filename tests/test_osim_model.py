@@ -85,6 +85,9 @@ def test_subject01_reads_every_marker_and_lists_the_muscles():
     knee = model.coordinates[model.coordinate_names.index("knee_angle_r")]
     assert knee.joint == "knee_r" and knee.range == pytest.approx((-2.0943951, 0.17453293))
     assert not knee.clamped and not knee.locked and not knee.dependent
+    assert len(model.meshes) == 20 and all((DATA / "Geometry" / mesh.file).is_file() for mesh in model.meshes)
+    bodies = {b.path for b in model.bodies} | {"/ground"}  # the treadmill is on ground
+    assert all(model.frame_placement(mesh.frame)[0] in bodies for mesh in model.meshes)
 
 
 def test_jacobian_equals_finite_differences_and_the_kernel():
@@ -97,6 +100,23 @@ def test_jacobian_equals_finite_differences_and_the_kernel():
         marker_fk_jac(model.kinematics, q, pos, flat)
         np.testing.assert_array_equal(pos, model.marker_positions(q))
         np.testing.assert_array_equal(flat.reshape(jac.shape), jac)
+
+
+def test_fresh_kinematics_share_the_model_but_not_the_scratch():
+    model = read_model(SUBJECT)
+    a, b = model.kinematics, model.fresh_kinematics()
+    assert a.op_R is b.op_R and a.body_R is not b.body_R and a.op_wa is not b.op_wa
+    q1, q2 = random_configurations(model, 2, seed=10)
+    pos_a, pos_b = np.empty((39, 3)), np.empty((39, 3))
+    jac_a, jac_b = np.empty((117, 23)), np.empty((117, 23))
+    marker_fk_jac(a, q1, pos_a, jac_a)
+    marker_fk_jac(b, q2, pos_b, jac_b)
+    np.testing.assert_array_equal(pos_a, model.marker_positions(q1))
+    np.testing.assert_array_equal(pos_b, model.marker_positions(q2))
+    import pickle
+
+    again = pickle.loads(pickle.dumps(model))  # for worker processes
+    np.testing.assert_array_equal(again.marker_positions(q1), pos_a)
 
 
 def test_missing_file_is_a_model_error(tmp_path):
@@ -119,10 +139,15 @@ def test_unknown_joint_type_names_the_element():
         read_model(text)
 
 
-def test_pinocchio_model_places_the_markers_and_bodies_the_same():
+@pytest.mark.parametrize("which", ["subject01", "every_joint"])
+def test_pinocchio_model_places_the_markers_and_bodies_the_same(which, tmp_path):
     import pinocchio as pin
 
-    model = read_model(SUBJECT)
+    path = SUBJECT
+    if which == "every_joint":
+        path = tmp_path / "every_joint.osim"
+        path.write_text(every_joint_model_text())
+    model = read_model(path)
     pm = model.pin_model
     data = pm.createData()
     assert pin.computeTotalMass(pm) == pytest.approx(sum(b.mass for b in model.bodies))
@@ -276,3 +301,177 @@ def test_every_joint_jacobian_equals_finite_differences(every_joint_file):
         jac = model.marker_jacobian(q)
         np.testing.assert_allclose(jac, finite_difference_jacobian(model, q), rtol=0, atol=1e-7)
         assert not np.any(jac[:, :, dependent])
+
+
+# --- an OpenSim 3 file (joints inside bodies) -------------------------------------------------------------------
+
+def v3_body(name, joint_xml=""):
+    return (f'<Body name="{name}"><mass>2.1</mass><mass_center>0 -0.15 0</mass_center><inertia_xx>0.03</inertia_xx>'
+            "<inertia_yy>0.01</inertia_yy><inertia_zz>0.03</inertia_zz><inertia_xy>0</inertia_xy>"
+            f"<inertia_xz>0</inertia_xz><inertia_yz>0</inertia_yz><Joint>{joint_xml}</Joint></Body>")
+
+
+def v3_joint(kind, name, parent, coords, spatial=""):
+    """Offsets with many digits: OpenSim 4 converts them through 6-digit text, and so must pinleg."""
+    return (f'<{kind} name="{name}"><parent_body>{parent}</parent_body>'
+            "<location_in_parent>0.0123456789 -0.398765432 0.0556677889</location_in_parent>"
+            "<orientation_in_parent>0.1234567891 0 -0.0987654321</orientation_in_parent>"
+            "<location>0.00111222333 0.0444555666 0</location><orientation>0 0.0333444555 0</orientation>"
+            f"<CoordinateSet><objects>{''.join(coords)}</objects></CoordinateSet><reverse>false</reverse>"
+            f"{spatial}</{kind}>")
+
+
+V3_SPATIAL = "<SpatialTransform>" + "".join(
+    transform_axis(f"rotation{i}", "knee" if i == 3 else "", axis, "<function><LinearFunction><coefficients>1 0"
+                   "</coefficients></LinearFunction></function>" if i == 3 else "<function><Constant><value>0"
+                   "</value></Constant></function>")
+    for i, axis in ((1, "1 0 0"), (2, "0 1 0"), (3, "0 0 1"))) + "".join(
+    transform_axis(f"translation{i}", "knee" if i < 3 else "", axis, f"<function><NaturalCubicSpline>{SPLINE}"
+                   "</NaturalCubicSpline></function>" if i < 3 else "<function><Constant><value>0</value>"
+                   "</Constant></function>")
+    for i, axis in ((1, "1 0 0"), (2, "0 1 0"), (3, "0 0 1"))) + "</SpatialTransform>"
+
+
+def v3_model_text():
+    bodies = ('<Body name="ground"><mass>0</mass><Joint /></Body>'
+              + v3_body("thigh", v3_joint("PinJoint", "hip", "ground", [coordinate("hip_flexion")]))
+              + v3_body("shank", v3_joint("CustomJoint", "knee", "thigh", [coordinate("knee")], V3_SPATIAL))
+              + v3_body("foot", v3_joint("WeldJoint", "ankle", "shank", [])))
+    markers = "".join(f'<Marker name="{n}"><body>{b}</body><location>0.01 -0.02 0.03</location><fixed>false</fixed>'
+                      "</Marker>" for n, b in (("T", "thigh"), ("S", "shank"), ("F", "foot")))
+    return ('<?xml version="1.0" encoding="UTF-8" ?><OpenSimDocument Version="30000"><Model name="v3">'
+            f"<BodySet><objects>{bodies}</objects></BodySet><ConstraintSet><objects /></ConstraintSet>"
+            f"<MarkerSet><objects>{markers}</objects></MarkerSet></Model></OpenSimDocument>")
+
+
+def test_opensim3_file_equals_opensim(tmp_path):
+    path = tmp_path / "v3.osim"
+    path.write_text(v3_model_text())
+    model = read_model(path)
+    qs = random_configurations(model, 10, seed=6)
+    names, body_names, motions, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names == ("hip_flexion", "knee")
+    assert model.body_names == body_names == ("thigh", "shank", "foot")
+    assert tuple(c.motion for c in model.coordinates) == motions
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+
+
+# --- what pinleg cannot represent ---------------------------------------------------------------------------------
+
+def replace_once(text, old, new):
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: replace_once(t, "<PinJoint name=\"pin\">", "<EllipsoidJoint name=\"pin\">").replace(
+        "</PinJoint>", "</EllipsoidJoint>"), "EllipsoidJoint 'pin': EllipsoidJoint is not supported"),
+    (lambda t: replace_once(t, "<socket_parent>/bodyset/b4</socket_parent>", "<socket_parent>/bodyset/b44"
+                            "</socket_parent>"), "names the frame '/bodyset/b44'"),
+    (lambda t: t.replace("<JointSet><objects>", "<JointSet><objects>" + joint("PinJoint", "extra", "/bodyset/b2",
+                                                                              "/bodyset/b5", [coordinate("extra")])),
+     "joint 'extra' closes a kinematic loop"),
+    (lambda t: replace_once(t, "<dependent_coordinate_name>gimbal_ry", "<dependent_coordinate_name>nothing"),
+     "constraint 'couple' names the coordinate 'nothing'"),
+    (lambda t: replace_once(t, '<CoordinateCouplerConstraint name="couple"><isEnforced>true</isEnforced>',
+                            '<PointOnLineConstraint name="line"><isEnforced>true</isEnforced>').replace(
+        "</CoordinateCouplerConstraint>", "</PointOnLineConstraint>"), "PointOnLineConstraint is not supported"),
+    (lambda t: replace_once(t, '<SimmSpline name="function">', '<Sine name="function">').replace(
+        "</SimmSpline></TransformAxis>", "</Sine></TransformAxis>"), "TransformAxis 'rotation2'.*'Sine' is not"),
+    (lambda t: replace_once(t, "<axis>1 0.2 0</axis>", "<axis>0 0 1</axis>"), "rotation axes 1 and 2 are collinear"),
+    (lambda t: replace_once(t, "<Model name", "<Mode name").replace("</Model>", "</Mode>"), "not an OpenSim model"),
+])
+def test_what_pinleg_cannot_represent_is_a_model_error(edit, message, tmp_path):
+    path = tmp_path / "edited.osim"
+    path.write_text(edit(every_joint_model_text()))
+    with pytest.raises(ModelError, match=message) as info:
+        read_model(path)
+    assert str(info.value).startswith(str(path))  # the file is named first
+
+
+def test_a_constraint_not_enforced_is_ignored_and_listed():
+    text = every_joint_model_text().replace('<CoordinateCouplerConstraint name="couple"><isEnforced>true',
+                                            '<CoordinateCouplerConstraint name="couple"><isEnforced>false')
+    model = read_model(text)
+    assert not any(c.dependent for c in model.coordinates) and not model.couplers
+    assert "CoordinateCouplerConstraint 'couple' (not enforced)" in model.ignored
+
+
+def test_joints_and_bodies_among_the_model_components_equal_opensim(tmp_path):
+    """OpenSim 4 lets a model hold joints and bodies in its <components>: their coordinates come first."""
+    free, pin = JOINTS[1], JOINTS[5]
+    text = every_joint_model_text([j for j in JOINTS if j not in (free, pin)]).replace(body("b5"), "", 1)
+    head, tail = text.rsplit("<components>", 1)
+    path = tmp_path / "components.osim"
+    path.write_text((head + "<components>" + body("b5") + pin + free + tail).replace("/bodyset/b5", "/b5"))
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=7)
+    names, body_names, _, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names and model.coordinate_names[:2] == ("pin_rz", "free_rx")
+    assert model.body_names == (*body_names, "b5")  # OpenSim's BodySet leaves out the bodies of components
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q)[:-1], bodies[k], rtol=0, atol=1e-9)
+
+
+def test_check_script_finds_the_example_models_agree_and_a_broken_one_refused(tmp_path, capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("check_osim_models", DATA.parents[2] / "scripts" /
+                                                  "check_osim_models.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    (tmp_path / "broken.osim").write_text("<OpenSimDocument><Model name='m'>")
+    assert script.main([str(SUBJECT), str(tmp_path), "--configurations", "2"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[2].startswith("| subject01_simbody.osim | agrees | 23 | 39 |")
+    assert rows[3].startswith("| broken.osim | pinleg refuses |") and "malformed XML" in rows[3]
+
+
+def station(name, frame, location):
+    return (f'<Station name="{name}"><socket_parent_frame>{frame}</socket_parent_frame><location>{location}'
+            "</location></Station>")
+
+
+def test_station_defined_frames_equal_opensim(tmp_path):
+    """A StationDefinedFrame (OpenSim 4.5) on four stations of b4, one station on an offset frame, with axes
+    other than the defaults: the pin joint hangs from it and a marker sits on it."""
+    stations = (station("sa", "/bodyset/b4", "0.1 0.02 -0.03") + station("sb", "/bodyset/b4", "-0.05 0.2 0.04")
+                + station("sc", "/f3", "0.03 -0.1 0.15") + station("so", "/bodyset/b4", "0.01 0.01 0.02"))
+    sdf = ('<StationDefinedFrame name="sdf"><ab_axis>-y</ab_axis><ab_x_ac_axis>+x</ab_x_ac_axis>'
+           "<socket_point_a>/sa</socket_point_a><socket_point_b>/sb</socket_point_b>"
+           "<socket_point_c>/sc</socket_point_c><socket_origin_point>/so</socket_origin_point></StationDefinedFrame>")
+    text = every_joint_model_text()
+    head, tail = text.rsplit("<components>", 1)
+    text = head + "<components>" + offset_frame("f3", "/bodyset/b4", "0.2 0 0", "0 0.3 0") + stations + sdf + tail
+    text = replace_once(text, "<socket_parent_frame>pin_p</socket_parent_frame>",
+                        "<socket_parent_frame>/sdf</socket_parent_frame>")
+    text = replace_once(text, "</objects></MarkerSet>",
+                        marker("on_sdf", "/sdf", "0.05 0.1 -0.2") + "</objects></MarkerSet>")
+    path = tmp_path / "stations.osim"
+    path.write_text(text)
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=8)
+    _, _, _, markers, bodies, _ = opensim_positions(path, qs)
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+
+
+def test_a_reversed_joint_equals_opensim(tmp_path):
+    """The ball joint's frames swapped: its child (on b1) is placed first, so the joint runs from child to
+    parent, as Simbody reverses the mobilizer."""
+    path = tmp_path / "reversed.osim"
+    path.write_text(replace_once(every_joint_model_text(), "<socket_parent_frame>ball_p</socket_parent_frame>"
+                                 "<socket_child_frame>ball_c</socket_child_frame>", "<socket_parent_frame>ball_c"
+                                 "</socket_parent_frame><socket_child_frame>ball_p</socket_child_frame>"))
+    model = read_model(path)
+    qs = random_configurations(model, 5, seed=9)
+    names, _, _, markers, bodies, _ = opensim_positions(path, qs)
+    assert model.coordinate_names == names
+    for k, q in enumerate(qs):
+        np.testing.assert_allclose(model.marker_positions(q), markers[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(model.body_origins(q), bodies[k], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(model.marker_jacobian(qs[0]), finite_difference_jacobian(model, qs[0]), atol=1e-7)

@@ -134,6 +134,40 @@ def paper_path(ctx: Context) -> Section:
                    {"per_target_s": per, "quality": qual})
 
 
+#: Timed runs of the human-vs-analytical case (the issue's measure: the best of 5 in a warm process).
+HUMAN_RUNS = 5
+
+
+@case("human-path")
+def human_path(ctx: Context) -> Section:
+    """``human`` against the analytical method on the paper path (far from gait), each solver built once (a warm
+    process), alternated: best and median of :data:`HUMAN_RUNS` timed runs after a warm-up, their ratio, and
+    human's answer checked exact and inside the limits."""
+    n = len(ctx.path)
+    ctx.log(f"  human vs analytical, paper path ({n} samples)")
+    solvers = {m: pinleg.make_solver(ctx.leg, m) for m in ("human", "analytical")}
+    calls = {m: partial(pinleg.solve_trajectory, ctx.leg, ctx.path, solver=s) for m, s in solvers.items()}
+    timings = alternate(calls, HUMAN_RUNS, float("inf"), ctx.log)
+    best = {m: min(t.times_s) for m, t in timings.items()}
+    qual = {m: _row_quality(ctx, t, ctx.path, 1e-6) for m, t in timings.items()}
+    rows = [[f"`{m}`", fmt_time(best[m]), fmt_time(t.median_s), fmt_m(qual[m]["rmse"]),
+             fmt_share(qual[m]["within"])] for m, t in timings.items()]
+    ratio, median_ratio = (_ratio(best["human"], best["analytical"]),
+                           _ratio(timings["human"].median_s, timings["analytical"].median_s))
+    rows.append(["human / analytical", fmt_ratio(ratio), fmt_ratio(median_ratio), "", ""])
+    exact = qual["human"]["rmse"] <= 1e-6 and qual["human"]["within"] == 1.0
+    goals = [Goal(f"human on the paper path <= {HUMAN_RATIO:g}x the analytical method (best of {HUMAN_RUNS}), "
+                  "tip RMSE <= 1e-6 m, inside the limits",
+                  f"{fmt_ratio(ratio)} ({fmt_time(best['human'])} vs {fmt_time(best['analytical'])}), RMSE "
+                  f"{fmt_m(qual['human']['rmse'])} m", ratio is not None and ratio <= HUMAN_RATIO and exact)]
+    text = (f"`pinleg.solve_trajectory(leg, path, solver=s)` on the paper's {n}-sample path with one `human` and "
+            "one `analytical` solver built beforehand (a warm process), alternated: the best and the median of "
+            f"{HUMAN_RUNS} timed runs after a warm-up, and their ratio.")
+    return Section("human away from gait", text, [Table(["method", f"best of {HUMAN_RUNS}", "median",
+                                                         "RMSE (m)", "within limits"], rows)], goals,
+                   {"best_s": best, "ratio": ratio})
+
+
 # ---------------------------------------------------------------------------------------------- many targets
 def _many_calls(ctx: Context, targets: np.ndarray, k: int, tol: float) -> dict[str, Callable[[], Any]]:
     leg = ctx.leg

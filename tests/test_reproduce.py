@@ -318,7 +318,7 @@ def test_networks_train_in_a_child_process_into_the_cache(tmp_path):
 
 def test_the_schedule_compiles_each_kernel_set_once():
     """Every method's kernels are compiled by exactly one of the two processes; the helper starts with the
-    analytical kernels that the analytical training set needs, and nn+lmdls's network is a plain nn network
+    analytical kernels that the analytical training set needs, human's follow them there, and nn+lmdls's network is a plain nn network
     (its refinement's options are not the network's)."""
     from pinleg.solvers import precompile as pc
 
@@ -326,7 +326,8 @@ def test_the_schedule_compiles_each_kernel_set_once():
     assert nets == {"nn": {"training": "uniform", "seed": 0}, "nn+lmdls": {"training": "analytical", "seed": 0}}
     mine, theirs = pc.schedule(METHODS, nets)
     assert sorted(mine + theirs) == sorted(pc.kernel_methods(METHODS)) and not set(mine) & set(theirs)
-    assert theirs[0] == "analytical" and "human" not in mine + theirs and "nn" not in mine + theirs
+    assert theirs[0] == "analytical" and "nn" not in mine + theirs
+    assert theirs.index("human") > theirs.index("analytical")   # human's kernels build on the analytical ones
     assert pc.schedule(["nn+lmdls"], nets)[1][0] == "analytical"   # compiled for the training set only
     # this process starts with the leg's own kinematics (LEG_S), so the longest set goes to the idle helper
     assert pc.schedule(["lmdls", "ccd"], {}) == (["ccd"], ["lmdls"])
@@ -353,8 +354,9 @@ def test_a_failed_helper_leaves_its_share_to_this_process(monkeypatch):
     monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append(method))
     helper = pc.Helper(["ccd", "mppi"], {"nn": {}}, command=[sys.executable, "-c", "raise SystemExit(3)"])
     assert pc.precompile(["lmdls", "ccd", "mppi", "human"], helper) >= 0
-    own = sorted(["analytical", "lmdls"], key=pc.weight, reverse=True)   # its own longest first (COMPILE_S)
-    assert built == own + ["ccd", "mppi"]                                  # then the share the helper left
+    own = sorted(["analytical", "lmdls"], key=pc.weight, reverse=True)   # its own longest first (COMPILE_S),
+    assert built == own + ["human", "ccd", "mppi"]                         # human's after the analytical ones,
+    # then the share the helper left
     assert helper.training_times() == {}
 
 

@@ -19,12 +19,13 @@ from that family with a prior learned from recorded gait (:mod:`pinleg.motion.ga
 3. away from what it learned, the comfortable posture: with d the distance of the standardised features to the
    nearest of the stored training features, the prediction is blended towards the analytical method's comfort
    solution q_c (its solve with the foot angle chosen by comfort): q_ref = (1 - a) q_hat + a q_c with
-   a = clip((D - d_in) / (d_out - d_in), 0, 1); D = d for independent targets, D = max(median of d over the
-   path, d / :data:`LOCAL_FACTOR`) for a path (a path is judged as a whole: a short unusual stretch of a walk
-   keeps the learned posture, a circle gets comfort). Before that, a path far from the training data is tried
-   rotated about the hip (:data:`ROTATIONS_DEG`): a rotation by delta is exactly the hip angle plus delta, so a
-   walk in a frame beyond the training's hip shifts (a pelvis tilted further) is predicted in the rotation
-   nearest the training data and rotated back, instead of falling back to comfort;
+   a = clip((D - d_in) / (d_out - d_in), 0, 1); D = d for independent targets, D = max(median of d over
+   :data:`FRAME_SAMPLES` samples spread evenly along the path, d / :data:`LOCAL_FACTOR`) for a path (a path is
+   judged as a whole: a short unusual stretch of a walk keeps the learned posture, a circle gets comfort).
+   Before that, a path far from the training data is tried rotated about the hip (:data:`ROTATIONS_DEG`): a
+   rotation by delta is exactly the hip angle plus delta, so a walk in a frame beyond the training's hip shifts
+   (a pelvis tilted further) is predicted in the rotation nearest the training data and rotated back, instead of
+   falling back to comfort;
 4. the exact answer: argmin over phi and b of sum_j w_j (q_j(phi, b) - q_ref,j)^2 (:data:`WEIGHTS`) among the
    closed-form postures inside the joint limits, a 1-D minimisation by nested grids (``grid`` foot angles over
    the limits' range for both branches, then :data:`REFINE_POINTS` around the best of the last level, on its
@@ -51,6 +52,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import OptionError, TargetError
+from ..kernels import human as human_kernel
 from . import register
 from ._common import TWO_PI
 from .analytical import AnalyticalSolver
@@ -158,22 +160,42 @@ def neighbour_table(reference: np.ndarray) -> np.ndarray:
     -|r|^2 / 2 below them, so that one product [z, 1] @ table gives z . r - |r|^2 / 2 for every r (the nearest r
     maximises it)."""
     ref = np.asarray(reference, dtype=float)
-    return np.vstack([ref.T, -0.5 * np.sum(ref * ref, axis=1)[None, :]]).astype(np.float32)
+    return np.ascontiguousarray(np.vstack([ref.T, -0.5 * np.sum(ref * ref, axis=1)[None, :]]), dtype=np.float32)
 
 
-_BLAS = None
-
-
-def _one_blas_thread():
+class _OneBlasThread:
     """A context limiting BLAS to one thread: the prior's products are small (tens of columns), and threads
     only contend for the cores (measured on 2 shared cores: 501 x 25 by 25 x 4000 in 8 ms on one thread, 40 ms
-    on the default threads)."""
-    global _BLAS
-    if _BLAS is None:
-        from threadpoolctl import ThreadpoolController
+    on the default threads). Nested uses cost nothing: only the outermost sets and restores the limit (setting it
+    costs about a quarter of a millisecond: a solve sets it once)."""
 
-        _BLAS = ThreadpoolController()
-    return _BLAS.limit(limits=1, user_api="blas")
+    controller = None
+    depth = 0
+    limit = None
+
+    def __enter__(self):
+        cls = type(self)
+        if cls.depth == 0:
+            if cls.controller is None:
+                from threadpoolctl import ThreadpoolController
+
+                cls.controller = ThreadpoolController()
+            cls.limit = cls.controller.limit(limits=1, user_api="blas")
+        cls.depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        cls = type(self)
+        cls.depth -= 1
+        if cls.depth == 0:
+            cls.limit.restore_original_limits()
+            cls.limit = None
+        return False
+
+
+def _one_blas_thread() -> _OneBlasThread:
+    """The context of :class:`_OneBlasThread`."""
+    return _OneBlasThread()
 
 
 class Network(NamedTuple):
@@ -194,31 +216,40 @@ class Network(NamedTuple):
     table: np.ndarray | None = None
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        """q_hat (N, 3) rad: the members' mean of the forward passes for features x (N, F)."""
-        z0 = (x - self.x_mean) / self.x_scale
-        total = 0.0
+        """q_hat (N, 3) rad: the members' mean of the forward passes for features x (N, F), in float32 (the
+        posture is a reference for the exact projection: 1e-7 rad does not matter, half the time does)."""
+        z0 = ((x - self.x_mean) / self.x_scale).astype(np.float32)
+        total = np.zeros((len(x), len(self.y_mean)), dtype=np.float32)
         with _one_blas_thread():
             for ws, bs in zip(self.weights, self.biases):
                 z = z0
                 for k, (w, b) in enumerate(zip(ws, bs)):
-                    z = z @ w + b
+                    z = z @ w.astype(np.float32) + b.astype(np.float32)
                     if k < len(ws) - 1:
-                        z = np.maximum(z, 0.0)
-                total = total + z
-        return self.y_mean + self.y_scale * total / len(self.weights)
+                        np.maximum(z, 0.0, out=z)
+                total += z
+        return self.y_mean + self.y_scale * total.astype(float) / len(self.weights)
 
-    def distance(self, x: np.ndarray, chunk: int = 4096) -> np.ndarray:
-        """d (N,): the distance of the standardised features x (N, F) to the nearest stored training feature r:
-        d^2 = |z|^2 - 2 max_r (z . r - |r|^2 / 2), one product with :func:`neighbour_table` per chunk."""
+    def distance(self, x: np.ndarray) -> np.ndarray:
+        """d (N,): the distance of the standardised features x (N, F) to the nearest stored training feature
+        (:meth:`nearest`)."""
+        return self.nearest(x)[0]
+
+    def nearest(self, x: np.ndarray, chunk: int = 128) -> tuple[np.ndarray, np.ndarray]:
+        """(d (N,), k (N,)): the distance of the standardised features x (N, F) to the nearest stored training
+        feature r and that feature's row in ``reference``: d^2 = |z|^2 - 2 max_r (z . r - |r|^2 / 2), one product
+        with :func:`neighbour_table` per ``chunk`` rows (a chunk's (rows, M) product stays in the cache)."""
         z = (x - self.x_mean) / self.x_scale
         table = neighbour_table(self.reference) if self.table is None else self.table
-        d = np.empty(len(z))
+        d, k = np.empty(len(z)), np.empty(len(z), dtype=np.intp)
         with _one_blas_thread():
             for i in range(0, len(z), chunk):
                 zi = z[i:i + chunk]
-                best = (np.hstack([zi, np.ones((len(zi), 1))]).astype(np.float32) @ table).max(axis=1)
+                scores = np.hstack([zi, np.ones((len(zi), 1))]).astype(np.float32) @ table
+                k[i:i + chunk] = scores.argmax(axis=1)
+                best = scores[np.arange(len(zi)), k[i:i + chunk]]
                 d[i:i + chunk] = np.sqrt(np.maximum(np.sum(zi * zi, axis=1) - 2.0 * best, 0.0))
-        return d
+        return d, k
 
     def novelty(self, d: np.ndarray) -> np.ndarray:
         """The blend weight a = clip((d - d_in) / (d_out - d_in), 0, 1) of distances d."""
@@ -418,6 +449,16 @@ def _hip_and_length(leg) -> tuple[np.ndarray, float]:
     return np.asarray(p["offsets"][0], dtype=float), float(lengths[0] + lengths[1])
 
 
+def _turning_tables(net: Network) -> tuple[np.ndarray, np.ndarray]:
+    """What :meth:`HumanSolver._best_rotation` needs of the path network, computed once: the stored features' vector
+    rows over the scale, W (2 K + 2, M) float32 (x_v . W = P), and the offset (M,) that does not turn: -|r|^2 / 2
+    minus (x_mean / x_scale) . r over the vector features."""
+    table = neighbour_table(net.reference) if net.table is None else net.table
+    nv = table.shape[0] - 3
+    w = (table[:nv] / net.x_scale[:nv, None]).astype(np.float32)
+    return w, table[-1] - (net.x_mean[:nv] / net.x_scale[:nv]) @ table[:nv]
+
+
 # ---------------------------------------------------------------------------------------------- the solver
 @dataclass(frozen=True)
 class HumanOptions(SolverOptions):
@@ -461,6 +502,8 @@ class HumanSolver(BatchSolver):
         self.hip, self.length = _hip_and_length(leg)
         self._analytical = AnalyticalSolver(leg)
         self.weights = np.array(WEIGHTS)
+        human_kernel.warmup(self._analytical.kernel_constants)
+        self._turning = _turning_tables(self.prior.path)
         self.setup_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ the exact projection
@@ -477,40 +520,17 @@ class HumanSolver(BatchSolver):
         return q, phi, branch, feasible
 
     def _project_local(self, targets, q_ref):
-        """Newton's method on the foot angle from q_ref's own, on the branch nearer q_ref there: with
-        r(phi) = q(phi, b) - q_ref, J = dq/dphi and K = d2q/dphi2 (central differences, step 1e-4 rad), the cost
-        sum_j w_j r_j^2 has slope 2 J.Wr and curvature 2 (J.WJ + r.WK); phi -= J.Wr / max(J.WJ + r.WK, J.WJ / 4),
-        at most :data:`LOCAL_MAX_STEP` rad, :data:`LOCAL_STEPS` steps. Settled (the last step below 1e-8 rad, the
-        posture reachable, inside the limits and no farther from q_ref than at the start) is ``feasible``; the
-        other rows are left to the grid."""
-        w, h, closed_form = self.weights, 1e-4, self._analytical.closed_form
-        phi = np.asarray(self.leg.foot_angle(np.clip(q_ref, self.leg.lower, self.leg.upper)), dtype=float)
-        branch = self._nearer_branch(targets, phi, q_ref)
-        start = np.sum(w * (closed_form(targets, phi, branch).q - q_ref) ** 2, axis=1)
-        step = np.full(len(phi), np.inf)
-        for _ in range(LOCAL_STEPS):
-            q0, qp, qm = (closed_form(targets, phi + e, branch).q for e in (0.0, h, -h))
-            r, jac, curv = q0 - q_ref, (qp - qm) / (2 * h), (qp - 2 * q0 + qm) / h**2
-            jj = np.sum(w * jac * jac, axis=1)
-            bend = np.maximum(jj + np.sum(w * r * curv, axis=1), 0.25 * jj)
-            step = np.clip(np.sum(w * jac * r, axis=1) / np.maximum(bend, 1e-12), -LOCAL_MAX_STEP, LOCAL_MAX_STEP)
-            phi = phi - step
-            if np.all(np.abs(step) < 1e-8):
-                break
-        q, reach = closed_form(targets, phi, branch)
-        ok = (np.abs(step) < 1e-8) & reach & self.leg.within_limits(q)
-        ok &= np.sum(w * (q - q_ref) ** 2, axis=1) <= start + 1e-12
+        """Newton's method on the foot angle from q_ref's own, on the branch nearer q_ref there, compiled
+        (:func:`pinleg.kernels.human.project_local`): at most :data:`LOCAL_STEPS` steps of at most
+        :data:`LOCAL_MAX_STEP` rad. Settled (the last step below 1e-8 rad, the posture reachable, inside the limits
+        and no farther from q_ref than at the start) is ``feasible``; the other rows are left to the grid."""
+        n = len(targets)
+        phi = np.array(self.leg.foot_angle(np.clip(q_ref, self.leg.lower, self.leg.upper)), dtype=float)
+        q, branch, ok = np.empty((n, 3)), np.empty(n), np.empty(n, dtype=bool)
+        human_kernel.project_local(self._analytical.kernel_constants, np.ascontiguousarray(targets, dtype=float),
+                                   np.ascontiguousarray(q_ref, dtype=float), self.weights, LOCAL_STEPS,
+                                   LOCAL_MAX_STEP, phi, q, branch, ok)
         return q, phi, branch, ok
-
-    def _nearer_branch(self, targets, phi, q_ref) -> np.ndarray:
-        """Per target, the knee branch (+-1) whose closed form at foot angle phi is nearer q_ref (reachable and
-        inside the limits first)."""
-        costs = []
-        for b in (1.0, -1.0):
-            q, reach = self._analytical.closed_form(targets, phi, np.full(len(phi), b))
-            bad = ~(reach & self.leg.within_limits(q))
-            costs.append(np.sum(self.weights * (q - q_ref) ** 2, axis=1) + 1e6 * bad)
-        return np.where(costs[0] <= costs[1], 1.0, -1.0)
 
     def _project_chunk(self, targets, q_ref):
         """Level 1: ``grid`` foot angles over the limits' range, both branches; each next level:
@@ -546,30 +566,81 @@ class HumanSolver(BatchSolver):
     def _path_frame(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """A path's features, their distances (D of the module docstring) and the rotation delta (rad) they are
         taken in: none, unless the path's median distance exceeds :data:`FRAME_SEARCH` d_in and one of
-        :data:`ROTATIONS_DEG` brings it nearer the training data (a smaller median distance)."""
+        :data:`ROTATIONS_DEG` brings it nearer the training data (a smaller median distance). The median is that of
+        the :data:`FRAME_SAMPLES` samples spread evenly along the path; the other samples' own distances only
+        count where they could exceed :data:`LOCAL_FACTOR` times it (:meth:`_local_distances`)."""
         net = self.prior.path
         x = path_features(u)
         rows = np.unique(np.linspace(0, len(u) - 1, min(FRAME_SAMPLES, len(u))).round().astype(int))
-        own = float(np.median(net.distance(x[rows])))
-        delta = self._best_rotation(x, u, rows, own) if own > FRAME_SEARCH * net.d_in else 0.0
-        if delta != 0.0:
-            x = rotate_features(x, u, delta)
-        d = net.distance(x)
+        d_rows, k_rows = net.nearest(x[rows])
+        delta = 0.0
+        if np.median(d_rows) > FRAME_SEARCH * net.d_in:
+            delta, d_rot, k_rot = self._best_rotation(x[rows], u, d_rows)
+            if delta != 0.0:
+                x, d_rows, k_rows = rotate_features(x, u, delta), d_rot, k_rot
+        median = float(np.median(d_rows))
         # a path is novel as a whole (its median), a sample alone only if far beyond (LOCAL_FACTOR)
-        return x, np.maximum(np.median(d), d / LOCAL_FACTOR), delta
+        d = self._local_distances(x, rows, (d_rows, k_rows), LOCAL_FACTOR * median)
+        return x, np.maximum(median, d / LOCAL_FACTOR), delta
 
-    def _best_rotation(self, x: np.ndarray, u: np.ndarray, rows: np.ndarray, own: float) -> float:
-        """The rotation of :data:`ROTATIONS_DEG` (rad) whose median distance over the samples ``rows`` is the
-        smallest, if smaller than ``own`` (the unrotated path's there); else 0. One product for all rotations."""
-        deltas = np.radians(ROTATIONS_DEG)
-        d = self.prior.path.distance(np.concatenate([rotate_features(x[rows], u, v) for v in deltas]))
-        medians = np.median(d.reshape(len(deltas), len(rows)), axis=1)
-        k = int(np.argmin(medians))
-        return float(deltas[k]) if medians[k] < own else 0.0
+    def _local_distances(self, x: np.ndarray, rows: np.ndarray, nearest: tuple, above: float) -> np.ndarray:
+        """Each sample's distance where it may exceed ``above``, else a bound not above it: ``nearest`` = (d, k) of
+        the samples ``rows`` (:meth:`Network.nearest`); every sample's distance is at most its distance to the
+        stored features nearest those samples (a few rows of the reference), and only the samples whose bound
+        exceeds ``above`` are measured against the whole reference."""
+        net = self.prior.path
+        z = (x - net.x_mean) / net.x_scale
+        near = net.reference[np.unique(nearest[1])]
+        gap = np.sum(z * z, axis=1)[:, None] + np.sum(near * near, axis=1)[None, :] - 2.0 * (z @ near.T)
+        bound = np.sqrt(np.maximum(gap.min(axis=1), 0.0))
+        bound[rows] = nearest[0]
+        far = np.flatnonzero(bound > above)
+        if len(far):
+            bound[far] = net.distance(x[far])
+        return bound
+
+    def _best_rotation(self, x: np.ndarray, u: np.ndarray, own: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """The rotation of :data:`ROTATIONS_DEG` (rad) whose median distance over the sampled features ``x`` (the
+        rows of :meth:`_path_frame`; u the whole path) is the smallest, if smaller than that of ``own`` (the
+        unrotated samples' distances), with its samples' distances and nearest stored rows; else (0, own, None).
+
+        Every rotation in two products: the vector features (all but the extent) turn with the path, so with z the
+        standardised features and r a stored one, z . r = cos(delta) P + sin(delta) Q + V(delta), P and Q the
+        vector features unrotated and turned by 90 deg against r over the scale, V what does not turn (the rotated
+        path's extent, the standardisation's offset); the maximum of z . r - |r|^2 / 2 over r is compiled
+        (:func:`pinleg.kernels.human.rotated_scores`)."""
+        net, (w, offset) = self.prior.path, self._turning
+        deltas = np.radians([v for v in ROTATIONS_DEG if v != 0.0])
+        c, s = np.cos(deltas), np.sin(deltas)
+        nv = len(w)                                              # the vector features: (x, y) pairs, then the extent
+        x0, x1 = x[:, 0:nv:2], x[:, 1:nv:2]
+        turned = np.empty((len(x), nv))
+        turned[:, 0::2], turned[:, 1::2] = -x1, x0
+        with _one_blas_thread():
+            p, q = (np.ascontiguousarray(v.astype(np.float32) @ w) for v in (x[:, :nv], turned))
+        ux, uy = c[:, None] * u[None, :, 0] - s[:, None] * u[None, :, 1], s[:, None] * u[None, :, 0] + c[:, None] * u[None, :, 1]
+        z_ext = (np.stack([np.ptp(ux, axis=1), np.ptp(uy, axis=1)], axis=1) - net.x_mean[nv:]) / net.x_scale[nv:]
+        v = np.ascontiguousarray(offset[None, :] + (z_ext @ net.table[nv:-1]), dtype=np.float32)
+        best = np.empty((len(deltas), len(x)))
+        human_kernel.rotated_scores(p, q, v, c, s, best)
+        c3, s3 = c[:, None, None], s[:, None, None]
+        m0, m1, s0, s1 = net.x_mean[0:nv:2], net.x_mean[1:nv:2], net.x_scale[0:nv:2], net.x_scale[1:nv:2]
+        z2 = (np.sum(((c3 * x0 - s3 * x1 - m0) / s0) ** 2, axis=2) + np.sum(((s3 * x0 + c3 * x1 - m1) / s1) ** 2, axis=2)
+              + np.sum(z_ext**2, axis=1)[:, None])
+        medians = np.median(np.sqrt(np.maximum(z2 - 2.0 * best, 0.0)), axis=1)
+        j = int(np.argmin(medians))
+        if not medians[j] < np.median(own):
+            return 0.0, own, None
+        d, k = net.nearest(rotate_features(x, u, deltas[j]))
+        return float(deltas[j]), d, k
 
     def reference(self, targets: np.ndarray, as_path: bool) -> tuple[np.ndarray, np.ndarray, float]:
         """q_ref (N, 3) (the learned posture blended towards comfort where the features are novel), the blend
         weight a (N,) and the rotation of the path's frame (rad, :meth:`_path_frame`; 0 for independent targets)."""
+        with _one_blas_thread():
+            return self._reference(targets, as_path)
+
+    def _reference(self, targets: np.ndarray, as_path: bool) -> tuple[np.ndarray, np.ndarray, float]:
         u = (targets - self.hip) / self.length
         net = self.prior.path if as_path else self.prior.point
         if as_path:
@@ -577,8 +648,11 @@ class HumanSolver(BatchSolver):
         else:
             x, delta = u, 0.0
             d = net.distance(x)
-        q_hat = net.predict(x) - np.array([delta, 0.0, 0.0])
         a = net.novelty(d) if self.options.fallback else np.zeros(len(u))
+        learned = np.flatnonzero(a < 1.0)  # a = 1: comfort alone, the prediction is not needed
+        q_hat = np.zeros((len(u), 3))
+        if len(learned):
+            q_hat[learned] = net.predict(x[learned]) - np.array([delta, 0.0, 0.0])
         if np.any(a > 0):
             comfort = self._analytical.solve_many(targets)
             q_hat = q_hat + a[:, None] * (comfort.q - q_hat)

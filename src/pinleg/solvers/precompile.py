@@ -3,8 +3,8 @@
 numba compiles a kernel on its first call and keeps the machine code in its disk cache (``cache=True``); a later
 process loads it in a fraction of a second. Building a solver compiles or loads its kernels (each solver warms its
 kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per set of
-kernels (:func:`kernel_methods`: ``human`` runs the analytical method's kernels, ``nn+lmdls`` refines with
-``lmdls``'s, ``nn`` has none), so that a run can show the compile time apart from any method's set-up or solve
+kernels (:func:`kernel_methods`: ``nn+lmdls`` refines with ``lmdls``'s, ``nn`` has none; ``human``'s own
+kernels build on the analytical method's, :data:`AFTER`), so that a run can show the compile time apart from any method's set-up or solve
 time. On a fresh machine (empty cache) the kernels of all methods take most of a minute and a half of one core
 (docs/benchmarks.md, "First call and compile time"); on a warm cache loading them takes about a second.
 
@@ -35,13 +35,17 @@ from . import make_solver, solver_class
 #: Methods whose construction trains a network (set-up, not compiling).
 TRAINED = frozenset({"nn", "nn+lmdls"})
 #: The method whose solver compiles a method's kernels where that is another one (None: no kernels of its own).
-KERNELS_OF: dict[str, str | None] = {"human": "analytical", "nn+lmdls": "lmdls", "nn": None}
+KERNELS_OF: dict[str, str | None] = {"nn+lmdls": "lmdls", "nn": None}
+#: Kernel sets whose solver builds another set's too (``human`` runs the analytical method's kernels beside its
+#: own): each goes to the process that compiles that other set, after it, so no set is compiled twice.
+AFTER = {"human": "analytical"}
 #: Cold compile time of each kernel set and training time of one network (s; wall times in a cold
 #: ``pinleg reproduce`` on the 2-core reference machine at load about 1, where only their ratios matter): the
 #: weights of :func:`schedule`. A method not listed weighs :data:`DEFAULT_COMPILE_S`; :data:`FIT_S` is the mean of
 #: the two networks (nn 12.9 s, nn+lmdls's, with its analytical training set, 21.6 s); :data:`LEG_S` is the leg's
 #: own kinematics, which this process compiles while the helper starts on its share.
-COMPILE_S = {"optimization": 20.3, "lmdls": 19.1, "analytical": 17.8, "moga": 16.7, "mppi": 4.5, "ccd": 4.2}
+COMPILE_S = {"optimization": 20.3, "lmdls": 19.1, "analytical": 17.8, "moga": 16.7, "mppi": 4.5, "ccd": 4.2,
+             "human": 3.0}
 DEFAULT_COMPILE_S = 10.0
 FIT_S = 17.25
 LEG_S = 8.6
@@ -50,8 +54,10 @@ REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 
 
 def kernel_methods(methods: Iterable[str]) -> list[str]:
-    """The methods whose solvers compile the kernels of ``methods``, each once, in order."""
-    return [m for m in dict.fromkeys(KERNELS_OF.get(m, m) for m in methods) if m is not None]
+    """The methods whose solvers compile the kernels of ``methods``, each once, in order (a set of :data:`AFTER`
+    after the set it builds on)."""
+    sets = (KERNELS_OF.get(m, m) for m in methods)
+    return [m for m in dict.fromkeys(s for m in sets for s in (AFTER.get(m), m)) if m is not None]
 
 
 def network_jobs(jobs: dict[str, dict]) -> dict[str, dict]:
@@ -79,10 +85,12 @@ def schedule(methods: Iterable[str], networks: dict[str, dict]) -> tuple[list[st
         helper.append("analytical")
     mine: list[str] = []
     loads = [LEG_S, FIT_S * len(networks) + sum(map(weight, helper))]
-    for m in sorted((m for m in todo if m not in helper), key=weight, reverse=True):
+    for m in sorted((m for m in todo if m not in helper and m not in AFTER), key=weight, reverse=True):
         lane = 0 if loads[0] <= loads[1] else 1
         (mine, helper)[lane].append(m)
         loads[lane] += weight(m)
+    for m in (m for m in todo if m in AFTER):   # in the lane of the set it builds on, after it
+        (helper if AFTER[m] in helper else mine).append(m)
     return mine, helper
 
 

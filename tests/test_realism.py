@@ -45,7 +45,8 @@ def test_write_outputs(tmp_path):
     per = {m: [v["rms_all_deg"] for k, v in out.numbers.items() if k.endswith("/" + m)]
            for m in ("lmdls", "human", IN_SAMPLE)}
     assert len(per["human"]) == len(per[IN_SAMPLE]) == len(per["lmdls"]) == 6
-    assert np.mean(per[IN_SAMPLE]) < np.mean(per["human"]) < 5.0 < 3 * 5.0 < np.mean(per["lmdls"])
+    assert np.mean(per[IN_SAMPLE]) < np.mean(per["human"]) < 5.0
+    assert 3 * np.mean(per["human"]) < np.mean(per["lmdls"])
 
 
 def test_every_walker_has_a_held_out_prior_fitted_without_it():

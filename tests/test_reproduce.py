@@ -318,8 +318,8 @@ def test_networks_train_in_a_child_process_into_the_cache(tmp_path):
 
 def test_the_schedule_compiles_each_kernel_set_once():
     """Every method's kernels are compiled by exactly one of the two processes; the helper starts with the
-    analytical kernels that the analytical training set needs, human's follow them there, and nn+lmdls's network is a plain nn network
-    (its refinement's options are not the network's)."""
+    analytical kernels that the analytical training set needs, human's follow them there, and nn+lmdls's network
+    is a plain nn network (its refinement's options are not the network's)."""
     from pinleg.solvers import precompile as pc
 
     nets = pc.network_jobs({"nn": {"seed": 0}, "nn+lmdls": {"seed": 0, "tol": 1e-9, "restarts": 2}, "ccd": {}})

@@ -3,13 +3,12 @@ reference posture along the foot angle (:func:`project_local`, the local search 
 :meth:`pinleg.solvers.human.HumanSolver.project`), and its frame search's nearest stored features over rotations
 (:func:`rotated_scores`).
 
-The projection: for a tip E, a reference posture q_ref and weights w, with q(phi, b) the closed form of the analytical method
-(:func:`pinleg.kernels.analytical.closed_form_into`, eqs. 8-15) and r(phi) = q(phi, b) - q_ref: the branch b is
-the one whose closed form at the start phi_0 is nearer q_ref (reachable and inside the limits first), then Newton's
-method on the cost sum_j w_j r_j^2 over phi, with J = dq/dphi and K = d2q/dphi2 by central differences (step
-:data:`STEP` rad): phi -= J.Wr / max(J.WJ + r.WK, J.WJ / 4), each step at most ``max_step`` rad, at most
-``steps`` steps, stopping at a step below :data:`SETTLED` rad.
-"""
+The projection: for a tip E, a reference posture q_ref and weights w, with q(phi, b) the closed form of the
+analytical method (:func:`pinleg.kernels.analytical.closed_form_into`, eqs. 8-15) and r(phi) = q(phi, b) - q_ref:
+the branch b is the one whose closed form at the start phi_0 is nearer q_ref (reachable and inside the limits
+first), then Newton's method on the cost sum_j w_j r_j^2 over phi, with J = dq/dphi and K = d2q/dphi2 by central
+differences (step :data:`STEP` rad): phi -= J.Wr / max(J.WJ + r.WK, J.WJ / 4), each step at most ``max_step`` rad,
+at most ``steps`` steps, stopping at a step below :data:`SETTLED` rad."""
 
 from __future__ import annotations
 
@@ -97,15 +96,26 @@ def project_local(k: Planar3R, targets, q_ref, w, steps: int, max_step: float, p
                 break
         reach = _closed_form(k, tx, ty, p, b, q_out[i])
         phi[i], branch_out[i] = p, b
-        ok_out[i] = (abs(step) < SETTLED and reach and _inside(k, q_out[i])
-                     and _distance2(q_out[i], r, w) <= start + 1e-12)
+        ok_out[i] = (
+            abs(step) < SETTLED and reach and _inside(k, q_out[i]) and _distance2(q_out[i], r, w) <= start + 1e-12
+        )
 
 
 def warmup(k: Planar3R) -> None:
     """Compile (or load from numba's disk cache) :func:`project_local` and :func:`rotated_scores`, outside any
     timed call."""
-    project_local(k, np.array([[0.5, 0.1]]), np.zeros((1, 3)), np.ones(3), 1, 0.2, np.zeros(1), np.empty((1, 3)),
-                  np.empty(1), np.empty(1, np.bool_))
+    project_local(
+        k,
+        np.array([[0.5, 0.1]]),
+        np.zeros((1, 3)),
+        np.ones(3),
+        1,
+        0.2,
+        np.zeros(1),
+        np.empty((1, 3)),
+        np.empty(1),
+        np.empty(1, np.bool_),
+    )
     one = np.zeros((1, 1), dtype=np.float32)
     rotated_scores(one, one, one, np.ones(1), np.zeros(1), np.empty((1, 1)))
 

@@ -449,14 +449,14 @@ def _hip_and_length(leg) -> tuple[np.ndarray, float]:
     return np.asarray(p["offsets"][0], dtype=float), float(lengths[0] + lengths[1])
 
 
-def _turning_tables(net: Network) -> tuple[np.ndarray, np.ndarray]:
+def _turning_tables(net: Network) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """What :meth:`HumanSolver._best_rotation` needs of the path network, computed once: the stored features' vector
-    rows over the scale, W (2 K + 2, M) float32 (x_v . W = P), and the offset (M,) that does not turn: -|r|^2 / 2
-    minus (x_mean / x_scale) . r over the vector features."""
+    rows over the scale, W (2 K + 2, M) float32 (x_v . W = P), the offset (M,) that does not turn: -|r|^2 / 2
+    minus (x_mean / x_scale) . r over the vector features, and the stored features' extent rows (2, M)."""
     table = neighbour_table(net.reference) if net.table is None else net.table
     nv = table.shape[0] - 3
     w = (table[:nv] / net.x_scale[:nv, None]).astype(np.float32)
-    return w, table[-1] - (net.x_mean[:nv] / net.x_scale[:nv]) @ table[:nv]
+    return w, table[-1] - (net.x_mean[:nv] / net.x_scale[:nv]) @ table[:nv], table[nv:-1]
 
 
 # ---------------------------------------------------------------------------------------------- the solver
@@ -599,7 +599,8 @@ class HumanSolver(BatchSolver):
             bound[far] = net.distance(x[far])
         return bound
 
-    def _best_rotation(self, x: np.ndarray, u: np.ndarray, own: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def _best_rotation(self, x: np.ndarray, u: np.ndarray,
+                       own: np.ndarray) -> tuple[float, np.ndarray, np.ndarray | None]:
         """The rotation of :data:`ROTATIONS_DEG` (rad) whose median distance over the sampled features ``x`` (the
         rows of :meth:`_path_frame`; u the whole path) is the smallest, if smaller than that of ``own`` (the
         unrotated samples' distances), with its samples' distances and nearest stored rows; else (0, own, None).
@@ -609,7 +610,7 @@ class HumanSolver(BatchSolver):
         vector features unrotated and turned by 90 deg against r over the scale, V what does not turn (the rotated
         path's extent, the standardisation's offset); the maximum of z . r - |r|^2 / 2 over r is compiled
         (:func:`pinleg.kernels.human.rotated_scores`)."""
-        net, (w, offset) = self.prior.path, self._turning
+        net, (w, offset, extent_rows) = self.prior.path, self._turning
         deltas = np.radians([v for v in ROTATIONS_DEG if v != 0.0])
         c, s = np.cos(deltas), np.sin(deltas)
         nv = len(w)                                              # the vector features: (x, y) pairs, then the extent
@@ -618,15 +619,16 @@ class HumanSolver(BatchSolver):
         turned[:, 0::2], turned[:, 1::2] = -x1, x0
         with _one_blas_thread():
             p, q = (np.ascontiguousarray(v.astype(np.float32) @ w) for v in (x[:, :nv], turned))
-        ux, uy = c[:, None] * u[None, :, 0] - s[:, None] * u[None, :, 1], s[:, None] * u[None, :, 0] + c[:, None] * u[None, :, 1]
+        ux = c[:, None] * u[None, :, 0] - s[:, None] * u[None, :, 1]
+        uy = s[:, None] * u[None, :, 0] + c[:, None] * u[None, :, 1]
         z_ext = (np.stack([np.ptp(ux, axis=1), np.ptp(uy, axis=1)], axis=1) - net.x_mean[nv:]) / net.x_scale[nv:]
-        v = np.ascontiguousarray(offset[None, :] + (z_ext @ net.table[nv:-1]), dtype=np.float32)
+        v = np.ascontiguousarray(offset[None, :] + z_ext @ extent_rows, dtype=np.float32)
         best = np.empty((len(deltas), len(x)))
         human_kernel.rotated_scores(p, q, v, c, s, best)
         c3, s3 = c[:, None, None], s[:, None, None]
         m0, m1, s0, s1 = net.x_mean[0:nv:2], net.x_mean[1:nv:2], net.x_scale[0:nv:2], net.x_scale[1:nv:2]
-        z2 = (np.sum(((c3 * x0 - s3 * x1 - m0) / s0) ** 2, axis=2) + np.sum(((s3 * x0 + c3 * x1 - m1) / s1) ** 2, axis=2)
-              + np.sum(z_ext**2, axis=1)[:, None])
+        z2 = (np.sum(((c3 * x0 - s3 * x1 - m0) / s0) ** 2, axis=2)
+              + np.sum(((s3 * x0 + c3 * x1 - m1) / s1) ** 2, axis=2) + np.sum(z_ext**2, axis=1)[:, None])
         medians = np.median(np.sqrt(np.maximum(z2 - 2.0 * best, 0.0)), axis=1)
         j = int(np.argmin(medians))
         if not medians[j] < np.median(own):

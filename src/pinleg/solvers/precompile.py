@@ -2,10 +2,10 @@
 
 numba compiles a kernel on its first call and keeps the machine code in its disk cache (``cache=True``); a later
 process loads it in a fraction of a second. Building a solver compiles or loads its kernels (each solver warms its
-kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per set of
-kernels (:func:`kernel_methods`: ``nn+lmdls`` refines with ``lmdls``'s, ``nn`` has none; ``human``'s own
-kernels build on the analytical method's, :data:`AFTER`), so that a run can show the compile time apart from any method's set-up or solve
-time. On a fresh machine (empty cache) the kernels of all methods take most of a minute and a half of one core
+kernels up at construction, so no timed call ever compiles). :func:`precompile` builds one solver per set of kernels
+(:func:`kernel_methods`: ``nn+lmdls`` refines with ``lmdls``'s, ``nn`` has none; ``human``'s own kernels build on
+the analytical method's, :data:`AFTER`), so that a run can show the compile time apart from any method's set-up or
+solve time. On a fresh machine (empty cache) the kernels of all methods take most of a minute and a half of one core
 (docs/benchmarks.md, "First call and compile time"); on a warm cache loading them takes about a second.
 
 With two cores a :class:`Helper` child process takes part of the work: :func:`schedule` gives it the analytical
@@ -56,8 +56,8 @@ REFINEMENT_OPTIONS = ("tol", "max_iterations", "restarts")
 def kernel_methods(methods: Iterable[str]) -> list[str]:
     """The methods whose solvers compile the kernels of ``methods``, each once, in order (a set of :data:`AFTER`
     after the set it builds on)."""
-    sets = (KERNELS_OF.get(m, m) for m in methods)
-    return [m for m in dict.fromkeys(s for m in sets for s in (AFTER.get(m), m)) if m is not None]
+    sets = [s for s in (KERNELS_OF.get(m, m) for m in methods) if s is not None]
+    return list(dict.fromkeys(k for s in sets for k in (*([AFTER[s]] if s in AFTER else []), s)))
 
 
 def network_jobs(jobs: dict[str, dict]) -> dict[str, dict]:

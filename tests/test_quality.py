@@ -147,10 +147,6 @@ def test_the_private_use_check_sees_each_kind():
 
 
 # ---------------------------------------------------------------------------- no code that only the tests call
-#: ``module name`` of unused functions in files being reworked elsewhere (the OpenSim kernels).
-UNUSED_PENDING = {"kernels/osim.py feval"}
-
-
 def unused_functions(package: Path) -> list[str]:
     """``module name`` of every public module-level function of ``package``'s solvers/ and kernels/ whose name
     nothing in the package uses (a call, an attribute, an import, a string): code only the tests could call."""
@@ -176,7 +172,7 @@ def unused_functions(package: Path) -> list[str]:
 
 
 def test_no_function_of_the_methods_is_called_by_the_tests_only():
-    found = [f for f in unused_functions(ROOT / "src" / "pinleg") if f not in UNUSED_PENDING]
+    found = unused_functions(ROOT / "src" / "pinleg")
     assert not found, "functions nothing in src/pinleg uses (remove them, or make them public API):\n" + "\n".join(
         found)
 

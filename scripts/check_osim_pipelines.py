@@ -49,6 +49,7 @@ from check_osim_models import compare  # noqa: E402  (the model check, next to t
 from pinleg.errors import PinlegError  # noqa: E402
 from pinleg.osim import read_setup  # noqa: E402
 from pinleg.osim.ik import coordinate_targets, frame_rows, tracked_markers  # noqa: E402
+from pinleg.osim.setup import TOOL_TAGS  # noqa: E402
 from pinleg.osim.tool import load_inputs, read_coordinate_file  # noqa: E402
 
 #: Limits of the agreement (deg, mm; RMS and largest), of the model (m) and of the goal (share of frames).
@@ -80,13 +81,16 @@ class Check:
 
 
 def ik_setups(folders: list[str]) -> list[Path]:
-    """The InverseKinematicsTool setup files under ``folders`` (or given directly), sorted."""
+    """The setup files given, and the InverseKinematicsTool setups under the folders given, sorted."""
     found = []
     for p in map(Path, folders):
-        for f in sorted(p.rglob("*.xml")) if p.is_dir() else [p]:
+        if not p.is_dir():
+            found.append(p)
+            continue
+        for f in sorted(p.rglob("*.xml")):
             with contextlib.suppress(ET.ParseError, OSError):
                 root = ET.parse(f).getroot()
-                if root.tag == "InverseKinematicsTool" or root.find("InverseKinematicsTool") is not None:
+                if any(e.tag in TOOL_TAGS for e in (root, *root)):
                     found.append(f)
     return found
 

@@ -120,6 +120,18 @@ def test_malformed_xml_missing_files_and_other_documents(tmp_path):
         read_setup(write(tmp_path / "s.xml", tool('<IKTaskSet file="missing_tasks.xml"/>')))
 
 
+def test_opensim_2_setups_with_the_misspelt_tool_tag_read_as_opensim_reads_them(tmp_path):
+    """OpenSim's own test setups of Version 20302 spell the tool InverseKinemtaticsTool; OpenSim runs them."""
+    import opensim
+
+    body = "<model_file> m.osim </model_file><accuracy>1e-4</accuracy><time_range> 0.4 1.6 </time_range>"
+    text = tool(body, version="20302").replace("InverseKinematicsTool", "InverseKinemtaticsTool")
+    setup = read_setup(write(tmp_path / "old.xml", text))
+    assert setup.name == "trial" and setup.model_file.written == "m.osim" and setup.time_range == (0.4, 1.6)
+    theirs = opensim.InverseKinematicsTool(str(tmp_path / "old.xml"))
+    assert theirs.get_model_file() == "m.osim" and theirs.get_accuracy() == setup.accuracy == 1e-4
+
+
 def test_from_file_targets_are_opensim_s_quintic_spline_of_the_coordinate_file():
     """A from_file task's target at any time, between the file's rows and outside them, is the value of
     OpenSim's GCVSplineSet(5, file) (the tool's interpolant): a natural quintic, not scipy's not-a-knot one."""

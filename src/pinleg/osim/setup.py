@@ -7,7 +7,8 @@ is relative to the setup file's folder, whatever the working directory; numbers 
 reported, marker locations not, the whole trial when ``time_range`` is missing or empty. The task set is
 inline (``<IKTaskSet><objects>...``) or in its own file (``<IKTaskSet file="tasks.xml"/>``), read by
 :func:`read_tasks`. Task defaults are OpenSim's: ``apply`` true, ``weight`` 0, ``value_type`` default_value,
-``value`` 0. Setups of any version from ``Version="30000"`` (OpenSim 3.x) on read the same.
+``value`` 0. Setups of any version from ``Version="30000"`` (OpenSim 3.x) on read the same, and OpenSim 2's,
+whose tool element may be spelt ``InverseKinemtaticsTool`` (OpenSim reads it).
 
 Every problem is a :class:`pinleg.errors.DataError` of one line naming the file as the setup writes it.
 """
@@ -22,6 +23,9 @@ from typing import NamedTuple
 
 from ..errors import DataError
 
+#: The tool's element: OpenSim reads the element under ``<OpenSimDocument>`` whatever its tag, so the misspelt
+#: tag of OpenSim 2's setups (``Version="20302"``) runs there too.
+TOOL_TAGS = ("InverseKinematicsTool", "InverseKinemtaticsTool")
 #: The value types of an ``IKCoordinateTask``.
 VALUE_TYPES = ("default_value", "manual_value", "from_file")
 
@@ -206,7 +210,7 @@ def read_setup(path) -> IKSetup:
     the file itself (the files it names are checked when they are read)."""
     path = Path(path)
     root = _parse(path, str(path))
-    tool = root if root.tag == "InverseKinematicsTool" else root.find("InverseKinematicsTool")
+    tool = next((e for e in (root, *root) if e.tag in TOOL_TAGS), None)
     if tool is None:
         raise DataError(f"{path}: not an InverseKinematicsTool setup (no <InverseKinematicsTool> element under "
                         f"<{root.tag}>)")

@@ -205,7 +205,12 @@ def test_docs_regions_are_rewritten_from_the_run(run_dir, tmp_path):
         assert reproduce_docs.num(r["rmse_m"], ".1e") in row and reproduce_docs.share(r["success_fraction"]) in row
         assert f"| {name} | {reproduce_docs.num(r['rmse_m'], '.2g')} |" in methods
     cycles = [v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith("/lmdls")]
-    assert f"| lmdls | {np.mean(cycles):.1f} | {np.max(cycles):.1f} | {len(cycles)} |" in results
+    assert f"| lmdls | {np.mean(cycles):.1f} | {np.max(cycles):.1f} | {len(cycles)} | — (no fit) | — |" in results
+    held, inside = ([v["rms_all_deg"] for k, v in doc["realism"].items() if k.endswith(end)]
+                    for end in ("/human", "/human (in-sample)"))
+    assert (f"| human | {np.mean(held):.1f} | {np.max(held):.1f} | {len(held)} | {np.mean(inside):.1f} | "
+            f"{np.max(inside):.1f} |") in results
+    assert "held out" in results.split("<!-- BEGIN reproduce-realism")[1].split("\n")[1]
     # the hand-written text outside the regions is untouched
     assert results.split("<!-- BEGIN reproduce-run")[0] == before.split("<!-- BEGIN reproduce-run")[0]
     assert results.split("<!-- END reproduce-realism -->")[1] == before.split("<!-- END reproduce-realism -->")[1]
@@ -231,6 +236,28 @@ def test_docs_rewrite_the_readme_table_beside_the_docs_folder(run_dir, tmp_path)
                    for line in readme.splitlines())
     assert readme.split("<!-- BEGIN reproduce-run")[0] == (repo / "README.md").read_text().split(
         "<!-- BEGIN reproduce-run")[0]
+
+
+def test_docs_figures_are_the_runs(run_dir, tmp_path):
+    """--docs copies the run's figures over those the docs folder shows (and only those): figures and tables of
+    the docs come from one run."""
+    from pathlib import Path
+
+    from pinleg.app import reproduce_docs
+
+    out, doc = run_dir
+    repo = Path(__file__).resolve().parents[1]
+    (tmp_path / "figures").mkdir()
+    for name in reproduce_docs.REGIONS:
+        (tmp_path / name).write_text((repo / "docs" / name).read_text())
+    for name in ("comparison.png", "realism.png", "human_cv.png"):
+        (tmp_path / "figures" / name).write_bytes(b"an older figure")
+    written = reproduce_docs.write_docs(doc, tmp_path, "pinleg reproduce --out X --docs docs", figures=out / "figures")
+    for name in ("comparison.png", "realism.png"):
+        assert (tmp_path / "figures" / name).read_bytes() == (out / "figures" / name).read_bytes()
+        assert tmp_path / "figures" / name in written
+    assert (tmp_path / "figures" / "human_cv.png").read_bytes() == b"an older figure"  # not a figure of the run
+    assert not (tmp_path / "figures" / "workspace_trajectory.png").exists()
 
 
 def test_shares_keep_a_decimal_unless_exact():
@@ -291,15 +318,16 @@ def test_networks_train_in_a_child_process_into_the_cache(tmp_path):
 
 def test_the_schedule_compiles_each_kernel_set_once():
     """Every method's kernels are compiled by exactly one of the two processes; the helper starts with the
-    analytical kernels that the analytical training set needs, and nn+lmdls's network is a plain nn network
-    (its refinement's options are not the network's)."""
+    analytical kernels that the analytical training set needs, human's follow them there, and nn+lmdls's network
+    is a plain nn network (its refinement's options are not the network's)."""
     from pinleg.solvers import precompile as pc
 
     nets = pc.network_jobs({"nn": {"seed": 0}, "nn+lmdls": {"seed": 0, "tol": 1e-9, "restarts": 2}, "ccd": {}})
     assert nets == {"nn": {"training": "uniform", "seed": 0}, "nn+lmdls": {"training": "analytical", "seed": 0}}
     mine, theirs = pc.schedule(METHODS, nets)
     assert sorted(mine + theirs) == sorted(pc.kernel_methods(METHODS)) and not set(mine) & set(theirs)
-    assert theirs[0] == "analytical" and "human" not in mine + theirs and "nn" not in mine + theirs
+    assert theirs[0] == "analytical" and "nn" not in mine + theirs
+    assert theirs.index("human") > theirs.index("analytical")   # human's kernels build on the analytical ones
     assert pc.schedule(["nn+lmdls"], nets)[1][0] == "analytical"   # compiled for the training set only
     # this process starts with the leg's own kinematics (LEG_S), so the longest set goes to the idle helper
     assert pc.schedule(["lmdls", "ccd"], {}) == (["ccd"], ["lmdls"])
@@ -326,8 +354,9 @@ def test_a_failed_helper_leaves_its_share_to_this_process(monkeypatch):
     monkeypatch.setattr(pc, "make_solver", lambda leg, method: built.append(method))
     helper = pc.Helper(["ccd", "mppi"], {"nn": {}}, command=[sys.executable, "-c", "raise SystemExit(3)"])
     assert pc.precompile(["lmdls", "ccd", "mppi", "human"], helper) >= 0
-    own = sorted(["analytical", "lmdls"], key=pc.weight, reverse=True)   # its own longest first (COMPILE_S)
-    assert built == own + ["ccd", "mppi"]                                  # then the share the helper left
+    own = sorted(["analytical", "lmdls"], key=pc.weight, reverse=True)   # its own longest first (COMPILE_S),
+    assert built == own + ["human", "ccd", "mppi"]                         # human's after the analytical ones,
+    # then the share the helper left
     assert helper.training_times() == {}
 
 

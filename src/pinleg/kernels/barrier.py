@@ -179,7 +179,7 @@ def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Path:
 # ``kin`` = (frames, tip, jac, c, grad, hess): the kinematics at a posture (frames (nq, 3), tip (2,), Jacobian
 # (2, nq)), the constraint c = FK(q) - target (2,) and the objective's gradient and Hessian diagonal (nq,).
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _state(chain, s, target, q, weights, kin):
     """Kinematics, constraint c = FK(q) - target and the objective at q, into ``kin``; returns (phi, ||c||)."""
     frames, tip, jac, c, grad, hess = kin
@@ -437,7 +437,7 @@ def _kkt_converged(jac, c, grad, lam, gtol):
     return converged
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _assemble_kkt(signs, kin, lam, delta, kkt, rhs):
     """The KKT matrix [[W + delta I, J^T], [J, 0]] into ``kkt`` and its right-hand side [-grad phi, -c] into
     ``rhs``, at the state ``kin``."""
@@ -453,7 +453,7 @@ def _assemble_kkt(signs, kin, lam, delta, kkt, rhs):
     rhs[n], rhs[n + 1] = -c[0], -c[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _descent_step(signs, kin, lam, cnorm, nu, xtol, system):
     """The Newton-KKT step (dq, lambda+) at the state ``kin`` into ``sol``, with delta raised (from 0, up to 12
     tries) until dq descends the merit function (slope grad phi . dq - nu ||c|| < 0) or ||dq|| <= xtol; the penalty
@@ -495,7 +495,7 @@ def _fraction_to_boundary(lower, upper, q, step):
     return alpha
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _merit_search(chain, s, target, q, sol, line, weights, trial, kin):
     """Backtracking from alpha (halved, at most 40 times) until the pulled trial point (:func:`_pull` of
     q + alpha dq, into ``trial``; its kinematics, c, gradient and Hessian into ``kin``) meets Armijo's rule on the

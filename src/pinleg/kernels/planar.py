@@ -326,7 +326,10 @@ def bound(dispatcher, *args):
     each call (microseconds for a named tuple of arrays, against tens of nanoseconds for an array). For records
     made once and calls made often: the arguments of a call must have the types of ``args`` (C-contiguous arrays
     of the same dtypes and dimensions), which the caller guarantees. Where the numba release has no such entry
-    point, the dispatcher itself (the same answers)."""
+    point, or when numba runs the kernels as Python (``NUMBA_DISABLE_JIT``: ``njit`` then gives the function
+    itself), the dispatcher itself (the same answers)."""
+    if not hasattr(dispatcher, "compile"):
+        return dispatcher
     signature = tuple(typeof(a) for a in args)
     dispatcher.compile(signature)
     result = getattr(dispatcher, "overloads", {}).get(signature)

@@ -119,13 +119,8 @@ def private_uses(source: str) -> list[tuple[int, str]]:
     return found
 
 
-#: ``path name (count)`` of functions over the limit that are being reworked elsewhere (kernels/osim_ik.py, the
-#: marker-IK frame loop): listed with their count, so that the entry matches nothing once the function changes.
-PENDING: set[str] = set()
-
-
 def test_no_function_in_src_takes_more_than_ten_parameters():
-    found = [f for f in over_parameter_limit(ROOT / "src") if re.sub(r":\d+ ", " ", f, count=1) not in PENDING]
+    found = over_parameter_limit(ROOT / "src")
     assert not found, "functions over the parameter limit (pass a record):\n" + "\n".join(found)
 
 
@@ -152,10 +147,6 @@ def test_the_private_use_check_sees_each_kind():
 
 
 # ---------------------------------------------------------------------------- no code that only the tests call
-#: ``module name`` of unused functions in files being reworked elsewhere (the OpenSim kernels).
-UNUSED_PENDING: set[str] = set()
-
-
 def unused_functions(package: Path) -> list[str]:
     """``module name`` of every public module-level function of ``package``'s solvers/ and kernels/ whose name
     nothing in the package uses (a call, an attribute, an import, a string): code only the tests could call."""
@@ -181,7 +172,7 @@ def unused_functions(package: Path) -> list[str]:
 
 
 def test_no_function_of_the_methods_is_called_by_the_tests_only():
-    found = [f for f in unused_functions(ROOT / "src" / "pinleg") if f not in UNUSED_PENDING]
+    found = unused_functions(ROOT / "src" / "pinleg")
     assert not found, "functions nothing in src/pinleg uses (remove them, or make them public API):\n" + "\n".join(
         found)
 

@@ -86,6 +86,7 @@ def measure(rounds: int, log=print) -> dict:
     """Jobs per second of ``rounds`` alternated batches on 1 and 2 workers, the start of a 1-worker cluster and
     its first batch, the engine rate, the single runs, worker memory."""
     lines = trial_jobs(JOBS)
+    load_start = load_average()
     walls: dict[int, list[float]] = {1: [], 2: []}
     worker_s: list[float] = []
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
@@ -115,7 +116,7 @@ def measure(rounds: int, log=print) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         alone = single_runs(lines, Path(tmp))
     return {"walls": walls, "rss_mb": rss, "alone_s": alone, "worker_s": worker_s, "start_s": start_s,
-            "engine_per_s": statistics.median(engine)}
+            "engine_per_s": statistics.median(engine), "load_start": load_start}
 
 
 def estimate(data: dict, trials: int = 10_000, cores: int = 100) -> Table:
@@ -155,7 +156,8 @@ def section_of(data: dict) -> Section:
     jobs.rows.append(["engine rate: jobs that fail at once, 2 workers (jobs/s)", f"{data['engine_per_s']:.0f}"])
     return Section("Batch on Dask", text, [table, jobs, estimate(data)], goals,
                    {"jobs_per_s": rate, "speedup": speedup, "overhead_s": overhead, "alone_s": alone_mean,
-                    "rss_mb": rss, "start_s": data["start_s"], "engine_per_s": data["engine_per_s"]})
+                    "rss_mb": rss, "start_s": data["start_s"], "engine_per_s": data["engine_per_s"],
+                    "load_start": data["load_start"]})
 
 
 @case("batch")
@@ -168,7 +170,9 @@ def _region(section: Section, command: str) -> str:
 
     info = machine()
     head = (f"```\n{command}\n```\n\n- Machine: {info['CPU']}, {info['cores']} cores, Python {info['Python']}; "
-            f"stamped {info['date']}.\n- Load average at the end (1, 5, 15 min): {load_average()}.\n\n")
+            f"stamped {info['date']}.\n- Load average (1, 5, 15 min) at the start: {section.data['load_start']}; "
+            f"at the end: {load_average()} (on a machine shared with other work, a load above its cores slows the "
+            f"2-worker batches most).\n\n")
     return head + "\n\n".join(table(t) for t in section.tables) + "\n\n" + goals(section.goals)
 
 

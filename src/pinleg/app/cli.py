@@ -9,6 +9,8 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 from .. import _interrupt as interrupt
@@ -22,10 +24,13 @@ INTERPRETED = ("analytical",)
 
 class CommandFiles(NamedTuple):
     """The arguments of a sub-command that name the files it reads and writes (their ``dest`` names): what
-    lets ``pinleg batch`` run it as a job (inputs relative to the jobs file, outputs to the batch's folder)."""
+    lets ``pinleg batch`` run it as a job (inputs relative to the jobs file, outputs to the batch's folder).
+    ``derived(args)``: the files a run writes that no argument names (absolute paths, e.g. those an IK setup
+    file names), or None."""
 
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
+    derived: Callable[[argparse.Namespace], tuple[Path, ...]] | None = None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -438,7 +443,23 @@ def _add_ik(sub):
                    help="stop a frame when the distance to its optimum is estimated below T (rad or m; default 1e-6)")
     p.add_argument("--quiet", action="store_true", help="no summary line on stdout")
     p.set_defaults(func=_ik, files=CommandFiles(inputs=("setup", "model", "markers", "tasks"),
-                                                outputs=("out", "errors")))
+                                                outputs=("out", "errors", "html"), derived=_ik_setup_outputs))
+
+
+def _ik_setup_outputs(args) -> tuple[Path, ...]:
+    """The files an IK setup's run writes (its output_motion_file, and the error and marker-location files it
+    asks for), where the setup puts them; () without a setup."""
+    if args.setup is None:
+        return ()
+    from ..osim.setup import read_setup
+
+    setup = read_setup(args.setup)
+    files = [setup.output_motion_file.path] if setup.output_motion_file is not None else []
+    if setup.report_errors:
+        files.append(setup.errors_file())
+    if setup.report_marker_locations:
+        files.append(setup.locations_file())
+    return tuple(Path(f) for f in files)
 
 
 def _ik_tolerance(text):

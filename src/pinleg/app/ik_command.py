@@ -54,6 +54,7 @@ def run_ik(args) -> int:
         print(_summary(label, result, written), flush=True)
         if replay is not None:
             print(_replay_line(replay), flush=True)
+    _report(args, result)
     return 0 if bool(result.success.all()) else 1
 
 
@@ -88,6 +89,19 @@ def _replay_line(replay) -> str:
     for reason, files in why.items():
         line += f"; {len(files)} meshes {reason}: {', '.join(files)}"
     return line
+
+
+def _report(args, result) -> None:
+    """What a batch's summary shows of this run (``args.report``, a dict set by ``pinleg batch``): the frames,
+    the RMS marker error over the trial (mm, column ``rms_mm_markers``), and why frames did not converge."""
+    report = getattr(args, "report", None)
+    if report is None:
+        return
+    report["frames"] = len(result.time)
+    report["marker_rms_mm"] = {"markers": 1000 * float(np.sqrt(np.mean(np.asarray(result.marker_rms) ** 2)))}
+    bad = np.flatnonzero(~np.asarray(result.success, dtype=bool))
+    if len(bad):
+        report["reason"] = f"ik: {len(bad)} of {len(result.time)} frames not converged ({result.reason[int(bad[0])]})"
 
 
 def _run_files(args):

@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 from typing import NamedTuple
 
-from ..errors import JobsError
+from ..errors import JobsError, PinlegError
 from .jobs import Job, JobsFile, parse_job
 
 #: The summary of a batch, in its output folder.
@@ -17,10 +17,17 @@ SUMMARY = "summary.csv"
 
 
 class JobFiles(NamedTuple):
-    """A job's files: {argument name: absolute path} of the files it reads and of those it writes."""
+    """A job's files: {argument name: absolute path} of the files it reads and of those it writes, and the
+    files it writes that no argument names (``derived``: those an IK setup names, written where the command
+    writes them)."""
 
     inputs: dict[str, Path]
     outputs: dict[str, Path]
+    derived: tuple[Path, ...] | None = ()  # None: the input that names them could not be read
+
+    @property
+    def written(self) -> tuple[Path, ...]:
+        return (*self.outputs.values(), *(self.derived or ()))
 
 
 class PlannedJob(NamedTuple):
@@ -58,7 +65,19 @@ def job_files(args: argparse.Namespace, base: Path, out: Path) -> JobFiles:
               if getattr(args, name, None) is not None}
     outputs = {name: _absolute(getattr(args, name), out) for name in declared.outputs
                if getattr(args, name, None) is not None}
-    return JobFiles(inputs, outputs)
+    return JobFiles(inputs, outputs, _derived(args, inputs))
+
+
+def _derived(args: argparse.Namespace, inputs: dict[str, Path]) -> tuple[Path, ...] | None:
+    """The files the command derives from its inputs (its setup file), or None when it cannot tell (a setup
+    missing or unreadable: the job fails with that reason when it runs)."""
+    if args.files.derived is None:
+        return ()
+    resolved = argparse.Namespace(**{**vars(args), **{k: str(v) for k, v in inputs.items()}})
+    try:
+        return tuple(Path(os.path.abspath(p)) for p in args.files.derived(resolved))
+    except (PinlegError, OSError):
+        return None
 
 
 def make_plan(jobs: JobsFile, out: str | os.PathLike) -> Plan:
@@ -72,7 +91,7 @@ def make_plan(jobs: JobsFile, out: str | os.PathLike) -> Plan:
     for job in jobs.jobs:
         args = parse_job(job, jobs.name)
         files = job_files(args, jobs.base, folder)
-        if not files.outputs:
+        if not files.written and files.derived is not None:
             flags = ", ".join("--" + name.replace("_", "-") for name in args.files.outputs)
             raise JobsError(f"{jobs.name}, line {job.number}: the job writes no file; a batch job writes its "
                             f"answer to a file ({flags})")
@@ -95,7 +114,7 @@ def _shown(path: Path) -> str:
 def _check_collisions(plan: Plan, where: str) -> None:
     writers: dict[str, int] = {_key(plan.summary): 0}
     for item in plan.jobs:
-        for path in item.files.outputs.values():
+        for path in item.files.written:
             first = writers.setdefault(_key(path), item.job.number)
             if first == 0:
                 raise JobsError(f"{where}, line {item.job.number} writes {_shown(path)}, the batch's summary: "

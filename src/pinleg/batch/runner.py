@@ -4,6 +4,7 @@ at most once a second, and at the end, also after Ctrl-C), the scratch folders r
 
 from __future__ import annotations
 
+import glob
 import os
 import shutil
 import sys
@@ -130,7 +131,12 @@ def _collect(client, futures: dict, collected: _Collected, progress) -> None:
 
 
 def _sweep(plan: Plan, todo: list[int], scratch: str) -> None:
-    """Remove the batch's scratch folders (what a killed worker left half-written is there)."""
+    """Remove the batch's scratch folders (what a killed worker left half-written is there), and the temporary
+    files beside the outputs written in place (``.NAME.*.tmp``, :func:`pinleg.io.atomic.write_atomic`'s)."""
     folders = {path.parent for i in todo for path in plan.jobs[i].files.outputs.values()}
     for folder in folders:
         shutil.rmtree(folder / scratch, ignore_errors=True)
+    for i in todo:
+        for path in plan.jobs[i].files.derived or ():
+            for temporary in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+                temporary.unlink(missing_ok=True)

@@ -1,5 +1,7 @@
 """One job in a Dask worker: the command line's own ``run`` on the job's arguments, its outputs first written
-into a scratch folder beside each output, then moved into place whole (a rename), their checksums taken.
+into a scratch folder beside each output, then moved into place whole (a rename), their checksums taken. The
+files that no argument names (those an IK setup names) are written in place, each whole by the command itself
+(a temporary file and a rename; the batch removes what a killed worker leaves of them).
 
 A worker killed while a job runs leaves only its scratch folder, which the batch removes at its end; Dask runs
 the job again elsewhere, into a scratch folder of its own, and the rename of identical bytes makes the second
@@ -17,6 +19,7 @@ import socket
 import threading
 import time
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
 
@@ -79,6 +82,8 @@ def run_job(spec: JobSpec) -> JobResult:
         try:
             run = _execute(args)
             written = _commit(staged) if run.code in (0, 1) else []
+            if run.code in (0, 1):  # the files an input names (an IK setup's) are written in place
+                written += [path for path in files.derived or () if path.is_file()]
         finally:
             for folder in staged:
                 shutil.rmtree(folder, ignore_errors=True)
@@ -86,7 +91,9 @@ def run_job(spec: JobSpec) -> JobResult:
 
 
 def _one_thread() -> None:
-    """Numerical libraries on one thread in this process (once): outputs do not depend on the threads."""
+    """Numerical libraries on one thread in this process (once): outputs do not depend on the threads. numba is
+    imported here, before the first job: its configuration (``NUMBA_*`` variables, read at its import) is the
+    worker's, not that of whichever job would import it first."""
     if _LIMITED:
         return
     from threadpoolctl import threadpool_limits
@@ -106,11 +113,27 @@ def _execute(args) -> _Run:
     said = io.StringIO()
     args.report = {}
     try:
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(said):
+        with _own_environment(), contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(said):
             code = run(args)
     except Exception as exc:  # a fault of the command itself: the job fails, the worker goes on
         return _Run(2, f"{type(exc).__name__}: {exc}", args.report)
-    return _Run(code, _reason(said.getvalue(), code), args.report)
+    reason = _reason(said.getvalue(), code)
+    if code != 0 and reason == f"exit status {code}" and args.report.get("reason"):
+        reason = str(args.report["reason"])
+    return _Run(code, reason, args.report)
+
+
+@contextlib.contextmanager
+def _own_environment() -> Iterator[None]:
+    """The process environment as it was before the job, once it ends: a variable a command sets for itself
+    (numba's ``NUMBA_DISABLE_JIT``, say) does not reach the next jobs of this worker."""
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        if dict(os.environ) != saved:
+            os.environ.clear()
+            os.environ.update(saved)
 
 
 def _reason(text: str, code: int) -> str:

@@ -7,7 +7,8 @@ files. Two local clusters (1 and 2 single-threaded worker processes, as ``pinleg
 them) stay up side by side; each runs the jobs once to warm up (imports, numba's disk cache), then the timed
 batches alternate between them (1, 2, 1, 2, ...). A batch's time is the wall time of :func:`pinleg.batch.run`
 (planning, scheduling, the jobs, the summary). The same jobs run alone in this process through ``pinleg``'s
-``main`` (warm) give the single-run time; the overhead per job is the 1-worker batch's time per job minus it.
+``main``, once a round beside the batches (warm), give the single-run time; the overhead per job is the
+1-worker batch's time per job minus it.
 Memory: each worker's resident set size after the batches.
 
 Run alone: ``python -m benchmarks.batch [--rounds N] [--docs]`` (``--docs`` rewrites the measured region of
@@ -55,19 +56,17 @@ def trial_jobs(n: int) -> list[str]:
 
 
 def single_runs(lines: list[str], folder: Path) -> list[float]:
-    """The time (s) of each job run alone in this process (``pinleg`` main), after one warm-up run of each."""
+    """The time (s) of each job run alone in this process (``pinleg`` main), its outputs into ``folder``."""
     times = []
-    for timed in (False, True):
-        for line in lines:
-            argv = shlex.split(line)
-            for i in range(1, len(argv)):
-                if argv[i - 1] in ("--out", "--osim"):
-                    argv[i] = str(folder / argv[i])
-            t0 = time.perf_counter()
-            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-                assert pinleg_main(argv) == 0, line
-            if timed:
-                times.append(time.perf_counter() - t0)
+    for line in lines:
+        argv = shlex.split(line)
+        for i in range(1, len(argv)):
+            if argv[i - 1] in ("--out", "--osim"):
+                argv[i] = str(folder / argv[i])
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            assert pinleg_main(argv) == 0, line
+        times.append(time.perf_counter() - t0)
     return times
 
 
@@ -89,6 +88,7 @@ def measure(rounds: int, log=print) -> dict:
     load_start = load_average()
     walls: dict[int, list[float]] = {1: [], 2: []}
     worker_s: list[float] = []
+    alone_s: list[float] = []  # the mean time of a job alone, a round
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
         folder = Path(tmp)
         t0 = time.perf_counter()
@@ -107,15 +107,15 @@ def measure(rounds: int, log=print) -> dict:
                     walls[n].append(wall)
                     worker_s += [res.seconds for res in result.results.values()] if n == 1 else []
                 log(f"  round {r}, {n} worker(s): {JOBS / wall:.1f} jobs/s")
+            alone = single_runs(lines, folder / f"alone-{r}")  # beside the batches of this round
+            alone_s += [statistics.fmean(alone)] if r else []
         engine = []
         for r in range(rounds):
             t0 = time.perf_counter()
             run(failing_jobs(2 * JOBS), folder / f"fail-{r}", clients[2], progress=False, say=None)
             engine.append(2 * JOBS / (time.perf_counter() - t0))
         rss = {n: sorted(c.run(_rss_mb).values()) for n, c in clients.items()}
-    with tempfile.TemporaryDirectory() as tmp:
-        alone = single_runs(lines, Path(tmp))
-    return {"walls": walls, "rss_mb": rss, "alone_s": alone, "worker_s": worker_s, "start_s": start_s,
+    return {"walls": walls, "rss_mb": rss, "alone_s": alone_s, "worker_s": worker_s, "start_s": start_s,
             "engine_per_s": statistics.median(engine), "load_start": load_start}
 
 
@@ -136,7 +136,7 @@ def section_of(data: dict) -> Section:
     walls, alone = data["walls"], data["alone_s"]
     rate = {n: JOBS / statistics.median(w) for n, w in walls.items()}
     per_job = statistics.median(walls[1]) / JOBS
-    alone_mean = statistics.fmean(alone)
+    alone_mean = statistics.median(alone)
     overhead = per_job - alone_mean
     speedup = rate[2] / rate[1]
     rss = data["rss_mb"]
@@ -144,7 +144,7 @@ def section_of(data: dict) -> Section:
                   [[str(n), f"{rate[n]:.1f}", str(len(walls[n])), f"{1e3 / rate[n]:.1f}",
                     f"{rate[n] / rate[1]:.2f}x", ", ".join(f"{v:.0f}" for v in rss[n])] for n in (1, 2)])
     jobs = Table(["measure", "ms per job"],
-                 [["the job run alone (pinleg main in one process, mean)", f"{1e3 * alone_mean:.1f}"],
+                 [["the job run alone (pinleg main, one process; median of rounds)", f"{1e3 * alone_mean:.1f}"],
                   ["the job inside a worker (scratch, rename, checksum; median)",
                    f"{1e3 * statistics.median(data['worker_s']):.1f}"],
                   ["1-worker batch, wall time / jobs (median of batches)", f"{1e3 * per_job:.1f}"],

@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, bound, copy_into, fk_jacobian_into
+from .planar import PlanarChain, bound, copy_into, fk_jacobian_into, new_path
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
@@ -153,26 +153,6 @@ class BarrierSettings(NamedTuple):
     max_iterations: int
     gtol: float
     xtol: float
-
-
-class Path(NamedTuple):
-    """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
-    ``iterations``, ``status`` (N,) int64), and ``warm``: a trajectory, each target from the previous answer (the
-    first from q0[0]); else independent targets, target i from q0[i]."""
-
-    targets: np.ndarray
-    q0: np.ndarray
-    q: np.ndarray
-    iterations: np.ndarray
-    status: np.ndarray
-    warm: bool
-
-
-def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Path:
-    """A :class:`Path` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
-    n, nq = len(targets), q0.shape[-1]
-    return Path(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
-                np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.int64), bool(warm))
 
 
 # Inside a solve, ``weights`` = (w_b, w_c), the objective's weights of the barrier and of the comfort term, and
@@ -536,7 +516,7 @@ def solve_one(chain, s, target, q):
 
 @njit(cache=True)
 def solve_path(chain, s, path):
-    """:func:`solve_one` for each target of the :class:`Path` (its answers filled in), with the
+    """:func:`solve_one` for each target of the :class:`~pinleg.kernels.planar.Path` (its answers filled in), with the
     :class:`BarrierSettings` ``s``."""
     q_out = path.q
     q = np.empty(q_out.shape[1])

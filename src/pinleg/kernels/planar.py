@@ -212,6 +212,26 @@ def planar_fk_jacobian_batch(chain, q):
     return tips, jacs
 
 
+class Path(NamedTuple):
+    """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
+    ``iterations``, ``status`` (N,) int64), and ``warm``: a trajectory, each target from the previous answer (the
+    first from q0[0]); else independent targets, target i from q0[i]."""
+
+    targets: np.ndarray
+    q0: np.ndarray
+    q: np.ndarray
+    iterations: np.ndarray
+    status: np.ndarray
+    warm: bool
+
+
+def new_path(targets: np.ndarray, q0: np.ndarray, warm: bool) -> Path:
+    """A :class:`Path` of targets (N, 2) from q0 (1 or N, nq), its answer arrays allocated."""
+    n, nq = len(targets), q0.shape[-1]
+    return Path(np.ascontiguousarray(targets, dtype=np.float64), np.ascontiguousarray(q0, dtype=np.float64),
+                np.empty((n, nq)), np.empty(n, np.int64), np.empty(n, np.int64), bool(warm))
+
+
 class Bounds(NamedTuple):
     """What the verdict checks answers against: the limits ``lower``, ``upper`` (nq,) rad, the tolerance ``tol``
     (m), and ``limits`` (whether success needs the answer inside the limits)."""

@@ -39,6 +39,7 @@ from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
 from ..kernels import barrier as kernel
 from ..kernels.ccd import serial_chain
+from ..kernels.planar import Path
 from . import register
 from ._common import bounded_least_squares, task_hessian_dot
 from .base import RawBatch, RawSolution, StopReason, stack_raw, start_rows
@@ -182,8 +183,8 @@ class OptimizationSolver(BatchSolver):
         start, done = np.ascontiguousarray(q0, dtype=float), 0
         while done < n:
             part = slice(done, n)
-            path = kernel.Path(targets[part], start if warm else start[part], q[part], iterations[part],
-                               status[part], warm)
+            path = Path(targets[part], start if warm else start[part], q[part], iterations[part],
+                    status[part], warm)
             self._solve_path_kernel(self._chain, self._settings, path)
             error = task.error(q[part], targets[part])
             bad = np.flatnonzero(error > self.tol)

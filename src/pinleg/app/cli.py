@@ -16,9 +16,9 @@ from typing import NamedTuple
 from .. import _interrupt as interrupt
 from ..errors import OptionError, PinlegError
 
-#: Methods whose one-target ``pinleg solve X Y`` runs its compiled kernels as plain Python (numba's
-#: ``NUMBA_DISABLE_JIT``, set before numba is imported): the same code and answer, without the second or so that
-#: starting numba's compiler and loading the kernels from its cache takes in a fresh process.
+#: Methods whose one-target ``pinleg solve X Y`` runs its kernels as plain Python (``NUMBA_DISABLE_JIT``, set
+#: before any kernel is imported, read by :mod:`pinleg.kernels.jit`): the same code and answer, without importing
+#: numba, starting its compiler and loading the kernels from its cache in a fresh process.
 INTERPRETED = ("analytical",)
 
 

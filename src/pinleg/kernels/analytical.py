@@ -36,8 +36,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from .jit import njit
 from .planar import packed_floats, tip_verdict_packed
 
 TWO_PI = 2.0 * math.pi

@@ -21,16 +21,11 @@ compiled on first use and cached on disk; :func:`warmup` compiles them ahead of 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit, typeof
-from numba.core.cpu import CPUTargetOptions
 
-#: ``njit`` options of a loop without reference counts (:func:`tip_errors_loop`, the LMDLS loop). ``_nrt`` is a
-#: private option of numba's CPU target: where a numba release lacks it, the loop compiles with the counts (same
-#: answers, slower).
-NO_REFCOUNTS: dict[str, Any] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+from .jit import NO_REFCOUNTS, njit
 
 
 class PlanarChain(NamedTuple):
@@ -350,6 +345,8 @@ def bound(dispatcher, *args):
     itself), the dispatcher itself (the same answers)."""
     if not hasattr(dispatcher, "compile"):
         return dispatcher
+    from numba import typeof
+
     signature = tuple(typeof(a) for a in args)
     dispatcher.compile(signature)
     result = getattr(dispatcher, "overloads", {}).get(signature)

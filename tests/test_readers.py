@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -60,18 +62,29 @@ def test_units_from_the_header(tmp_path):
         read_trc(_write_trc(tmp_path / "in.trc", pos, unit="inch"))
 
 
-def test_c3d_units_from_point_units(tmp_path):
+def write_one_marker_c3d(path: str, unit: str, scale: float) -> None:
+    """A C3D of one marker A at (0.1, 0.2, 0.3) m over 5 frames at 50 Hz, in ``unit`` (``scale`` per metre)."""
     import ezc3d
+
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = np.array([50.0])
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("A",)
+    c.add_parameter("POINT", "UNITS", [unit])
+    pts = np.ones((4, 1, 5))
+    pts[:3, 0, :] = np.array([[0.1, 0.2, 0.3]]).T * scale
+    c["data"]["points"] = pts
+    c.write(path)
+
+
+def test_c3d_units_from_point_units(tmp_path):
+    # the files are written in a process of their own: in the whole suite's process, after other tests, ezc3d's
+    # writer has failed with a SWIG overload error on a parameter's shape (not when this file runs alone)
+    spawn = multiprocessing.get_context("spawn")
     for unit, scale in (("mm", 1000.0), ("m", 1.0)):
-        c = ezc3d.c3d()
-        c["parameters"]["POINT"]["RATE"]["value"] = np.array([50.0])
-        c["parameters"]["POINT"]["LABELS"]["value"] = ("A",)
-        c.add_parameter("POINT", "UNITS", [unit])
-        pts = np.ones((4, 1, 5))
-        pts[:3, 0, :] = np.array([[0.1, 0.2, 0.3]]).T * scale
-        c["data"]["points"] = pts
-        c.write(str(tmp_path / f"{unit}.c3d"))
-        data = read_c3d(tmp_path / f"{unit}.c3d")
+        path = tmp_path / f"{unit}.c3d"
+        with ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
+            pool.submit(write_one_marker_c3d, str(path), unit, scale).result(timeout=120)
+        data = read_c3d(path)
         np.testing.assert_allclose(data.marker("A"), np.tile([0.1, 0.2, 0.3], (5, 1)), atol=1e-6)
         np.testing.assert_allclose(data.t, np.arange(5) / 50.0)
 

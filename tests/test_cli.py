@@ -114,15 +114,15 @@ def _root():
 
 def test_one_analytical_target_runs_the_kernels_as_python_with_the_same_answer(leg):
     """`pinleg solve X Y --method analytical` in a fresh process: numba's JIT off (the kernels run as Python,
-    no compiler started), `import pinleg.app.cli` loads neither numba nor Pinocchio, and the answer is the compiled
-    solver's in this process."""
+    no compiler started), `import pinleg.app.cli` loads neither numba nor Pinocchio, the solve does not import
+    numba at all, and the answer is the compiled solver's in this process."""
     code = ("import json, sys\nfrom pinleg.app.cli import main\nbefore = sorted(sys.modules)\n"
-            "rc = main(['solve', '0.8', '0.2', '--method', 'analytical'])\nimport numba\n"
-            "print(json.dumps([rc, numba.config.DISABLE_JIT, before]))")
+            "rc = main(['solve', '0.8', '0.2', '--method', 'analytical'])\nused = 'numba' in sys.modules\n"
+            "import numba\nprint(json.dumps([rc, numba.config.DISABLE_JIT, before, used]))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     lines = proc.stdout.strip().splitlines()
-    rc, disabled, before = json.loads(lines[-1])
-    assert rc == 0 and disabled, proc.stderr
+    rc, disabled, before, used = json.loads(lines[-1])
+    assert rc == 0 and disabled and not used, proc.stderr
     assert not [m for m in before if m.startswith(("numba", "pinocchio", "numpy"))]
     answer = json.loads("\n".join(lines[:-1]))
     compiled = pinleg.solve(leg, [0.8, 0.2], method="analytical")

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .linalg import cholesky, cholesky_solve
 from .planar import PlanarChain
 
 #: reason codes of :func:`fit_sequence`
@@ -111,36 +112,6 @@ def _normal_equations(frames, pos, x, jac, target, sw, g, a, h):
 
 
 @njit(cache=True)
-def _cholesky_solve(m, b):
-    """Solve m x = b in place (x into b) for a symmetric m, by its Cholesky factor (into m's lower triangle);
-    False if m is not positive definite."""
-    n = b.shape[0]
-    for j in range(n):
-        s = m[j, j]
-        for k in range(j):
-            s -= m[j, k] * m[j, k]
-        if s <= 0.0:
-            return False
-        m[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            s = m[i, j]
-            for k in range(j):
-                s -= m[i, k] * m[j, k]
-            m[i, j] = s / m[j, j]
-    for j in range(n):
-        s = b[j]
-        for k in range(j):
-            s -= m[j, k] * b[k]
-        b[j] = s / m[j, j]
-    for j in range(n - 1, -1, -1):
-        s = b[j]
-        for k in range(j + 1, n):
-            s -= m[k, j] * b[k]
-        b[j] = s / m[j, j]
-    return True
-
-
-@njit(cache=True)
 def _damped_step(h, a, g, free, lam, dq, m):
     """dq solving (H + lam diag(A)) dq = -g over the free joints (0 elsewhere), A = J^T W J; False where the
     matrix is not positive definite (H can be indefinite far from a minimum: lam then grows)."""
@@ -150,7 +121,10 @@ def _damped_step(h, a, g, free, lam, dq, m):
             m[j, k] = h[j, k] if (free[j] and free[k]) else 0.0
         m[j, j] = h[j, j] + lam * max(a[j, j], 1e-12) if free[j] else 1.0
         dq[j] = -g[j] if free[j] else 0.0
-    return _cholesky_solve(m, dq)
+    if not cholesky(m, n):
+        return False
+    cholesky_solve(m, dq, n)
+    return True
 
 
 @njit(cache=True)

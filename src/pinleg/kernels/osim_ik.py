@@ -46,6 +46,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .linalg import cholesky, cholesky_solve
 from .osim import FIXED, ROTATE, TRANSLATE, _horner, _piece, complete_into
 
 #: status codes of a frame
@@ -446,40 +447,6 @@ def _hold(prob, x, grad, active, held):
 
 
 @njit(cache=True)
-def _cholesky(a, n):
-    """a[:n, :n] = its Cholesky factor L (lower triangle), in place; False if not positive definite."""
-    for j in range(n):
-        d = a[j, j]
-        for k in range(j):
-            d -= a[j, k] * a[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        a[j, j] = d
-        for i in range(j + 1, n):
-            s = a[i, j]
-            for k in range(j):
-                s -= a[i, k] * a[j, k]
-            a[i, j] = s / d
-    return True
-
-
-@njit(cache=True)
-def _triangular_solves(a, b, n):
-    """b[:n] = (L L^T)^-1 b[:n] with the factor L in a[:n, :n]."""
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= a[i, k] * b[k]
-        b[i] = s / a[i, i]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for k in range(i + 1, n):
-            s -= a[k, i] * b[k]
-        b[i] = s / a[i, i]
-
-
-@njit(cache=True)
 def _step(prob, x, work, mu, newton):
     """The damped step over the coordinates not held (Newton's with the second-order term when ``newton``,
     else Gauss-Newton's), projected on the bounds, into work.x_t; returns the largest coordinate change, or -1
@@ -499,11 +466,11 @@ def _step(prob, x, work, mu, newton):
             chol[a, b] = hess[idx[a], idx[b]] + (curv[idx[a], idx[b]] if newton else 0.0)
         chol[a, a] += mu * hess[idx[a], idx[a]] + eps
         rhs[a] = -work.cur.grad[idx[a]]
-    if not _cholesky(chol, n):
+    if not cholesky(chol, n):
         work.state[0] = 0
         return -1.0
     work.state[0] = n
-    _triangular_solves(chol, rhs, n)
+    cholesky_solve(chol, rhs, n)
     work.x_t[:] = x
     longest = 0.0
     for a in range(n):
@@ -599,7 +566,7 @@ def _chord(rec, prob, f, x, work, cost, first):
     n = work.state[0]
     for a in range(n):
         work.rhs[a] = -work.trial.grad[work.free_index[a]]
-    _triangular_solves(work.chol, work.rhs, n)
+    cholesky_solve(work.chol, work.rhs, n)
     longest = 0.0
     for a in range(n):
         u = work.free_index[a]
@@ -692,7 +659,7 @@ def _predict(prob, f, x, work):
     _gradient_change(prob, f, work, dg)
     for a in range(n):
         work.rhs[a] = -dg[work.free_index[a]]
-    _triangular_solves(work.chol, work.rhs, n)
+    cholesky_solve(work.chol, work.rhs, n)
     work.step[:] = 0.0
     for a in range(n):
         work.step[work.free_index[a]] = work.rhs[a]

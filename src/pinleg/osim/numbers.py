@@ -19,6 +19,7 @@ from numba import njit
 DIGITS = 15
 #: 10^0 ... 10^22, the powers of ten a double holds exactly.
 POWERS = np.array([10.0**k for k in range(23)])
+LOG10_2 = math.log10(2.0)
 
 
 @njit(cache=True)
@@ -29,7 +30,7 @@ def _put(out, n, text):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _scaled(a, e):
     """a 10^(14 - e), rounded: by exact powers of ten (products, or quotients for the negative powers)."""
     k = DIGITS - 1 - e
@@ -42,10 +43,11 @@ def _scaled(a, e):
     return round(a * POWERS[k]) if k >= 0 else round(a / POWERS[-k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mantissa(a):
-    """(M, e): a = M 10^(e - 14) rounded, 10^14 <= M < 10^15 (a > 0)."""
-    e = int(math.floor(math.log10(a)))
+    """(M, e): a = M 10^(e - 14) rounded, 10^14 <= M < 10^15 (a > 0). e first from the binary exponent (a
+    logarithm costs more), then corrected by one where M falls outside."""
+    e = int(math.floor((math.frexp(a)[1] - 1) * LOG10_2))
     m = _scaled(a, e)
     if m >= 10**DIGITS:
         e += 1
@@ -56,20 +58,21 @@ def _mantissa(a):
     return min(max(m, 10 ** (DIGITS - 1)), 10**DIGITS - 1), e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _digits(m, digits):
-    """The decimal digits of m into ``digits`` (most significant first); how many remain without the trailing
-    zeros (at least one)."""
+    """The decimal digits of m (< 10^15) into ``digits`` (most significant first); how many remain without the
+    trailing zeros (at least one). Unsigned: Python's floor division of signed integers costs more."""
+    ten, v = np.uint64(10), np.uint64(m)
     for i in range(DIGITS - 1, -1, -1):
-        digits[i] = m % 10
-        m //= 10
+        digits[i] = v % ten
+        v //= ten
     count = DIGITS
     while count > 1 and digits[count - 1] == 0:
         count -= 1
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _exponent(out, n, e):
     """``e-05``, ``e+17``: C's exponent (a sign, at least two digits)."""
     out[n], out[n + 1] = 101, 45 if e < 0 else 43  # e- or e+
@@ -82,7 +85,7 @@ def _exponent(out, n, e):
     return n + 2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _scientific(out, n, digits, count, e):
     """d.ddde+XX."""
     out[n] = 48 + digits[0]
@@ -96,7 +99,7 @@ def _scientific(out, n, digits, count, e):
     return _exponent(out, n, e)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _positional(out, n, digits, count, e):
     """0.000ddd (e < 0), ddd.ddd or ddd000."""
     if e < 0:

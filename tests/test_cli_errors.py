@@ -233,9 +233,7 @@ def test_ctrl_c_leaves_the_earlier_run_intact(tmp_path, phase):
         argv, wait = ["--methods", "analytical", "--samples", "501", "--repeats", "1"], \
             _building(tmp_path, "run", "table5.md")
     proc = _interrupt(["reproduce", "--out", str(out), "--quiet", "--no-animations", *argv], tmp_path, wait)
-    # 130, or ended by SIGINT itself after the message (-2 here; a shell shows both as 130): the latter is seen
-    # in about half the runs of the solving phase, and why the interpreter re-raises after the status is not known
-    assert proc.returncode in (130, -signal.SIGINT), proc.stderr
+    assert proc.returncode == 130, proc.stderr  # not -SIGINT: see the next test
     assert proc.stderr == "pinleg reproduce: interrupted\n"
     assert snapshot(out) == before  # the earlier run, byte for byte
     assert leftovers(tmp_path) == []
@@ -286,6 +284,34 @@ def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monke
     assert capsys.readouterr().err == "pinleg reproduce: interrupted\n"
     assert snapshot(out) == before
     assert leftovers(tmp_path) == []
+
+
+#: A ``python -m`` program whose Ctrl-C lands in code run from a string, as one that lands while numba is imported
+#: (namedtuple and dataclasses exec such code for each class they make; the solving phase above is interrupted
+#: there in about half its runs): CPython then kills the process with SIGINT at exit unless told it was handled.
+INTERRUPTED_IN_EXEC = """\
+import sys
+
+import pinleg.app.reproduce
+from pinleg.app.cli import main
+
+
+def precompile(names, helper=None):
+    exec("raise KeyboardInterrupt", {})
+
+
+pinleg.app.reproduce.precompile = precompile
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_ctrl_c_in_code_run_from_a_string_still_exits_130(tmp_path):
+    (tmp_path / "interrupted_in_exec.py").write_text(INTERRUPTED_IN_EXEC)
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "interrupted_in_exec", "reproduce", "--out", str(out), "--methods",
+                           "mppi", *QUICK_RUN[2:]], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert (proc.returncode, proc.stderr) == (130, "pinleg reproduce: interrupted\n")
+    assert not out.exists() and leftovers(tmp_path) == []
 
 
 def test_ctrl_c_without_an_earlier_run_leaves_nothing(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import signal
 import sys
 
 import pytest
@@ -13,8 +14,10 @@ from pinleg.app import interrupts as interrupt
 def _from_c(exc: BaseException) -> None:
     """Raise ``exc`` inside a ctypes callback, as numba's compiler would see a Ctrl-C: Python cannot raise it
     through the C frame and reports it to sys.unraisablehook instead."""
+
     def raising():
         raise exc
+
     ctypes.CFUNCTYPE(None)(raising)()
 
 
@@ -60,3 +63,11 @@ def test_an_error_caused_by_an_interrupt_is_an_interrupt():
     assert interrupt.is_interrupt(_system_error_from(KeyboardInterrupt()))
     assert not interrupt.is_interrupt(_system_error_from(ValueError("bad")))
     assert not interrupt.is_interrupt(SystemError("alone"))
+
+
+def test_sigint_is_ignored_within_the_block_and_handled_as_before_after():
+    previous = signal.getsignal(signal.SIGINT)
+    with interrupt.ignoring():
+        signal.raise_signal(signal.SIGINT)  # dropped
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    assert signal.getsignal(signal.SIGINT) is previous

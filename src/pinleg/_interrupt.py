@@ -13,11 +13,21 @@ then finish its work and replace an earlier run that the user meant to keep.
 An interrupt that lands while C code runs can also come out as a ``SystemError`` ("returned a result with an
 exception set") whose cause is the ``KeyboardInterrupt``: numba loading a kernel from its disk cache is one such
 place. :func:`is_interrupt` tells such an error from a real one.
+
+A ``KeyboardInterrupt`` that leaves code run from a string (``exec``/``eval`` of source text, which
+``collections.namedtuple`` and ``dataclasses`` do for every class they make, hundreds of times while numba is
+imported) makes CPython note an unhandled interrupt, and catching the exception later does not undo the note: at
+the end of ``python -m pinleg.app.cli`` (``Py_RunMain``) the interpreter then resets SIGINT to its default and
+kills itself with it, whatever status the command returned (-2 in :mod:`subprocess`; a shell shows 130 either
+way). A front end that handles an interrupt calls :func:`handled`, which clears that note, inside
+:func:`ignoring`, so that a second Ctrl-C does not cut its report short.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -30,6 +40,7 @@ def _hook(previous):
             _lost.append(unraisable.exc_value or KeyboardInterrupt())
         else:
             previous(unraisable)
+
     return hook
 
 
@@ -63,3 +74,26 @@ def is_interrupt(exc: BaseException) -> bool:
         seen.add(id(link))
         link = link.__cause__ or link.__context__
     return False
+
+
+def handled() -> None:
+    """Tell the interpreter that the interrupt was handled: the process then exits with the status the command
+    returns. CPython clears its unhandled-interrupt note (see the module's docstring) each time it starts to run
+    code from a string; running the empty module does only that."""
+    exec("", {})
+
+
+@contextmanager
+def ignoring() -> Iterator[None]:
+    """Within the block, SIGINT is ignored (a second Ctrl-C while an interrupted command cleans up and reports is
+    dropped); the previous handler is restored after. Outside the main thread, or when the handler is not one
+    Python set, the block runs unchanged."""
+    previous = signal.getsignal(signal.SIGINT) if threading.current_thread() is threading.main_thread() else None
+    if previous is None:
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -531,7 +531,9 @@ def run(args: argparse.Namespace) -> int:
     except (KeyboardInterrupt, SystemError) as exc:  # Ctrl-C inside C code (numba's cache loader): SystemError
         if not interrupt.is_interrupt(exc):
             raise
-        print(f"pinleg {args.command}: interrupted", file=sys.stderr)
+        with interrupt.ignoring():
+            print(f"pinleg {args.command}: interrupted", file=sys.stderr)
+            interrupt.handled()  # else python -m may end by SIGINT after returning 130 (pinleg._interrupt)
         return 130
     except OSError as exc:
         print(f"pinleg {args.command}: error: {exc}", file=sys.stderr)

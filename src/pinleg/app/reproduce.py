@@ -328,9 +328,10 @@ def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats:
         write_atomic(tmp / "results.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
         _swap(tmp, out)
     except BaseException:
-        if helper is not None:
-            helper.kill()
-        shutil.rmtree(tmp, ignore_errors=True)
+        with interrupt.ignoring():  # a second Ctrl-C does not leave the temporary folder behind
+            if helper is not None:
+                helper.kill()
+            shutil.rmtree(tmp, ignore_errors=True)
         raise
     return doc
 

@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, bound, copy_into, fk_jacobian_into, new_path
+from .planar import PlanarChain, bound, copy_into, fk_jacobian_into, new_path, path_start_into
 
 #: Status codes the solver turns into reasons.
 CONVERGED, MAX_ITERATIONS, STALLED, SINGULAR = 0, 1, 2, 3
@@ -521,10 +521,7 @@ def solve_path(chain, s, path):
     q_out = path.q
     q = np.empty(q_out.shape[1])
     for i in range(path.targets.shape[0]):
-        if path.warm:
-            copy_into(q, path.q0[0] if i == 0 else q_out[i - 1])
-        else:
-            copy_into(q, path.q0[i])
+        path_start_into(q, path, i)
         path.iterations[i], path.status[i] = solve_one(chain, s, path.targets[i], q)
         copy_into(q_out[i], q)
 

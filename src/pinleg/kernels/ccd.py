@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .planar import PlanarChain, bound, copy_into, fk_jacobian_into, planar_chain
+from .planar import PlanarChain, bound, copy_into, fk_jacobian_into, path_start_into, planar_chain
 
 #: Sweeps between two recomputations of the levers from the kinematics.
 REFRESH = 25
@@ -173,10 +173,7 @@ def solve_path(chain, s, path):
     q_out = path.q
     q = np.empty(q_out.shape[1])
     for i in range(path.targets.shape[0]):
-        if path.warm:
-            copy_into(q, path.q0[0] if i == 0 else q_out[i - 1])
-        else:
-            copy_into(q, path.q0[i])
+        path_start_into(q, path, i)
         path.iterations[i], path.status[i], path.used[i] = solve_one(
             chain, s.lower, s.upper, path.targets[i], q, s.starts, s.tol, s.max_sweeps, s.stall, s.restart_above)
         copy_into(q_out[i], q)

@@ -207,6 +207,16 @@ def planar_fk_jacobian_batch(chain, q):
     return tips, jacs
 
 
+@njit(cache=True)
+def path_start_into(q, path, i):
+    """q = the start of target i of a path record (:class:`Path`, or a kernel's own with the fields ``q0``, ``q``
+    and ``warm``): the previous answer ``q[i - 1]`` on a trajectory (``q0[0]`` for the first), else ``q0[i]``."""
+    if path.warm:
+        copy_into(q, path.q0[0] if i == 0 else path.q[i - 1])
+    else:
+        copy_into(q, path.q0[i])
+
+
 class Path(NamedTuple):
     """One call's targets (N, 2) m and starts ``q0`` (1 or N, nq) rad, its answers filled in (``q`` (N, nq) rad,
     ``iterations``, ``status`` (N,) int64), and ``warm``: a trajectory, each target from the previous answer (the

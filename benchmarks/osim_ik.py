@@ -4,8 +4,8 @@ Pipelines: the gait2392 example of examples/data (``subject01_Setup_IK.xml``: 12
 coordinates), and any other ``InverseKinematicsTool`` setup listed in the environment variable
 ``PINLEG_OSIM_SETUPS`` (paths separated by ``os.pathsep``). Each runs in a temporary copy of the files it names
 (both tools write beside the setup), from a working directory that is not the setup's, in one warm process.
-Per pipeline, the runs alternated in rounds (OpenSim whole, OpenSim one frame, then ``OURS`` runs of each of
-pinleg's: pinleg whole, one frame, solve alone whole, one frame):
+Per pipeline, the runs alternated in rounds, each whole run followed by its one-frame run (OpenSim's once a
+round, then ``OURS`` pairs of pinleg's ``run_setup`` and ``OURS`` pairs of its solve alone):
 
 - the whole run: OpenSim's ``tool.run()`` on the setup as it is (its own ``accuracy``) and pinleg's
   ``run_setup(path)`` (reading the model and markers, solving, writing the same files);
@@ -15,8 +15,10 @@ pinleg's: pinleg whole, one frame, solve alone whole, one frame):
 - the answer: every coordinate of ``run_setup`` against OpenSim's tool run to convergence (``accuracy`` 1e-9):
   the largest RMS and the largest deviation over the coordinates (rotations in degrees, translations in mm).
 
-Medians of the runs' wall times, and the best run (the least disturbed by other processes) in brackets; and
-the per-frame ratio of the medians of the processes' CPU times (steadier on a loaded machine).
+Whole runs: the median of the wall times, and the best run (the least disturbed by other processes) in
+brackets. Per frame: the median over the pairs of their difference, and the difference of the best runs in
+brackets; and the per-frame ratio of the same medians of the processes' CPU times (steadier on a loaded
+machine).
 ``python -m benchmarks.osim_ik [--quick] [--docs]``; ``--docs`` writes the table into its region of
 docs/benchmarks.md.
 """
@@ -42,7 +44,7 @@ EXAMPLE = ROOT / "examples" / "data" / "opensim_gait2392" / "subject01_Setup_IK.
 DOCS = ROOT / "docs" / "benchmarks.md"
 REGION = "osim-ik-speed"
 #: pinleg runs per OpenSim run (they are short: more of them steady the medians of their differences).
-OURS = 5
+OURS = 10
 
 
 @contextlib.contextmanager
@@ -120,13 +122,16 @@ def timed(fn, *args) -> tuple[float, float]:
 
 
 def alternated(runs: dict, repeats: int, ours: int) -> dict[str, np.ndarray]:
-    """The callables of ``runs`` in rounds (each OpenSim run, then ``ours`` runs of each pinleg one), ``repeats``
-    rounds; their (wall, CPU) times (s), (runs, 2)."""
+    """The callables of ``runs`` (pairs ``name``, ``name_one`` in order) in rounds: each pair's runs alternated,
+    whole then one frame (OpenSim's once a round, pinleg's ``ours`` times), ``repeats`` rounds; their (wall, CPU)
+    times (s), (runs, 2), the i-th run of ``name`` paired with the i-th of ``name_one``."""
     times: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
+    pairs = [name for name in runs if not name.endswith("_one")]
     for _ in range(repeats):
-        for name, fn in runs.items():
+        for name in pairs:
             for _ in range(1 if name.startswith("tool") else ours):
-                times[name].append(fn())
+                times[name].append(runs[name]())
+                times[name + "_one"].append(runs[name + "_one"]())
     return {name: np.array(t) for name, t in times.items()}
 
 
@@ -164,18 +169,18 @@ def measure(setup_path: Path, repeats: int) -> dict:
     t = alternated(runs, repeats, OURS)
     med = {k: float(np.median(v[:, 0])) for k, v in t.items()}
     low = {k: float(v[:, 0].min()) for k, v in t.items()}
-    cpu = {k: float(np.median(v[:, 1])) for k, v in t.items()}
 
-    def per_frame(stat: dict, name: str) -> float:
-        return (stat[name] - stat[name + "_one"]) / (frames - 1)
+    def per_frame(name: str, column: int = 0) -> float:
+        """The median over the paired runs of (whole - one frame) / (frames - 1)."""
+        return float(np.median(t[name][:, column] - t[name + "_one"][:, column])) / (frames - 1)
 
     row = {"name": f"{model.name} ({setup_path.name})", "frames": frames, "coordinates": len(model.coordinates),
            "markers": len(first.result.marker_names), "accuracy": setup.accuracy, "repeats": repeats,
            "iterations": float(first.result.iterations.mean()), "converged": bool(first.result.success.all())}
     for key in ("tool", "ours", "solve"):
-        row[f"{key}_frame"] = (per_frame(med, key), per_frame(low, key))
+        row[f"{key}_frame"] = (per_frame(key), (low[key] - low[key + "_one"]) / (frames - 1))
         row[f"{key}_run"] = (med[key], low[key])
-        row[f"{key}_frame_cpu"] = per_frame(cpu, key)
+        row[f"{key}_frame_cpu"] = per_frame(key, 1)
     return row | deviation(setup_path, model, first.result.values)
 
 
@@ -224,12 +229,13 @@ def osim_ik(ctx: Context) -> Section:
             os.chdir(here)
     text = (f"OpenSim {opensim.__version__}'s `InverseKinematicsTool.run()` and pinleg's `run_setup` on the same "
             "setup files (a copy of each pipeline, a working directory that is not the setup's, one warm process, "
-            f"{repeats} rounds, each OpenSim's runs then {OURS} of each of pinleg's; medians, the best run in "
-            "brackets). Per frame: (whole run - "
-            "one-frame run) / (frames - 1), the one-frame run being the setup with its time range cut to its first "
-            "frame; OpenSim at the setup's own accuracy, pinleg converged (its default tolerance). The solve_ik "
-            "column is the same difference for the solve alone, on the inputs in memory. The CPU-time ratio is "
-            "that of the medians of the processes' CPU times (steadier than wall times on a loaded machine). "
+            f"{repeats} rounds, each OpenSim's whole and one-frame run, then {OURS} such pairs of each of pinleg's). "
+            "Per frame: (whole run - one-frame run) / (frames - 1), the one-frame run being the setup with its time "
+            "range cut to its first frame, the median over the pairs (the difference of the best runs in "
+            "brackets); OpenSim at the setup's own accuracy, pinleg converged (its default tolerance). Whole runs: "
+            "medians, the best run in brackets. The solve_ik column is the same difference for the solve alone, on "
+            "the inputs in memory. The CPU-time ratio is that of the same medians of the processes' CPU times "
+            "(steadier than wall times on a loaded machine). "
             "Deviation: every "
             "coordinate of pinleg's answer against OpenSim's tool run at accuracy 1e-9, the largest RMS and the "
             "largest value over the coordinates.")

@@ -44,6 +44,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(1, str(Path(__file__).resolve().parents[1]))
+from benchmarks.osim_ik import quiet_stdout  # noqa: E402  (OpenSim's C++ output silenced, as the benchmark does)
 from check_osim_models import compare  # noqa: E402  (the model check, next to this script)
 
 from pinleg.errors import PinlegError  # noqa: E402
@@ -109,20 +111,6 @@ def run_pinleg(setup, check: Check) -> None:
         check.note = lines[-1][:160] if lines else ""
 
 
-@contextlib.contextmanager
-def quiet():
-    """OpenSim's C++ output (its model summary on stdout) sent to /dev/null while the block runs."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    with open(os.devnull, "w") as null:
-        os.dup2(null.fileno(), 1)
-        try:
-            yield
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-
-
 def run_opensim(opensim, setup, accuracy: float, folder: Path) -> tuple[Path, float]:
     """OpenSim's tool on the setup at ``accuracy``, its .mot written into ``folder``: (path, wall time s)."""
     tool = opensim.InverseKinematicsTool(str(setup.source))
@@ -137,7 +125,7 @@ def run_opensim(opensim, setup, accuracy: float, folder: Path) -> tuple[Path, fl
     start = time.perf_counter()
     try:
         os.chdir(setup.source.parent)
-        with quiet():
+        with quiet_stdout():
             tool.run()
     finally:
         os.chdir(here)
@@ -147,7 +135,7 @@ def run_opensim(opensim, setup, accuracy: float, folder: Path) -> tuple[Path, fl
 def opensim_markers(opensim, path: Path, q: np.ndarray, names: list[str]) -> np.ndarray:
     """(N, K, 3) the markers ``names`` in ground as OpenSim's own model places them at each row of ``q``
     (every coordinate, model order, SI; coupled ones as the answer gives them)."""
-    with quiet():
+    with quiet_stdout():
         model = opensim.Model(str(path))
         state = model.initSystem()
     coords, marker_set = model.getCoordinateSet(), model.getMarkerSet()

@@ -8,16 +8,19 @@ Per frame the cost is OpenSim's assembly goal (Simbody's ``Markers`` and ``QValu
 over the tracked markers i observed in the frame (a NaN marker drops out of the sums, W included) and the
 coordinate tasks j. The kinematics are the model's record (:class:`pinleg.kernels.osim.OsimKinematics`: its
 operations, functions and couplers), evaluated here for the tracked markers only, each body's frame held in
-scalars while its operations apply (:func:`_forward`), and the Jacobian written over the free coordinates that
-move each marker (its support), not over every coordinate of every marker. The Gauss-Newton matrix
-H = J^T S J + C and the gradient g = J^T S e + C (q - t) (S = w_i / W on a marker's rows) are
-summed over each marker's support only. The markers' second-order term
-sum_i w_i e_i . d2x_i/dq2 comes from the kinematics the FK leaves (each operation's axis a_k and origin o_k in
-ground): for operations j before (or equal to) k on a chain, d2x / dtheta_j dtheta_k = a_j x v_k when j rotates
-(v_k = a_k x (x - o_k), or a_k for a translation), 0 when it translates, so a pair adds g_j g_k a_j . U_k with
-U_k = sum_i w_i v_k(x_i) x e_i, which per body is P a - o (E.a) - a (s - o.E) from the moments P = sum w x e^T,
-E = sum w e, s = sum w x.e of the markers it moves (the second derivatives of the axis functions are left out:
-Newton's matrix is then exact up to them, the gradient exactly).
+scalars while its operations apply (:func:`_forward`). No Jacobian is formed: the column of a moving operation k
+at a marker x is v_k = g_k a_k (a translation) or g_k a_k x (x - o_k) (a rotation), with a_k, o_k its axis and
+origin in ground and g_k = d theta / dq its slope, and every sum over markers that H and g need is a sum over the
+markers of a body's subtree (those the operations of the body move) of a few moments (:func:`_aggregates`,
+S = w_i / W): the gradient g = J^T S e + C (q - t) from E = sum w e and M = sum w x x e per operation
+(g_k a_k . E, or g_k a_k . (M - o_k x E)); the Gauss-Newton matrix H = J^T S J + C from sum w, sum w y and
+sum w y y^T (y = x - c, about body 0's origin c) per ordered pair j <= k of operations on a chain, k on body b
+(the markers both move are b's subtree's; (a x u).(b x v) = (a.b)(u.v) - (a.v)(b.u)). The markers'
+second-order term sum_i w_i e_i . d2x_i/dq2 comes from the same pairs: d2x / dtheta_j dtheta_k = a_j x v_k
+when j rotates, 0 when it translates, so a pair adds g_j g_k a_j . U_k with U_k = sum_i w_i v_k(x_i) x e_i,
+which per body is P a - o (E.a) - a (s - o.E) from P = sum w x e^T, E, s = sum w x.e (the second derivatives
+of the axis functions are left out: Newton's matrix is then exact up to them, the gradient exactly). A frame
+costs O(markers + operation pairs), not O(markers x coordinates^2).
 
 A step solves (H' + mu diag(H) + eps I) dq = -g with H' the Newton matrix (Gauss-Newton's when Newton's is not
 positive definite) over the free coordinates not held at a bound (a clamped coordinate at its bound whose
@@ -26,16 +29,16 @@ then, else x10). A frame stops when a step is shorter than ``tolerance`` (the la
 m), or takes without a check a Newton step whose 10 |dq|^2 is below the tolerance (what quadratic convergence
 leaves after it), or when a rejected step is already that short. After a Newton step dq1 that moved every free
 coordinate and is short enough (100 |dq1|^3 below the tolerance), the next step is a chord step: the same
-factorised matrix, the gradient at the new point (its FK and Jacobian, no new matrix); its error is about
+factorised matrix, the gradient at the new point (its FK and first moments, no new matrix); its error is about
 10 |dq1| |dq2| (the matrix is off by O(dq1)), and when that is below the tolerance (and F did not rise) the
 frame ends there; else the full evaluation follows.
 
 A frame starts from the previous answer moved by the first-order response to the change of the measurements
-(the previous frame's factorised matrix and Jacobian: dq = -H^-1 dg, dg = -J^T S dm - C dt) plus what that
-response missed the frame before; without it (other markers observed, no factor), from the linear extrapolation
-of the two answers before when ``extrapolate``. The first frame starts from the default pose, fitted twice:
-directly, and after a fit of the root joint's coordinates alone (the pelvis placed first: a first frame far
-from the default pose), the lower cost kept.
+(the previous frame's factorised matrix and kinematics: dq = -H^-1 dg, dg = -J^T S dm - C dt, from the
+moments of dm as g's from those of e) plus what that response missed the frame before; without it (other
+markers observed, no factor), from the linear extrapolation of the two answers before when ``extrapolate``.
+The first frame starts from the default pose, fitted twice: directly, and after a fit of the root joint's
+coordinates alone (the pelvis placed first: a first frame far from the default pose), the lower cost kept.
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ from .osim import FIXED, ROTATE, TRANSLATE, _horner, _piece, complete_into
 
 #: status codes of a frame
 CONVERGED, MAX_ITERATIONS, NO_MARKERS, FAILED = 0, 1, 2, 3
+#: columns of the body moments (see :func:`_aggregates`)
+AGGREGATES = 23
 
 
 class IKProblem(NamedTuple):
@@ -60,9 +65,8 @@ class IKProblem(NamedTuple):
     markers; marker_weight (K,); free (F,) int: the free coordinates' indices in q; free_of (n,) int: each
     coordinate's free index (-1: not free); lower, upper (F,) bounds (+-inf where not clamped); root (F,) bool:
     the root joint's free coordinates (the first frame's first fit); task_free (C,) int: the free index of each
-    coordinate task; task_weight (C,); task_target (N, C) rad or m; support_ptr (K+1,), support_idx: the free
-    indices that move each marker (CSR); q0 (n,) the default pose; tolerance (rad or m); max_iterations;
-    extrapolate, predict: how a frame starts (see the module doc)."""
+    coordinate task; task_weight (C,); task_target (N, C) rad or m; q0 (n,) the default pose; tolerance (rad or
+    m); max_iterations; extrapolate, predict: how a frame starts (see the module doc)."""
 
     measured: np.ndarray
     marker_index: np.ndarray
@@ -75,8 +79,6 @@ class IKProblem(NamedTuple):
     task_free: np.ndarray
     task_weight: np.ndarray
     task_target: np.ndarray
-    support_ptr: np.ndarray
-    support_idx: np.ndarray
     q0: np.ndarray
     tolerance: float
     max_iterations: int
@@ -98,11 +100,10 @@ class IKOutput(NamedTuple):
 
 
 class Point(NamedTuple):
-    """The terms of F at one configuration: tracked marker positions (K, 3), their Jacobian (3K, F) over the
-    supports, the Gauss-Newton matrix (F, F), the gradient (F,) and the second-order term (F, F)."""
+    """The terms of F at one configuration: tracked marker positions (K, 3), the Gauss-Newton matrix (F, F), the
+    gradient (F,) and the second-order term (F, F)."""
 
     pos: np.ndarray
-    jac: np.ndarray
     hess: np.ndarray
     grad: np.ndarray
     curv: np.ndarray
@@ -111,9 +112,10 @@ class Point(NamedTuple):
 class Work(NamedTuple):
     """Scratch of one call: the terms at the current point and at the trial; the bodies' frames (B, 3, 3),
     (B, 3) and the operations' ground axes, origins and d theta / dq (O, 3), (O, 3), (O,) of the last FK; the
-    body moments (B, 13); the reduced system, the step, the trial point, the held mask and the moved indices;
-    the marker block (3, F); state[0]: the size of the last factorised system (0: none); lag (F,); op_free (O,)
-    int: the free index of the coordinate moving each operation (-1: none)."""
+    body moments (B, AGGREGATES); the reduced system, the step, the trial point, the held mask and the moved
+    indices; the markers' residuals (K, 3); state[0]: the size of the last factorised system (0: none); lag (F,);
+    op_free (O,) int: the free index of the coordinate moving each operation (-1: none); kept.pos and the kept
+    axes, origins and slopes: the kinematics of the current point (work.cur), for the next frame's prediction."""
 
     cur: Point
     trial: Point
@@ -129,10 +131,14 @@ class Work(NamedTuple):
     x_t: np.ndarray
     held: np.ndarray
     free_index: np.ndarray
-    block: np.ndarray
+    res: np.ndarray
     state: np.ndarray
     lag: np.ndarray
     op_free: np.ndarray
+    kept: Point
+    kept_axis: np.ndarray
+    kept_origin: np.ndarray
+    kept_slope: np.ndarray
 
 
 def make_output(n_frames: int, n_markers: int, n_coordinates: int) -> IKOutput:
@@ -144,7 +150,7 @@ def make_output(n_frames: int, n_markers: int, n_coordinates: int) -> IKOutput:
 
 @njit(cache=True)
 def _point(k, nf):
-    return Point(np.zeros((k, 3)), np.zeros((3 * k, nf)), np.zeros((nf, nf)), np.zeros(nf), np.zeros((nf, nf)))
+    return Point(np.zeros((k, 3)), np.zeros((nf, nf)), np.zeros(nf), np.zeros((nf, nf)))
 
 
 @njit(cache=True)
@@ -156,9 +162,10 @@ def _work(rec, prob):
         if rec.op_kind[op] != FIXED:
             op_free[op] = prob.free_of[rec.coord_root[rec.op_coord[op]]]
     return Work(_point(k, nf), _point(k, nf), np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((no, 3)),
-                np.zeros((no, 3)), np.zeros(no), np.zeros((nb, 13)), np.zeros((nf, nf)), np.zeros(nf), np.zeros(nf),
-                np.zeros(n), np.zeros(nf, dtype=np.bool_), np.zeros(nf, dtype=np.int64), np.zeros((3, nf)),
-                np.zeros(1, dtype=np.int64), np.zeros(nf), op_free)
+                np.zeros((no, 3)), np.zeros(no), np.zeros((nb, AGGREGATES)), np.zeros((nf, nf)), np.zeros(nf),
+                np.zeros(nf), np.zeros(n), np.zeros(nf, dtype=np.bool_), np.zeros(nf, dtype=np.int64), np.zeros((k, 3)),
+                np.zeros(1, dtype=np.int64), np.zeros(nf), op_free, _point(k, 0), np.zeros((no, 3)),
+                np.zeros((no, 3)), np.zeros(no))
 
 
 # ---------------------------------------------------------------------------------------------------- kinematics
@@ -252,40 +259,10 @@ def _place(rec, prob, work, pos):
 
 
 @njit(cache=True)
-def _jacobian(rec, prob, work, pt):
-    """The tracked markers' Jacobian over their supports into pt.jac (after :func:`_place`): per marker, the sum
-    over the operations moving its body of slope * (a for a translation, a x (x - o) for a rotation), in the
-    column of the operation's free coordinate (work.op_free)."""
-    jac, pos, axis, origin, slope, col = pt.jac, pt.pos, work.axis, work.origin, work.slope, work.op_free
-    for k in range(prob.marker_index.shape[0]):
-        for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
-            u = prob.support_idx[s]
-            jac[3 * k, u] = jac[3 * k + 1, u] = jac[3 * k + 2, u] = 0.0
-        b = rec.marker_body[prob.marker_index[k]]
-        if b < 0:
-            continue
-        x0, x1, x2 = pos[k, 0], pos[k, 1], pos[k, 2]
-        for j in range(rec.chain_ptr[b], rec.chain_ptr[b + 1]):
-            op = rec.chain_ops[j]
-            u, g = col[op], slope[op]
-            if u < 0 or g == 0.0:
-                continue
-            a0, a1, a2 = axis[op, 0], axis[op, 1], axis[op, 2]
-            if rec.op_kind[op] == ROTATE:
-                d0, d1, d2 = x0 - origin[op, 0], x1 - origin[op, 1], x2 - origin[op, 2]
-                a0, a1, a2 = a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
-            jac[3 * k, u] += g * a0
-            jac[3 * k + 1, u] += g * a1
-            jac[3 * k + 2, u] += g * a2
-
-
-@njit(cache=True)
-def _kinematics(rec, prob, x, work, pt, with_jacobian):
-    """FK at x: the tracked markers' positions into pt.pos and, if asked, their Jacobian into pt.jac."""
+def _kinematics(rec, prob, x, work, pt):
+    """FK at x: the tracked markers' positions into pt.pos (the operations' axes, origins and slopes in work)."""
     _forward(rec, x, work)
     _place(rec, prob, work, pt.pos)
-    if with_jacobian:
-        _jacobian(rec, prob, work, pt)
 
 
 # ---------------------------------------------------------------------------------------------------- F, H, g
@@ -300,71 +277,50 @@ def _observed_weight(meas, weight):
 
 
 @njit(cache=True)
-def _marker_terms(prob, meas, wtot, pt, block):
-    """The markers' share of F, added with theirs of H (upper triangle) and g: each marker's Jacobian over its
-    support gathered into ``block`` (3, F), then its outer product."""
+def _residuals(prob, meas, wtot, pos, res):
+    """res = x_i - m_i of the observed markers (0 for the others); the markers' share of F."""
     cost = 0.0
-    jac, hess, grad = pt.jac, pt.hess, pt.grad
     for k in range(meas.shape[0]):
-        if not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
-            continue
-        w = prob.marker_weight[k] / wtot
-        lo, hi = prob.support_ptr[k], prob.support_ptr[k + 1]
-        e0, e1, e2 = pt.pos[k, 0] - meas[k, 0], pt.pos[k, 1] - meas[k, 1], pt.pos[k, 2] - meas[k, 2]
-        cost += 0.5 * w * (e0 * e0 + e1 * e1 + e2 * e2)
-        for s in range(lo, hi):
-            u = prob.support_idx[s]
-            b0, b1, b2 = jac[3 * k, u], jac[3 * k + 1, u], jac[3 * k + 2, u]
-            block[0, s - lo], block[1, s - lo], block[2, s - lo] = w * b0, w * b1, w * b2
-            grad[u] += w * (b0 * e0 + b1 * e1 + b2 * e2)
-        for s in range(lo, hi):
-            u = prob.support_idx[s]
-            j0, j1, j2 = jac[3 * k, u], jac[3 * k + 1, u], jac[3 * k + 2, u]
-            for t in range(s - lo, hi - lo):
-                hess[u, prob.support_idx[lo + t]] += j0 * block[0, t] + j1 * block[1, t] + j2 * block[2, t]
+        if wtot > 0.0 and math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
+            e0, e1, e2 = pos[k, 0] - meas[k, 0], pos[k, 1] - meas[k, 1], pos[k, 2] - meas[k, 2]
+            cost += 0.5 * prob.marker_weight[k] / wtot * (e0 * e0 + e1 * e1 + e2 * e2)
+        else:
+            e0 = e1 = e2 = 0.0
+        res[k, 0], res[k, 1], res[k, 2] = e0, e1, e2
     return cost
 
 
 @njit(cache=True)
-def _normal_equations(prob, f, x, pt, block):
-    """F at x for frame f (pt.pos, pt.jac already evaluated there), with H and g into pt; -1 if no marker of
-    the frame is observed and no task applies (nothing to fit)."""
-    hess, grad = pt.hess, pt.grad
-    hess[:, :] = 0.0
-    grad[:] = 0.0
-    meas = prob.measured[f]
-    wtot = _observed_weight(meas, prob.marker_weight)
-    if wtot == 0.0 and prob.task_free.shape[0] == 0:
-        return -1.0
-    cost = _marker_terms(prob, meas, wtot, pt, block) if wtot > 0.0 else 0.0
-    for c in range(prob.task_free.shape[0]):
-        u = prob.task_free[c]
-        d = x[prob.free[u]] - prob.task_target[f, c]
-        cost += 0.5 * prob.task_weight[c] * d * d
-        grad[u] += prob.task_weight[c] * d
-        hess[u, u] += prob.task_weight[c]
-    for u in range(hess.shape[0]):  # the lower triangle from the upper one
-        for v in range(u):
-            hess[u, v] = hess[v, u]
-    return cost
-
-
-@njit(cache=True)
-def _aggregates(rec, prob, meas, wtot, pos, agg):
+def _aggregates(rec, prob, meas, wtot, pos, res, agg, centre, second):
     """Per body (tree order), over the observed markers of its subtree with weights w = w_i / W: P = sum w x e^T
-    (agg[:, 0:9], row-major), E = sum w e (agg[:, 9:12]), s = sum w x.e (agg[:, 12]); e = x - m."""
+    (agg[:, 0:9], row-major), E = sum w e (9:12), s = sum w x.e (12), e the residual ``res``; with ``second``
+    also the moments of the positions about the point ``centre`` (3,) (y = x - c): sum w (13), sum w y (14:17)
+    and sum w y y^T (17:23: xx, xy, xz, yy, yz, zz)."""
     agg[:, :] = 0.0
+    c0, c1, c2 = centre[0], centre[1], centre[2]
     for k in range(meas.shape[0]):
         b = rec.marker_body[prob.marker_index[k]]
         if b < 0 or not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
             continue
         w = prob.marker_weight[k] / wtot
         for i in range(3):
-            e_i = pos[k, i] - meas[k, i]
+            e_i = res[k, i]
             for j in range(3):
                 agg[b, 3 * j + i] += w * pos[k, j] * e_i
             agg[b, 9 + i] += w * e_i
             agg[b, 12] += w * pos[k, i] * e_i
+        if second:
+            y0, y1, y2 = pos[k, 0] - c0, pos[k, 1] - c1, pos[k, 2] - c2
+            agg[b, 13] += w
+            agg[b, 14] += w * y0
+            agg[b, 15] += w * y1
+            agg[b, 16] += w * y2
+            agg[b, 17] += w * y0 * y0
+            agg[b, 18] += w * y0 * y1
+            agg[b, 19] += w * y0 * y2
+            agg[b, 20] += w * y1 * y1
+            agg[b, 21] += w * y1 * y2
+            agg[b, 22] += w * y2 * y2
     for b in range(agg.shape[0] - 1, -1, -1):
         parent = rec.body_parent[b]
         if parent >= 0:
@@ -388,14 +344,49 @@ def _moment(translate, axis, origin, agg, b, k):
     return u0, u1, u2
 
 
+@njit(cache=True, inline="always")
+def _pair(kind_j, kind_k, a, o, b_, p, agg, body):
+    """sum_i w_i v_j(x_i) . v_k(x_i) over body ``body``'s subtree, per unit slopes, for ops j, k with ground axes
+    a, b_ and origins o, p about the centre (v = axis for a translation, axis x (x - origin) for a rotation),
+    from the moments of :func:`_aggregates`: (a x u).(b x v) = (a.b)(u.v) - (a.v)(b.u)."""
+    s0 = agg[body, 13]
+    s1 = (agg[body, 14], agg[body, 15], agg[body, 16])
+    ab = a[0] * b_[0] + a[1] * b_[1] + a[2] * b_[2]
+    if kind_j == TRANSLATE and kind_k == TRANSLATE:
+        return s0 * ab
+    if kind_k == TRANSLATE or kind_j == TRANSLATE:  # the rotation's a x (S1 - S0 o) dotted with the other axis
+        r, t, c = (a, b_, o) if kind_k == TRANSLATE else (b_, a, p)
+        d0, d1, d2 = s1[0] - s0 * c[0], s1[1] - s0 * c[1], s1[2] - s0 * c[2]
+        return t[0] * (r[1] * d2 - r[2] * d1) + t[1] * (r[2] * d0 - r[0] * d2) + t[2] * (r[0] * d1 - r[1] * d0)
+    xx, xy, xz, yy, yz, zz = agg[body, 17], agg[body, 18], agg[body, 19], agg[body, 20], agg[body, 21], agg[body, 22]
+    uv = xx + yy + zz - (s1[0] * (o[0] + p[0]) + s1[1] * (o[1] + p[1]) + s1[2] * (o[2] + p[2])) \
+        + s0 * (o[0] * p[0] + o[1] * p[1] + o[2] * p[2])
+    s2b = (xx * b_[0] + xy * b_[1] + xz * b_[2], xy * b_[0] + yy * b_[1] + yz * b_[2],
+           xz * b_[0] + yz * b_[1] + zz * b_[2])
+    a_s1, b_s1 = a[0] * s1[0] + a[1] * s1[1] + a[2] * s1[2], b_[0] * s1[0] + b_[1] * s1[1] + b_[2] * s1[2]
+    a_p, b_o = a[0] * p[0] + a[1] * p[1] + a[2] * p[2], b_[0] * o[0] + b_[1] * o[1] + b_[2] * o[2]
+    av_bu = a[0] * s2b[0] + a[1] * s2b[1] + a[2] * s2b[2] - a_p * b_s1 - a_s1 * b_o + s0 * a_p * b_o
+    return ab * uv - av_bu
+
+
+@njit(cache=True, inline="always")
+def _ground(axis, origin, k, centre):
+    """Operation k's ground axis and its origin about the centre, as tuples."""
+    return ((axis[k, 0], axis[k, 1], axis[k, 2]),
+            (origin[k, 0] - centre[0], origin[k, 1] - centre[1], origin[k, 2] - centre[2]))
+
+
 @njit(cache=True)
-def _curvature(rec, work, curv):
-    """The second-order term of the markers' Hessian, curv = sum_i w_i sum_a e_ia d2 x_ia / dq2 (see the module
-    doc), from work.agg and the kinematics of the last FK: an ordered pair of operations j <= k on a chain adds
-    g_j g_k a_j . U_k when j rotates."""
-    curv[:, :] = 0.0
+def _second_order(rec, work, hess, curv):
+    """The markers' Gauss-Newton matrix hess = J^T S J and second-order term curv (see the module doc), both
+    whole (symmetric), from work.agg and the kinematics of the last FK, by ordered pairs of operations j <= k
+    on a chain (k on body b: the markers both move are b's subtree's): hess gets g_j g_k sum w v_j.v_k
+    (:func:`_pair`), curv g_j g_k a_j . U_k when j rotates."""
     kind, ops, ptr, col, slope, axis = rec.op_kind, rec.chain_ops, rec.chain_ptr, work.op_free, work.slope, work.axis
+    origin, agg, centre = work.origin, work.agg, work.body_p[0]
     for b in range(rec.body_parent.shape[0]):
+        if agg[b, 13] == 0.0:  # no observed marker with a weight in its subtree
+            continue
         parent = rec.body_parent[b]
         inherited = ptr[parent + 1] - ptr[parent] if parent >= 0 else 0
         for kk in range(ptr[b] + inherited, ptr[b + 1]):
@@ -403,31 +394,85 @@ def _curvature(rec, work, curv):
             uk, gk = col[k], slope[k]
             if uk < 0 or gk == 0.0:
                 continue
-            m0, m1, m2 = _moment(kind[k] == TRANSLATE, axis, work.origin, work.agg, b, k)
+            m0, m1, m2 = _moment(kind[k] == TRANSLATE, axis, origin, agg, b, k)
+            ak, ok = _ground(axis, origin, k, centre)
             for jj in range(ptr[b], kk + 1):
                 j = ops[jj]
-                uj = col[j]
-                if kind[j] != ROTATE or uj < 0:
+                uj, gj = col[j], slope[j]
+                if uj < 0 or gj == 0.0:
                     continue
-                c = slope[j] * gk * (axis[j, 0] * m0 + axis[j, 1] * m1 + axis[j, 2] * m2)
+                aj, oj = _ground(axis, origin, j, centre)
+                h = gj * gk * _pair(kind[j], kind[k], aj, oj, ak, ok, agg, b)
+                c = gj * gk * (aj[0] * m0 + aj[1] * m1 + aj[2] * m2) if kind[j] == ROTATE else 0.0
+                hess[uj, uk] += h
                 curv[uj, uk] += c
                 if jj != kk:
+                    hess[uk, uj] += h
                     curv[uk, uj] += c
 
 
 @njit(cache=True)
-def _evaluate(rec, prob, f, x, work, pt):
-    """FK and Jacobian at x, then F, H, g and the second-order term of frame f into pt; F (-1: nothing to fit)."""
-    _kinematics(rec, prob, x, work, pt, True)
-    cost = _normal_equations(prob, f, x, pt, work.block)
+def _first_order(rec, col, axis, origin, slope, agg, grad, sign):
+    """grad += sign J^T S e, e the residuals summed into work.agg (P, E): per operation k on body b,
+    g_k a_k . E (translation) or g_k a_k . (M - o_k x E) (rotation), M = sum w x x e over b's subtree."""
+    kind, ops, ptr = rec.op_kind, rec.chain_ops, rec.chain_ptr
+    for b in range(rec.body_parent.shape[0]):
+        parent = rec.body_parent[b]
+        inherited = ptr[parent + 1] - ptr[parent] if parent >= 0 else 0
+        ex, ey, ez = agg[b, 9], agg[b, 10], agg[b, 11]
+        mx, my, mz = agg[b, 5] - agg[b, 7], agg[b, 6] - agg[b, 2], agg[b, 1] - agg[b, 3]
+        for kk in range(ptr[b] + inherited, ptr[b + 1]):
+            k = ops[kk]
+            uk, gk = col[k], slope[k]
+            if uk < 0 or gk == 0.0:
+                continue
+            vx, vy, vz = ex, ey, ez
+            if kind[k] == ROTATE:
+                o0, o1, o2 = origin[k, 0], origin[k, 1], origin[k, 2]
+                vx, vy, vz = mx - (o1 * ez - o2 * ey), my - (o2 * ex - o0 * ez), mz - (o0 * ey - o1 * ex)
+            grad[uk] += sign * gk * (axis[k, 0] * vx + axis[k, 1] * vy + axis[k, 2] * vz)
+
+
+@njit(cache=True)
+def _tasks(prob, f, x, grad, hess, with_matrix):
+    """The coordinate tasks' share of F, added with theirs of g (and of H when ``with_matrix``)."""
+    cost = 0.0
+    for c in range(prob.task_free.shape[0]):
+        u = prob.task_free[c]
+        d = x[prob.free[u]] - prob.task_target[f, c]
+        cost += 0.5 * prob.task_weight[c] * d * d
+        grad[u] += prob.task_weight[c] * d
+        if with_matrix:
+            hess[u, u] += prob.task_weight[c]
+    return cost
+
+
+@njit(cache=True)
+def _terms(rec, prob, f, x, work, pt, with_matrix):
+    """F of frame f at x (pt.pos placed there, work's kinematics too) with g into pt and, when
+    ``with_matrix``, H and the second-order term; -1 when no marker is observed and no task applies."""
     meas = prob.measured[f]
     wtot = _observed_weight(meas, prob.marker_weight)
-    if wtot > 0.0:
-        _aggregates(rec, prob, meas, wtot, pt.pos, work.agg)
-        _curvature(rec, work, pt.curv)
-    else:
+    if wtot == 0.0 and prob.task_free.shape[0] == 0:
+        return -1.0
+    pt.grad[:] = 0.0
+    if with_matrix:
+        pt.hess[:, :] = 0.0
         pt.curv[:, :] = 0.0
-    return cost
+    cost = _residuals(prob, meas, wtot, pt.pos, work.res)
+    if wtot > 0.0:
+        _aggregates(rec, prob, meas, wtot, pt.pos, work.res, work.agg, work.body_p[0], with_matrix)
+        _first_order(rec, work.op_free, work.axis, work.origin, work.slope, work.agg, pt.grad, 1.0)
+        if with_matrix:
+            _second_order(rec, work, pt.hess, pt.curv)
+    return cost + _tasks(prob, f, x, pt.grad, pt.hess, with_matrix)
+
+
+@njit(cache=True)
+def _evaluate(rec, prob, f, x, work, pt):
+    """FK at x, then F, H, g and the second-order term of frame f into pt; F (-1: nothing to fit)."""
+    _kinematics(rec, prob, x, work, pt)
+    return _terms(rec, prob, f, x, work, pt, True)
 
 
 @njit(cache=True)
@@ -495,7 +540,6 @@ def _damped_step(prob, x, work, mu):
 def _accept(work):
     """The trial point's terms become the current ones."""
     work.cur.pos[:, :] = work.trial.pos
-    work.cur.jac[:, :] = work.trial.jac
     work.cur.hess[:, :] = work.trial.hess
     work.cur.grad[:] = work.trial.grad
     work.cur.curv[:, :] = work.trial.curv
@@ -522,33 +566,8 @@ def _cost_at(prob, f, x, pos):
 def _finish(rec, prob, f, x, work):
     """The last step taken without a check (see :func:`_fit`): x moves to work.x_t, the kinematics there."""
     x[:] = work.x_t
-    _kinematics(rec, prob, x, work, work.cur, False)
+    _kinematics(rec, prob, x, work, work.cur)
     return _cost_at(prob, f, x, work.cur.pos)
-
-
-@njit(cache=True)
-def _gradient(prob, f, x, pt):
-    """F at x for frame f with its gradient into pt.grad (pt.pos and pt.jac evaluated there)."""
-    grad = pt.grad
-    grad[:] = 0.0
-    meas = prob.measured[f]
-    wtot = _observed_weight(meas, prob.marker_weight)
-    cost = 0.0
-    for k in range(meas.shape[0]):
-        if wtot == 0.0 or not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
-            continue
-        w = prob.marker_weight[k] / wtot
-        e0, e1, e2 = pt.pos[k, 0] - meas[k, 0], pt.pos[k, 1] - meas[k, 1], pt.pos[k, 2] - meas[k, 2]
-        cost += 0.5 * w * (e0 * e0 + e1 * e1 + e2 * e2)
-        for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
-            u = prob.support_idx[s]
-            grad[u] += w * (pt.jac[3 * k, u] * e0 + pt.jac[3 * k + 1, u] * e1 + pt.jac[3 * k + 2, u] * e2)
-    for c in range(prob.task_free.shape[0]):
-        u = prob.task_free[c]
-        d = x[prob.free[u]] - prob.task_target[f, c]
-        cost += 0.5 * prob.task_weight[c] * d * d
-        grad[u] += prob.task_weight[c] * d
-    return cost
 
 
 @njit(cache=True)
@@ -560,8 +579,8 @@ def _chord(rec, prob, f, x, work, cost, first):
     that error is not expected below the tolerance (the next step about 10 ``first``^2 long)."""
     if not 100.0 * first**3 < prob.tolerance or work.state[0] != prob.free.shape[0]:
         return -1.0
-    _kinematics(rec, prob, work.x_t, work, work.trial, True)
-    if not _gradient(prob, f, work.x_t, work.trial) <= cost:
+    _kinematics(rec, prob, work.x_t, work, work.trial)
+    if not _terms(rec, prob, f, work.x_t, work, work.trial, False) <= cost:
         return -1.0
     n = work.state[0]
     for a in range(n):
@@ -592,6 +611,7 @@ def _fit(rec, prob, f, x, work, active):
         return 0.0, 0, NO_MARKERS
     if not math.isfinite(cost):
         return cost, 0, FAILED
+    _keep(work)
     mu = 1e-6
     for it in range(prob.max_iterations):
         if _hold(prob, x, work.cur.grad, active, work.held) == 0:
@@ -610,12 +630,22 @@ def _fit(rec, prob, f, x, work, active):
             x[:] = work.x_t
             cost = trial
             _accept(work)
+            _keep(work)
             mu = max(mu * 0.1, 1e-9)
         else:
             mu *= 10.0
             if mu > 1e12:
                 return cost, it + 1, CONVERGED
     return cost, prob.max_iterations, MAX_ITERATIONS
+
+
+@njit(cache=True)
+def _keep(work):
+    """The last FK's kinematics (at work.cur's point, just evaluated) kept for the next frame's prediction."""
+    work.kept.pos[:, :] = work.cur.pos
+    work.kept_axis[:, :] = work.axis
+    work.kept_origin[:, :] = work.origin
+    work.kept_slope[:] = work.slope
 
 
 @njit(cache=True)
@@ -629,26 +659,26 @@ def _same_observations(meas_a, meas_b):
 
 
 @njit(cache=True)
-def _gradient_change(prob, f, work, dg):
+def _gradient_change(rec, prob, f, work, dg):
     """dg = g_f - g_(f-1) at the same q, to first order: -J^T S (m_f - m_(f-1)) - C (t_f - t_(f-1)), with the
-    Jacobian of the last evaluation."""
+    kinematics of the last evaluation (:func:`_keep`)."""
     meas, prev = prob.measured[f], prob.measured[f - 1]
     wtot = _observed_weight(meas, prob.marker_weight)
     dg[:] = 0.0
-    for k in range(meas.shape[0]):
-        if wtot == 0.0 or not math.isfinite(meas[k, 0] + meas[k, 1] + meas[k, 2]):
-            continue
-        w = prob.marker_weight[k] / wtot
-        for s in range(prob.support_ptr[k], prob.support_ptr[k + 1]):
-            u = prob.support_idx[s]
+    if wtot > 0.0:
+        res = work.res
+        for k in range(meas.shape[0]):
             for a in range(3):
-                dg[u] -= w * work.cur.jac[3 * k + a, u] * (meas[k, a] - prev[k, a])
+                d = meas[k, a] - prev[k, a]
+                res[k, a] = d if math.isfinite(d) else 0.0
+        _aggregates(rec, prob, meas, wtot, work.kept.pos, res, work.agg, work.body_p[0], False)
+        _first_order(rec, work.op_free, work.kept_axis, work.kept_origin, work.kept_slope, work.agg, dg, -1.0)
     for c in range(prob.task_free.shape[0]):
         dg[prob.task_free[c]] -= prob.task_weight[c] * (prob.task_target[f, c] - prob.task_target[f - 1, c])
 
 
 @njit(cache=True)
-def _predict(prob, f, x, work):
+def _predict(rec, prob, f, x, work):
     """Frame f's start from frame f-1's answer x: -H^-1 dg (:func:`_gradient_change`) with the last factorised
     system of frame f-1, plus what this first-order step missed the frame before (``work.lag``, second order in
     the motion and smooth in time). False when it cannot (no factor, other markers observed)."""
@@ -656,7 +686,7 @@ def _predict(prob, f, x, work):
     if n <= 0 or not _same_observations(prob.measured[f], prob.measured[f - 1]):
         return False
     dg = work.trial.grad  # scratch: the trial terms are rewritten by the next evaluation
-    _gradient_change(prob, f, work, dg)
+    _gradient_change(rec, prob, f, work, dg)
     for a in range(n):
         work.rhs[a] = -dg[work.free_index[a]]
     cholesky_solve(work.chol, work.rhs, n)
@@ -737,7 +767,7 @@ def solve_frames(rec, prob, out):
             result = _first_frame(rec, prob, x, work, active)
         else:
             x[:] = out.q[f - 1]
-            predicted = prob.predict and _predict(prob, f, x, work)
+            predicted = prob.predict and _predict(rec, prob, f, x, work)
             if not predicted:
                 _warm_start(prob, f, out, x)
             result = _fit(rec, prob, f, x, work, active)

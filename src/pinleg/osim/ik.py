@@ -171,21 +171,6 @@ def _task_target(task: CoordinateTask, coordinate, times: np.ndarray, coordinate
 
 
 # ---------------------------------------------------------------------------------------------------- problem
-def _supports(model, free: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """CSR lists of the free coordinates (free indices) that move each tracked marker: those of the operations
-    on its body's chain in the kinematics record (a coupled coordinate counts as its independent one)."""
-    rec = model.kinematics
-    free_of = _free_of(free, len(model.coordinates))
-    lists = []
-    for row in rows:
-        body = int(rec.marker_body[row])
-        ops = rec.chain_ops[rec.chain_ptr[body]:rec.chain_ptr[body + 1]] if body >= 0 else []
-        lists.append(sorted({int(free_of[rec.coord_root[rec.op_coord[k]]]) for k in ops} - {-1}))
-    ptr = np.concatenate([[0], np.cumsum([len(x) for x in lists])]).astype(np.int64)
-    idx = np.array([u for x in lists for u in x], dtype=np.int64)
-    return ptr, idx
-
-
 def free_mask(model) -> np.ndarray:
     """(n,) bool: the coordinates IK moves (neither locked nor dependent)."""
     return np.array([not (c.locked or c.dependent) for c in model.coordinates], dtype=bool)
@@ -235,7 +220,6 @@ def _problem(model, trial: _Trial, tasks: tuple[list[int], np.ndarray, np.ndarra
     lower, upper = _bounds(model, free)
     q0 = default_pose(model)
     q0[free] = np.clip(q0[free], lower, upper)
-    ptr, idx = _supports(model, free, rows)
     position = {int(j): u for u, j in enumerate(free)}
     task_index, task_weight, task_target = tasks
     return kernel.IKProblem(
@@ -244,7 +228,7 @@ def _problem(model, trial: _Trial, tasks: tuple[list[int], np.ndarray, np.ndarra
         lower=lower, upper=upper,
         root=_root(model, free), task_free=np.array([position[j] for j in task_index], dtype=np.int64),
         task_weight=np.asarray(task_weight, dtype=float), task_target=np.ascontiguousarray(task_target, dtype=float),
-        support_ptr=ptr, support_idx=idx, q0=q0,
+        q0=q0,
         tolerance=float(options.tolerance), max_iterations=int(options.max_iterations),
         extrapolate=bool(options.extrapolate), predict=bool(options.predict))
 

@@ -296,7 +296,9 @@ def _aggregates(rec, prob, meas, wtot, pos, res, agg, centre, second):
     (agg[:, 0:9], row-major), E = sum w e (9:12), s = sum w x.e (12), e the residual ``res``; with ``second``
     also the moments of the positions about the point ``centre`` (3,) (y = x - c): sum w (13), sum w y (14:17)
     and sum w y y^T (17:23: xx, xy, xz, yy, yz, zz)."""
-    agg[:, :] = 0.0
+    for b in range(agg.shape[0]):
+        for c in range(AGGREGATES):
+            agg[b, c] = 0.0
     c0, c1, c2 = centre[0], centre[1], centre[2]
     for k in range(meas.shape[0]):
         b = rec.marker_body[prob.marker_index[k]]
@@ -321,10 +323,12 @@ def _aggregates(rec, prob, meas, wtot, pos, res, agg, centre, second):
             agg[b, 20] += w * y1 * y1
             agg[b, 21] += w * y1 * y2
             agg[b, 22] += w * y2 * y2
-    for b in range(agg.shape[0] - 1, -1, -1):
+    width = AGGREGATES if second else 13
+    for b in range(agg.shape[0] - 1, -1, -1):  # element by element: a slice's += would copy its right side
         parent = rec.body_parent[b]
         if parent >= 0:
-            agg[parent, :] += agg[b, :]
+            for c in range(width):
+                agg[parent, c] += agg[b, c]
 
 
 @njit(cache=True, inline="always")
@@ -506,11 +510,13 @@ def _step(prob, x, work, mu, newton):
     for a in range(n):
         scale = max(scale, hess[idx[a], idx[a]])
     eps = 1e-12 * (scale + 1e-300)
-    for a in range(n):
-        for b in range(n):
-            chol[a, b] = hess[idx[a], idx[b]] + (curv[idx[a], idx[b]] if newton else 0.0)
-        chol[a, a] += mu * hess[idx[a], idx[a]] + eps
-        rhs[a] = -work.cur.grad[idx[a]]
+    keep = 1.0 if newton else 0.0
+    for a in range(n):  # the lower triangle: all the factorisation reads
+        ia = idx[a]
+        for b in range(a + 1):
+            chol[a, b] = hess[ia, idx[b]] + keep * curv[ia, idx[b]]
+        chol[a, a] += mu * hess[ia, ia] + eps
+        rhs[a] = -work.cur.grad[ia]
     if not cholesky(chol, n):
         work.state[0] = 0
         return -1.0

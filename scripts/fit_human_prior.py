@@ -61,6 +61,11 @@ MARKER_TRIALS = {
         "fukuchi2018/WBDS19walkT01.c3d", 0.47, 2,
         "Fukuchi, Fukuchi & Duarte 2018, PeerJ, doi 10.7717/peerj.5960, trial WBDS19walkT01 (treadmill, about "
         "0.47 m/s; via the gaitkit repository), CC-BY 4.0"),
+    "shida2023_parkinson": MarkerTrial(
+        "shida2023_parkinson/SUB01_off_walk_12b.c3d", 0.55, 3,
+        "a public figshare data set of walking in Parkinson's disease, most likely Shida et al. 2023, Frontiers in "
+        "Neuroscience; trial SUB01_off_walk_12b (overground, off medication, about 0.55 m/s; via the gaitkit "
+        "repository), CC-BY 4.0"),
 }
 TRIALS = {
     "fukuchi2018_healthy": "Fukuchi et al. 2018, PeerJ, doi 10.7717/peerj.5960 (via gaitkit 1.5.0), CC-BY 4.0",

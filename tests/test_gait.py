@@ -81,9 +81,12 @@ def test_clinical_curves_and_resampling():
 
 def test_shipped_excerpt():
     recs = load_recordings()
-    assert {r.frame for r in recs} == {"pelvis", "laboratory"} and len(recs) == 10
+    assert {r.frame for r in recs} == {"pelvis", "laboratory"} and len(recs) == 12
     slow = [r for r in recs if r.who == "fukuchi2018_slow"]
     assert len(slow) == 2 and all(r.speed == 0.47 for r in slow) and all(r.speed is None for r in recs[:8])
+    shida = [r for r in recs if r.who == "shida2023_parkinson"]
+    assert len(shida) == 2 and all(r.speed == 0.55 for r in shida)
+    assert all(int(np.sum(np.diff(r.cycle) < 0)) + 1 == 3 for r in shida)        # its first three cycles a leg
     assert {r.who for r in recs if r.frame == "pelvis"} == {"group"}
     for r in recs:
         assert r.q.shape == (len(r.cycle), 3) and np.all((r.cycle >= 0) & (r.cycle < 1))

@@ -44,7 +44,7 @@ def test_write_outputs(tmp_path):
     json.dumps(out.numbers, allow_nan=False)
     per = {m: [v["rms_all_deg"] for k, v in out.numbers.items() if k.endswith("/" + m)]
            for m in ("lmdls", "human", IN_SAMPLE)}
-    assert len(per["human"]) == len(per[IN_SAMPLE]) == len(per["lmdls"]) == 6
+    assert len(per["human"]) == len(per[IN_SAMPLE]) == len(per["lmdls"]) == 7
     assert np.mean(per[IN_SAMPLE]) < np.mean(per["human"]) < 5.0
     assert 3 * np.mean(per["human"]) < np.mean(per["lmdls"])
 
@@ -54,7 +54,7 @@ def test_every_walker_has_a_held_out_prior_fitted_without_it():
     one); an unknown walker has none."""
     walkers = {r.who for r in load_recordings()}
     assert walkers == {"group", "fukuchi2018_healthy", "physionet_parkinson", "vancriekinge2023_stroke",
-                       "fukuchi2018_slow"}
+                       "fukuchi2018_slow", "shida2023_parkinson"}
     shipped = load_prior()
     for who in walkers:
         fold = load_prior(held_out_prior(who))

@@ -77,8 +77,12 @@ def write_one_marker_c3d(path: str, unit: str, scale: float) -> None:
 
 
 def test_c3d_units_from_point_units(tmp_path):
-    # the files are written in a process of their own: in the whole suite's process, after other tests, ezc3d's
-    # writer has failed with a SWIG overload error on a parameter's shape (not when this file runs alone)
+    # the files are written in a process of their own. ezc3d and opensim are SWIG modules sharing SWIG's type
+    # table, and both wrap std::vector<int> (ezc3d.VecInt, opensim.StdVectorInt): once opensim has taken one of its
+    # StdVectorInt as an argument (test_osim_functions: Function.calcDerivative), ezc3d's own functions refuse its
+    # VecInt, which c3d.write builds for each integer parameter ("Wrong number or type of arguments for overloaded
+    # function 'Parameter_set'"; after ezc3d has written, opensim refuses its StdVectorInt the same way). Reading is
+    # not affected either way; plain lists pass (Parameter.set([1, 2], [2]) still works).
     spawn = multiprocessing.get_context("spawn")
     for unit, scale in (("mm", 1000.0), ("m", 1.0)):
         path = tmp_path / f"{unit}.c3d"

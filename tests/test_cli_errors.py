@@ -18,8 +18,18 @@ from pinleg.app.reproduce import run
 
 SUBCOMMANDS = ("reproduce", "solve", "animate")
 #: A quick reproduce: one fast method, few samples, a small workspace figure, no animations.
-QUICK_RUN = ["--methods", "analytical", "--samples", "10", "--workspace-samples", "100", "--no-animations",
-             "--quiet", "--repeats", "1"]
+QUICK_RUN = [
+    "--methods",
+    "analytical",
+    "--samples",
+    "10",
+    "--workspace-samples",
+    "100",
+    "--no-animations",
+    "--quiet",
+    "--repeats",
+    "1",
+]
 
 
 def one_line_failure(capsys, argv) -> str:
@@ -96,8 +106,10 @@ def test_solve_with_a_malformed_urdf(capfd, tmp_path):
     bad.write_text("<robot name='r'><link name='a'>")
     assert "invalid XML" in one_line_failure(capfd, ["solve", "0.8", "0.1", "--urdf", str(bad)])
     nolimits = tmp_path / "nolimits.urdf"
-    nolimits.write_text("<robot name='r'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
-                        "<parent link='a'/><child link='b'/></joint></robot>")
+    nolimits.write_text(
+        "<robot name='r'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
+        "<parent link='a'/><child link='b'/></joint></robot>"
+    )
     assert "does not specify limits" in one_line_failure(capfd, ["solve", "0.8", "0.1", "--urdf", str(nolimits)])
 
 
@@ -166,10 +178,14 @@ def test_animate_bad_arguments(capsys, tmp_path, a_file):
 
 def test_console_entry_point_gives_one_line(tmp_path):
     """The module entry point as a user runs it: one line on stderr, status 2, no traceback."""
-    for argv, status in ((["solve", "0.8", "0.1", "--method", "nope"], 2), (["solve", "x", "0.1"], 2),
-                         (["reproduce", "--out", str(tmp_path / "r"), "--methods", "a,,b"], 2)):
-        proc = subprocess.run([sys.executable, "-m", "pinleg.app.cli", *argv], capture_output=True, text=True,
-                              timeout=120)
+    for argv, status in (
+        (["solve", "0.8", "0.1", "--method", "nope"], 2),
+        (["solve", "x", "0.1"], 2),
+        (["reproduce", "--out", str(tmp_path / "r"), "--methods", "a,,b"], 2),
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "pinleg.app.cli", *argv], capture_output=True, text=True, timeout=120
+        )
         assert proc.returncode == status, proc.stderr
         assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr and proc.stdout == ""
 
@@ -199,8 +215,13 @@ def test_rerun_replaces_an_earlier_run_cleanly(capsys, tmp_path):
 
 def _interrupt(argv, cwd: Path, wait_for) -> subprocess.CompletedProcess:
     """Start ``pinleg ARGV``, send SIGINT once ``wait_for()`` is true (the run is under way), and collect it."""
-    proc = subprocess.Popen([sys.executable, "-m", "pinleg.app.cli", *argv], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pinleg.app.cli", *argv],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while not wait_for() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -213,25 +234,28 @@ def _interrupt(argv, cwd: Path, wait_for) -> subprocess.CompletedProcess:
 
 def _building(parent: Path, name: str, file: str | None = None):
     """True once the temporary folder of a run into ``parent/name`` exists (and holds ``file``, if given)."""
+
     def check():
         for p in parent.glob(f".{name}.tmp-*"):
             if file is None or (p / file).exists():
                 return True
         return False
+
     return check
 
 
 @pytest.mark.parametrize("phase", ["solving", "writing"])
 def test_ctrl_c_leaves_the_earlier_run_intact(tmp_path, phase):
     out = tmp_path / "run"
-    run(out, samples=10, methods=["analytical"], repeats=1, progress=False, workspace_samples=100,
-        animations=False)
+    run(out, samples=10, methods=["analytical"], repeats=1, progress=False, workspace_samples=100, animations=False)
     before = snapshot(out)
     if phase == "solving":  # a slow method: interrupted while it solves
         argv, wait = ["--methods", "optimization", "--samples", "501"], _building(tmp_path, "run")
     else:  # a fast method and the paper's 127,282-sample workspace figure: interrupted while writing files
-        argv, wait = ["--methods", "analytical", "--samples", "501", "--repeats", "1"], \
-            _building(tmp_path, "run", "table5.md")
+        argv, wait = (
+            ["--methods", "analytical", "--samples", "501", "--repeats", "1"],
+            _building(tmp_path, "run", "table5.md"),
+        )
     proc = _interrupt(["reproduce", "--out", str(out), "--quiet", "--no-animations", *argv], tmp_path, wait)
     assert proc.returncode == 130, proc.stderr  # not -SIGINT: see the next test
     assert proc.stderr == "pinleg reproduce: interrupted\n"
@@ -272,6 +296,7 @@ def test_ctrl_c_swallowed_while_numba_compiles_still_stops_the_run(capsys, monke
     def compile_interrupted(names, helper=None):
         def callback():
             raise KeyboardInterrupt
+
         ctypes.CFUNCTYPE(None)(callback)()  # swallowed, as inside numba's cache writer
         return 0.0
 
@@ -308,15 +333,45 @@ sys.exit(main(sys.argv[1:]))
 def test_ctrl_c_in_code_run_from_a_string_still_exits_130(tmp_path):
     (tmp_path / "interrupted_in_exec.py").write_text(INTERRUPTED_IN_EXEC)
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "interrupted_in_exec", "reproduce", "--out", str(out), "--methods",
-                           "mppi", *QUICK_RUN[2:]], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "interrupted_in_exec",
+            "reproduce",
+            "--out",
+            str(out),
+            "--methods",
+            "mppi",
+            *QUICK_RUN[2:],
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert (proc.returncode, proc.stderr) == (130, "pinleg reproduce: interrupted\n")
     assert not out.exists() and leftovers(tmp_path) == []
 
 
 def test_ctrl_c_without_an_earlier_run_leaves_nothing(tmp_path):
     out = tmp_path / "fresh"
-    proc = _interrupt(["reproduce", "--out", str(out), "--quiet", "--no-animations", "--methods", "analytical",
-                       "--samples", "501", "--repeats", "1"], tmp_path, _building(tmp_path, "fresh", "table5.md"))
+    proc = _interrupt(
+        [
+            "reproduce",
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-animations",
+            "--methods",
+            "analytical",
+            "--samples",
+            "501",
+            "--repeats",
+            "1",
+        ],
+        tmp_path,
+        _building(tmp_path, "fresh", "table5.md"),
+    )
     assert proc.returncode == 130 and proc.stderr == "pinleg reproduce: interrupted\n"
     assert sorted(os.listdir(tmp_path)) == []

@@ -20,11 +20,14 @@ NAMES = ("RHip", "RKnee", "RAnkle", "RHeel", "RToe", "LHip", "LKnee", "LAnkle", 
 def _write_trc(path: Path, pos_mm: np.ndarray, names=("A", "B"), unit="mm", rate=100.0, frames=None) -> Path:
     """A TRC file of pos (N, markers, 3); empty fields where NaN."""
     n = len(pos_mm)
-    lines = ["PathFileType\t4\t(X/Y/Z)\tx.trc",
-             "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
-             f"{rate}\t{rate}\t{n if frames is None else frames}\t{len(names)}\t{unit}\t{rate}\t1\t{n}",
-             "Frame#\tTime\t" + "\t".join(f"{m}\t\t" for m in names),
-             "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, len(names) + 1)), ""]
+    lines = [
+        "PathFileType\t4\t(X/Y/Z)\tx.trc",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+        f"{rate}\t{rate}\t{n if frames is None else frames}\t{len(names)}\t{unit}\t{rate}\t1\t{n}",
+        "Frame#\tTime\t" + "\t".join(f"{m}\t\t" for m in names),
+        "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, len(names) + 1)),
+        "",
+    ]
     for i in range(n):
         vals = "\t".join("" if np.isnan(v) else f"{v:.4f}" for v in pos_mm[i].ravel())
         lines.append(f"{i + 1}\t{i / rate:.6f}\t{vals}")
@@ -102,16 +105,16 @@ def test_missing_marker_lists_the_names():
 
 def test_gaps_filled_up_to_max_gap(tmp_path):
     pos = _ramp()
-    pos[10:10 + MAX_GAP, 0] = np.nan
+    pos[10 : 10 + MAX_GAP, 0] = np.nan
     data = read_trc(_write_trc(tmp_path / "gap.trc", pos), names=["A"])
     np.testing.assert_allclose(data.marker("A"), _ramp()[:, 0] / 1000, atol=1e-9)  # linear: exact on a ramp
     raw = read_trc(tmp_path / "gap.trc")  # not asked for: kept as read
-    assert np.isnan(raw.marker("A")[10:10 + MAX_GAP]).all()
+    assert np.isnan(raw.marker("A")[10 : 10 + MAX_GAP]).all()
 
 
 def test_long_gap_refused_with_frames(tmp_path):
     pos = _ramp()
-    pos[5:5 + MAX_GAP + 1, 1] = np.nan
+    pos[5 : 5 + MAX_GAP + 1, 1] = np.nan
     with pytest.raises(DataError, match=rf"marker 'B' is missing in frames 6-{6 + MAX_GAP} \({MAX_GAP + 1} frames"):
         read_trc(_write_trc(tmp_path / "long.trc", pos), names=["A", "B"])
     pos = _ramp()
@@ -141,15 +144,22 @@ def test_header_values_split_at_white_space_as_opensim_does(tmp_path):
 @pytest.mark.parametrize("kind", ["empty", "header only", "rows missing", "last row cut", "text"])
 def test_bad_trc(tmp_path, kind):
     good = _write_trc(tmp_path / "good.trc", _ramp()).read_text()
-    text = {"empty": "", "header only": "\n".join(good.splitlines()[:5]) + "\n",
-            "rows missing": "\n".join(good.splitlines()[:20]) + "\n",
-            "last row cut": good[: good.rindex("\t") - 3],
-            "text": good.replace("\t900.0000", "\tabc", 1)}[kind]
+    text = {
+        "empty": "",
+        "header only": "\n".join(good.splitlines()[:5]) + "\n",
+        "rows missing": "\n".join(good.splitlines()[:20]) + "\n",
+        "last row cut": good[: good.rindex("\t") - 3],
+        "text": good.replace("\t900.0000", "\tabc", 1),
+    }[kind]
     bad = tmp_path / "bad.trc"
     bad.write_text(text)
-    match = {"empty": "bad.trc is empty", "header only": "no data rows", "rows missing": "truncated: the header "
-             "says 30 frames, the file has 14", "last row cut": "truncated: its last row has",
-             "text": "not a number"}[kind]
+    match = {
+        "empty": "bad.trc is empty",
+        "header only": "no data rows",
+        "rows missing": "truncated: the header says 30 frames, the file has 14",
+        "last row cut": "truncated: its last row has",
+        "text": "not a number",
+    }[kind]
     with pytest.raises(DataError, match=match):
         read_trc(bad)
 
@@ -188,13 +198,20 @@ def test_path_csv_forms(tmp_path):
     np.testing.assert_allclose(read_path_csv(tmp_path / "gap.csv").position[1], [0.81, 0.12])
 
 
-@pytest.mark.parametrize("text,match", [
-    ("", "is empty"), ("t,x,y\n", "no data rows"), ("t,x,y\n0,0.8,0.1\n0.01,0.8", "truncated: its last row"),
-    ("t,x,y\n0,0.8\n1,0.8,0.1\n", "row 1 has 2 values"), ("t,a,b\n0,1,2\n", "no column 'x'"),
-    ("t,x,y\n0,0.8,zz\n", "not a number"), ("1,2,3,4\n", "without a header"),
-    ("t,x,y\n1,0.8,0.1\n0,0.8,0.1\n", "strictly increasing"),
-    ("x,y\n" + "".join("nan,nan\n" if 1 <= i <= 12 else "0.8,0.1\n" for i in range(15)), "frames 2-13"),
-])
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("", "is empty"),
+        ("t,x,y\n", "no data rows"),
+        ("t,x,y\n0,0.8,0.1\n0.01,0.8", "truncated: its last row"),
+        ("t,x,y\n0,0.8\n1,0.8,0.1\n", "row 1 has 2 values"),
+        ("t,a,b\n0,1,2\n", "no column 'x'"),
+        ("t,x,y\n0,0.8,zz\n", "not a number"),
+        ("1,2,3,4\n", "without a header"),
+        ("t,x,y\n1,0.8,0.1\n0,0.8,0.1\n", "strictly increasing"),
+        ("x,y\n" + "".join("nan,nan\n" if 1 <= i <= 12 else "0.8,0.1\n" for i in range(15)), "frames 2-13"),
+    ],
+)
 def test_bad_csv(tmp_path, text, match):
     bad = tmp_path / "bad.csv"
     bad.write_text(text)
@@ -206,6 +223,7 @@ def test_opensim_reads_the_excerpts_and_writes_trc_pinleg_reads(tmp_path):
     """OpenSim's own TRC reader and writer (opensim 4.6): the shipped TRC loads there, and a TRC written by
     OpenSim loads in pinleg with the same markers, unit, rate, times and positions."""
     import opensim
+
     for stem in TRIALS:
         table = opensim.TimeSeriesTableVec3(str(DATA / f"{stem}.trc"))
         assert list(table.getColumnLabels()) == list(NAMES) and table.getTableMetaDataAsString("Units") == "mm"

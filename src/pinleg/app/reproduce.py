@@ -65,8 +65,14 @@ PAPER_TABLE5: dict[str, dict[str, Any]] = {
     "nn": {"time_s": 0.0082538, "rmse": 9.7244e-7, "comfort_index": 1.0256},
 }
 #: The paper's name for each method (Table 5).
-PAPER_NAMES = {"ccd": "CCD", "mppi": "MPPI", "lmdls": "LMDLS", "optimization": "Optimization", "moga": "MOOGA",
-               "nn": "NN"}
+PAPER_NAMES = {
+    "ccd": "CCD",
+    "mppi": "MPPI",
+    "lmdls": "LMDLS",
+    "optimization": "Optimization",
+    "moga": "MOOGA",
+    "nn": "NN",
+}
 #: Joint ranges reached (deg; hip, knee, ankle) quoted in the captions of the paper's joint figures. These are
 #: ranges reached by each method, not joint limits (docs/paper-errata.md).
 PAPER_RANGES_DEG = {
@@ -78,8 +84,14 @@ PAPER_RANGES_DEG = {
     "nn": ((15, 59), (48, 95), (89, 104)),
 }
 #: The paper's figure labels: (joint angles, position error) per method; fig. 11 is the workspace/trajectory.
-PAPER_FIGURES = {"ccd": (52, 53), "mppi": (303, 28), "lmdls": (18, 41), "optimization": (20, 19), "moga": (21, 22),
-                 "nn": (26, 25)}
+PAPER_FIGURES = {
+    "ccd": (52, 53),
+    "mppi": (303, 28),
+    "lmdls": (18, 41),
+    "optimization": (20, 19),
+    "moga": (21, 22),
+    "nn": (26, 25),
+}
 #: Extra rows of Table 5: a method run again under another name with other options. ``lmdls`` runs with its
 #: default null-space comfort motion; ``lmdls-plain`` is the paper's iteration without it (null_gain 0).
 VARIANTS = {"lmdls": {"lmdls-plain": {"null_gain": 0.0}}}
@@ -131,8 +143,10 @@ def _check_out(out) -> Path:
     if out.exists() and not out.is_dir():
         raise OptionError(f"--out {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not (out / "results.json").is_file():
-        raise OptionError(f"--out {out} is a non-empty folder without results.json (not an earlier pinleg run): "
-                          "refusing to replace it")
+        raise OptionError(
+            f"--out {out} is a non-empty folder without results.json (not an earlier pinleg run): "
+            "refusing to replace it"
+        )
     parent = out.absolute().parent
     if parent.exists() and not parent.is_dir():
         raise OptionError(f"--out {out}: {parent} is not a folder")
@@ -150,31 +164,47 @@ def _options_for(method: str, seed: int) -> dict:
     return {"seed": seed} if "seed" in solver_class(method).defaults else {}
 
 
-def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None = None, progress: bool = False,
-               options: dict | None = None) -> dict:
+def run_method(
+    leg: Leg,
+    method: str,
+    traj,
+    seed: int = 0,
+    repeats: int | None = None,
+    progress: bool = False,
+    options: dict | None = None,
+) -> dict:
     """Solve ``traj`` with one method and measure it; returns the metrics of results.json plus ``"_q"`` and
     ``"_error"`` (arrays) for the files."""
     opts = {**_options_for(method, seed), **(options or {})}
     t0 = time.perf_counter()
-    with _ticker(f"{method}: set-up (the network trains on its first run, then loads from its cache)"
-                 if method.startswith("nn") else f"{method}: set-up", progress):
+    with _ticker(
+        f"{method}: set-up (the network trains on its first run, then loads from its cache)"
+        if method.startswith("nn")
+        else f"{method}: set-up",
+        progress,
+    ):
         solver = make_solver(leg, method, **opts)
     setup_wall = time.perf_counter() - t0
     # the network reports its fitting time apart from loading; other methods have no training
     training = float(getattr(solver, "training_time_s", 0.0) or 0.0)
     res = _warmup(leg, solver, traj, method, progress)  # the answer, and the warm-up run
     n = auto_repeats(res.time_s) if repeats is None else int(repeats)
-    times = [solve_trajectory(leg, traj.position, solver=solver).time_s
-             for _ in _tqdm(range(n), desc=f"{method}: timed runs", unit="run", leave=False, disable=not progress)]
+    times = [
+        solve_trajectory(leg, traj.position, solver=solver).time_s
+        for _ in _tqdm(range(n), desc=f"{method}: timed runs", unit="run", leave=False, disable=not progress)
+    ]
     q, err = np.asarray(res.q, dtype=float), np.asarray(res.error, dtype=float)
     ci = comfort_index(leg, q, traj.t)
     time_s = float(np.median(times)) if times else float(res.time_s)
     ranges = np.degrees(np.column_stack([q.min(axis=0), q.max(axis=0)]))
     paper = None
     if method in PAPER_TABLE5:
-        paper = {**PAPER_TABLE5[method], "name": PAPER_NAMES[method],
-                 "joint_range_deg": [list(r) for r in PAPER_RANGES_DEG[method]],
-                 "figures": {"joints": PAPER_FIGURES[method][0], "error": PAPER_FIGURES[method][1]}}
+        paper = {
+            **PAPER_TABLE5[method],
+            "name": PAPER_NAMES[method],
+            "joint_range_deg": [list(r) for r in PAPER_RANGES_DEG[method]],
+            "figures": {"joints": PAPER_FIGURES[method][0], "error": PAPER_FIGURES[method][1]},
+        }
     return {
         "time_s": time_s,
         "time_per_sample_s": time_s / len(traj),
@@ -191,14 +221,19 @@ def run_method(leg: Leg, method: str, traj, seed: int = 0, repeats: int | None =
         "tol_m": float(solver.tol),
         "mean_iterations": float(np.mean(res.iterations)),
         "comfort_index": json_number(ci.value),
-        "comfort_terms": {"energy": json_number(ci.energy), "com": json_number(ci.com),
-                          "barrier": json_number(ci.barrier)},
+        "comfort_terms": {
+            "energy": json_number(ci.energy),
+            "com": json_number(ci.com),
+            "barrier": json_number(ci.barrier),
+        },
         "within_limits_fraction": float(np.mean(leg.within_limits(q))),
         "in_comfort_fraction": float(np.mean(np.all((q >= leg.comfort_lower) & (q <= leg.comfort_upper), axis=1))),
         "joint_range_deg": ranges.tolist(),
         "reasons": _count(res.reasons),
-        "options": {k: (v if isinstance(v, (int, float, str, bool)) or v is None else repr(v))
-                    for k, v in solver.options.as_dict().items()},
+        "options": {
+            k: (v if isinstance(v, (int, float, str, bool)) or v is None else repr(v))
+            for k, v in solver.options.as_dict().items()
+        },
         "network_report": _jsonable(getattr(solver, "report", None)),
         "paper": paper,
         "_q": q,
@@ -228,9 +263,15 @@ def _count(reasons) -> dict:
 def _machine() -> dict:
     import pinocchio
 
-    return {"date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"), "platform": platform.platform(),
-            "processor": cpu_name(), "cpus": os.cpu_count(), "python": platform.python_version(),
-            "pinocchio": pinocchio.__version__, "numpy": np.__version__}
+    return {
+        "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "platform": platform.platform(),
+        "processor": cpu_name(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "pinocchio": pinocchio.__version__,
+        "numpy": np.__version__,
+    }
 
 
 def cpu_name() -> str:
@@ -273,9 +314,18 @@ def _run_methods(leg, names, traj, seed, repeats, progress, options, steps) -> d
     return results
 
 
-def run(out, samples: int = PAPER_SAMPLES, seed: int = 0, methods=None, repeats: int | None = None,
-        progress: bool = True, workspace_samples: int = PAPER_WORKSPACE_SAMPLES, animations: bool = True,
-        leg: Leg | None = None, options: dict | None = None) -> dict:
+def run(
+    out,
+    samples: int = PAPER_SAMPLES,
+    seed: int = 0,
+    methods=None,
+    repeats: int | None = None,
+    progress: bool = True,
+    workspace_samples: int = PAPER_WORKSPACE_SAMPLES,
+    animations: bool = True,
+    leg: Leg | None = None,
+    options: dict | None = None,
+) -> dict:
     """Run the comparison into ``out`` (replacing an earlier run there) and return the results.json content.
 
     ``methods``: names or a comma-separated string (None: every method of :data:`pinleg.METHODS`);
@@ -361,10 +411,13 @@ def network_variants(leg: Leg, traj, seed: int = 0, options: dict | None = None)
         solver = make_solver(leg, "nn", **{"seed": seed, **(options or {}), "training": training})
         res = solver.solve_many(traj.position)
         err = np.asarray(res.error, dtype=float)
-        out[training] = {"paper_rmse_m": json_number(np.sqrt(np.mean(err**2))), "paper_max_error_m":
-                         json_number(np.max(err)), "paper_success_fraction": float(np.mean(res.success)),
-                         "training_time_s": float(getattr(solver, "training_time_s", 0.0)),
-                         "report": _jsonable(getattr(solver, "report", None))}
+        out[training] = {
+            "paper_rmse_m": json_number(np.sqrt(np.mean(err**2))),
+            "paper_max_error_m": json_number(np.max(err)),
+            "paper_success_fraction": float(np.mean(res.success)),
+            "training_time_s": float(getattr(solver, "training_time_s", 0.0)),
+            "report": _jsonable(getattr(solver, "report", None)),
+        }
     return out
 
 
@@ -372,16 +425,25 @@ def _document(leg, traj, results, seed, repeats, samples) -> dict:
     return {
         "pinleg": "reproduce",
         "machine": _machine(),
-        "settings": {"samples": int(samples), "seed": int(seed),
-                     "repeats": repeats if repeats is None else int(repeats),
-                     "repeats_rule": "median of timed runs after one warm-up run; repeats=null: 5 runs if the "
-                                     "warm-up took < 2 s, else as many as fit in ~10 s (>= 1)",
-                     "leg": str(leg.urdf_path) if leg.urdf_path else None, "joint_names": leg.joint_names,
-                     "lower_deg": np.degrees(leg.lower).tolist(), "upper_deg": np.degrees(leg.upper).tolist(),
-                     "comfort_lower_deg": np.degrees(leg.comfort_lower).tolist(),
-                     "comfort_upper_deg": np.degrees(leg.comfort_upper).tolist()},
-        "trajectory": {"samples": len(traj), "duration_s": traj.duration, "t": traj.t.tolist(),
-                       "target": traj.position.tolist()},
+        "settings": {
+            "samples": int(samples),
+            "seed": int(seed),
+            "repeats": repeats if repeats is None else int(repeats),
+            "repeats_rule": "median of timed runs after one warm-up run; repeats=null: 5 runs if the "
+            "warm-up took < 2 s, else as many as fit in ~10 s (>= 1)",
+            "leg": str(leg.urdf_path) if leg.urdf_path else None,
+            "joint_names": leg.joint_names,
+            "lower_deg": np.degrees(leg.lower).tolist(),
+            "upper_deg": np.degrees(leg.upper).tolist(),
+            "comfort_lower_deg": np.degrees(leg.comfort_lower).tolist(),
+            "comfort_upper_deg": np.degrees(leg.comfort_upper).tolist(),
+        },
+        "trajectory": {
+            "samples": len(traj),
+            "duration_s": traj.duration,
+            "t": traj.t.tolist(),
+            "target": traj.position.tolist(),
+        },
         "methods": {n: {k: v for k, v in r.items() if not k.startswith("_")} for n, r in results.items()},
     }
 
@@ -395,8 +457,7 @@ def _write_joints(tmp: Path, leg, traj, results):
     for name, r in results.items():
         stem = jointfiles.safe_name(name)
         jointfiles.write_csv(tmp / "joints" / f"{stem}.csv", traj.t, r["_q"], leg.joint_names)
-        jointfiles.write_mot(tmp / "joints" / f"{stem}.mot", traj.t, r["_q"], leg.joint_names,
-                             name=f"pinleg_{stem}")
+        jointfiles.write_mot(tmp / "joints" / f"{stem}.mot", traj.t, r["_q"], leg.joint_names, name=f"pinleg_{stem}")
 
 
 def figure_names(method: str) -> tuple[str, str]:
@@ -412,27 +473,40 @@ def _write_figures(tmp: Path, leg, traj, results, seed, workspace_samples, progr
     for name, r in bar:
         if name == "workspace" and r is None:
             ws = sample_workspace(leg, int(workspace_samples), seed=seed)
-            plots.workspace_figure(ws.points, traj.position, fig_dir / "workspace_trajectory.png",
-                                   title="Workspace of the leg and the foot trajectory (paper fig. 11)",
-                                   path_label="trajectory (Table 3)")
+            plots.workspace_figure(
+                ws.points,
+                traj.position,
+                fig_dir / "workspace_trajectory.png",
+                title="Workspace of the leg and the foot trajectory (paper fig. 11)",
+                path_label="trajectory (Table 3)",
+            )
         elif name == "comparison" and r is None:
             ns = list(results)
-            plots.comparison_figure(ns, [results[n]["time_s"] for n in ns],
-                                    [_as_float(results[n]["rmse_m"]) for n in ns],
-                                    [_as_float(results[n]["comfort_index"]) for n in ns],
-                                    fig_dir / "comparison.png", paper=PAPER_TABLE5,
-                                    title="IK methods on the paper trajectory: pinleg and the paper's Table 5")
-            plots.joints_overlay_figure(leg, traj.t, {n: results[n]["_q"] for n in ns},
-                                        fig_dir / "joints_all_methods.png",
-                                        title="Joint angles of every method on the paper trajectory")
+            plots.comparison_figure(
+                ns,
+                [results[n]["time_s"] for n in ns],
+                [_as_float(results[n]["rmse_m"]) for n in ns],
+                [_as_float(results[n]["comfort_index"]) for n in ns],
+                fig_dir / "comparison.png",
+                paper=PAPER_TABLE5,
+                title="IK methods on the paper trajectory: pinleg and the paper's Table 5",
+            )
+            plots.joints_overlay_figure(
+                leg,
+                traj.t,
+                {n: results[n]["_q"] for n in ns},
+                fig_dir / "joints_all_methods.png",
+                title="Joint angles of every method on the paper trajectory",
+            )
         else:
             jf, ef = figure_names(name)
             label = PAPER_NAMES.get(name, name)
             figs = PAPER_FIGURES.get(name)
             jt = f"{label}: joint angles" + (f" (paper fig. {figs[0]})" if figs else "")
             et = f"{label}: position error" + (f" (paper fig. {figs[1]})" if figs else "")
-            plots.joints_figure(leg, traj.t, r["_q"], fig_dir / jf, title=jt,
-                                reached_paper_deg=PAPER_RANGES_DEG.get(name))
+            plots.joints_figure(
+                leg, traj.t, r["_q"], fig_dir / jf, title=jt, reached_paper_deg=PAPER_RANGES_DEG.get(name)
+            )
             plots.error_figure(traj.t, r["_error"], fig_dir / ef, title=et, tol=r["tol_m"])
     write_atomic(fig_dir / "README.md", figures_readme(list(results)))
 
@@ -449,8 +523,14 @@ def _write_animations(tmp: Path, leg, traj, results, progress):
         else:
             q_by_name = {name: r["_q"]}
             title = f"{PAPER_NAMES.get(name, name)} on the paper trajectory (Table 3)"
-        viz.save_animation_html(leg, traj.t, q_by_name, tmp / "animations" / f"{jointfiles.safe_name(name)}.html",
-                                targets=traj.position, title=title)
+        viz.save_animation_html(
+            leg,
+            traj.t,
+            q_by_name,
+            tmp / "animations" / f"{jointfiles.safe_name(name)}.html",
+            targets=traj.position,
+            title=title,
+        )
 
 
 def _publish_modes(tmp: Path):
@@ -512,23 +592,35 @@ def table_markdown(doc: dict) -> str:
             f"{num(r['training_time_s'], '.2f')} | {num(r['rmse_m'], '.3e')} | {num(r['rmse_m'], '.3g', 1e3)} | "
             f"{num(p.get('rmse'), '.5g')} | {num(r['max_error_m'], '.3g', 1e3)} | "
             f"{share(r['success_fraction'])} | {num(r['comfort_index'], '.4f')} | "
-            f"{num(p.get('comfort_index'), '.4f')} | {share(r['within_limits_fraction'])} |")
+            f"{num(p.get('comfort_index'), '.4f')} | {share(r['within_limits_fraction'])} |"
+        )
     names = s["joint_names"]
-    lines += ["", "## Comfort index terms (eq. 55)", "",
-              "| Method | I_c | energy (xi sum abs jerk) | mu D_CoM | beta barrier | samples in comfort zones |",
-              "|---|---:|---:|---:|---:|---:|"]
+    lines += [
+        "",
+        "## Comfort index terms (eq. 55)",
+        "",
+        "| Method | I_c | energy (xi sum abs jerk) | mu D_CoM | beta barrier | samples in comfort zones |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
     for n, r in m.items():
         c = r["comfort_terms"]
-        lines.append(f"| {n} | {num(r['comfort_index'], '.4f')} | {num(c['energy'], '.4f')} | "
-                     f"{num(c['com'], '.4f')} | {num(c['barrier'], '.4f')} | "
-                     f"{share(r['in_comfort_fraction'])} |")
-    lines += ["", "## Joint ranges reached (deg)", "",
-              "Ours beside the ranges quoted in the captions of the paper's joint figures (ranges reached, not "
-              "limits). Limits: " + ", ".join(f"{j} {lo:g} to {hi:g}" for j, lo, hi in
-                                              zip(names, s["lower_deg"], s["upper_deg"])) + ".",
-              "",
-              "| Method | " + " | ".join(f"{j} ours | {j} paper" for j in names) + " | figures (paper) |",
-              "|---|" + "---:|---:|" * len(names) + "---|"]
+        lines.append(
+            f"| {n} | {num(r['comfort_index'], '.4f')} | {num(c['energy'], '.4f')} | "
+            f"{num(c['com'], '.4f')} | {num(c['barrier'], '.4f')} | "
+            f"{share(r['in_comfort_fraction'])} |"
+        )
+    lines += [
+        "",
+        "## Joint ranges reached (deg)",
+        "",
+        "Ours beside the ranges quoted in the captions of the paper's joint figures (ranges reached, not "
+        "limits). Limits: "
+        + ", ".join(f"{j} {lo:g} to {hi:g}" for j, lo, hi in zip(names, s["lower_deg"], s["upper_deg"]))
+        + ".",
+        "",
+        "| Method | " + " | ".join(f"{j} ours | {j} paper" for j in names) + " | figures (paper) |",
+        "|---|" + "---:|---:|" * len(names) + "---|",
+    ]
     for n, r in m.items():
         p = r.get("paper") or {}
         pr = p.get("joint_range_deg")
@@ -543,41 +635,63 @@ def table_markdown(doc: dict) -> str:
         lines.append(f"| {n} | " + " | ".join(cells) + f" | `{jf}`, `{ef}` ({ref}) |")
     variants = doc.get("network_variants")
     if variants:
-        lines += ["", "## The network on two training sets", "",
-                  "`uniform`: the paper's (uniformly drawn angles; the redundant leg reaches each target with many "
-                  "postures, which the network averages). `analytical`: each target's comfort-resolved analytical "
-                  "answer (one answer per target). Test: the held-out 15 % of the workspace samples.", "",
-                  "| training set | test tip RMSE (mm) | test angle RMSE (deg) | paper path RMSE (mm) | "
-                  "paper path max error (mm) |", "|---|---:|---:|---:|---:|"]
+        lines += [
+            "",
+            "## The network on two training sets",
+            "",
+            "`uniform`: the paper's (uniformly drawn angles; the redundant leg reaches each target with many "
+            "postures, which the network averages). `analytical`: each target's comfort-resolved analytical "
+            "answer (one answer per target). Test: the held-out 15 % of the workspace samples.",
+            "",
+            "| training set | test tip RMSE (mm) | test angle RMSE (deg) | paper path RMSE (mm) | "
+            "paper path max error (mm) |",
+            "|---|---:|---:|---:|---:|",
+        ]
         for training, v in variants.items():
             rep = v.get("report") or {}
             angle = rep.get("test_angle_rmse_rad")
-            lines.append(f"| {training} | {num(rep.get('test_tip_rmse_m'), '.3g', 1e3)} | "
-                         f"{num(None if angle is None else np.degrees(angle), '.3g')} | "
-                         f"{num(v['paper_rmse_m'], '.3g', 1e3)} | {num(v['paper_max_error_m'], '.3g', 1e3)} |")
-    lines += ["", "Files: `results.json` (all numbers; `\"inf\"` for an infinite value, `null` for an undefined one), "
-              "`figures/` (see its README.md), `joints/NAME.csv` (rad), `joints/NAME.mot` (OpenSim, deg), "
-              "`animations/NAME.html` (and `animations/all_methods.html`: every method as coloured ghosts).", ""]
+            lines.append(
+                f"| {training} | {num(rep.get('test_tip_rmse_m'), '.3g', 1e3)} | "
+                f"{num(None if angle is None else np.degrees(angle), '.3g')} | "
+                f"{num(v['paper_rmse_m'], '.3g', 1e3)} | {num(v['paper_max_error_m'], '.3g', 1e3)} |"
+            )
+    lines += [
+        "",
+        'Files: `results.json` (all numbers; `"inf"` for an infinite value, `null` for an undefined one), '
+        "`figures/` (see its README.md), `joints/NAME.csv` (rad), `joints/NAME.mot` (OpenSim, deg), "
+        "`animations/NAME.html` (and `animations/all_methods.html`: every method as coloured ghosts).",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def figures_readme(names) -> str:
-    lines = ["# Figures", "", "| File | What | Paper figure |", "|---|---|---|",
-             "| `workspace_trajectory.png` | Monte Carlo workspace (eq. 2) with the Table 3 trajectory | fig. 11 |"]
+    lines = [
+        "# Figures",
+        "",
+        "| File | What | Paper figure |",
+        "|---|---|---|",
+        "| `workspace_trajectory.png` | Monte Carlo workspace (eq. 2) with the Table 3 trajectory | fig. 11 |",
+    ]
     for n in names:
         jf, ef = figure_names(n)
         figs = PAPER_FIGURES.get(n)
         label = PAPER_NAMES.get(n, n)
-        lines.append(f"| `{jf}` | {label}: joint angles against time, limits and comfort zones shaded, the paper's "
-                     f"reached range dashed | {'fig. ' + str(figs[0]) if figs else '— (not in the paper)'} |")
-        lines.append(f"| `{ef}` | {label}: tip position error against time (log scale) | "
-                     f"{'fig. ' + str(figs[1]) if figs else '— (not in the paper)'} |")
-    lines += ["| `comparison.png` | time, RMSE and comfort index of every method beside Table 5 | Table 5 |",
-              "| `joints_all_methods.png` | every method's joint angles overlaid | — |",
-              "| `realism.png` | every method's hip, knee and ankle over a recorded gait cycle against the "
-              "recording | — |", ""]
+        lines.append(
+            f"| `{jf}` | {label}: joint angles against time, limits and comfort zones shaded, the paper's "
+            f"reached range dashed | {'fig. ' + str(figs[0]) if figs else '— (not in the paper)'} |"
+        )
+        lines.append(
+            f"| `{ef}` | {label}: tip position error against time (log scale) | "
+            f"{'fig. ' + str(figs[1]) if figs else '— (not in the paper)'} |"
+        )
+    lines += [
+        "| `comparison.png` | time, RMSE and comfort index of every method beside Table 5 | Table 5 |",
+        "| `joints_all_methods.png` | every method's joint angles overlaid | — |",
+        "| `realism.png` | every method's hip, knee and ankle over a recorded gait cycle against the recording | — |",
+        "",
+    ]
     return "\n".join(lines)
 
 
-__all__ = ["run", "run_method", "table_markdown", "PAPER_TABLE5", "PAPER_RANGES_DEG", "PAPER_FIGURES",
-           "auto_repeats"]
+__all__ = ["run", "run_method", "table_markdown", "PAPER_TABLE5", "PAPER_RANGES_DEG", "PAPER_FIGURES", "auto_repeats"]

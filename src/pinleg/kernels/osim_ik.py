@@ -296,9 +296,7 @@ def _aggregates(rec, prob, meas, wtot, pos, res, agg, centre, second):
     (agg[:, 0:9], row-major), E = sum w e (9:12), s = sum w x.e (12), e the residual ``res``; with ``second``
     also the moments of the positions about the point ``centre`` (3,) (y = x - c): sum w (13), sum w y (14:17)
     and sum w y y^T (17:23: xx, xy, xz, yy, yz, zz)."""
-    for b in range(agg.shape[0]):
-        for c in range(AGGREGATES):
-            agg[b, c] = 0.0
+    agg[:, :] = 0.0
     c0, c1, c2 = centre[0], centre[1], centre[2]
     for k in range(meas.shape[0]):
         b = rec.marker_body[prob.marker_index[k]]
@@ -323,12 +321,17 @@ def _aggregates(rec, prob, meas, wtot, pos, res, agg, centre, second):
             agg[b, 20] += w * y1 * y1
             agg[b, 21] += w * y1 * y2
             agg[b, 22] += w * y2 * y2
-    width = AGGREGATES if second else 13
-    for b in range(agg.shape[0] - 1, -1, -1):  # element by element: a slice's += would copy its right side
-        parent = rec.body_parent[b]
-        if parent >= 0:
+    _to_parents(rec.body_parent, agg, AGGREGATES if second else 13)
+
+
+@njit(cache=True)
+def _to_parents(parent, agg, width):
+    """Each body's first ``width`` moments added into its parent's, leaves first (tree order reversed), element
+    by element (a slice's += would copy its right side)."""
+    for b in range(agg.shape[0] - 1, -1, -1):
+        if parent[b] >= 0:
             for c in range(width):
-                agg[parent, c] += agg[b, c]
+                agg[parent[b], c] += agg[b, c]
 
 
 @njit(cache=True, inline="always")

@@ -9,7 +9,7 @@ import pinleg
 from pinleg.analysis.realism import deviation, recorded_path
 from pinleg.errors import OptionError, TargetError
 from pinleg.motion.gait import load_recordings, resample_cycle
-from pinleg.solvers.human import MIN_SAMPLES, fit_prior, load_prior, path_features, save_prior
+from pinleg.solvers.human import MIN_SAMPLES, fit_prior, load_prior, path_features, save_prior, training_set
 
 
 @pytest.fixture(scope="module")
@@ -204,6 +204,18 @@ def test_tiny_fit_is_seeded_and_round_trips(leg, recordings, tmp_path):
     q_rec, targets = recorded_path(recordings[0], leg)
     res = pinleg.solve_trajectory(leg, targets, "human", prior=str(path))
     assert_exact(leg, res, targets)
+
+
+def test_every_walker_weighs_the_same_in_the_fit(leg, recordings):
+    """The group curves (two recordings of one cycle) and the PhysioNet walker (two of two cycles): twice the rows
+    for the walker, half the weight a row, the same weight in all; mean weight 1."""
+    group = [r for r in recordings if r.who == "group"]
+    walker = [r for r in recordings if r.who == "physionet_parkinson"]
+    data = training_set(group + walker, leg, seed=0)
+    values, counts = np.unique(data.weight, return_counts=True)
+    assert len(values) == 2 and len(data.weight) == len(data.q) == len(data.path)
+    assert np.isclose(values[0] * counts[0], values[1] * counts[1]) and np.isclose(data.weight.mean(), 1.0)
+    assert 1.8 < counts[0] / counts[1] < 2.2                       # the lighter rows: the walker with more cycles
 
 
 def test_shipped_prior_is_plain_arrays():

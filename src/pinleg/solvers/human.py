@@ -37,7 +37,8 @@ The training set (:func:`training_set`): each recorded cycle on the reference le
 the pelvis tilt range (:data:`HIP_SHIFTS_DEG`: both frames of the hip angle, pelvis and laboratory vertical, and
 between), the joints' excursions about their cycle mean scaled (:data:`AMPLITUDE_RANGES`) and changed as walking
 at another speed changes them (:data:`SPEED_RANGE`, :data:`pinleg.motion.gait.SPEED_MODEL`: the hip and ankle ranges,
-the knee's stance and swing flexion each by its own ratio), as closed cycles and as open stretches of the cycle.
+the knee's stance and swing flexion each by its own ratio), as closed cycles and as open stretches of the cycle; in
+the fit every walker weighs the same, however many cycles it has (scikit-learn's sample weights).
 """
 
 from __future__ import annotations
@@ -321,11 +322,13 @@ def load_prior(path=None) -> Prior:
 
 # ---------------------------------------------------------------------------------------------- fitting
 class TrainingSet(NamedTuple):
-    """Features ``path`` (M, F) and ``point`` (M, 2), postures ``q`` (M, 3) rad."""
+    """Features ``path`` (M, F) and ``point`` (M, 2), postures ``q`` (M, 3) rad and each row's ``weight`` (M,) in
+    the fit: every walker weighs the same in all, however many cycles it has (mean 1)."""
 
     path: np.ndarray
     point: np.ndarray
     q: np.ndarray
+    weight: np.ndarray
 
 
 def _cycles(recording) -> list[np.ndarray]:
@@ -369,13 +372,13 @@ def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingS
     """The training set on ``leg`` from gait recordings (:class:`pinleg.motion.gait.Recording`): each cycle resampled
     to ``samples`` per cycle, for every hip shift (:data:`HIP_SHIFTS_DEG`) and amplitude (:func:`_amplitude`),
     clipped 1e-3 rad inside the limits, as a closed cycle and as one open stretch (a seeded random 40-90 % of the
-    cycle)."""
+    cycle); each row weighted so that every walker (:attr:`pinleg.motion.gait.Recording.who`) weighs the same."""
     from ..motion.gait import resample_cycle
 
     rng = np.random.default_rng(seed)
     hip, length = _hip_and_length(leg)
     lo, hi = leg.lower + 1e-3, leg.upper - 1e-3
-    xs, ps, qs = [], [], []
+    xs, ps, qs, who = [], [], [], []
     for rec in recordings:
         for cyc in _cycles(rec):
             base = resample_cycle(cyc, samples)
@@ -392,12 +395,16 @@ def training_set(recordings, leg, seed: int = 0, samples: int = 64) -> TrainingS
                     xs.append(path_features(u[idx], closed=False))
                     ps.append(u[idx])
                     qs.append(q[idx])
-    return TrainingSet(np.concatenate(xs), np.concatenate(ps), np.concatenate(qs))
+                    who += [rec.who] * (samples + n)
+    names, walker = np.unique(np.array(who), return_inverse=True)
+    weight = (len(walker) / len(names)) / np.bincount(walker)[walker]
+    return TrainingSet(np.concatenate(xs), np.concatenate(ps), np.concatenate(qs), weight)
 
 
-def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_reference: int) -> Network:
-    """One ensemble on features x (M, F) and postures y (M, 3) rad, both standardised (z = (v - mean) / std):
-    ``members`` MLPRegressors (Adam, minibatches of 256, L2 penalty 1e-4, one BLAS thread, seeds seed + m), the
+def _fit_network(x, y, weight, seed: int, members: int, hidden: tuple, max_iter: int, n_reference: int) -> Network:
+    """One ensemble on features x (M, F) and postures y (M, 3) rad, both standardised (z = (v - mean) / std),
+    each row weighing ``weight`` (M,) in the loss: ``members`` MLPRegressors (Adam, minibatches of 256, L2 penalty
+    1e-4, one BLAS thread, seeds seed + m), the
     stored reference features (``n_reference`` seeded rows of z) and the thresholds d_in (the 99th percentile of
     2000 seeded rows' distances to the reference) and d_out = :data:`NOVELTY_SPAN` d_in."""
     from sklearn.neural_network import MLPRegressor
@@ -412,7 +419,7 @@ def _fit_network(x, y, seed: int, members: int, hidden: tuple, max_iter: int, n_
                            max_iter=max_iter, tol=1e-5, n_iter_no_change=8, random_state=seed + m)
         with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
             warnings.simplefilter("ignore")  # stopping at max_iter is the budget, not a failure
-            mlp.fit(zx, zy)
+            mlp.fit(zx, zy, sample_weight=weight)
         weights.append([w.copy() for w in mlp.coefs_])
         biases.append([b.copy() for b in mlp.intercepts_])
     rng = np.random.default_rng(seed)
@@ -435,8 +442,8 @@ def fit_prior(recordings, leg=None, seed: int = 0, members: int = 3, hidden: tup
 
     leg = Leg.from_urdf() if leg is None else leg
     data = training_set(recordings, leg, seed)
-    path = _fit_network(data.path, data.q, seed, members, hidden, max_iter, n_reference)
-    point = _fit_network(data.point, data.q, seed + 100, members, hidden, max_iter, n_reference)
+    path = _fit_network(data.path, data.q, data.weight, seed, members, hidden, max_iter, n_reference)
+    point = _fit_network(data.point, data.q, data.weight, seed + 100, members, hidden, max_iter, n_reference)
     return Prior(path, point)
 
 
